@@ -1,0 +1,63 @@
+# hoi — one entry point for people and CI alike.
+# `make install` is idempotent: a venv in .venv, the CPU build of torch, the package in
+# editable mode, and the system libraries headless MuJoCo rendering needs (apt, when missing).
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PIP := $(VENV)/bin/pip
+STAMP := $(VENV)/.installed
+# NOTE: an unpinned torch pulls a multi-GB CUDA build; 2.13.0 (CPU) lies on these machines' disk.
+TORCH_PIN ?= torch==2.13.0
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+OUT ?= out
+
+.PHONY: install sysdeps test test-slow lint format demo bench clean-venv
+
+install: $(STAMP)
+
+$(STAMP): setup.cfg pyproject.toml
+	@$(MAKE) --no-print-directory sysdeps
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PIP) install -q --upgrade pip
+	$(PIP) install -q "$(TORCH_PIN)"
+	$(PIP) install -q -e ".[dev]" "$(TORCH_PIN)"
+	@touch $(STAMP)
+
+# System libraries for headless rendering (EGL / OSMesa via Mesa). Installed only when missing.
+sysdeps:
+	@if ! ldconfig -p | grep -q libEGL.so.1 || ! ldconfig -p | grep -q libGL.so.1; then \
+		echo "installing Mesa EGL/GL libraries (apt)"; \
+		SUDO=$$( [ "$$(id -u)" = 0 ] && echo "" || echo sudo ); \
+		$$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq \
+			libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 >/dev/null; \
+	fi
+
+test: install
+	$(PY) -m pytest -q -n 2 --dist loadgroup tests
+
+test-slow: install
+	$(PY) -m pytest -q -m slow tests
+
+lint: install
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: install
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+demo: install
+	$(PY) -m hoi_agents.demo --out $(OUT)/demo
+
+bench: install
+	@mkdir -p $(OUT)/bench
+	@for b in benchmarks/*.py; do \
+		name=$$(basename $$b .py); echo "== $$name"; \
+		$(PY) $$b | tee $(OUT)/bench/$$name.json || exit 1; \
+	done
+
+clean-venv:
+	rm -rf $(VENV)
