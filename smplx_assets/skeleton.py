@@ -96,9 +96,9 @@ HUMANOID_JOINTS: Final[tuple[str, ...]] = BODY_JOINTS + RIGHT_HAND_FINGER_JOINTS
 """The 37 joints (= bodies) of the humanoid, in SMPL-X order."""
 
 HUMANOID_PARENTS: Final[tuple[int, ...]] = tuple(
-    -1 if SMPLX_PARENTS[SMPLX_INDEX[n]] < 0 else HUMANOID_JOINTS.index(
-        SMPLX_JOINT_NAMES[SMPLX_PARENTS[SMPLX_INDEX[n]]]
-    )
+    -1
+    if SMPLX_PARENTS[SMPLX_INDEX[n]] < 0
+    else HUMANOID_JOINTS.index(SMPLX_JOINT_NAMES[SMPLX_PARENTS[SMPLX_INDEX[n]]])
     for n in HUMANOID_JOINTS
 )
 """Parent of every humanoid joint as an index into :data:`HUMANOID_JOINTS`."""
@@ -123,8 +123,8 @@ FINGERTIP_PARENTS: Final[dict[str, str]] = {
 FINGERTIPS: Final[tuple[str, ...]] = tuple(FINGERTIP_PARENTS)
 
 HINGE_AXES: Final[tuple[str, ...]] = ("x", "y", "z")
-"""Each ball joint is 3 hinges about the body's x, y, z axes, applied in this order
-(intrinsic), so the joint rotation is ``Rx(a) @ Ry(b) @ Rz(c)``."""
+"""Each ball joint is 3 hinges about the body's x, y, z axes (actuators and names in this
+order; the nesting order per joint is :func:`smplx_assets.actuation.hinge_order`)."""
 
 N_BODY_DOF: Final[int] = 3 * len(ACTUATED_BODY_JOINTS)
 N_HAND_DOF: Final[int] = 3 * len(HAND_JOINTS)
