@@ -50,7 +50,7 @@ format: install
 	$(VENV)/bin/ruff check --fix .
 
 demo: install
-	$(PY) -m hoi_agents.demo --out $(OUT)/demo
+	$(PY) -m hoi_agents.showcase --out $(OUT)/demo
 
 bench: install
 	@mkdir -p $(OUT)/bench

@@ -1,0 +1,1 @@
+"""The humanoid and its assets: SMPL-X skeleton, neutral body, MJCF builder, objects, scene."""

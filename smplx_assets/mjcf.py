@@ -58,6 +58,11 @@ HAND_MOUNT_POS: Final[tuple[float, float, float]] = (0.0, 0.0, 1.0)
 """Where the hand variant's wrist is fixed in space (m)."""
 
 
+HAND_CONTACT_EXCLUDES: Final[tuple[tuple[str, str], ...]] = (("right_wrist", "right_thumb2"),)
+"""Body pairs that never collide: the thumb's second segment lies against the palm's thenar
+region at rest (non-adjacent bodies, so MuJoCo's parent-child filter misses it)."""
+
+
 @dataclass(frozen=True)
 class CollisionBits:
     """contype/conaffinity groups. A pair collides iff ``(t1 & a2) or (t2 & a1)``."""
@@ -331,6 +336,9 @@ def humanoid_mjcf(
     root.append(assets_element())
     wb = ET.SubElement(root, "worldbody")
     wb.append(humanoid_body(body, variant))
+    contact = ET.SubElement(root, "contact")
+    for b1, b2 in HAND_CONTACT_EXCLUDES:
+        ET.SubElement(contact, "exclude", body1=b1, body2=b2)
     root.append(actuators_element(variant))
     root.append(sensors_element(variant))
     # Mass from volume x the body density.

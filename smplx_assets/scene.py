@@ -3,7 +3,8 @@
 The table is a mocap body (static for the physics, movable by the env at reset: the paper
 moves the table with the object's position noise). The object is a free body whose
 collision geometry is its convex pieces; an equality weld ``object_fix`` (inactive by
-default) fixes it in place for the paper's first training stage.
+default; its ``eq_data[3:10]`` is the fixed world pose) fixes it in place for the paper's
+first training stage.
 
 Collision rules (paper appendix B.1): no human-table contacts; no hand self-collision in the
 HOI scene unless asked for; the object collides with everything.
@@ -195,21 +196,46 @@ def _object(asset: ET.Element, wb: ET.Element, eq: ET.Element, cfg: SceneConfig)
             rgba="0.25 0.55 0.85 0.3",
         )
     ET.SubElement(body, "site", name="object_site", size="0.01")
-    ET.SubElement(eq, "weld", name="object_fix", body1="object", active="false")
+    # NOTE: body1 is the world and body2 the object: then eq_data[3:10] is the object's fixed
+    # world pose (pos, quat wxyz); set it at reset to fix the object wherever it was placed.
+    # (With body2 omitted, MuJoCo 4 welds the object to an unexpected target.)
+    ET.SubElement(eq, "weld", name="object_fix", body1="world", body2="object", active="false")
 
 
-def scene_mjcf(cfg: SceneConfig | None = None) -> ET.Element:
-    """The scene as an MJCF ``<mujoco>`` element."""
+def look_at_xyaxes(pos: np.ndarray, target: np.ndarray) -> str:
+    """MJCF ``xyaxes`` of a camera at ``pos`` looking at ``target`` with z up."""
+    fwd = np.asarray(target, float) - np.asarray(pos, float)
+    fwd /= np.linalg.norm(fwd)
+    right = np.cross(fwd, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
+    return _v(np.concatenate([right, up]))
+
+
+def scene_mjcf(cfg: SceneConfig | None = None, *, include: str | None = None) -> ET.Element:
+    """The scene as an MJCF ``<mujoco>`` element.
+
+    Args:
+        cfg: What goes into the scene.
+        include: Instead of embedding the humanoid, ``<include>`` this model file
+            (Menagerie-style ``scene.xml`` next to the humanoid's own file).
+    """
     cfg = cfg or SceneConfig()
     body = cfg.body or neutral_body()
-    root = humanoid_mjcf(
-        body,
-        cfg.variant,
-        hand_self_collision=cfg.hand_self_collision,
-        options=cfg.options,
-        all_contacts=cfg.all_contacts,
-        model_name="hoi_scene",
-    )
+    if include is None:
+        root = humanoid_mjcf(
+            body,
+            cfg.variant,
+            hand_self_collision=cfg.hand_self_collision,
+            options=cfg.options,
+            all_contacts=cfg.all_contacts,
+            model_name="hoi_scene",
+        )
+    else:
+        root = ET.Element("mujoco", model="hoi_scene")
+        ET.SubElement(root, "include", file=include)
+        ET.SubElement(root, "asset")
+        ET.SubElement(root, "worldbody")
     _visual(root)
     asset = root.find("asset")
     wb = root.find("worldbody")
@@ -224,12 +250,13 @@ def scene_mjcf(cfg: SceneConfig | None = None) -> ET.Element:
     if len(eq):
         # MJCF wants <equality> after <worldbody>.
         root.insert(list(root).index(wb) + 1, eq)
+    cam_pos = np.array([2.4, -1.6, 1.6])
     ET.SubElement(
         wb,
         "camera",
         name="side",
-        pos="2.6 -0.6 1.3",
-        xyaxes="0.2 1 0 -0.25 0.05 1",
+        pos=_v(cam_pos),
+        xyaxes=look_at_xyaxes(cam_pos, np.array([0.0, -0.4, 0.8])),
         mode="fixed",
     )
     return root

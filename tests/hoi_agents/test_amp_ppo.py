@@ -1,0 +1,204 @@
+import csv
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+import toy_adversarial_env as toy
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.utils import obs_as_tensor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from hoi_agents.amp_ppo import AdversarialPPO
+from hoi_agents.config import (
+    AdversarialConfig,
+    DiscConfig,
+    DiversityConfig,
+    LatentConfig,
+    RewardConfig,
+)
+from hoi_agents.latents import LatentVecEnvWrapper
+from hoi_agents.style_rewards import encoder_reward, style_reward
+
+DIM = 4
+GAMMA, LAM = 0.9, 0.8
+
+
+def make_env(n_envs=2, reward="zero", max_steps=1000, seed=0):
+    venv = DummyVecEnv(
+        [lambda: gym.make(toy.MODULE_ENV_ID, reward=reward, max_episode_steps=max_steps)] * n_envs
+    )
+    venv.seed(seed)
+    return LatentVecEnvWrapper(venv, dim=DIM, seed=seed)
+
+
+def make_model(env, rewards=None, demo=True, n_steps=16, diversity=0.01):
+    adv = AdversarialConfig(
+        latent=LatentConfig(dim=DIM),
+        disc=DiscConfig(hidden=(8, 8, 8), learning_rate=1e-3, batch_size=16, minibatches=2,
+                        replay_capacity=256, replay_keep_prob=1.0),
+        rewards=rewards or RewardConfig(),
+        diversity=DiversityConfig(weight=diversity, batch_size=16, minibatches=1),
+    )  # fmt: skip
+    return AdversarialPPO(
+        "MlpPolicy",
+        env,
+        adversarial=adv,
+        demo_source=toy.demo_source("hand", 1) if demo else None,
+        n_steps=n_steps,
+        batch_size=16,
+        n_epochs=1,
+        gamma=GAMMA,
+        gae_lambda=LAM,
+        policy_kwargs={"net_arch": [8]},
+        seed=0,
+    )
+
+
+def collect(model):
+    _, cb = model._setup_learn(model.n_steps * model.n_envs, callback=None)
+    cb.on_training_start(locals(), globals())
+    assert model.collect_rollouts(model.env, cb, model.rollout_buffer, model.n_steps)
+    with th.no_grad():
+        last_values = model.policy.predict_values(obs_as_tensor(model._last_obs, "cpu"))
+    return last_values.numpy().ravel(), model._last_episode_starts.astype(np.float32)
+
+
+def gae_returns(rewards, values, starts, last_values, dones):
+    adv, last = np.zeros_like(rewards), 0.0
+    for t in reversed(range(rewards.shape[0])):
+        if t == rewards.shape[0] - 1:
+            nonterm, next_v = 1.0 - dones, last_values
+        else:
+            nonterm, next_v = 1.0 - starts[t + 1], values[t + 1]
+        delta = rewards[t] + GAMMA * next_v * nonterm - values[t]
+        last = delta + GAMMA * LAM * nonterm * last
+        adv[t] = last
+    return adv + values
+
+
+def constant_logits(model, logit):
+    with th.no_grad():
+        model.discriminator.disc_head.weight.zero_()
+        model.discriminator.disc_head.bias.fill_(logit)
+
+
+def test_relabelled_rewards_reach_returns():
+    # env reward 0, style reward constant c: a callback-only relabel would leave returns ~ 0.
+    model = make_model(make_env(), RewardConfig(task=0.0, style=1.0, enc=0.0))
+    constant_logits(model, 1.5)
+    c = float(style_reward(np.array([1.5]), 2.0)[0])
+    last_values, dones = collect(model)
+    buf = model.rollout_buffer
+    np.testing.assert_allclose(buf.rewards, c, rtol=1e-6)
+    expected = gae_returns(buf.rewards, buf.values, buf.episode_starts, last_values, dones)
+    np.testing.assert_allclose(buf.returns, expected, rtol=1e-5, atol=1e-5)
+    zero_reward = gae_returns(
+        np.zeros_like(buf.rewards), buf.values, buf.episode_starts, last_values, dones
+    )
+    assert np.all(buf.returns - zero_reward > 0.9 * c)  # the first step alone adds c
+    np.testing.assert_allclose(buf.advantages, buf.returns - buf.values, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize(("reward", "w_task"), [("zero", 0.0), ("one", 0.5)])
+def test_timeout_bootstrap_preserved(reward, w_task):
+    model = make_model(make_env(reward=reward, max_steps=5), RewardConfig(w_task, 1.0, 0.0))
+    constant_logits(model, 0.0)
+    v = 3.0
+    with th.no_grad():  # V(s) == v everywhere
+        model.policy.value_net.weight.zero_()
+        model.policy.value_net.bias.fill_(v)
+    collect(model)
+    c = w_task * 1.0 * (reward == "one") + 2.0 * np.log(2.0)
+    truncated = np.zeros(model.n_steps, bool)
+    truncated[[4, 9, 14]] = True  # episodes of exactly 5 steps
+    r = model.rollout_buffer.rewards
+    np.testing.assert_allclose(r[~truncated], c, rtol=1e-5)
+    np.testing.assert_allclose(r[truncated], c + GAMMA * v, rtol=1e-5)
+
+
+def test_transitions_and_latents_align_with_rollout_buffer():
+    model = make_model(make_env(max_steps=6), RewardConfig(0.0, 0.0, 1.0))
+    collect(model)
+    buf, ro = model.rollout_buffer, model._rollout
+    trans = ro["transitions"].reshape(model.n_steps, model.n_envs, 8)
+    np.testing.assert_allclose(trans[..., :4], buf.observations[..., :4])  # φ(s_t) = obs_t
+    starts = buf.episode_starts.astype(bool)
+    cont = ~starts[1:]  # step t did not end an episode
+    np.testing.assert_allclose(trans[:-1, ..., 4:][cont], buf.observations[1:, ..., :4][cont])
+    z = ro["latents"].reshape(model.n_steps, model.n_envs, DIM)
+    np.testing.assert_allclose(z, buf.observations[..., 4:])
+    with th.no_grad():
+        q = model.discriminator.encode(th.as_tensor(ro["transitions"])).numpy()
+    expected = encoder_reward(ro["latents"], q).reshape(model.n_steps, model.n_envs)
+    # truncated steps (5, 11) also carry SB3's bootstrap; compare the others
+    np.testing.assert_allclose(buf.rewards[:-1][cont], expected[:-1][cont], rtol=1e-5, atol=1e-6)
+    assert np.all(~cont[[5, 11]]) and np.any(expected > 0)
+
+
+def test_task_reward_only_is_plain_ppo():
+    model = make_model(make_env(reward="neg_dist"), RewardConfig(task_reward_only=True), demo=False)
+    before = {k: v.clone() for k, v in model.discriminator.state_dict().items()}
+    collect(model)
+    trans = model._rollout["transitions"].reshape(model.n_steps, model.n_envs, 8)
+    np.testing.assert_allclose(
+        model.rollout_buffer.rewards, -np.linalg.norm(trans[..., 4:6], axis=-1), rtol=1e-5
+    )
+    model.learn(2 * model.n_steps * model.n_envs, reset_num_timesteps=False)
+    for k, v in model.discriminator.state_dict().items():
+        th.testing.assert_close(v, before[k])
+
+
+def test_diversity_loss_when_policy_ignores_latent():
+    model = make_model(make_env())
+    with th.no_grad():
+        model.policy.mlp_extractor.policy_net[0].weight[:, -DIM:] = 0.0
+    obs = th.as_tensor(np.random.default_rng(0).normal(size=(32, 4 + DIM)), dtype=th.float32)
+    loss, bonus = model.diversity_loss(obs)
+    assert float(bonus.detach()) == pytest.approx(0.0, abs=1e-7)
+    assert float(loss.detach()) == pytest.approx(0.01 * 1.0**2)
+
+
+def _assert_same(a, b, path="") -> None:
+    if isinstance(a, th.Tensor):
+        assert th.equal(a, b), path
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _assert_same(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list | tuple):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_same(x, y, f"{path}[{i}]")
+    else:
+        assert a == b, path
+
+
+def test_learn_logs_and_save_load_round_trip(tmp_path):
+    model = make_model(make_env(reward="neg_dist", max_steps=7))
+    model.set_logger(configure(str(tmp_path / "log"), ["csv"]))
+    model.learn(3 * model.n_steps * model.n_envs)
+    with open(tmp_path / "log" / "progress.csv") as fh:
+        keys = set(next(csv.reader(fh)))
+    expected_keys = (
+        "reward/task", "reward/style", "reward/enc", "reward/total", "disc/agent_acc",
+        "disc/demo_acc", "disc/grad_penalty", "disc/loss", "disc/agent_logit",
+        "enc/alignment", "enc/loss", "train/approx_kl", "train/diversity_loss",
+    )  # fmt: skip
+    for key in expected_keys:
+        assert key in keys, key
+    assert float(model.discriminator.input_norm.count) > 0
+    model.run_config = {"name": "x", "nested": {"a": [1, 2]}}
+    model.save(tmp_path / "m.zip")
+    loaded = AdversarialPPO.load(tmp_path / "m.zip", env=make_env(), demo_source=model.demo_source)
+    for name in ("policy", "discriminator"):
+        _assert_same(getattr(model, name).state_dict(), getattr(loaded, name).state_dict(), name)
+    _assert_same(model.policy.optimizer.state_dict(), loaded.policy.optimizer.state_dict())
+    _assert_same(model.disc_optimizer.state_dict(), loaded.disc_optimizer.state_dict())
+    assert loaded.disc_optimizer.state_dict()["state"], "optimiser state must not be empty"
+    assert loaded.adversarial == model.adversarial and dataclasses.is_dataclass(loaded.adversarial)
+    assert loaded.run_config == model.run_config and loaded.disc_obs_dim == 4
+    assert loaded.num_timesteps == model.num_timesteps
+    loaded.learn(model.n_steps * model.n_envs, reset_num_timesteps=False)  # trains on after load
+    assert loaded.num_timesteps == model.num_timesteps + model.n_steps * model.n_envs

@@ -1,0 +1,113 @@
+import csv
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import toy_adversarial_env as toy
+
+from hoi_agents.checkpoint import (
+    atomic_save,
+    latest_checkpoint,
+    list_checkpoints,
+    load_checkpoint,
+    load_frozen_prior,
+    new_run_dir,
+    resume,
+)
+from hoi_agents.config import dump_config
+from hoi_agents.train import main, run_training
+
+TOY_DIR = Path(toy.__file__).parent
+
+
+def test_new_run_dir_never_reuses(tmp_path):
+    a, b = new_run_dir(tmp_path, "x"), new_run_dir(tmp_path, "x")
+    assert a.name == "x-000" and b.name == "x-001"
+
+
+def test_smoke_training_end_to_end(tmp_path):
+    cfg = toy.toy_config(total_steps=512)
+    t0 = time.perf_counter()
+    model, run_dir = run_training(cfg, tmp_path, progress_bar=False)
+    rate = model.num_timesteps / (time.perf_counter() - t0)
+    print(f"toy smoke: {rate:.0f} samples/s")
+    assert model.num_timesteps == 512
+    assert (run_dir / "config.yaml").is_file() and (run_dir / "learning_curves.png").is_file()
+    ckpts = list_checkpoints(run_dir)
+    assert len(ckpts) >= 2 and ckpts[-1].name == "ckpt_000000000512.zip"
+    assert not list((run_dir / "checkpoints").glob(".*tmp"))
+    assert list((run_dir / "logs" / "seg-000").glob("events.out.tfevents*"))
+    with open(run_dir / "logs" / "seg-000" / "progress.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows[-1]["disc/agent_acc"] != "" and rows[-1]["reward/style"] != ""
+    # a second run never overwrites the first
+    _, run2 = run_training(cfg.replace(total_steps=128), tmp_path, progress_bar=False)
+    assert run2 != run_dir and list_checkpoints(run_dir) == ckpts
+
+    prior = load_frozen_prior(run_dir)
+    obs, z = np.random.default_rng(0).normal(size=(5, 4)), np.eye(8)[:5]
+    actions = prior(obs, z)
+    assert actions.shape == (5, 2)
+    np.testing.assert_array_equal(prior(obs[0], z[0]), actions[0])
+    np.testing.assert_array_equal(prior(obs, 3 * z), actions)  # latents are normalised
+    expected, _ = model.predict(np.concatenate([obs, z], 1).astype(np.float32), deterministic=True)
+    np.testing.assert_allclose(actions, expected, rtol=1e-6)
+
+
+def test_atomic_save_replaces(tmp_path):
+    cfg = toy.toy_config(total_steps=128, checkpoint_every=0)
+    model, _ = run_training(cfg, tmp_path, progress_bar=False)
+    target = tmp_path / "ck.zip"
+    target.write_bytes(b"old")
+    atomic_save(model, target)
+    assert load_checkpoint(target).num_timesteps == 128
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == ["ck.zip"]
+
+
+def test_cli_rejects_wrong_kind(tmp_path, capsys):
+    path = tmp_path / "c.yaml"
+    dump_config(toy.toy_config(), path)
+    assert main(["body", "--config", str(path), "--out", str(tmp_path)]) == 2
+    assert "kind" in capsys.readouterr().err
+
+
+def _sha(p: Path) -> str:
+    return hashlib.sha256(p.read_bytes()).hexdigest()
+
+
+def test_resume_after_kill(tmp_path):
+    cfg = toy.toy_config(name="killme", total_steps=10**7, checkpoint_every=1)
+    cfg_path = tmp_path / "cfg.yaml"
+    dump_config(cfg, cfg_path)
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join([str(TOY_DIR), os.environ.get("PYTHONPATH", "")])
+    )
+    cmd = [sys.executable, "-m", "hoi_agents.train", "hand", "--config", str(cfg_path),
+           "--out", str(tmp_path / "runs"), "--no-progress-bar"]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    run_dir = tmp_path / "runs" / "killme-000"
+    deadline = time.monotonic() + 90
+    try:
+        while not list_checkpoints(run_dir):
+            assert proc.poll() is None, proc.stderr.read().decode()[-2000:]
+            assert time.monotonic() < deadline, "no checkpoint within 90 s"
+            time.sleep(0.05)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    before = {p: _sha(p) for p in list_checkpoints(run_dir)}
+    latest = latest_checkpoint(run_dir)
+    t_ckpt = load_checkpoint(latest).num_timesteps
+    per_update = cfg.ppo.n_steps * cfg.env.n_envs
+    model = resume(run_dir, total_steps=t_ckpt + 2 * per_update)
+    assert model.num_timesteps == t_ckpt + 2 * per_update
+    with open(run_dir / "logs" / "seg-001" / "progress.csv") as fh:
+        first = next(csv.DictReader(fh))
+    assert int(float(first["time/total_timesteps"])) == t_ckpt + per_update
+    assert {p: _sha(p) for p in before} == before  # earlier checkpoints untouched
+    assert latest_checkpoint(run_dir).name == f"ckpt_{t_ckpt + 2 * per_update:012d}.zip"
