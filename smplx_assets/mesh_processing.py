@@ -17,16 +17,22 @@ Pipeline (:func:`process_mesh`):
    (:func:`is_convex`: volume / hull volume > ``CONVEX_RATIO``) becomes one piece (its hull),
    a non-convex one goes through CoACD (:func:`convex_decomposition`). Files that ship
    V-HACD hulls as separate bodies (pybullet's ``*_vhacd.obj``, ``teddy2_VHACD_CHs.obj``,
-   the random objects) therefore keep their hulls without CoACD. Pieces are capped
+   the random objects) therefore keep their hulls without CoACD; a hull file shipped
+   beside a visual mesh (pybullet's URDF collision mesh) goes through :func:`hull_pieces`
+   instead, one piece per stored body. Pieces are capped
    (:func:`merge_pieces`) and simplified to few vertices (:func:`simplify_hull`): MuJoCo
    collides the convex hull of each mesh geom anyway.
 5. :func:`mass_properties`: a watertight mesh whose bodies do not overlap is integrated
    exactly (divergence theorem); otherwise (open surfaces, or overlapping bodies such as
    V-HACD hulls, whose summed volumes would count the overlaps twice) the solid is taken to
    be the union of the convex collision pieces and integrated on a voxel grid
-   (:func:`grid_mass_properties`, about 1% error). Either way, mass = volume x density.
+   (:func:`grid_mass_properties`, about 1% error; also used when hulls are shipped).
+   Either way, mass = volume x density.
 6. The visual mesh is decimated to ``max_faces`` (:func:`decimate`) and everything is
    moved so the centre of mass is the origin (the object frame).
+
+Quadric decimation needs the ``fast_simplification`` package (used through trimesh);
+without it :func:`vertex_cluster_decimate` is the fallback.
 
 NOTE: for an open (non-watertight) mesh the volume is that of the union of its convex
 pieces, i.e. what MuJoCo collides with; for a convex open mesh that is its convex hull.

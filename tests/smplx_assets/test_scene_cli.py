@@ -62,8 +62,8 @@ def test_collision_rules():
     assert not _collides(m, fingers[0], palm)  # hand self-collision off in the HOI scene
     assert _collides(m, obj, table) and _collides(m, obj, floor)
     hand = build_scene(SceneConfig(variant="hand", floor=False))
-    f = [g for g in range(hand.ngeom) if "right_index1" in hand.geom(g).name][0]
-    g = [g for g in range(hand.ngeom) if "right_middle2" in hand.geom(g).name][0]
+    f = next(g for g in range(hand.ngeom) if "right_index1" in hand.geom(g).name)
+    g = next(g for g in range(hand.ngeom) if "right_middle2" in hand.geom(g).name)
     assert _collides(hand, f, g)  # finger self-collision on for the hand prior
 
 
