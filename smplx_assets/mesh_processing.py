@@ -283,6 +283,15 @@ def vertex_cluster_decimate(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Tr
     return out
 
 
+def decimator() -> str:
+    """Which decimator :func:`decimate` uses here (part of every cache key)."""
+    try:
+        import fast_simplification
+    except ImportError:
+        return "vertex_cluster"
+    return f"fast_simplification-{getattr(fast_simplification, '__version__', '?')}"
+
+
 def decimate(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh:
     """Reduce a mesh to at most ``max_faces`` faces.
 
@@ -302,20 +311,38 @@ def decimate(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh:
     return trimesh.Trimesh(out.vertices, out.faces, process=False)
 
 
+def farthest_points(points: np.ndarray, k: int) -> np.ndarray:
+    """Indices of ``k`` points chosen by farthest-point sampling (deterministic)."""
+    points = np.asarray(points, dtype=float)
+    start = int(np.argmax(np.linalg.norm(points - points.mean(axis=0), axis=1)))
+    chosen = [start]
+    dist = np.linalg.norm(points - points[start], axis=1)
+    for _ in range(min(k, len(points)) - 1):
+        nxt = int(np.argmax(dist))
+        chosen.append(nxt)
+        dist = np.minimum(dist, np.linalg.norm(points - points[nxt], axis=1))
+    return np.array(chosen)
+
+
 def simplify_hull(piece: trimesh.Trimesh, max_vertices: int) -> trimesh.Trimesh:
     """Convex hull of a piece with at most ~``max_vertices`` vertices.
 
-    The hull is quadric-decimated to ``2 * max_vertices - 4`` faces (the face count of a
-    closed triangulated hull with that many vertices) and hulled again.
+    With quadric decimation, the hull is decimated to ``2 * max_vertices - 4`` faces (the
+    face count of a closed triangulated hull with that many vertices) and hulled again;
+    without it (vertex clustering shrinks hulls badly), the hull of ``max_vertices``
+    farthest-point-sampled hull vertices is used.
     """
     hull = piece.convex_hull
-    if len(hull.vertices) > max_vertices:
-        reduced = decimate(hull, max(2 * max_vertices - 4, 4))
-        try:
-            hull = trimesh.convex.convex_hull(reduced.vertices)
-        except Exception:  # decimation collapsed it flat: keep the full hull
-            hull = piece.convex_hull
-    return hull
+    if len(hull.vertices) <= max_vertices:
+        return hull
+    try:
+        if decimator() == "vertex_cluster":
+            points = hull.vertices[farthest_points(hull.vertices, max_vertices)]
+        else:
+            points = decimate(hull, max(2 * max_vertices - 4, 4)).vertices
+        return trimesh.convex.convex_hull(points)
+    except Exception:  # reduction collapsed it flat: keep the full hull
+        return hull
 
 
 def convex_decomposition(

@@ -429,6 +429,7 @@ def _build_entry(
             "density": density,
             "max_faces": max_faces,
             "decomposition": mp.params_dict(params),
+            "decimator": mp.decimator(),
             "volume": out.mass.volume,
             "mass": out.mass.mass,
             "mass_method": out.mass.method,
@@ -486,6 +487,7 @@ def load_object(
         float(density),
         int(max_faces),
         mp.params_dict(params),
+        mp.decimator(),
     )
     entry = mp.CacheEntry(cache_dir if cache_dir is not None else mp.default_cache_dir(), key)
     if not entry.exists():

@@ -139,18 +139,17 @@ def _table(asset: ET.Element, wb: ET.Element, cfg: SceneConfig) -> None:
 
 
 def object_inertial(obj: ObjectAsset) -> tuple[float, np.ndarray]:
-    """Mass and full inertia (6,: xx yy zz xy xz yz) about the COM from the visual mesh."""
-    mesh = obj.load_mesh()
-    vol = float(abs(mesh.volume))
-    if vol <= 0:
-        raise ValueError(f"object {obj.name!r}: mesh volume {vol} is not positive")
-    inertia = np.asarray(mesh.moment_inertia, dtype=float) * (obj.mass / vol)
+    """Mass and full inertia (6,: xx yy zz xy xz yz) about the COM, from the asset.
+
+    The asset's inertia comes from the same solid as its mass (the closed mesh, or the
+    union of the convex pieces for open meshes), not from the possibly open visual mesh.
+    """
+    inertia = np.asarray(obj.inertia, dtype=float)
     full = np.array(
         [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
     )
     # Guard against degenerate thin shells: MuJoCo requires a positive-definite inertia.
-    floor = obj.mass * 1e-6
-    full[:3] = np.maximum(full[:3], floor)
+    full[:3] = np.maximum(full[:3], obj.mass * 1e-6)
     return obj.mass, full
 
 

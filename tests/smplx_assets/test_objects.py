@@ -310,12 +310,25 @@ def test_hull_pieces_and_merge_cap() -> None:
     np.testing.assert_allclose(covered, soup.bounds)
 
 
-def test_simplify_hull_caps_vertices() -> None:
+@pytest.mark.parametrize("quadric", [True, False])
+def test_simplify_hull_caps_vertices(quadric: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    if not quadric:
+        monkeypatch.setattr(mp, "decimator", lambda: "vertex_cluster")
+    elif mp.decimator() == "vertex_cluster":
+        pytest.skip("fast_simplification is not installed")
     sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
     hull = mp.simplify_hull(sphere, 24)
     assert len(hull.vertices) <= 30
     assert hull.is_watertight and mp.is_convex(hull)
-    assert hull.volume == pytest.approx(sphere.volume, rel=0.15)
+    # A sphere is the worst case; farthest-point sampling loses more than quadric decimation.
+    assert hull.volume == pytest.approx(sphere.volume, rel=0.15 if quadric else 0.3)
+    assert hull.volume <= sphere.volume
+
+
+def test_farthest_points_spread_out() -> None:
+    line = np.linspace(0, 1, 101)[:, None] * np.array([[1.0, 0, 0]])
+    idx = mp.farthest_points(line, 3)
+    np.testing.assert_allclose(sorted(line[idx, 0]), [0.0, 0.5, 1.0])
 
 
 def test_content_hash_changes_with_every_part() -> None:

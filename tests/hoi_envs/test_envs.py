@@ -1,0 +1,186 @@
+"""Invariants of every registered environment, each in ~100-200 steps."""
+
+from __future__ import annotations
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hoi_envs
+
+PRIOR_IDS = ["hoi_envs:HandPrior-v0", "hoi_envs:BodyPrior-v0"]
+ALL_IDS = PRIOR_IDS + (
+    ["hoi_envs:FullBodyGrasp-v0"] if hasattr(hoi_envs, "full_body_grasp_available") else []
+)
+
+
+@pytest.fixture(params=ALL_IDS)
+def env_id(request):
+    return request.param
+
+
+def _rollout(env, seed, n):
+    obs, info = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    out = [obs]
+    for _ in range(n):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample() * 0.3)
+        out.append(obs)
+        if terminated or truncated:
+            obs, info = env.reset()
+    return np.array(out)
+
+
+def test_registered_ids():
+    for eid in ("HandPrior-v0", "BodyPrior-v0", "FullBodyGrasp-v0"):
+        assert eid in gym.registry
+    assert gym.spec("HandPrior-v0").max_episode_steps == hoi_envs.EPISODE_STEPS
+
+
+def test_gymnasium_and_sb3_check_env(env_id):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped, warn=False)
+    env.close()
+
+
+def test_spaces_and_observation_structure(env_id):
+    env = gym.make(env_id).unwrapped
+    obs, info = env.reset(seed=0)
+    assert env.action_space.low.min() == -1 and env.action_space.high.max() == 1
+    assert sum(env.observation_structure.values()) == env.observation_space.shape[0] == obs.size
+    assert info["disc_obs"].shape == (env.disc_obs_dim,)
+    assert env.dt == pytest.approx(1 / 30)
+    n_act = {"hoi_envs:HandPrior-v0": 48, "hoi_envs:BodyPrior-v0": 57}.get(env_id, 105)
+    assert env.action_space.shape == (n_act,)
+
+
+def test_reward_terms_sum_to_reward(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=1)
+    for _ in range(30):
+        _, reward, terminated, truncated, info = env.step(env.action_space.sample() * 0.2)
+        terms = [v for k, v in info.items() if k.startswith("reward_")]
+        assert reward == pytest.approx(sum(terms), abs=1e-12)
+        if terminated or truncated:
+            env.reset()
+
+
+def test_determinism_under_seed(env_id):
+    a = _rollout(gym.make(env_id), 7, 40)
+    b = _rollout(gym.make(env_id), 7, 40)
+    np.testing.assert_array_equal(a, b)
+    c = _rollout(gym.make(env_id), 8, 5)
+    assert not np.array_equal(a[:6], c)
+
+
+def test_200_random_steps_are_stable(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=3)
+    for _ in range(200):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert not info["sim_unstable"]
+        assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+        if terminated or truncated:
+            env.reset()
+
+
+def test_non_finite_action_raises_and_env_stays_usable(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    bad = np.zeros(env.action_space.shape)
+    bad[3] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        env.step(bad)
+    obs, *_ = env.step(np.zeros(env.action_space.shape))
+    assert np.all(np.isfinite(obs))
+    # Out-of-range actions are clipped, not rejected.
+    obs, *_ = env.step(np.full(env.action_space.shape, 5.0))
+    assert np.all(np.isfinite(obs))
+
+
+def test_divergence_ends_the_episode_and_reset_recovers(env_id):
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=0)
+    env.data.qvel[:] = 1e6  # blow the state up
+    obs, reward, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+    assert terminated and info["sim_unstable"] and reward == 0.0
+    obs, info = env.reset(seed=1)
+    assert np.all(np.isfinite(obs))
+    _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+    assert not info["sim_unstable"]
+
+
+def test_pickle_and_subproc_vec_env(env_id):
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    env = gym.make(env_id)
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.observation_space == env.observation_space
+    venv = make_vec_env(env_id, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+    try:
+        obs = venv.reset()
+        assert obs.shape == (2, *env.observation_space.shape)
+        obs, rewards, dones, infos = venv.step(np.zeros((2, *env.action_space.shape)))
+        assert rewards.shape == (2,) and "disc_obs" in infos[0]
+    finally:
+        venv.close()
+
+
+def test_rgb_array_frame(env_id):
+    env = gym.make(env_id, render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    assert frame.std() > 0  # not a blank image
+    env.close()
+
+
+def test_hand_prior_starts_near_a_reference_pose():
+    from hoi_envs.hand_poses import SYNERGY_POSES
+
+    env = gym.make("hoi_envs:HandPrior-v0", reset_noise=0.0).unwrapped
+    env.reset(seed=0)
+    q = env.data.qpos[env._act_qpos]
+    dists = np.abs(env.reference_poses - q).max(axis=1)
+    assert dists.min() < 1e-9
+    assert len(env.reference_poses) == len(SYNERGY_POSES)
+    with pytest.raises(ValueError, match="reference_poses"):
+        gym.make("hoi_envs:HandPrior-v0", reference_poses=np.zeros((2, 5)))
+
+
+def test_body_prior_targets_and_fall_rule():
+    from hoi_envs.body_prior import FALL_PELVIS_HEIGHT, TARGET_PERIOD_S
+
+    env = gym.make("hoi_envs:BodyPrior-v0", reset_noise=0.0).unwrapped
+    _, info = env.reset(seed=0)
+    assert info["enc_cond"].shape == (6,)
+    first = env.root_target.copy()
+    steps = int(TARGET_PERIOD_S[1] * 30) + 1
+    changed = False
+    for _ in range(steps):
+        env.step(np.zeros(57))
+        changed |= not np.allclose(env.root_target, first)
+    assert changed  # targets are resampled during the episode
+    env.reset(seed=0)
+    env.data.qpos[2] = 0.3  # pelvis on the ground
+    import mujoco
+
+    mujoco.mj_kinematics(env.model, env.data)
+    assert env._terminated() and 0.3 < FALL_PELVIS_HEIGHT * 1.7
+
+
+def test_body_prior_standing_start_is_standing():
+    env = gym.make("hoi_envs:BodyPrior-v0", reset_noise=0.0).unwrapped
+    env.reset(seed=0)
+    # Zero action = centre of the limits (the paper's reference): the body bends but the
+    # episode should not end in the first steps from the standing start.
+    for _ in range(5):
+        _, _, terminated, _, _ = env.step(np.zeros(57))
+    assert not terminated
