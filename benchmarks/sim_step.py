@@ -4,8 +4,9 @@ For the humanoid with table and each default object: ``mj_step`` per second on o
 mean contacts and constraint rows, and the ratio tuned / naive where *naive* is the same
 model with MuJoCo's default solver options and every contact pair on (self-collision,
 human-table). Both keep ``implicitfast`` (Euler with the light finger segments diverges at
-1/120 s). The control is the standing pose plus smooth noise (sigma 0.1 rad), reset every
+1/120 s). The control is the standing T-pose plus smooth noise (0.03 rad steps), reset every
 2 s, so the humanoid stays up and the contact set is that of standing and swaying.
+Episodes of the two configurations are interleaved and timed in process CPU time.
 
 Prints JSON. ``python benchmarks/sim_step.py [--seconds S] [--objects a,b]``.
 """
@@ -28,37 +29,55 @@ from smplx_assets.objects import DEFAULT_OBJECTS, load_object
 from smplx_assets.scene import SceneConfig, build_scene
 
 
-def measure(model: mujoco.MjModel, seconds: float, seed: int = 0) -> dict:
-    data = mujoco.MjData(model)
-    rng = np.random.default_rng(seed)
-    lo, hi = model.actuator_ctrlrange.T
-    ncon, nefc, steps, fell, warnings = 0, 0, 0, 0, 0
-    ctrl = np.zeros(model.nu)
-    t_sim = 0.0
-    deadline = time.perf_counter() + seconds
-    while time.perf_counter() < deadline:
-        mujoco.mj_resetData(model, data)
+class _Runner:
+    """Steps one model in 2 s episodes from the standing start, accumulating statistics."""
+
+    def __init__(self, model: mujoco.MjModel, seed: int) -> None:
+        self.m, self.d = model, mujoco.MjData(model)
+        self.rng = np.random.default_rng(seed)
+        self.lo, self.hi = model.actuator_ctrlrange.T
+        self.ctrl = np.zeros(model.nu)
+        self.cpu = 0.0
+        self.steps = self.ncon = self.nefc = self.episodes = self.fell = 0
+
+    def episode(self) -> None:
+        m, d = self.m, self.d
+        mujoco.mj_resetData(m, d)
+        self.ctrl[:] = 0.0
         for k in range(240):
             if k % 8 == 0:
-                ctrl = np.clip(0.8 * ctrl + 0.1 * rng.standard_normal(model.nu), lo, hi)
-            data.ctrl[:] = ctrl
-            t0 = time.perf_counter()
-            mujoco.mj_step(model, data)
-            t_sim += time.perf_counter() - t0
-            ncon += data.ncon
-            nefc += data.nefc
-            steps += 1
-        fell += int(data.qpos[2] < 0.6)
-        warnings += int(sum(w.number for w in data.warning))
-    return {
-        "steps_per_s": steps / t_sim,
-        "mean_contacts": ncon / steps,
-        "mean_constraint_rows": nefc / steps,
-        "episodes": steps // 240,
-        "fallen_episodes": fell,
-        "warnings": warnings,
-        "finite": bool(np.all(np.isfinite(data.qpos))),
-    }
+                noise = 0.03 * self.rng.standard_normal(m.nu)
+                self.ctrl = np.clip(0.8 * self.ctrl + noise, self.lo, self.hi)
+            d.ctrl[:] = self.ctrl
+            t0 = time.process_time()
+            mujoco.mj_step(m, d)
+            self.cpu += time.process_time() - t0
+            self.ncon += d.ncon
+            self.nefc += d.nefc
+        self.steps += 240
+        self.episodes += 1
+        self.fell += int(d.qpos[2] < 0.6)
+
+    def result(self) -> dict:
+        return {
+            "steps_per_s": self.steps / self.cpu,
+            "mean_contacts": self.ncon / self.steps,
+            "mean_constraint_rows": self.nefc / self.steps,
+            "episodes": self.episodes,
+            "fallen_episodes": self.fell,
+            "warnings": int(self.d.warning.number.sum()),
+            "finite": bool(np.all(np.isfinite(self.d.qpos))),
+        }
+
+
+def measure(models: dict[str, mujoco.MjModel], seconds: float) -> dict[str, dict]:
+    """Interleave 2 s episodes of every model (so noise hits all alike), CPU time."""
+    runners = {k: _Runner(m, seed=0) for k, m in models.items()}
+    deadline = time.perf_counter() + seconds * len(models)
+    while time.perf_counter() < deadline:
+        for r in runners.values():
+            r.episode()
+    return {k: r.result() for k, r in runners.items()}
 
 
 def main() -> None:
@@ -74,9 +93,9 @@ def main() -> None:
         naive = build_scene(
             SceneConfig(body=body, object=obj, options=SolverOptions.naive(), all_contacts=True)
         )
-        a = measure(tuned, args.seconds)
-        b = measure(naive, args.seconds)
-        results[name] = {"tuned": a, "naive": b, "ratio": a["steps_per_s"] / b["steps_per_s"]}
+        res = measure({"tuned": tuned, "naive": naive}, args.seconds)
+        res["ratio"] = res["tuned"]["steps_per_s"] / res["naive"]["steps_per_s"]
+        results[name] = res
     ratios = [r["ratio"] for r in results.values()]
     print(
         json.dumps(

@@ -102,7 +102,7 @@ def run_demo(out: Path, object_name: str = "mug", seconds: float = 4.0, width: i
         for _ in range(FRAME_SKIP):
             mujoco.mj_step(model, data)
         frames.append(render_frame(renderer, data, camera))
-        warnings += sum(int(w.number) for w in data.warning)
+        warnings += int(data.warning.number.sum())
     out.mkdir(parents=True, exist_ok=True)
     video = out / "demo.mp4"
     still = out / "demo.png"

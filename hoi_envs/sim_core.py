@@ -140,6 +140,8 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         self._act_qpos = m.jnt_qposadr[m.actuator_trnid[:, 0]]
         self.action_space = spaces.Box(-1.0, 1.0, shape=(m.nu,), dtype=np.float32)
         self._warnings_seen = 0
+        self._state_version = 0
+        self._kin_cache: tuple[int, Kinematics] | None = None
 
     # ------------------------------------------------------------------ model indexing
     def _index_model(self) -> None:
@@ -184,6 +186,7 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         return np.clip(a, -1.0, 1.0)
 
     def _step_mujoco_simulation(self, ctrl, n_frames) -> None:
+        self._state_version += 1
         self.data.ctrl[:] = ctrl
         mujoco.mj_step(self.model, self.data, nstep=n_frames)
         mujoco.mj_rnePostConstraint(self.model, self.data)  # cfrc_ext of the last substep
@@ -192,8 +195,14 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         mujoco.mj_comPos(self.model, self.data)
         mujoco.mj_comVel(self.model, self.data)
 
+    def set_state(self, qpos, qvel) -> None:
+        """Set ``qpos``/``qvel`` and recompute the derived quantities."""
+        super().set_state(qpos, qvel)
+        self._state_version += 1
+
     def _unstable(self) -> bool:
-        total = int(sum(w.number for w in self.data.warning))
+        # NOTE: iterating data.warning costs ~150 us per step; the .number view is ~2 us.
+        total = int(self.data.warning.number.sum())
         new = total > self._warnings_seen
         self._warnings_seen = total
         finite = np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))
@@ -201,7 +210,18 @@ class HumanoidEnv(MujocoEnv, EzPickle):
 
     # ------------------------------------------------------------------ state extraction
     def kinematics(self) -> Kinematics:
-        """World kinematics of the humanoid's bodies (:attr:`joint_names` order)."""
+        """World kinematics of the humanoid's bodies (:attr:`joint_names` order).
+
+        Cached until the next physics step or reset (features, rewards and infos of one
+        step all read the same state).
+        """
+        if self._kin_cache is not None and self._kin_cache[0] == self._state_version:
+            return self._kin_cache[1]
+        kin = self._compute_kinematics()
+        self._kin_cache = (self._state_version, kin)
+        return kin
+
+    def _compute_kinematics(self) -> Kinematics:
         d = self.data
         ids = self._body_ids
         pos = d.xpos[ids].copy()
@@ -210,7 +230,12 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         # cvel is [angular, linear] about the subtree COM of each body's root body.
         ref = d.subtree_com[self.model.body_rootid[ids]]
         angvel = cvel[:, :3].copy()
-        linvel = cvel[:, 3:] + np.cross(angvel, pos - ref)
+        r = pos - ref
+        w = angvel
+        cross = np.stack(  # w x r (np.cross is slow for small arrays)
+            [w[:, 1] * r[:, 2] - w[:, 2] * r[:, 1], w[:, 2] * r[:, 0] - w[:, 0] * r[:, 2],
+             w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0]], axis=1)  # fmt: skip
+        linvel = cvel[:, 3:] + cross
         return Kinematics(pos, rot, linvel, angvel)
 
     def fingertip_positions(self) -> np.ndarray:
@@ -266,8 +291,10 @@ class HumanoidEnv(MujocoEnv, EzPickle):
     def reset_model(self):
         """Reset the task (called by ``MujocoEnv.reset`` after ``mj_resetData``)."""
         self._warnings_seen = 0
+        self._state_version += 1
         self._reset_task()
         mujoco.mj_forward(self.model, self.data)
+        self._state_version += 1
         return self._observation()
 
     def _get_reset_info(self) -> dict[str, Any]:

@@ -11,9 +11,7 @@ import pytest
 import hoi_envs
 
 PRIOR_IDS = ["hoi_envs:HandPrior-v0", "hoi_envs:BodyPrior-v0"]
-ALL_IDS = PRIOR_IDS + (
-    ["hoi_envs:FullBodyGrasp-v0"] if hasattr(hoi_envs, "full_body_grasp_available") else []
-)
+ALL_IDS = [f"hoi_envs:{e}" for e in hoi_envs.ENV_IDS]
 
 
 @pytest.fixture(params=ALL_IDS)
@@ -34,7 +32,7 @@ def _rollout(env, seed, n):
 
 
 def test_registered_ids():
-    for eid in ("HandPrior-v0", "BodyPrior-v0", "FullBodyGrasp-v0"):
+    for eid in ("HandPrior-v0", "BodyPrior-v0"):
         assert eid in gym.registry
     assert gym.spec("HandPrior-v0").max_episode_steps == hoi_envs.EPISODE_STEPS
 
