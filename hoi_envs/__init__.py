@@ -1,8 +1,8 @@
 """Gymnasium environments for full-body hand-object interaction on MuJoCo.
 
-Importing the package registers ``HandPrior-v0`` and ``BodyPrior-v0`` (``FullBodyGrasp-v0``
-joins them once its module lands), so ``gym.make("hoi_envs:HandPrior-v0")`` works from any
-project (Gymnasium 1.x has no plugin entry points: registration happens on import).
+Importing the package registers ``HandPrior-v0``, ``BodyPrior-v0`` and ``FullBodyGrasp-v0``,
+so ``gym.make("hoi_envs:FullBodyGrasp-v0")`` works from any project (Gymnasium 1.x has no
+plugin entry points: registration happens on import).
 """
 
 from __future__ import annotations
@@ -12,9 +12,13 @@ from gymnasium.envs.registration import register, registry
 EPISODE_STEPS: int = 300
 """Time limit of the prior envs: 300 policy steps = 10 s at 30 Hz."""
 
+GRASP_EPISODE_STEPS: int = 300
+"""Time limit of FullBodyGrasp-v0: 10 s (approach + grasp + a 4 s trajectory window)."""
+
 _ENVS = {
     "HandPrior-v0": ("hoi_envs.hand_prior:HandPriorEnv", EPISODE_STEPS),
     "BodyPrior-v0": ("hoi_envs.body_prior:BodyPriorEnv", EPISODE_STEPS),
+    "FullBodyGrasp-v0": ("hoi_envs.full_body_grasp:FullBodyGraspEnv", GRASP_EPISODE_STEPS),
 }
 
 for _id, (_entry, _steps) in _ENVS.items():

@@ -1,0 +1,100 @@
+"""FullBodyGrasp-v0 specifics: stages, references, targets, noise, termination."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hoi_envs.full_body_grasp import (
+    INIT_DISTANCE_RANGE,
+    OBJECT_EDGE_OFFSET,
+    FullBodyGraspEnv,
+    _reference_rotations_obj,
+)
+from hoi_envs.rewards import TARGET_REACHED_RADIUS
+from hoi_envs.trajectories import Trajectory
+from smplx_assets.scene import TABLE_HALF_SIZE, TABLE_HEIGHT
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = gym.make("hoi_envs:FullBodyGrasp-v0").unwrapped
+    yield e
+    e.close()
+
+
+def test_object_on_table_in_front_and_table_moves_with_it(env):
+    for seed in range(3):
+        env.reset(seed=seed)
+        obj, _ = env._object_pose()
+        root = env.data.qpos[:3]
+        dist = np.linalg.norm(obj[:2] - root[:2])
+        assert INIT_DISTANCE_RANGE[0] - 0.1 < dist < INIT_DISTANCE_RANGE[1] + 0.1
+        table = env.data.mocap_pos[env._table_mocap]
+        # The table moves with the object: the object sits OBJECT_EDGE_OFFSET from its edge.
+        assert table[1] + TABLE_HALF_SIZE[1] - obj[1] == pytest.approx(OBJECT_EDGE_OFFSET)
+        assert table[2] + TABLE_HALF_SIZE[2] == pytest.approx(TABLE_HEIGHT)
+
+
+def test_reference_follows_the_object(env):
+    env.noise = False
+    env.reset(seed=0)
+    ref_pos, ref_rot = env._reference_world()
+    ref = env.references[env.ref_index]
+    obj_pos, obj_rot = env._object_pose()
+    np.testing.assert_allclose(ref_pos[0], obj_rot @ ref.wrist_pos_obj + obj_pos, atol=1e-12)
+    np.testing.assert_allclose(ref_rot[0], obj_rot @ ref.wrist_rot_obj, atol=1e-12)
+    rots = _reference_rotations_obj(ref)
+    for r in rots:  # proper rotations
+        np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-9)
+    env.noise = True
+
+
+def test_stage_one_fixes_the_object():
+    e = FullBodyGraspEnv(stage=1, noise=False)
+    e.reset(seed=0)
+    start, _ = e._object_pose()
+    e.data.mocap_pos[e._table_mocap][2] = -5.0  # pull the table away
+    for _ in range(20):
+        e.step(np.zeros(105))
+    np.testing.assert_allclose(e._object_pose()[0], start, atol=0.01)
+    free = FullBodyGraspEnv(stage=2, noise=False)
+    free.reset(seed=0)
+    free.data.mocap_pos[free._table_mocap][2] = -5.0
+    dropped = False
+    for _ in range(20):
+        _, _, terminated, _, info = free.step(np.zeros(105))
+        dropped |= info["object_dropped"]
+        if terminated:
+            break
+    assert dropped and terminated
+    with pytest.raises(ValueError, match="stage"):
+        FullBodyGraspEnv(stage=3)
+
+
+def test_targets_advance_when_the_wrist_reaches_them():
+    wrist = np.array([0.0, -0.6, 1.0])
+    traj = Trajectory(np.zeros((3, 3)), np.stack([wrist, wrist + 0.5, wrist + 1.0]))
+    e = FullBodyGraspEnv(trajectory=traj, noise=False)
+    e.reset(seed=0)
+    k = e.kinematics()
+    far = np.linalg.norm(k.pos[e._wrist] - traj.wrist_targets[0]) > TARGET_REACHED_RADIUS
+    assert far and e.target_index == 0
+    # Put the target on the wrist: the next step counts it and activates the next one.
+    e.trajectory = Trajectory(traj.root_targets, np.stack([k.pos[e._wrist], wrist + 0.5,
+                                                           wrist + 1.0]))  # fmt: skip
+    _, _, _, _, info = e.step(np.zeros(105))
+    assert info["n_success"] == 1 and info["target_index"] == 1
+
+
+def test_tpose_init_and_observation_blocks():
+    e = FullBodyGraspEnv(init="tpose", noise=False)
+    obs, info = e.reset(seed=0)
+    assert np.allclose(e.data.qpos[e._act_qpos], 0.0)
+    assert e.observation_structure["contact_forces"] == 39
+    assert e.observation_structure["body"] == 319 and e.observation_structure["hand"] == 192
+    assert info["disc_obs_body"].shape == (229,) and info["disc_obs_hand"].shape == (159,)
+    assert 0.0 <= info["phase"] <= 1.0
+    with pytest.raises(ValueError, match="init"):
+        FullBodyGraspEnv(init="crouch")

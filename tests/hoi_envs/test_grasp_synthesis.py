@@ -1,0 +1,208 @@
+"""Grasp-reference synthesis: holding grasps for the default objects, verified by an
+independent replay in the standard hand scene; cache, file format and errors."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from hoi_envs import grasp_synthesis as gs
+from smplx_assets.body import neutral_body
+from smplx_assets.mjcf import compile_model
+from smplx_assets.objects import load_object
+from smplx_assets.scene import SceneConfig, scene_mjcf
+from smplx_assets.skeleton import HAND_JOINTS
+
+OBJECTS = ("box", "cylinder", "sphere", "mug")
+N_DIRECTIONS = 5  # few directions keep the test lean; the defaults search more
+
+
+@pytest.fixture(scope="module")
+def cache_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("grasps")
+
+
+@pytest.fixture(scope="module")
+def grasps(cache_dir):
+    return {
+        name: gs.load_grasps(name, n_directions=N_DIRECTIONS, n_keep=2, cache_dir=cache_dir)
+        for name in OBJECTS
+    }
+
+
+def _quat(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R).ravel())
+    return q
+
+
+def replay_drop(ref: gs.GraspReference, seconds: float = 0.5) -> float:
+    """Re-create ``ref`` in the standard hand scene (its own code, not the synthesiser's):
+    the object upright at its spawn pose, the fixed hand mount moved so that the wrist has
+    the reference pose relative to the object, PD targets = hand_qpos, gravity on, no table.
+    Returns the object's height drop (m)."""
+    obj = load_object(ref.object_name)
+    model = compile_model(
+        scene_mjcf(SceneConfig(variant="hand", object=obj, table=False, floor=False))
+    )
+    data = mujoco.MjData(model)
+    mount = model.body("hand_mount").id
+    adr = model.jnt_qposadr[model.actuator_trnid[:, 0]]
+    # Wrist pose relative to the mount for these hinge angles.
+    model.body_pos[mount] = 0.0
+    model.body_quat[mount] = (1.0, 0.0, 0.0, 0.0)
+    data.qpos[adr] = ref.hand_qpos
+    mujoco.mj_kinematics(model, data)
+    wrist = model.body("right_wrist").id
+    p_wm, R_wm = data.xpos[wrist].copy(), data.xmat[wrist].reshape(3, 3).copy()
+    obj_adr = model.jnt_qposadr[model.joint("object_root").id]
+    p_obj = data.qpos[obj_adr : obj_adr + 3].copy()
+    assert np.allclose(data.qpos[obj_adr + 3 : obj_adr + 7], (1, 0, 0, 0))
+    R_w = ref.wrist_rot_obj
+    p_w = p_obj + ref.wrist_pos_obj
+    R_m = R_w @ R_wm.T
+    model.body_pos[mount] = p_w - R_m @ p_wm
+    model.body_quat[mount] = _quat(R_m)
+    data.ctrl[:] = ref.hand_qpos
+    mujoco.mj_forward(model, data)
+    assert np.allclose(data.xpos[wrist], p_w, atol=1e-9)
+    z0 = data.xpos[model.body("object").id][2]
+    for _ in range(round(seconds / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    return float(z0 - data.xpos[model.body("object").id][2])
+
+
+def test_paper_constant():
+    assert gs.GRASP_HOLD_S == 0.5  # paper: held for at least 0.5 s
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_holding_grasp_found_and_replays(grasps, name):
+    refs = grasps[name]
+    assert 1 <= len(refs) <= 2
+    assert [r.score for r in refs] == sorted((r.score for r in refs), reverse=True)
+    thumb = [HAND_JOINTS.index(f"right_thumb{k}") for k in (1, 2, 3)]
+    for ref in refs:
+        assert ref.object_name == name
+        c = ref.target_contacts
+        assert c.dtype == bool and c.sum() >= 2
+        assert c[0] or c[thumb].any()
+        assert replay_drop(ref) < 0.03
+        # The stored joint positions agree with the wrist pose.
+        assert np.allclose(ref.joint_pos_obj[0], ref.wrist_pos_obj)
+        np.testing.assert_allclose(ref.wrist_rot_obj @ ref.wrist_rot_obj.T, np.eye(3), atol=1e-9)
+        np.testing.assert_allclose(ref.object_pose, [0, 0, 0, 1, 0, 0, 0])
+
+
+def test_axis_angle_matches_hinges(grasps):
+    from hoi_envs.rotations import axis_angle_to_matrix, euler_xyz_to_matrix
+
+    ref = grasps["sphere"][0]
+    np.testing.assert_allclose(
+        axis_angle_to_matrix(ref.hand_pose_aa[0]), ref.wrist_rot_obj, atol=1e-9
+    )
+    q = ref.hand_qpos.reshape(16, 3)
+    for k in range(1, 16):
+        R = euler_xyz_to_matrix(*q[k])
+        np.testing.assert_allclose(axis_angle_to_matrix(ref.hand_pose_aa[k]), R, atol=1e-9)
+
+
+def test_cache_hit_does_not_simulate(grasps, cache_dir, monkeypatch):
+    def boom(*args, **kwargs):
+        raise AssertionError("simulated although cached")
+
+    monkeypatch.setattr(gs, "_simulate", boom)
+    again = gs.load_grasps("box", n_directions=N_DIRECTIONS, n_keep=2, cache_dir=cache_dir)
+    assert len(again) == len(grasps["box"])
+    for a, b in zip(again, grasps["box"]):
+        np.testing.assert_array_equal(a.hand_qpos, b.hand_qpos)
+        assert a.approach == b.approach and a.table_clear == b.table_clear
+    # A different parameter is a different key: it would simulate.
+    with pytest.raises(AssertionError, match="simulated"):
+        gs.load_grasps("box", n_directions=N_DIRECTIONS, n_keep=2, seed=1, cache_dir=cache_dir)
+    assert not list(cache_dir.glob("*.tmp*"))
+
+
+def test_cache_key_depends_on_object_and_params():
+    box, sphere = load_object("box"), load_object("sphere")
+    body = neutral_body()
+    k = gs.cache_key(box, body, 4, 12, 0, 0.5)
+    assert k == gs.cache_key(box, body, 4, 12, 0, 0.5)
+    assert k != gs.cache_key(sphere, body, 4, 12, 0, 0.5)
+    assert k != gs.cache_key(box, body, 4, 12, 0, 0.6)
+    assert k != gs.cache_key(box, neutral_body(1.8), 4, 12, 0, 0.5)
+
+
+def test_npz_round_trip(grasps, tmp_path):
+    ref = grasps["mug"][0]
+    path = tmp_path / "ref.npz"
+    ref.to_npz(path)
+    back = gs.GraspReference.from_npz(path)
+    for name in gs._ARRAY_FIELDS:
+        np.testing.assert_array_equal(getattr(back, name), getattr(ref, name))
+    assert (back.object_name, back.score, back.approach, back.table_clear) == (
+        ref.object_name, ref.score, ref.approach, ref.table_clear)  # fmt: skip
+    both = tmp_path / "both.npz"
+    gs.save_references(both, grasps["box"])
+    assert len(gs.load_references(both)) == len(grasps["box"])
+
+
+def test_malformed_files(grasps, tmp_path):
+    ref = grasps["sphere"][0]
+    good = tmp_path / "good.npz"
+    ref.to_npz(good)
+    data = dict(np.load(good))
+
+    def write(name, **changes):
+        d = {k: v for k, v in data.items() if changes.get(k, 0) is not None}
+        d.update({k: v for k, v in changes.items() if v is not None})
+        p = tmp_path / name
+        np.savez(p, **d)
+        return p
+
+    p = write("missing.npz", hand_qpos=None)
+    with pytest.raises(ValueError, match=r"missing\.npz.*'hand_qpos'"):
+        gs.GraspReference.from_npz(p)
+    p = write("shape.npz", wrist_rot_obj=np.zeros((1, 3, 4)))
+    with pytest.raises(ValueError, match=r"shape\.npz.*'wrist_rot_obj'"):
+        gs.GraspReference.from_npz(p)
+    p = write("version.npz", format_version=np.array(99))
+    with pytest.raises(ValueError, match=r"version\.npz.*'format_version'"):
+        gs.GraspReference.from_npz(p)
+    p = write("nan.npz", wrist_pos_obj=np.full((1, 3), np.nan))
+    with pytest.raises(ValueError, match=r"nan\.npz.*wrist_pos_obj"):
+        gs.GraspReference.from_npz(p)
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not a zip file")
+    with pytest.raises(ValueError, match=r"junk\.npz"):
+        gs.GraspReference.from_npz(junk)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="n_keep"):
+        gs.synthesize_grasps("box", n_keep=0)
+    with pytest.raises(ValueError, match="hold_s"):
+        gs.synthesize_grasps("box", hold_s=math.nan)
+    with pytest.raises(TypeError, match="ObjectAsset"):
+        gs.synthesize_grasps(3.0)
+
+
+def test_failure_names_object_and_count(monkeypatch):
+    monkeypatch.setattr(gs, "_run_candidate", lambda *a, **k: "dropped (closing targets)")
+    with pytest.raises(gs.GraspSynthesisError, match=r"'sphere'.*\d+ candidates tried"):
+        gs.synthesize_grasps("sphere", n_directions=2)
+
+
+def test_approach_directions():
+    dirs = gs.approach_directions(7, seed=3)
+    assert len(dirs) == 7
+    np.testing.assert_allclose(np.linalg.norm(dirs, axis=1), 1.0)
+    np.testing.assert_allclose(dirs[0], (0, 0, 1))
+    assert min(d[2] for d in dirs) > 0  # upper hemisphere for table-clear grasps
+    lower = gs.approach_directions(7, seed=3, lower=True)
+    np.testing.assert_allclose(lower[1], (0, 0, -1))
+    again = gs.approach_directions(7, seed=3)
+    np.testing.assert_array_equal(np.array(dirs), np.array(again))
