@@ -14,7 +14,7 @@ export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 OUT ?= out
 
-.PHONY: install sysdeps test test-slow lint format demo bench clean-venv
+.PHONY: install sysdeps test test-slow lint format demo bench train-hand train-body report clean-venv
 
 install: $(STAMP)
 
@@ -51,6 +51,21 @@ format: install
 
 demo: install
 	$(PY) -m hoi_agents.showcase --out $(OUT)/demo
+
+# Skill priors (CPU presets: under an hour each on 2 cores). A killed run resumes with
+#   $(PY) -m hoi_agents.train hand --resume runs/hand_cpu-000
+PRESET ?= cpu
+RUNS ?= runs
+train-hand: install
+	$(PY) -m hoi_agents.train hand --config $(PRESET) --out $(RUNS)
+
+train-body: install
+	$(PY) -m hoi_agents.train body --config $(PRESET) --out $(RUNS)
+
+# Figures of a trained prior: make report RUN=runs/hand_cpu-000
+report: install
+	@test -n "$(RUN)" || { echo "usage: make report RUN=runs/<run-dir>"; exit 2; }
+	$(PY) -m hoi_agents.prior_report $(RUN)
 
 bench: install
 	@mkdir -p $(OUT)/bench

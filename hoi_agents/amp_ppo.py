@@ -16,6 +16,7 @@ iteration:
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -244,9 +245,13 @@ class AdversarialPPO(PPO):
 
         tap = _RolloutTap(callback, record)
         tap.init_callback(self)
+        t0 = time.perf_counter()
         if not super().collect_rollouts(env, tap, rollout_buffer, n_rollout_steps):
             return False
+        t1 = time.perf_counter()
         self._relabel(rollout_buffer, task, latents, **tap.final_locals)
+        self.logger.record("time/rollout_s", t1 - t0)
+        self.logger.record("time/relabel_s", time.perf_counter() - t1)
         callback.on_rollout_end()
         return True
 
@@ -304,12 +309,23 @@ class AdversarialPPO(PPO):
 
     # ------------------------------------------------------------------ training
     def train(self) -> None:
-        """PPO update, then discriminator/encoder steps, then diversity steps."""
+        """PPO update, then discriminator/encoder steps, then diversity steps.
+
+        Wall times of each part are logged (``time/ppo_update_s``, ``time/disc_update_s``,
+        ``time/diversity_s``; the rollout's own in ``time/rollout_s``) so the split between
+        simulation and network updates can be read off the run.
+        """
+        t0 = time.perf_counter()
         super().train()
+        t1 = time.perf_counter()
+        self.logger.record("time/ppo_update_s", t1 - t0)
         if self.adversarial.rewards.task_reward_only or self._rollout is None:
             return
         self._train_discriminator()
+        t2 = time.perf_counter()
         self._train_diversity()
+        self.logger.record("time/disc_update_s", t2 - t1)
+        self.logger.record("time/diversity_s", time.perf_counter() - t2)
 
     def _sample_demo(self, n: int) -> th.Tensor:
         if self.demo_source is None:

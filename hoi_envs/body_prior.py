@@ -151,6 +151,8 @@ class BodyPriorEnv(HumanoidEnv):
         self.root_target = np.zeros(3)
         self.wrist_target = np.zeros(3)
         self._steps_to_resample = 0
+        self._target_version = 0
+        self._goal_cache: tuple[tuple[int, int], np.ndarray] | None = None
 
     # ------------------------------------------------------------------ targets
     def _sample_targets(self) -> None:
@@ -165,14 +167,20 @@ class BodyPriorEnv(HumanoidEnv):
         wrist = heading @ local + np.array([root[0], root[1], 0.0])
         wrist[2] = rng.uniform(*TARGET_WRIST_BOX[2])
         self.wrist_target = wrist
+        self._target_version += 1
         lo, hi = TARGET_PERIOD_S
         self._steps_to_resample = int(rng.integers(int(lo * POLICY_HZ), int(hi * POLICY_HZ) + 1))
 
     def _goal(self) -> np.ndarray:
+        key = (self._state_version, self._target_version)
+        if self._goal_cache is not None and self._goal_cache[0] == key:
+            return self._goal_cache[1]
         k = self.kinematics()
         heading = heading_matrix(k.rot[0])
-        return np.concatenate([heading.T @ (self.root_target - k.pos[0]),
+        goal = np.concatenate([heading.T @ (self.root_target - k.pos[0]),
                                heading.T @ (self.wrist_target - k.pos[self._wrist])])  # fmt: skip
+        self._goal_cache = (key, goal)
+        return goal
 
     # ------------------------------------------------------------------ hooks
     def _reset_task(self) -> None:

@@ -96,7 +96,7 @@ from hoi_envs.features import (
 from hoi_envs.grasp_synthesis import GraspReference, load_grasps
 from hoi_envs.phase import phase_of
 from hoi_envs.rewards import HOIRewardConfig, hoi_task_reward, target_reached
-from hoi_envs.rotations import axis_angle_to_matrix, quat_to_matrix
+from hoi_envs.rotations import axis_angle_to_matrix
 from hoi_envs.sim_core import POLICY_HZ, HumanoidEnv
 from hoi_envs.trajectories import TARGET_NOISE_M, Trajectory, add_noise, procedural_trajectory
 from smplx_assets.body import DEFAULT_HEIGHT
@@ -223,10 +223,12 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._wrist_hist = np.zeros((4, 3))
         self._obj_init = np.zeros(3)
         self._cache_step = -1
+        self._disc_cache: tuple[int, tuple[np.ndarray, np.ndarray]] | None = None
 
     def _object_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        q = self.data.qpos[self._obj_qadr : self._obj_qadr + 7]
-        return q[:3].copy(), quat_to_matrix(q[3:7])
+        """Object world position and rotation (from the kinematics of the current state)."""
+        b = self._object_body
+        return self.data.xpos[b].copy(), self.data.xmat[b].reshape(3, 3).copy()
 
     def _reference_world(self) -> tuple[np.ndarray, np.ndarray]:
         """(21, 3) reference joint + fingertip positions and (16, 3, 3) rotations, world."""
@@ -350,12 +352,15 @@ class FullBodyGraspEnv(HumanoidEnv):
         return np.concatenate([hoi, body, hand_f])
 
     def _disc_parts(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._disc_cache is not None and self._disc_cache[0] == self._state_version:
+            return self._disc_cache[1]
         k = self.kinematics()
         hand = self._hand_idx
         body = body_disc_features(k.pos[:22], k.rot[:22], k.linvel[:22], k.angvel[:22])
         hand_d = hand_disc_features(k.pos[hand], k.rot[hand], k.angvel[hand],
                                     self.fingertip_positions(), k.rot[self._elbow],
                                     k.angvel[self._elbow])  # fmt: skip
+        self._disc_cache = (self._state_version, (body, hand_d))
         return body, hand_d
 
     def _disc_obs(self) -> np.ndarray:
