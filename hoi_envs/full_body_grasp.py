@@ -58,8 +58,8 @@ divergence. Time limit from the registration: 300 steps (10 s).
 | argument | default |
 |---|---|
 | ``object_name`` | ``"mug"`` |
-| ``grasp_references`` | synthesised and cached (:func:`load_grasps`), table-clear first |
-| ``trajectory`` | procedural (:func:`hoi_envs.trajectories.procedural_trajectory`) |
+| ``grasp_references`` | synthesised + cached (:func:`load_grasps`); or a list / ``.npz`` |
+| ``trajectory`` | procedural (:func:`procedural_trajectory`); or a Trajectory / ``.npz`` |
 | ``stage`` | 2 |
 | ``init`` | ``"standing"`` |
 | ``noise`` | True |
@@ -71,6 +71,7 @@ divergence. Time limit from the registration: 300 steps (10 s).
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import mujoco
@@ -93,7 +94,7 @@ from hoi_envs.features import (
     hoi_features,
     wrist_table_distance,
 )
-from hoi_envs.grasp_synthesis import GraspReference, load_grasps
+from hoi_envs.grasp_synthesis import GraspReference, load_grasps, load_references
 from hoi_envs.phase import phase_of
 from hoi_envs.rewards import HOIRewardConfig, hoi_task_reward, target_reached
 from hoi_envs.rotations import axis_angle_to_matrix
@@ -141,8 +142,8 @@ class FullBodyGraspEnv(HumanoidEnv):
     def __init__(
         self,
         object_name: str = "mug",
-        grasp_references: list[GraspReference] | None = None,
-        trajectory: Trajectory | None = None,
+        grasp_references: list[GraspReference] | str | os.PathLike | None = None,
+        trajectory: Trajectory | str | os.PathLike | None = None,
         stage: int = 2,
         init: str = "standing",
         init_qpos: np.ndarray | None = None,
@@ -174,6 +175,10 @@ class FullBodyGraspEnv(HumanoidEnv):
             reward_config=reward_config,
         )
         self.object_asset = obj
+        if isinstance(grasp_references, (str, os.PathLike)):
+            grasp_references = load_references(grasp_references)
+        if isinstance(trajectory, (str, os.PathLike)):
+            trajectory = Trajectory.from_npz(trajectory)
         refs = list(grasp_references) if grasp_references else load_grasps(obj)
         # Prefer references whose hand stays above the table (the synthesiser marks the rest).
         self.references = [r for r in refs if getattr(r, "table_clear", True)] or refs

@@ -98,3 +98,19 @@ def test_tpose_init_and_observation_blocks():
     assert 0.0 <= info["phase"] <= 1.0
     with pytest.raises(ValueError, match="init"):
         FullBodyGraspEnv(init="crouch")
+
+
+def test_references_and_trajectory_from_files(tmp_path):
+    from hoi_envs.grasp_synthesis import load_grasps, save_references
+
+    refs = load_grasps("mug")
+    save_references(tmp_path / "refs.npz", refs)
+    traj = Trajectory(np.zeros((4, 3)), np.ones((4, 3)))
+    traj.to_npz(tmp_path / "traj.npz")
+    e = FullBodyGraspEnv(grasp_references=str(tmp_path / "refs.npz"),
+                         trajectory=tmp_path / "traj.npz", noise=False)  # fmt: skip
+    e.reset(seed=0)
+    assert len(e.references) == len(refs)
+    np.testing.assert_allclose(e.trajectory.wrist_targets, 1.0)
+    with pytest.raises(ValueError):
+        FullBodyGraspEnv(grasp_references=str(tmp_path / "missing.npz"))
