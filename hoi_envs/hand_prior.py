@@ -50,6 +50,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from hoi_envs.features import HAND_DISC_FEATURES_SIZE, HAND_FEATURES_STRUCTURE
@@ -103,7 +104,11 @@ class HandPriorEnv(HumanoidEnv):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self.disc_obs_dim = HAND_DISC_FEATURES_SIZE
         self._disc_obs_template = np.zeros(HAND_DISC_FEATURES_SIZE)
+        # NOTE: data.xmat is all zeros until the first kinematics pass: compute it first.
+        mujoco.mj_kinematics(self.model, self.data)
         self._mount_rot = self.data.xmat[self.model.body("hand_mount").id].reshape(3, 3).copy()
+        if not np.allclose(self._mount_rot @ self._mount_rot.T, np.eye(3), atol=1e-9):
+            raise RuntimeError("hand mount rotation is not a rotation matrix")
 
     # The hand variant's bodies are HAND_JOINTS (16) in order.
     def _hand_state(self):

@@ -182,3 +182,15 @@ def test_body_prior_standing_start_is_standing():
     for _ in range(5):
         _, _, terminated, _, _ = env.step(np.zeros(57))
     assert not terminated
+
+
+def test_hand_features_see_the_wrist_rotation():
+    """The wrist's rotation relative to the fixed mount is in the observation (not zeros)."""
+    env = gym.make("hoi_envs:HandPrior-v0", reset_noise=0.0).unwrapped
+    obs, _ = env.reset(seed=0)
+    wrist_6d = obs[:6]
+    np.testing.assert_allclose(wrist_6d, [1, 0, 0, 0, 1, 0], atol=1e-6)  # at rest: identity
+    q = env.data.qpos.copy()
+    q[env._act_qpos[env.actuator_names.index("right_wrist_z")]] = 0.5
+    env.set_state(q, np.zeros(env.model.nv))
+    assert not np.allclose(env._observation()[:6], wrist_6d)

@@ -1,0 +1,96 @@
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from hoi_agents.render import active_targets, main
+from hoi_envs.motion_io import record_from_qpos, save_smplx_npz
+from smplx_assets.body import neutral_body
+from smplx_assets.objects import load_object
+from smplx_assets.scene import SceneConfig, build_scene
+
+N = 10
+
+
+def _frames(path):
+    cap = cv2.VideoCapture(str(path))
+    count, first = 0, None
+    while True:
+        ok, frame = cap.read()
+        if not ok:
+            break
+        first = frame if first is None else first
+        count += 1
+    cap.release()
+    return count, first
+
+
+@pytest.fixture(scope="module")
+def motion(tmp_path_factory):
+    body = neutral_body()
+    m = build_scene(SceneConfig(variant="full", body=body, object=load_object("box")))
+    q = np.tile(m.qpos0, (N, 1))
+    q[:, 0] += np.linspace(0.0, 0.2, N)
+    rec = record_from_qpos(q, m, body.smplx_pelvis, 30.0, object_name="box",
+                           phase=np.linspace(0.0, 1.0, N),
+                           wrist_targets=np.array([[0.0, -0.6, 1.0], [0.2, -0.6, 1.1]]),
+                           wrist_target_frames=np.array([0, 5]))  # fmt: skip
+    return save_smplx_npz(tmp_path_factory.mktemp("m") / "motion.npz", rec), rec
+
+
+@pytest.mark.parametrize("overlay", [False, True])
+def test_render_motion_writes_mp4_with_all_frames(tmp_path, motion, overlay, capsys):
+    path, _ = motion
+    out = tmp_path / "v.mp4"
+    argv = ["--motion", str(path), "--out", str(out), "--width", "96", "--height", "72"]
+    assert main(argv + (["--overlay"] if overlay else [])) == 0
+    summary = json.loads(capsys.readouterr().out)
+    count, first = _frames(out)
+    assert count == N == summary["frames"] and summary["fps"] == 30.0
+    assert first.shape == (72, 96, 3) and first.std() > 5  # not a blank frame
+
+
+def test_overlay_changes_pixels(tmp_path, motion):
+    path, _ = motion
+    plain, over = tmp_path / "a.mp4", tmp_path / "b.mp4"
+    base = ["--motion", str(path), "--width", "96", "--height", "72", "--fps", "15"]
+    assert main([*base, "--out", str(plain)]) == 0
+    assert main([*base, "--out", str(over), "--overlay"]) == 0
+    a, b = _frames(plain)[1], _frames(over)[1]
+    assert np.abs(a.astype(int) - b.astype(int)).mean() > 1.0
+
+
+def test_active_targets(motion):
+    _, rec = motion
+    np.testing.assert_array_equal(active_targets(rec), [0] * 5 + [1] * 5)
+
+
+def test_bad_arguments(tmp_path, motion, capsys):
+    path, _ = motion
+    with pytest.raises(SystemExit):
+        main(["--motion", str(path), "--out", str(tmp_path / "x.mp4"), "--fps", "fast"])
+    assert main(["--motion", str(tmp_path / "none.npz"), "--out", str(tmp_path / "x.mp4")]) == 2
+    assert "not a readable" in capsys.readouterr().err
+
+
+def test_render_policy_rollout(tmp_path, capsys):
+    from hoi_agents.checkpoint import new_run_dir, save_checkpoint
+    from hoi_agents.config import dump_config, load_config
+    from hoi_agents.train import build_env, build_model
+
+    cfg = load_config("body_smoke").replace(rewards={"task_reward_only": True},
+                                            env={"n_envs": 1})  # fmt: skip
+    run_dir = new_run_dir(tmp_path / "runs", cfg.name)
+    dump_config(cfg, run_dir / "config.yaml")
+    env = build_env(cfg)
+    try:
+        save_checkpoint(build_model(cfg, env, None), run_dir)
+    finally:
+        env.close()
+    out = tmp_path / "p.mp4"
+    argv = ["--policy", str(run_dir), "--out", str(out), "--width", "96", "--height", "72",
+            "--episode-steps", "4", "--overlay"]  # fmt: skip
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["frames"] == 5  # reset state + 4 steps
+    assert _frames(out)[0] == 5
