@@ -14,7 +14,7 @@ export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 OUT ?= out
 
-.PHONY: install sysdeps test test-slow lint format demo bench train-hand train-body report clean-venv
+.PHONY: install sysdeps test test-slow lint format demo bench train-hand train-body report evaluate render clean-venv
 
 install: $(STAMP)
 
@@ -66,6 +66,26 @@ train-body: install
 report: install
 	@test -n "$(RUN)" || { echo "usage: make report RUN=runs/<run-dir>"; exit 2; }
 	$(PY) -m hoi_agents.prior_report $(RUN)
+
+# Paper metrics (Table 2 layout) of motion files or a policy run:
+#   make evaluate MOTIONS="a.npz b.npz" OBJECT=mug   |   make evaluate POLICY=runs/body_cpu-000
+OBJECT ?= mug
+evaluate: install
+	@if [ -n "$(POLICY)" ]; then \
+		$(PY) -m hoi_agents.evaluate --policy $(POLICY) --object $(OBJECT) --split test \
+			--episodes 10 --out $(OUT)/eval --seed 0; \
+	elif [ -n "$(MOTIONS)" ]; then \
+		$(PY) -m hoi_agents.evaluate --motion $(MOTIONS) --object $(OBJECT) --split test \
+			--out $(OUT)/eval --with-and-without-smoothing --seed 0; \
+	else echo "usage: make evaluate POLICY=runs/<run> | MOTIONS=\"f1.npz ...\""; exit 2; fi
+
+# Headless video: make render MOTION=file.npz | make render POLICY=runs/body_cpu-000
+render: install
+	@if [ -n "$(POLICY)" ]; then \
+		$(PY) -m hoi_agents.render --policy $(POLICY) --out $(OUT)/render/policy.mp4 --overlay; \
+	elif [ -n "$(MOTION)" ]; then \
+		$(PY) -m hoi_agents.render --motion $(MOTION) --out $(OUT)/render/motion.mp4 --overlay; \
+	else echo "usage: make render POLICY=runs/<run> | MOTION=file.npz"; exit 2; fi
 
 bench: install
 	@mkdir -p $(OUT)/bench
