@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import torch as th
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -257,12 +258,25 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--n-envs", type=int, default=None)
     parser.add_argument("--out", type=Path, default=Path("runs"))
     parser.add_argument("--no-progress-bar", action="store_true")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch CPU threads (default 1: the nets are small, and more threads "
+        "oversubscribe the cores the simulation needs)",
+    )
     return parser.parse_args(argv)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point; returns the exit code."""
     args = _parse(argv)
+    if args.threads < 1:
+        print(f"error: --threads must be >= 1, got {args.threads}", file=sys.stderr)
+        return 2
+    # NOTE: torch defaults to one thread per core; with the simulation on the same cores
+    # that oversubscribes them (PPO updates measured 10x slower with two runs side by side).
+    th.set_num_threads(args.threads)
     progress = not args.no_progress_bar
     if args.resume is not None:
         model: Any = resume_training(args.resume, args.total_steps, args.n_envs, progress)

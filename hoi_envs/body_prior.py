@@ -37,8 +37,9 @@ alpha_b = 2.0, alpha_h = 3.0 (paper A.2), w = 0.05 (ours) — see
 :func:`hoi_envs.rewards.body_prior_task_reward`.
 
 ## Starting state
-A pose from ``init_qpos`` (reference state initialisation, e.g. frames of reference clips)
-when given, else the standing pose with the arms lowered; uniform noise ``reset_noise`` on
+A pose from ``init_qpos`` (reference state initialisation): ``"library"`` draws a random
+frame of the default body clips (:mod:`hoi_envs.motion`) with its velocity, an array gives
+the poses, ``None`` is the standing pose with the arms lowered; uniform noise ``reset_noise`` on
 the hinges. Targets: root target at ``TARGET_ROOT_RANGE`` m in a random direction, wrist
 target in front of the body in ``TARGET_WRIST_BOX`` (heading frame) — resampled every
 ``TARGET_PERIOD_S`` s (random within the range).
@@ -52,7 +53,7 @@ registration: 300 steps (10 s).
 ## Arguments
 | argument | default |
 |---|---|
-| ``init_qpos`` | ``None`` (standing) |
+| ``init_qpos`` | ``None`` (standing), ``"library"`` or ``(N, nq)`` |
 | ``reset_noise`` | 0.05 rad |
 | ``reward_config`` | :class:`hoi_envs.rewards.BodyPriorRewardConfig` |
 | ``render_mode``, ``width``, ``height`` | None, 640, 480 |
@@ -107,7 +108,7 @@ class BodyPriorEnv(HumanoidEnv):
 
     def __init__(
         self,
-        init_qpos: np.ndarray | None = None,
+        init_qpos: np.ndarray | str | None = None,
         reset_noise: float = DEFAULT_RESET_NOISE,
         reward_config: BodyPriorRewardConfig | None = None,
         render_mode: str | None = None,
@@ -123,7 +124,16 @@ class BodyPriorEnv(HumanoidEnv):
             reset_noise=reset_noise,
             reward_config=reward_config,
         )
-        if init_qpos is not None:
+        self.init_qvel_bank: np.ndarray | None = None
+        if isinstance(init_qpos, str):
+            if init_qpos != "library":
+                raise ValueError(
+                    f"init_qpos must be an array, None or 'library', got {init_qpos!r}"
+                )
+            from hoi_envs.motion.states import reference_states
+
+            self.init_qpos_bank, self.init_qvel_bank = reference_states(self.model, "body")
+        elif init_qpos is not None:
             q = np.asarray(init_qpos, dtype=np.float64)
             if q.ndim == 1:
                 q = q[None]
@@ -188,8 +198,11 @@ class BodyPriorEnv(HumanoidEnv):
         q = self.init_qpos_bank[i].copy()
         noise = self.np_random.uniform(-self.reset_noise, self.reset_noise, self.model.nu)
         q[self._act_qpos] = np.clip(q[self._act_qpos] + noise, self._ctrl_lo, self._ctrl_hi)
+        # Reference state initialisation: start at the frame and move with its velocity; the
+        # root's horizontal position is reset to the origin (targets are drawn around it).
+        q[:2] = 0.0
         self.data.qpos[:] = q
-        self.data.qvel[:] = 0.0
+        self.data.qvel[:] = 0.0 if self.init_qvel_bank is None else self.init_qvel_bank[i]
         import mujoco
 
         mujoco.mj_kinematics(self.model, self.data)

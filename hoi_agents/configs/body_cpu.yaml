@@ -2,7 +2,7 @@
 # 1,100 (humanoid) to 2,100 (hand) samples/s; lr 3e-5 and log_std -2 learned there).
 name: body_cpu
 kind: body
-env: {id: "hoi_envs:BodyPrior-v0", n_envs: 4, vec_env: dummy}
+env: {id: "hoi_envs:BodyPrior-v0", kwargs: {init_qpos: library}, n_envs: 4, vec_env: dummy}
 ppo:
   n_steps: 256
   batch_size: 512

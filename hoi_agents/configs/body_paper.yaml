@@ -2,7 +2,7 @@
 # For GPU clusters: 8192 envs x 32 steps = 262,144 samples per update, 40k updates.
 name: body_paper
 kind: body
-env: {id: "hoi_envs:BodyPrior-v0", n_envs: 8192, vec_env: subproc}
+env: {id: "hoi_envs:BodyPrior-v0", kwargs: {init_qpos: library}, n_envs: 8192, vec_env: subproc}
 ppo:
   n_steps: 32                 # paper B.3
   batch_size: 16384           # ASE minibatch_size

@@ -1,7 +1,7 @@
 # Seconds-long smoke run (CI, tests): tiny nets, a few hundred steps.
 name: body_smoke
 kind: body
-env: {id: "hoi_envs:BodyPrior-v0", n_envs: 2, vec_env: dummy}
+env: {id: "hoi_envs:BodyPrior-v0", kwargs: {init_qpos: library}, n_envs: 2, vec_env: dummy}
 ppo: {n_steps: 64, batch_size: 64, n_epochs: 2, learning_rate: 3.0e-4, pi_net_arch: [16], vf_net_arch: [16]}
 latent: {dim: 8}
 disc: {hidden: [16, 16, 16], learning_rate: 1.0e-3, batch_size: 32, minibatches: 2, replay_capacity: 2048, replay_keep_prob: 1.0, cond_dim: 6}

@@ -194,3 +194,16 @@ def test_hand_features_see_the_wrist_rotation():
     q[env._act_qpos[env.actuator_names.index("right_wrist_z")]] = 0.5
     env.set_state(q, np.zeros(env.model.nv))
     assert not np.allclose(env._observation()[:6], wrist_6d)
+
+
+def test_body_prior_reference_state_initialisation():
+    env = gym.make("hoi_envs:BodyPrior-v0", init_qpos="library", reset_noise=0.0).unwrapped
+    env.reset(seed=0)
+    q = env.data.qpos.copy()
+    dists = np.abs(env.init_qpos_bank[:, 2:] - q[2:]).max(axis=1)
+    i = int(np.argmin(dists))
+    assert dists[i] < 1e-9  # the start state is a library frame...
+    np.testing.assert_allclose(env.data.qvel, env.init_qvel_bank[i])  # ...with its velocity
+    assert env.init_qvel_bank.shape == (len(env.init_qpos_bank), env.model.nv)
+    with pytest.raises(ValueError, match="library"):
+        gym.make("hoi_envs:BodyPrior-v0", init_qpos="clips")
