@@ -5,7 +5,7 @@ Usage::
     python -m hoi_agents.evaluate (--policy RUN_DIR | --motion FILE.npz [FILE ...]
         | --reference-clips PATH [PATH ...]) --object NAME --split NAME --out DIR
         [--episodes N] [--episode-steps N] [--smooth SIGMA | --with-and-without-smoothing]
-        [--seed S] [--label NAME] [--env ENV_ID]
+        [--seed S] [--label NAME] [--env ENV_ID] [--smplx-model SMPLX_NEUTRAL.npz]
 
 * ``--motion``: motions from anywhere in our SMPL-X export format
   (:mod:`hoi_envs.motion_io`), e.g. another method's output.
@@ -21,6 +21,13 @@ Usage::
   whose model has the ``object_root`` joint gives the object poses from its states, and
   ``info["phase"]`` / ``info["wrist_target"]`` give the phase and wrist targets; for envs
   without an object (the priors) the object stands still where the evaluation scene puts it.
+
+* ``--smplx-model``: your own SMPL-X model file (``SMPLX_NEUTRAL.npz`` from
+  https://smpl-x.is.tue.mpg.de, licensed for non-commercial research; never shipped with
+  this toolkit, never commit it). With it GD, FS, CR, IV and ID are computed on the SMPL-X
+  mesh posed by linear blend skinning of each motion's parameters and betas, as in the
+  paper (appendix C.1); without it on surface points of the simulated humanoid
+  (:mod:`hoi_envs.evaluation`). ``metrics.json`` records which (``info.vertices``).
 
 Outputs in ``DIR`` (a new ``DIR/eval-NNN`` subfolder when ``DIR`` exists, so an earlier
 evaluation is never overwritten): ``metrics.json`` (table in display units, per-object and
@@ -283,6 +290,13 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--label", default=None, help="row label (default Ours, GT for references)")
     p.add_argument("--sdf-resolution", type=int, default=EvaluationConfig.sdf_resolution)
+    p.add_argument(
+        "--smplx-model",
+        type=Path,
+        default=None,
+        help="your own licensed SMPL-X .npz model file (never shipped): evaluate on the "
+        "posed SMPL-X mesh instead of the simulated humanoid's geoms",
+    )
     args = p.parse_args(argv)
     if args.episodes is not None and args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
@@ -297,7 +311,11 @@ def run(args: argparse.Namespace) -> Path:
     from smplx_assets.objects import load_object
 
     obj = load_object(args.object)
-    evaluator = MotionEvaluator(obj, config=EvaluationConfig(sdf_resolution=args.sdf_resolution))
+    evaluator = MotionEvaluator(
+        obj,
+        config=EvaluationConfig(sdf_resolution=args.sdf_resolution),
+        smplx_model=args.smplx_model,
+    )
     out = output_dir(args.out)
     if args.policy is not None:
         episodes = rollout_policy(

@@ -26,6 +26,20 @@ metric pure functions of :mod:`hoi_envs.metrics` are evaluated on what that give
   or penetrates the floor would otherwise fall or be thrown by ground contacts, failing
   the grasp for reasons that are not the grasp's.
 
+With the user's own SMPL-X model file (``smplx_model``, never shipped), the "vertices" are
+the paper's: the SMPL-X mesh posed by linear blend skinning of the record's parameters and
+``betas`` (:class:`~smplx_assets.smplx_lbs.SMPLXPoser`). Then GD takes the lowest mesh
+vertex, FS the vertices of the ankles and feet, CR / ID the right-hand vertices (largest
+skinning weight on the right wrist or a finger), and IV the solid of the right-hand
+*mesh*: those vertices with the faces whose three corners are all hand vertices, as a
+:class:`~hoi_envs.metrics.MeshShape` (winding-number containment; the submesh is open at the
+forearm cut, which the generalised winding number tolerates). The grasp test and TTR stay
+on the simulated humanoid (the wrist of TTR is the simulated wrist body). NOTE: cost, on
+one core with a synthetic V = 10,475 model: posing ~4.4 ms/frame, the replay ~12 ms/frame,
+but the mesh-hand IV ~1.3-2.6 s per evaluated frame with the hand deep in the object
+(13-40 cm^3; the winding number runs over every voxel inside the object near the hand), so
+10-25 s per motion for its ten IV frames. This is the paper's definition, hence kept.
+
 Gaussian smoothing of the motion (paper section 5.2, appendix D) is optional
 (:func:`smooth_record`); report with and without.
 """
@@ -52,6 +66,7 @@ from hoi_envs.metrics import (
     DEFAULT_VOXEL_PITCH,
     EVAL_FRAMES,
     GRASP_HOLD_S,
+    MeshShape,
     ObjectSDF,
     approach_frames,
     foot_skating,
@@ -74,6 +89,8 @@ from smplx_assets.mjcf import PHYSICS_TIMESTEP
 from smplx_assets.objects import ObjectAsset, load_object
 from smplx_assets.scene import SceneConfig, build_scene
 from smplx_assets.skeleton import HAND_JOINTS, HUMANOID_JOINTS
+from smplx_assets.smplx_import import load_smplx_arrays
+from smplx_assets.smplx_lbs import SMPLXPoser
 
 APPROACH_METRICS: Final[tuple[str, ...]] = ("gd", "fs", "iv", "id", "cr", "success")
 """Metric keys of the approach phase (:data:`hoi_envs.metrics.table.COLUMNS`)."""
@@ -95,6 +112,10 @@ table height: from 0.75 m a released object reaches the ground in 0.39 s. Held h
 (from 1.23 m up) a released object is still in the air after 0.5 s, so a fall of more than
 5 cm -- 0.1 s of free fall, beyond the sag of an arm under PD holding the load (~1 cm) --
 also counts as dropped."""
+
+SMPLX_CHUNK_FRAMES: Final[int] = 32
+"""Frames posed at once when evaluating on the SMPL-X mesh (bounds the memory of the full
+``(frames, V, 3)`` vertices; only the hand / foot subsets and the lowest height are kept)."""
 
 SDF_FORMAT: Final[int] = 1
 """Version of the cached SDF files (part of their name)."""
@@ -231,6 +252,13 @@ class MotionEvaluator:
             interprets the records' ``transl``.
         config: Protocol settings.
         sdf_cache_dir: Where SDF grids are cached (see :func:`object_sdf`).
+        smplx_model: The user's own SMPL-X ``.npz`` model file (licensed, never shipped).
+            When given, GD, FS, CR, IV and ID use the posed SMPL-X mesh of each record's
+            parameters and ``betas`` (module docstring); otherwise surface points of the
+            simulated humanoid's geoms.
+
+    Raises:
+        SMPLXModelError: If ``smplx_model`` is given but not a valid SMPL-X model file.
     """
 
     def __init__(
@@ -239,6 +267,7 @@ class MotionEvaluator:
         body: BodySpec | None = None,
         config: EvaluationConfig | None = None,
         sdf_cache_dir: str | Path | None = None,
+        smplx_model: str | Path | None = None,
     ) -> None:
         self.obj = obj
         self.body = body or neutral_body()
@@ -263,6 +292,53 @@ class MotionEvaluator:
             m, geom_ids=self.hand_geoms, density_per_m2=density, seed=seed
         )
         self._wrist = m.body("right_wrist").id
+        self.smplx_model = None if smplx_model is None else Path(smplx_model)
+        self._smplx_arrays: dict[str, np.ndarray] | None = None
+        self._posers: dict[bytes, SMPLXPoser] = {}
+        if self.smplx_model is not None:
+            self._smplx_arrays = load_smplx_arrays(self.smplx_model)
+            poser = self._poser(np.zeros(0))
+            self.smplx_hand_mask = poser.hand_vertex_mask()
+            self.smplx_foot_mask = poser.foot_vertex_mask()
+            self.smplx_hand_faces = poser.submesh_faces(self.smplx_hand_mask)
+            for name, mask in (("right-hand", self.smplx_hand_mask),
+                               ("foot", self.smplx_foot_mask)):  # fmt: skip
+                if not mask.any():
+                    raise ValueError(
+                        f"SMPL-X model {self.smplx_model}: no vertex has its largest skinning "
+                        f"weight on a {name} joint (key 'weights'); cannot evaluate on it"
+                    )
+
+    def _poser(self, betas: np.ndarray) -> SMPLXPoser:
+        """The SMPL-X poser of ``betas`` (cached per value)."""
+        if self._smplx_arrays is None:
+            raise ValueError("this evaluator has no SMPL-X model (pass smplx_model)")
+        b = np.asarray(betas, dtype=np.float64)
+        key = b.tobytes()
+        if key not in self._posers:
+            self._posers[key] = SMPLXPoser(self._smplx_arrays, b if b.size else None)
+        return self._posers[key]
+
+    def _smplx_points(self, record: MotionRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Lowest mesh height ``(T,)``, foot ``(T, Nf, 3)`` and hand ``(T, Nh, 3)`` vertices."""
+        poser = self._poser(record.betas)
+        n = record.n_frames
+        lowest = np.empty(n)
+        foot = np.empty((n, int(self.smplx_foot_mask.sum()), 3))
+        hand = np.empty((n, int(self.smplx_hand_mask.sum()), 3))
+        for s in range(0, n, SMPLX_CHUNK_FRAMES):
+            sl = slice(s, min(n, s + SMPLX_CHUNK_FRAMES))
+            verts = poser.pose(
+                record.global_orient[sl],
+                record.body_pose[sl],
+                record.right_hand_pose[sl],
+                record.transl[sl],
+                left_hand_pose=record.left_hand_pose[sl],
+            )
+            lowest[sl] = verts[..., 2].min(axis=1)
+            foot[sl] = verts[:, self.smplx_foot_mask]
+            hand[sl] = verts[:, self.smplx_hand_mask]
+        return lowest, foot, hand
 
     # ------------------------------------------------------------------ replay
     def replay(self, record: MotionRecord) -> dict[str, np.ndarray]:
@@ -272,7 +348,8 @@ class MotionEvaluator:
             ``qpos`` (T, nq), ``lowest_z`` (T,) of the body, ``foot`` (T, Nf, 3),
             ``hand`` (T, Nh, 3) world hand points, ``hand_sdf`` (T, Nh) their signed
             distances to the object, ``wrist`` (T, 3), ``obj_rot`` (T, 3, 3), ``obj_pos``
-            (T, 3).
+            (T, 3). With ``smplx_model`` the body, foot and hand points are SMPL-X mesh
+            vertices (the hand's in :attr:`smplx_hand_mask` order).
 
         Raises:
             ValueError: If the record has no object poses.
@@ -287,16 +364,21 @@ class MotionEvaluator:
         n = len(qpos)
         rot = record.object_rotations()
         pos = record.object_transl
-        lowest = np.empty(n)
-        foot = np.empty((n, len(self.foot_samples.points_local), 3))
-        hand = np.empty((n, len(self.hand_samples.points_local), 3))
+        on_mesh = self._smplx_arrays is not None
+        if on_mesh:
+            lowest, foot, hand = self._smplx_points(record)
+        else:
+            lowest = np.empty(n)
+            foot = np.empty((n, len(self.foot_samples.points_local), 3))
+            hand = np.empty((n, len(self.hand_samples.points_local), 3))
         wrist = np.empty((n, 3))
         for t in range(n):
             d.qpos[:] = qpos[t]
             mujoco.mj_kinematics(m, d)
-            lowest[t] = posed_points(m, d, self.body_samples)[:, 2].min()
-            foot[t] = posed_points(m, d, self.foot_samples)
-            hand[t] = posed_points(m, d, self.hand_samples)
+            if not on_mesh:
+                lowest[t] = posed_points(m, d, self.body_samples)[:, 2].min()
+                foot[t] = posed_points(m, d, self.foot_samples)
+                hand[t] = posed_points(m, d, self.hand_samples)
             wrist[t] = d.xpos[self._wrist]
         local = np.einsum("tnj,tji->tni", hand - pos[:, None], rot)  # R^T (p - t)
         hand_sdf = self.sdf(local)
@@ -315,9 +397,13 @@ class MotionEvaluator:
         m, d = self.model, self.data
         results = []
         for t in frames:
-            d.qpos[:] = replay["qpos"][t]
-            mujoco.mj_kinematics(m, d)
-            shapes = shapes_from_mujoco(m, d, self.hand_geoms)
+            if self._smplx_arrays is not None:
+                mesh = trimesh.Trimesh(replay["hand"][t], self.smplx_hand_faces, process=False)
+                shapes: Any = MeshShape(mesh)
+            else:
+                d.qpos[:] = replay["qpos"][t]
+                mujoco.mj_kinematics(m, d)
+                shapes = shapes_from_mujoco(m, d, self.hand_geoms)
             results.append(
                 interpenetration(
                     shapes,
@@ -504,6 +590,7 @@ class MotionEvaluator:
             "first_contact_frame": int(contacts[0]) if contacts.size else None,
             "grasp": grasp,
             "ground_distance": gd_parts,
+            "vertices": "smplx_mesh" if self._smplx_arrays is not None else "sim_geoms",
             "config": asdict(self.config),
         }
         return {"approach": approach, "manipulation": manipulation, "info": info}
@@ -522,6 +609,7 @@ def evaluate_motion(
     grasp_frame: int | None = None,
     smooth_sigma: float = 0.0,
     sdf_cache_dir: str | Path | None = None,
+    smplx_model: str | Path | None = None,
 ) -> dict[str, Any]:
     """Metrics of one motion (see :meth:`MotionEvaluator.evaluate`).
 
@@ -534,12 +622,13 @@ def evaluate_motion(
         grasp_frame: Frame of the grasp test.
         smooth_sigma: Gaussian smoothing (frames); 0 for none.
         sdf_cache_dir: SDF cache directory.
+        smplx_model: The user's own SMPL-X model file: evaluate on the posed SMPL-X mesh.
 
     Returns:
         Per-phase metrics and info.
     """
     asset = _resolve_object(record, obj)
-    evaluator = MotionEvaluator(asset, body, config, sdf_cache_dir)
+    evaluator = MotionEvaluator(asset, body, config, sdf_cache_dir, smplx_model)
     return evaluator.evaluate(
         record, approach_end=approach_end, grasp_frame=grasp_frame, smooth_sigma=smooth_sigma
     )
@@ -591,6 +680,7 @@ def evaluate_many(
     smooth_sigma: float = 0.0,
     approach_ends: Sequence[int | None] | None = None,
     sdf_cache_dir: str | Path | None = None,
+    smplx_model: str | Path | None = None,
 ) -> dict[str, Any]:
     """Evaluates motions and aggregates per object and overall.
 
@@ -604,6 +694,7 @@ def evaluate_many(
         smooth_sigma: Gaussian smoothing (frames) of every motion; 0 for none.
         approach_ends: Optional approach end per motion.
         sdf_cache_dir: SDF cache directory.
+        smplx_model: The user's own SMPL-X model file: evaluate on the posed SMPL-X mesh.
 
     Returns:
         ``{"per_motion": [{"name", "object", "approach", "manipulation", "info"}],
@@ -626,7 +717,7 @@ def evaluate_many(
         asset = _resolve_object(record, objects)
         key = asset.content_hash
         if key not in evaluators:
-            evaluators[key] = MotionEvaluator(asset, body, config, sdf_cache_dir)
+            evaluators[key] = MotionEvaluator(asset, body, config, sdf_cache_dir, smplx_model)
         res = evaluators[key].evaluate(record, approach_end=end, smooth_sigma=smooth_sigma)
         per_motion.append({"name": name, "object": asset.name, **res})
     by_object: dict[str, list[dict[str, Any]]] = {}
