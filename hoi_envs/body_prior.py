@@ -97,6 +97,14 @@ TARGET_PERIOD_S: tuple[float, float] = (2.0, 4.0)
 """Targets are resampled after a random time in this range (s)."""
 DEFAULT_RESET_NOISE: float = 0.05
 
+
+def humanoid_fallen(pelvis_z: float, head_z: float, height: float = DEFAULT_HEIGHT) -> bool:
+    """The fall rule: pelvis below ``FALL_PELVIS_HEIGHT`` or head below ``FALL_HEAD_HEIGHT``
+    (fractions of the body ``height``).
+    """
+    return bool(pelvis_z < FALL_PELVIS_HEIGHT * height or head_z < FALL_HEAD_HEIGHT * height)
+
+
 STANDING_POSE: dict[str, float] = {"left_shoulder_z": -1.25, "right_shoulder_z": 1.25}
 """Hinge angles of the default starting pose (arms lowered from the T-pose)."""
 
@@ -237,10 +245,9 @@ class BodyPriorEnv(HumanoidEnv):
 
     def _terminated(self) -> bool:
         d = self.data
-        pelvis = d.xpos[self._body_ids[0]][2]
-        head = d.xpos[self._body_ids[self._head]][2]
-        return bool(pelvis < FALL_PELVIS_HEIGHT * self._height or
-                    head < FALL_HEAD_HEIGHT * self._height)  # fmt: skip
+        return humanoid_fallen(
+            d.xpos[self._body_ids[0]][2], d.xpos[self._body_ids[self._head]][2], self._height
+        )
 
     def _step_info(self) -> dict[str, Any]:
         return {"enc_cond": self._goal(), "root_target": self.root_target.copy(),

@@ -215,6 +215,20 @@ def _hand_inputs(
     return hand_rot, hand_angvel, wrist_parent_rot, wrist_parent_angvel
 
 
+def _hand_vector(points, hand_pos, hand_rot, hand_angvel, wrist_parent_rot, wrist_parent_angvel):
+    """``(6D local rotations, local angular velocities, points in the wrist frame)``."""
+    hand_rot, hand_angvel, wp_rot, wp_w = _hand_inputs(
+        hand_rot, hand_angvel, wrist_parent_rot, wrist_parent_angvel
+    )
+    local_rot, local_w = _hand_local(hand_rot, hand_angvel, wp_rot, wp_w)
+    x = (points - hand_pos[..., :1, :]) @ hand_rot[..., 0, :, :]
+    batch = hand_rot.shape[:-3]
+    return np.concatenate(
+        (_flat(matrix_to_rot6d(local_rot), batch), _flat(local_w, batch), _flat(x, batch)),
+        axis=-1,
+    )
+
+
 def hand_features(
     hand_pos: ArrayLike,
     hand_rot: ArrayLike,
@@ -245,16 +259,8 @@ def hand_features(
         ``(..., 192)`` laid out as :data:`HAND_FEATURES_STRUCTURE`.
     """
     hand_pos = check_shape("hand_pos", hand_pos, (N_HAND_JOINTS, 3))
-    hand_rot, hand_angvel, wp_rot, wp_w = _hand_inputs(
-        hand_rot, hand_angvel, wrist_parent_rot, wrist_parent_angvel
-    )
-    local_rot, local_w = _hand_local(hand_rot, hand_angvel, wp_rot, wp_w)
-    x_h = (hand_pos - hand_pos[..., :1, :]) @ hand_rot[..., 0, :, :]
-    batch = hand_rot.shape[:-3]
-    return np.concatenate(
-        (_flat(matrix_to_rot6d(local_rot), batch), _flat(local_w, batch), _flat(x_h, batch)),
-        axis=-1,
-    )
+    return _hand_vector(hand_pos, hand_pos, hand_rot, hand_angvel, wrist_parent_rot,
+                        wrist_parent_angvel)  # fmt: skip
 
 
 def hand_disc_features(
@@ -283,16 +289,8 @@ def hand_disc_features(
     """
     hand_pos = check_shape("hand_pos", hand_pos, (N_HAND_JOINTS, 3))
     fingertip_pos = check_shape("fingertip_pos", fingertip_pos, (N_FINGERTIPS, 3))
-    hand_rot, hand_angvel, wp_rot, wp_w = _hand_inputs(
-        hand_rot, hand_angvel, wrist_parent_rot, wrist_parent_angvel
-    )
-    local_rot, local_w = _hand_local(hand_rot, hand_angvel, wp_rot, wp_w)
-    x_d = (fingertip_pos - hand_pos[..., :1, :]) @ hand_rot[..., 0, :, :]
-    batch = hand_rot.shape[:-3]
-    return np.concatenate(
-        (_flat(matrix_to_rot6d(local_rot), batch), _flat(local_w, batch), _flat(x_d, batch)),
-        axis=-1,
-    )
+    return _hand_vector(fingertip_pos, hand_pos, hand_rot, hand_angvel, wrist_parent_rot,
+                        wrist_parent_angvel)  # fmt: skip
 
 
 # ---------------------------------------------------------------------------- body

@@ -78,7 +78,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from hoi_envs.body_prior import FALL_HEAD_HEIGHT, FALL_PELVIS_HEIGHT, STANDING_POSE
+from hoi_envs.body_prior import STANDING_POSE, humanoid_fallen
 from hoi_envs.features import (
     BODY_DISC_FEATURES_SIZE,
     BODY_FEATURES_SIZE,
@@ -404,12 +404,10 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     def _terminated(self) -> bool:
         d = self.data
-        pelvis = d.xpos[self._body_ids[0]][2]
-        head = d.xpos[self._body_ids[self._head]][2]
-        fallen = pelvis < FALL_PELVIS_HEIGHT * DEFAULT_HEIGHT or head < (
-            FALL_HEAD_HEIGHT * DEFAULT_HEIGHT
+        fallen = humanoid_fallen(
+            d.xpos[self._body_ids[0]][2], d.xpos[self._body_ids[self._head]][2], DEFAULT_HEIGHT
         )
-        return bool(fallen or self.object_dropped())
+        return fallen or self.object_dropped()
 
     def _step_info(self) -> dict[str, Any]:
         body, hand = self._disc_parts()
