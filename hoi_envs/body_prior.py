@@ -99,7 +99,9 @@ DEFAULT_RESET_NOISE: float = 0.05
 
 
 def humanoid_fallen(pelvis_z: float, head_z: float, height: float = DEFAULT_HEIGHT) -> bool:
-    """The fall rule: pelvis below ``FALL_PELVIS_HEIGHT`` or head below ``FALL_HEAD_HEIGHT``
+    """The fall rule of both body envs.
+
+    Fallen: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head below ``FALL_HEAD_HEIGHT``
     (fractions of the body ``height``).
     """
     return bool(pelvis_z < FALL_PELVIS_HEIGHT * height or head_z < FALL_HEAD_HEIGHT * height)
