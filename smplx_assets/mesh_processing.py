@@ -593,9 +593,14 @@ def export_mesh(mesh: trimesh.Trimesh, path: Path) -> None:
 
 
 def default_cache_dir() -> Path:
-    """``$HOI_CACHE_DIR`` if set, else ``~/.cache/hoi/objects``."""
+    """``$HOI_CACHE_DIR/objects`` if set, else ``~/.cache/hoi/objects``.
+
+    ``HOI_CACHE_DIR`` is the root of every cache of the toolkit (objects, grasps, models,
+    motion, sdf), each in its own subfolder.
+    """
     env = os.environ.get("HOI_CACHE_DIR")
-    return Path(env).expanduser() if env else Path.home() / ".cache" / "hoi" / "objects"
+    root = Path(env).expanduser() if env else Path.home() / ".cache" / "hoi"
+    return root / "objects"
 
 
 class CacheEntry:

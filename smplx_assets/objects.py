@@ -459,7 +459,7 @@ def load_object(
         scale: Multiplier on the file's units (default: the library's scale; 1 for files).
         density: Density (kg/m^3).
         max_faces: Face budget of the visual mesh.
-        cache_dir: Cache directory (default ``$HOI_CACHE_DIR`` or ``~/.cache/hoi/objects``).
+        cache_dir: Cache directory (default ``$HOI_CACHE_DIR/objects`` or ``~/.cache/hoi/objects``).
         decomposition: Convex-decomposition settings (default :class:`DecompositionParams`).
 
     Returns:

@@ -394,9 +394,9 @@ def test_lost_race_keeps_the_first_entry(tmp_path: Path) -> None:
 
 def test_cache_dir_from_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("HOI_CACHE_DIR", str(tmp_path / "env_cache"))
-    assert mp.default_cache_dir() == tmp_path / "env_cache"
+    assert mp.default_cache_dir() == tmp_path / "env_cache" / "objects"
     asset = load_object("box")
-    assert asset.visual_mesh.parent.parent == tmp_path / "env_cache"
+    assert asset.visual_mesh.parent.parent == tmp_path / "env_cache" / "objects"
 
 
 # --------------------------------------------------------------------------- MuJoCo
