@@ -5,9 +5,13 @@
 * :mod:`~hoi_envs.motion.playback` -- features of a clip from the environments' own code;
 * :mod:`~hoi_envs.motion.library` -- the open default library (finger clips, procedural
   body clips, DeepMimic retargets), generated at first use and cached on disk;
-* :mod:`~hoi_envs.motion.demo` -- :func:`demo_source`, the discriminator's demo sampler.
+* :mod:`~hoi_envs.motion.demo` -- :func:`demo_source`, the discriminator's demo sampler;
+* :mod:`~hoi_envs.motion.states` -- reference states (qpos, qvel) for reference state
+  initialisation;
+* :mod:`~hoi_envs.motion.importers` -- the user's own GRAB, AMASS (SMPL-X) and BVH files.
 
-Command line: ``python -m hoi_envs.motion list | info CLIP | render CLIP OUT.mp4 | stats``.
+Command line: ``python -m hoi_envs.motion list | info CLIP | render CLIP OUT.mp4 | stats |
+import grab|amass|bvh PATH``.
 """
 
 from __future__ import annotations

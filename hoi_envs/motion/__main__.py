@@ -6,9 +6,17 @@ Usage::
     python -m hoi_envs.motion info CLIP
     python -m hoi_envs.motion render CLIP OUT.mp4 [--width W --height H --every N]
     python -m hoi_envs.motion stats [--json]
+    python -m hoi_envs.motion import grab|amass|bvh PATH [--out DIR] [--smplx-model PATH]
+        [--fps 30] [--subject-mesh PLY] [--object-rotation-as-given] [--scale S]
 
 ``render`` plays the clip on the environment model of its category (BodyPrior-v0's
 humanoid on the floor, or HandPrior-v0's detached hand) with a follow camera, headless.
+
+``import`` converts one of the user's own (licensed) files into a clip ``.npz`` in
+``--out`` (default ``~/.cache/hoi/motion/user``; nothing is added to the shipped library);
+for GRAB also the hand pose references (one ``.npz``) and one trajectory ``.npz`` per
+window, loadable by ``FullBodyGrasp-v0`` (``grasp_references=`` / ``trajectory=``). Files
+are written atomically and never overwrite: an existing name gets ``-1``, ``-2`` ...
 """
 
 from __future__ import annotations
@@ -16,7 +24,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from hoi_envs.rendering import ensure_headless_gl
 
@@ -91,6 +102,55 @@ def _cmd_stats(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_import(args: argparse.Namespace) -> int:
+    from hoi_envs.grasp_synthesis import save_references
+    from hoi_envs.motion.clip import save_npz
+    from hoi_envs.motion.importers.common import default_output_dir, unique_path
+
+    out = Path(args.out) if args.out else default_output_dir()
+    written: list[str] = []
+    if args.format == "grab":
+        from hoi_envs.motion.importers.grab import import_grab
+
+        vtemp = None
+        if args.subject_mesh:
+            import trimesh
+
+            vtemp = np.asarray(trimesh.load(args.subject_mesh, process=False).vertices)
+        res = import_grab(
+            args.path,
+            smplx_model=args.smplx_model,
+            subject_vtemp=vtemp,
+            fps=args.fps,
+            object_rotation_transposed=not args.object_rotation_as_given,
+        )
+        clip = res.clip
+        for note in res.notes:
+            print(f"note: {note}")
+        print(f"split: {res.split} (object {res.object_name}, subject {res.subject})")
+    elif args.format == "amass":
+        from hoi_envs.motion.importers.amass import import_amass
+
+        clip, res = import_amass(args.path, smplx_model=args.smplx_model, fps=args.fps), None
+    else:
+        from hoi_envs.motion.importers.bvh import import_bvh
+
+        clip, res = import_bvh(args.path, scale=args.scale, fps=args.fps), None
+    written.append(str(save_npz(clip, unique_path(out, clip.name))))
+    if res is not None and res.references:
+        path = unique_path(out, f"{clip.name}-grasps")
+        save_references(path, res.references)
+        written.append(str(path))
+    for k, traj in enumerate(res.trajectories if res is not None else []):
+        path = unique_path(out, f"{clip.name}-traj{k:03d}")
+        traj.to_npz(path)
+        written.append(str(path))
+    print(f"{clip.name}: {clip.n_frames} frames at {clip.fps:g} Hz ({clip.duration:.2f} s)")
+    for w in written:
+        print(f"wrote {w}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     parser = argparse.ArgumentParser(
@@ -115,11 +175,28 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("stats", help="clip counts, seconds and quality figures")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_stats)
+    p = sub.add_parser("import", help="import a user's GRAB / AMASS / BVH file")
+    p.add_argument("format", choices=("grab", "amass", "bvh"))
+    p.add_argument("path")
+    p.add_argument("--out", default=None, help="output folder (default ~/.cache/hoi/motion/user)")
+    p.add_argument("--smplx-model", default=None, help="your SMPL-X .npz (GRAB PCA hands, mesh)")
+    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--subject-mesh", default=None, help="GRAB: the subject's template .ply")
+    p.add_argument(
+        "--object-rotation-as-given",
+        action="store_true",
+        help="GRAB: object rotation R(global_orient), not GRAB's R^T",
+    )
+    p.add_argument("--scale", type=float, default=None, help="BVH: metres per unit (auto)")
+    p.set_defaults(func=_cmd_import)
     args = parser.parse_args(argv)
     try:
         return args.func(args)
     except KeyError as exc:
         print(f"error: {exc.args[0]}", file=sys.stderr)
+        return 2
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
 
 
