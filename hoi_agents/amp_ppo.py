@@ -114,6 +114,10 @@ class AdversarialPPO(PPO):
 
     # ------------------------------------------------------------------ setup / save
     def _setup_model(self) -> None:
+        # NOTE: weight decay and logit regularisation drive some discriminator weights into
+        # denormal floats, which made its CPU update ~30x slower after ~1M steps (measured:
+        # 159 ms vs 5 ms per batch). Flushing denormals to zero costs nothing in accuracy.
+        th.set_flush_denormal(True)
         super()._setup_model()
         cfg = self.adversarial
         if self.fixed_log_std and hasattr(self.policy, "log_std"):
