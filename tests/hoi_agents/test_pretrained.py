@@ -1,0 +1,39 @@
+"""The shipped cpu priors load as frozen priors and act in their environments."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hoi_agents.checkpoint import load_frozen_prior
+from hoi_agents.latents import sample_latents
+from hoi_agents.pretrained import PRETRAINED_DIR, prior_path
+
+
+@pytest.mark.parametrize(
+    ("kind", "env_id"), [("hand", "hoi_envs:HandPrior-v0"), ("body", "hoi_envs:BodyPrior-v0")]
+)
+def test_shipped_prior_acts(kind, env_id):
+    prior = load_frozen_prior(prior_path(kind))
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=0)
+    z = sample_latents(1, prior.latent_dim, np.random.default_rng(0))[0]
+    action = prior(obs, z)
+    assert action.shape == env.action_space.shape
+    assert np.all(np.abs(action) <= 1.0)
+    obs2, *_ = env.step(action)
+    assert np.all(np.isfinite(obs2))
+    # Deterministic: the same input gives the same action; another latent another action.
+    np.testing.assert_array_equal(prior(obs, z), action)
+    z2 = sample_latents(1, prior.latent_dim, np.random.default_rng(1))[0]
+    assert not np.allclose(prior(obs, z2), action)
+    report = json.loads((PRETRAINED_DIR / f"{kind}_cpu" / "report.json").read_text())
+    assert report["kind"] == kind
+
+
+def test_prior_path_errors():
+    with pytest.raises(ValueError, match="kind"):
+        prior_path("foot")
