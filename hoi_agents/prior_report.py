@@ -69,28 +69,25 @@ def _scores(model, prev: np.ndarray, nxt: np.ndarray, z: np.ndarray, cond=None):
     return prob, align, logits.reshape(-1).numpy()
 
 
-def _rollout(env, act, z: np.ndarray, steps: int, seed: int) -> dict[str, np.ndarray]:
-    """Roll out one latent; transitions, fingertips, targets, termination."""
+def _rollout(env, act, z: np.ndarray, steps: int, seed: int) -> dict[str, Any]:
+    """Roll out one latent: (s, s') disc transitions, encoder conditions, infos, termination."""
     obs, info = env.reset(seed=seed)
-    prev, cond = [info["disc_obs"]], []
-    out: dict[str, list] = {"prev": [], "next": [], "cond": [], "info": []}
+    prev, nxt, cond, infos = [], [], [], []
     terminated = False
     for _ in range(steps):
+        last = info["disc_obs"]
         obs, _, terminated, truncated, info = env.step(act(obs, z))
-        out["prev"].append(prev[-1])
-        out["next"].append(info["disc_obs"])
-        out["cond"].append(info.get("enc_cond", np.zeros(0)))
-        out["info"].append(info)
-        prev.append(info["disc_obs"])
-        cond.append(info.get("enc_cond"))
+        prev.append(last)
+        nxt.append(info["disc_obs"])
+        cond.append(info.get("enc_cond", np.zeros(0)))
+        infos.append(info)
         if terminated or truncated:
             break
-    return {"prev": np.array(out["prev"]), "next": np.array(out["next"]),
-            "cond": np.array(out["cond"]), "infos": out["info"],
-            "terminated": bool(terminated)}  # fmt: skip
+    return {"prev": np.array(prev), "next": np.array(nxt), "cond": np.array(cond),
+            "infos": infos, "terminated": bool(terminated)}  # fmt: skip
 
 
-def _untrained_actor(run_dir: Path, env_id: str):
+def _untrained_actor(run_dir: Path) -> FrozenPrior:
     """A fresh (untrained) policy of the same configuration, as ``(obs, z) -> action``."""
     from hoi_agents.config import config_from_dict
     from hoi_agents.train import build_env, build_model
@@ -141,7 +138,7 @@ def hand_report(run_dir: Path, n_latents: int = 64, steps: int = HAND_EPISODE_ST
 
     model = load_checkpoint(latest_checkpoint(run_dir))
     trained = FrozenPrior(model)
-    untrained = _untrained_actor(run_dir, "hoi_envs:HandPrior-v0")
+    untrained = _untrained_actor(run_dir)
     env = gym.make("hoi_envs:HandPrior-v0")
     rng = np.random.default_rng(seed)
     zs = sample_latents(n_latents, trained.latent_dim, rng)
@@ -211,7 +208,6 @@ def body_report(run_dir: Path, episodes: int = 20, steps: int = BODY_EPISODE_STE
         style.append(float(np.mean(style_reward(logits))))
         # Windows: consecutive steps with the same targets.
         infos = r["infos"]
-        u = env.unwrapped
         start = 0
         for t in range(1, n + 1):
             if t == n or not np.allclose(infos[t]["root_target"], infos[start]["root_target"]):
@@ -221,7 +217,6 @@ def body_report(run_dir: Path, episodes: int = 20, steps: int = BODY_EPISODE_STE
                 wrist_start.append(np.linalg.norm(c0[3:]))
                 wrist_end.append(np.linalg.norm(c1[3:]))
                 start = t
-        del u
     res = {
         "kind": "body",
         "episodes": episodes,

@@ -32,12 +32,10 @@ ensure_headless_gl()
 
 import mujoco  # noqa: E402
 
+from hoi_envs.sim_core import FRAME_SKIP, POLICY_HZ  # noqa: E402
 from smplx_assets.body import neutral_body  # noqa: E402
-from smplx_assets.mjcf import PHYSICS_TIMESTEP, actuator_names  # noqa: E402
+from smplx_assets.mjcf import actuator_names  # noqa: E402
 from smplx_assets.scene import SceneConfig, build_scene  # noqa: E402
-
-POLICY_HZ: int = 30
-FRAME_SKIP: int = round(1.0 / (POLICY_HZ * PHYSICS_TIMESTEP))
 
 # Keyframes of PD targets (hinge name -> angle, rad), from the T-pose (all zeros).
 _ARMS_DOWN = {"left_shoulder_z": -1.25, "right_shoulder_z": 1.25}

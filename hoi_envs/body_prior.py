@@ -66,6 +66,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import mujoco
 import numpy as np
 from gymnasium import spaces
 
@@ -74,6 +75,7 @@ from hoi_envs.features import (
     BODY_FEATURES_STRUCTURE,
     body_disc_features,
     body_features,
+    trajectory_goal,
 )
 from hoi_envs.rewards import BodyPriorRewardConfig, body_prior_task_reward
 from hoi_envs.rotations import heading_matrix
@@ -164,7 +166,6 @@ class BodyPriorEnv(HumanoidEnv):
         n = sum(self.observation_structure.values())
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self.disc_obs_dim = BODY_DISC_FEATURES_SIZE
-        self._disc_obs_template = np.zeros(BODY_DISC_FEATURES_SIZE)
         self._height = DEFAULT_HEIGHT
         self._wrist = self.joint_names.index("right_wrist")
         self._head = self.joint_names.index("head")
@@ -196,9 +197,8 @@ class BodyPriorEnv(HumanoidEnv):
         if self._goal_cache is not None and self._goal_cache[0] == key:
             return self._goal_cache[1]
         k = self.kinematics()
-        heading = heading_matrix(k.rot[0])
-        goal = np.concatenate([heading.T @ (self.root_target - k.pos[0]),
-                               heading.T @ (self.wrist_target - k.pos[self._wrist])])  # fmt: skip
+        goal = trajectory_goal(k.pos[0], k.rot[0], k.pos[self._wrist], self.root_target,
+                               self.wrist_target)  # fmt: skip
         self._goal_cache = (key, goal)
         return goal
 
@@ -213,8 +213,6 @@ class BodyPriorEnv(HumanoidEnv):
         q[:2] = 0.0
         self.data.qpos[:] = q
         self.data.qvel[:] = 0.0 if self.init_qvel_bank is None else self.init_qvel_bank[i]
-        import mujoco
-
         mujoco.mj_kinematics(self.model, self.data)
         self._sample_targets()
 

@@ -205,13 +205,11 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._elbow = self.joint_names.index("right_elbow")
         self._wrist = self.joint_names.index("right_wrist")
         self._head = self.joint_names.index("head")
-        self._body_idx = np.arange(22)
         self.observation_structure = {**HOI_FEATURES_STRUCTURE, "body": BODY_FEATURES_SIZE,
                                       "hand": HAND_FEATURES_SIZE}  # fmt: skip
         n = sum(self.observation_structure.values())
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self.disc_obs_dim = BODY_DISC_FEATURES_SIZE + HAND_DISC_FEATURES_SIZE
-        self._disc_obs_template = np.zeros(self.disc_obs_dim)
         self._standing = self.model.qpos0.copy()
         for k, name in enumerate(self.actuator_names):
             self._standing[self._act_qpos[k]] = STANDING_POSE.get(name, 0.0)
@@ -227,7 +225,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._prev_contacts = np.zeros(len(HAND_JOINTS), dtype=bool)
         self._wrist_hist = np.zeros((4, 3))
         self._obj_init = np.zeros(3)
-        self._cache_step = -1
+        self._state_cache_version = -1
         self._disc_cache: tuple[int, tuple[np.ndarray, np.ndarray]] | None = None
 
     def _object_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -313,7 +311,7 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     def _state(self) -> dict[str, Any]:
         """Everything features and rewards of this step need, computed once per step."""
-        if self._cache_step == self._state_version:
+        if self._state_cache_version == self._state_version:
             return self._cache
         k = self.kinematics()
         obj_pos, obj_rot = self._object_pose()
@@ -336,7 +334,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             "phase": phase_of(wrist, obj_pos, self._obj_init,
                               bool(np.any(contacts & target_contacts)), self.n_success),
         }  # fmt: skip
-        self._cache, self._cache_step = state, self._state_version
+        self._cache, self._state_cache_version = state, self._state_version
         return state
 
     def _observation(self) -> np.ndarray:

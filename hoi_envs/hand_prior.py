@@ -48,8 +48,6 @@ physics divergence (``info["sim_unstable"]``).
 
 from __future__ import annotations
 
-from typing import Any
-
 import mujoco
 import numpy as np
 
@@ -103,7 +101,6 @@ class HandPriorEnv(HumanoidEnv):
 
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self.disc_obs_dim = HAND_DISC_FEATURES_SIZE
-        self._disc_obs_template = np.zeros(HAND_DISC_FEATURES_SIZE)
         # NOTE: data.xmat is all zeros until the first kinematics pass: compute it first.
         mujoco.mj_kinematics(self.model, self.data)
         self._mount_rot = self.data.xmat[self.model.body("hand_mount").id].reshape(3, 3).copy()
@@ -135,9 +132,6 @@ class HandPriorEnv(HumanoidEnv):
 
     def _reward(self) -> tuple[float, dict[str, float]]:
         return 0.0, {}
-
-    def _step_info(self) -> dict[str, Any]:
-        return {}
 
 
 __all__ = ["SYNERGY_POSES", "HandPriorEnv"]

@@ -100,6 +100,8 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         "render_fps": POLICY_HZ,
     }
     variant: ClassVar[str] = "full"
+    disc_obs_dim: int
+    """Size of ``info["disc_obs"]`` (set by each task)."""
 
     def __init__(
         self,
@@ -314,7 +316,7 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         raise NotImplementedError
 
     def _zero_disc_obs(self) -> np.ndarray:
-        return np.zeros_like(self._disc_obs_template)
+        return np.zeros(self.disc_obs_dim)
 
     def _reward(self) -> tuple[float, dict[str, float]]:
         raise NotImplementedError

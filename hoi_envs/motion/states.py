@@ -3,8 +3,8 @@
 AMP/ASE start episodes from random frames of the reference motions (reference state
 initialisation, RSI) so that the policy sees the states the discriminator calls real from
 the first update. :func:`reference_states` turns every frame of the default clips of a
-category into the ``qpos`` of a given model and a ``qvel`` from finite differences of
-consecutive frames (``mj_differentiatePos`` / dt: exact for the free joint's quaternion).
+category into the ``qpos`` of a given model and a ``qvel`` from the same finite differences
+the playback uses (:func:`~hoi_envs.motion.playback.finite_difference_qvel`).
 """
 
 from __future__ import annotations
@@ -14,18 +14,7 @@ import numpy as np
 
 from hoi_envs.motion.clip import to_qpos
 from hoi_envs.motion.library import load_clips
-
-
-def clip_states(qpos: np.ndarray, model: mujoco.MjModel, fps: float) -> np.ndarray:
-    """``(T, nv)`` velocities of a ``(T, nq)`` qpos sequence (forward differences; last = prev)."""
-    qpos = np.asarray(qpos, dtype=np.float64)
-    if qpos.ndim != 2 or qpos.shape[1] != model.nq or len(qpos) < 2:
-        raise ValueError(f"qpos must have shape (T >= 2, {model.nq}), got {qpos.shape}")
-    qvel = np.zeros((len(qpos), model.nv))
-    for t in range(len(qpos) - 1):
-        mujoco.mj_differentiatePos(model, qvel[t], 1.0 / fps, qpos[t], qpos[t + 1])
-    qvel[-1] = qvel[-2]
-    return qvel
+from hoi_envs.motion.playback import finite_difference_qvel
 
 
 def reference_states(
@@ -38,7 +27,7 @@ def reference_states(
         if len(conv.qpos) < 2:
             continue
         qs.append(conv.qpos)
-        vs.append(clip_states(conv.qpos, model, clip.fps))
+        vs.append(finite_difference_qvel(model, conv.qpos, 1.0 / clip.fps))
     if not qs:
         raise ValueError(f"no {category!r} clips with at least 2 frames in the motion library")
     return np.concatenate(qs), np.concatenate(vs)
