@@ -65,7 +65,7 @@ train-body: install
 # Figures of a trained prior: make report RUN=runs/hand_cpu-000
 report: install
 	@test -n "$(RUN)" || { echo "usage: make report RUN=runs/<run-dir>"; exit 2; }
-	$(PY) -m hoi_agents.prior_report $(RUN)
+	$(PY) -m hoi_agents.report $(RUN)
 
 # Paper metrics (Table 2 layout) of motion files or a policy run:
 #   make evaluate MOTIONS="a.npz b.npz" OBJECT=mug   |   make evaluate POLICY=runs/body_cpu-000

@@ -17,9 +17,9 @@ import time
 
 import numpy as np
 
-from hoi_envs.evaluation import MotionEvaluator, aggregate
-from hoi_envs.motion_io import record_from_qpos
-from smplx_assets.objects import load_object
+from hoi_envs.metrics.protocol import MotionEvaluator, aggregate
+from hoi_envs.motion.export import record_from_qpos
+from smplx_assets.objects.library import load_object
 
 N_MOTIONS = 10
 N_FRAMES = 90

@@ -13,14 +13,14 @@ import argparse
 import json
 import time
 
-from hoi_envs.rendering import FollowCamera, ensure_headless_gl, make_renderer, render_frame
+from hoi_envs.util.rendering import FollowCamera, ensure_headless_gl, make_renderer, render_frame
 
 ensure_headless_gl()
 
 import mujoco  # noqa: E402
 
-from smplx_assets.body import neutral_body  # noqa: E402
-from smplx_assets.objects import load_object  # noqa: E402
+from smplx_assets.humanoid.body import neutral_body  # noqa: E402
+from smplx_assets.objects.library import load_object  # noqa: E402
 from smplx_assets.scene import SceneConfig, build_scene  # noqa: E402
 
 REFLECTANCE_ON = 0.2

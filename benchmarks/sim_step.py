@@ -23,9 +23,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import mujoco
 import numpy as np
 
-from smplx_assets.body import neutral_body
-from smplx_assets.mjcf import SolverOptions
-from smplx_assets.objects import DEFAULT_OBJECTS, load_object
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.humanoid.mjcf import SolverOptions
+from smplx_assets.objects.library import DEFAULT_OBJECTS, load_object
 from smplx_assets.scene import SceneConfig, build_scene
 
 

@@ -16,9 +16,9 @@ GRASP_EPISODE_STEPS: int = 300
 """Time limit of FullBodyGrasp-v0: 10 s (approach + grasp + a 4 s trajectory window)."""
 
 _ENVS = {
-    "HandPrior-v0": ("hoi_envs.hand_prior:HandPriorEnv", EPISODE_STEPS),
-    "BodyPrior-v0": ("hoi_envs.body_prior:BodyPriorEnv", EPISODE_STEPS),
-    "FullBodyGrasp-v0": ("hoi_envs.full_body_grasp:FullBodyGraspEnv", GRASP_EPISODE_STEPS),
+    "HandPrior-v0": ("hoi_envs.envs.hand_prior:HandPriorEnv", EPISODE_STEPS),
+    "BodyPrior-v0": ("hoi_envs.envs.body_prior:BodyPriorEnv", EPISODE_STEPS),
+    "FullBodyGrasp-v0": ("hoi_envs.envs.full_body_grasp:FullBodyGraspEnv", GRASP_EPISODE_STEPS),
 }
 
 for _id, (_entry, _steps) in _ENVS.items():

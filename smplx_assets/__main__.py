@@ -30,8 +30,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from smplx_assets.body import DEFAULT_HEIGHT, BodySpec, neutral_body
-from smplx_assets.mjcf import VARIANTS, humanoid_mjcf, to_xml
+from smplx_assets.humanoid.body import DEFAULT_HEIGHT, BodySpec, neutral_body
+from smplx_assets.humanoid.mjcf import VARIANTS, humanoid_mjcf, to_xml
 from smplx_assets.scene import SceneConfig, scene_mjcf
 
 
@@ -45,7 +45,7 @@ def _atomic_write(path: Path, text: str) -> None:
 
 def _body(args: argparse.Namespace) -> BodySpec:
     if getattr(args, "smplx_model", None):
-        from smplx_assets.smplx_import import body_from_smplx
+        from smplx_assets.smplx.importer import body_from_smplx
 
         betas = np.asarray(args.betas, dtype=float) if args.betas else None
         return body_from_smplx(args.smplx_model, betas)
@@ -62,7 +62,7 @@ def write_models(
     """
     obj = None
     if object_spec:
-        from smplx_assets.objects import load_object
+        from smplx_assets.objects.library import load_object
 
         obj = load_object(object_spec)
     written: list[Path] = []
@@ -87,7 +87,7 @@ def write_models(
 
 def describe_model(body: BodySpec, variant: str) -> dict:
     """Counts and masses of a variant (what ``info`` prints)."""
-    from smplx_assets.mjcf import compile_model
+    from smplx_assets.humanoid.mjcf import compile_model
 
     m = compile_model(humanoid_mjcf(body, variant))
     masses = body.segment_masses()
@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         elif args.cmd == "info":
             print(json.dumps(describe_model(_body(args), args.variant), indent=2))
         else:
-            from smplx_assets.objects import describe, list_objects, load_object
+            from smplx_assets.objects.library import describe, list_objects, load_object
 
             if args.ocmd == "list":
                 print("\n".join(list_objects()))

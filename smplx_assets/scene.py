@@ -10,7 +10,7 @@ Collision rules (paper appendix B.1): no human-table contacts; no hand self-coll
 HOI scene unless asked for; the object collides with everything.
 
 Scenes are plain MJCF: :func:`scene_mjcf` returns the element (write it with
-:func:`smplx_assets.mjcf.to_xml`), :func:`build_scene` compiles it.
+:func:`smplx_assets.humanoid.mjcf.to_xml`), :func:`build_scene` compiles it.
 """
 
 from __future__ import annotations
@@ -23,11 +23,11 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from smplx_assets.body import BodySpec, neutral_body
-from smplx_assets.mjcf import BITS, SolverOptions, Variant, _f, _v, humanoid_mjcf
+from smplx_assets.humanoid.body import BodySpec, neutral_body
+from smplx_assets.humanoid.mjcf import BITS, SolverOptions, Variant, _f, _v, humanoid_mjcf
 
 if TYPE_CHECKING:
-    from smplx_assets.objects import ObjectAsset
+    from smplx_assets.objects.library import ObjectAsset
 
 TABLE_HEIGHT: float = 0.75
 """Default table-top height (m): a standard dining/office table."""
@@ -263,6 +263,6 @@ def scene_mjcf(cfg: SceneConfig | None = None, *, include: str | None = None) ->
 
 def build_scene(cfg: SceneConfig | None = None) -> mujoco.MjModel:
     """Compile a scene."""
-    from smplx_assets.mjcf import compile_model
+    from smplx_assets.humanoid.mjcf import compile_model
 
     return compile_model(scene_mjcf(cfg))

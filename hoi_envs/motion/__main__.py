@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from hoi_envs.rendering import ensure_headless_gl
+from hoi_envs.util.rendering import ensure_headless_gl
 
 ensure_headless_gl()  # before anything imports mujoco (the backend is chosen at import)
 
@@ -67,7 +67,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 def _cmd_render(args: argparse.Namespace) -> int:
     from hoi_envs.motion.library import load_clip
     from hoi_envs.motion.playback import clip_states, playback_env
-    from hoi_envs.rendering import FollowCamera, make_renderer, render_frame, write_video
+    from hoi_envs.util.rendering import FollowCamera, make_renderer, render_frame, write_video
 
     clip = load_clip(args.clip)
     env = playback_env(clip.category)
@@ -103,7 +103,7 @@ def _cmd_stats(args: argparse.Namespace) -> int:
 
 
 def _cmd_import(args: argparse.Namespace) -> int:
-    from hoi_envs.grasp_synthesis import save_references
+    from hoi_envs.grasp.synthesis import save_references
     from hoi_envs.motion.clip import save_npz
     from hoi_envs.motion.importers.common import default_output_dir, unique_path
 

@@ -12,7 +12,7 @@ Locomotion (:func:`gait`): alternating steps on a fixed rhythm; each foot lands 
 standing stance would put it under the pelvis path at the middle of its next stance phase,
 swings on a minimum-jerk path with a ``sin^2`` lift, and stays planted otherwise. The
 pelvis sways towards the stance foot and is lowered while walking so that the legs reach.
-Signs follow :mod:`smplx_assets.actuation` (spine ``+x`` bends forward; right shoulder
+Signs follow :mod:`smplx_assets.humanoid.actuation` (spine ``+x`` bends forward; right shoulder
 ``+y`` flexes the lowered arm forward, left ``-y``; elbows flex ``+y`` right, ``-y`` left).
 """
 

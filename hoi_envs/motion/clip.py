@@ -1,16 +1,16 @@
 """The reference-motion clip: format, validation, ``.npz`` storage, resampling, ``qpos``.
 
 A :class:`MotionClip` is a sequence of humanoid poses at a fixed frame rate, keyed by
-SMPL-X joint names (:data:`~smplx_assets.skeleton.HUMANOID_JOINTS`):
+SMPL-X joint names (:data:`~smplx_assets.humanoid.skeleton.HUMANOID_JOINTS`):
 
 * ``root_pos (T, 3)``: the pelvis joint's world position (MuJoCo world, z up, metres);
 * ``root_rot (T, 4)``: the pelvis body's world rotation, quaternion ``(w, x, y, z)``. In the
-  rest pose this is :data:`~smplx_assets.mjcf.CANONICAL_TO_WORLD_QUAT` (facing world -y);
+  rest pose this is :data:`~smplx_assets.humanoid.mjcf.CANONICAL_TO_WORLD_QUAT` (facing world -y);
 * ``joint_rot``: joint name -> ``(T, 3)`` axis-angle *local* (parent-relative) rotation, the
   same quantity as SMPL-X's ``body_pose`` / ``right_hand_pose`` entries; joints that are
   missing are the identity (rest pose);
 * optionally an object's world pose ``object_pos (T, 3)`` / ``object_rot (T, 4)`` and hand
-  contacts ``contacts (T, 16)`` (:data:`~smplx_assets.skeleton.HAND_JOINTS` order).
+  contacts ``contacts (T, 16)`` (:data:`~smplx_assets.humanoid.skeleton.HAND_JOINTS` order).
 
 Storage: :func:`save_npz` writes one ``.npz`` (atomically) with a ``version`` field
 (:data:`CLIP_FORMAT_VERSION`); :func:`load_npz` checks every key and raises
@@ -31,10 +31,10 @@ from typing import Final, NamedTuple
 import mujoco
 import numpy as np
 
-from hoi_envs.rotations import axis_angle_to_quat, quat_normalize, quat_to_axis_angle
-from smplx_assets.mjcf import CANONICAL_TO_WORLD_QUAT
-from smplx_assets.pose import PoseConverter
-from smplx_assets.skeleton import (
+from hoi_envs.util.rotations import axis_angle_to_quat, quat_normalize, quat_to_axis_angle
+from smplx_assets.humanoid.mjcf import CANONICAL_TO_WORLD_QUAT
+from smplx_assets.humanoid.pose import PoseConverter
+from smplx_assets.humanoid.skeleton import (
     HAND_JOINTS,
     HUMANOID_JOINTS,
     SMPLX_BODY_POSE_JOINTS,
@@ -426,7 +426,7 @@ def to_qpos(
         :class:`QposConversion` with ``(T, nq)`` ``qpos`` and the clipping counts.
     """
     if converter is None:
-        from smplx_assets.body import neutral_body
+        from smplx_assets.humanoid.body import neutral_body
 
         converter = PoseConverter(model, neutral_body().smplx_pelvis)
     if converter.model is not model:
@@ -463,7 +463,7 @@ def rest_clip(name: str, n_frames: int, fps: float = DEFAULT_FPS, **kwargs) -> M
     Returns:
         The clip; ``root_pos`` is the neutral body's standing pelvis position.
     """
-    from smplx_assets.body import neutral_body
+    from smplx_assets.humanoid.body import neutral_body
 
     p = neutral_body().position("pelvis")
     root = np.array([p[0], -p[2], p[1]])

@@ -40,7 +40,7 @@ from typing import Final
 import numpy as np
 
 from hoi_envs.motion.clip import DEFAULT_FPS, MotionClip, resample, to_qpos
-from hoi_envs.rotations import (
+from hoi_envs.util.rotations import (
     axis_angle_to_quat,
     heading_angle,
     matrix_to_axis_angle,
@@ -49,8 +49,8 @@ from hoi_envs.rotations import (
     quat_to_matrix,
     rot_z,
 )
-from smplx_assets.body import neutral_body
-from smplx_assets.mjcf import CANONICAL_TO_WORLD_QUAT
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.humanoid.mjcf import CANONICAL_TO_WORLD_QUAT
 
 DEEPMIMIC_CLIPS: Final = MappingProxyType(
     {

@@ -1,6 +1,6 @@
 """Demo transitions ``(phi^D(s), phi^D(s'))`` of the default clips for the discriminator.
 
-:func:`demo_source` is the factory the agents layer calls (``hoi_agents.config``'s
+:func:`demo_source` is the factory the agents layer calls (``hoi_agents.training.config``'s
 ``demo_source_factory = "hoi_envs.motion:demo_source"``, as ``factory(kind, history_len)``).
 The features of every clip come from :func:`hoi_envs.motion.playback.clip_disc_features`,
 i.e. from the environment's own feature code. A transition is ``history_len + 1``
@@ -29,18 +29,18 @@ from hoi_envs.motion.library import library_dir, list_clips, load_clip
 from hoi_envs.motion.playback import PLAYBACK_ENVS, clip_disc_features
 
 FEATURE_CODE_FILES: Final[tuple[str, ...]] = (
-    "hoi_envs/features.py",
-    "hoi_envs/rotations.py",
-    "hoi_envs/sim_core.py",
-    "hoi_envs/hand_prior.py",
-    "hoi_envs/body_prior.py",
+    "hoi_envs/task/features.py",
+    "hoi_envs/util/rotations.py",
+    "hoi_envs/envs/base.py",
+    "hoi_envs/envs/hand_prior.py",
+    "hoi_envs/envs/body_prior.py",
     "hoi_envs/motion/playback.py",
     "hoi_envs/motion/clip.py",
-    "smplx_assets/mjcf.py",
-    "smplx_assets/body.py",
-    "smplx_assets/actuation.py",
+    "smplx_assets/humanoid/mjcf.py",
+    "smplx_assets/humanoid/body.py",
+    "smplx_assets/humanoid/actuation.py",
     "smplx_assets/scene.py",
-    "smplx_assets/pose.py",
+    "smplx_assets/humanoid/pose.py",
 )
 """Sources that determine the demo features (repository-relative); part of the cache key."""
 

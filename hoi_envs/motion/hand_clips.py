@@ -1,11 +1,11 @@
 """Procedural finger clips from the grasp-synergy poses (open, no licensed data).
 
-Each clip is a chain of keyframe poses drawn from :data:`hoi_envs.hand_poses.SYNERGY_POSES`
+Each clip is a chain of keyframe poses drawn from :data:`hoi_envs.grasp.hand_poses.SYNERGY_POSES`
 (a pure synergy or a blend of two, with a little per-hinge jitter), joined by minimum-jerk
 transitions and separated by holds, plus a slow wrist motion and a small physiological
 tremor. Everything is generated as hinge angles of the ``hand`` model variant, clipped into
 the joint limits, and converted to SMPL-X local axis-angle rotations with
-:class:`~smplx_assets.pose.PoseConverter` (exact inside the limits).
+:class:`~smplx_assets.humanoid.pose.PoseConverter` (exact inside the limits).
 """
 
 from __future__ import annotations
@@ -16,12 +16,12 @@ from typing import Final
 import mujoco
 import numpy as np
 
-from hoi_envs.hand_poses import SYNERGY_POSES
+from hoi_envs.grasp.hand_poses import SYNERGY_POSES
 from hoi_envs.motion.clip import DEFAULT_FPS, MotionClip, rest_clip
-from smplx_assets.body import neutral_body
-from smplx_assets.mjcf import build_humanoid
-from smplx_assets.pose import PoseConverter
-from smplx_assets.skeleton import HAND_JOINTS, SMPLX_RIGHT_HAND_POSE_JOINTS
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.humanoid.mjcf import build_humanoid
+from smplx_assets.humanoid.pose import PoseConverter
+from smplx_assets.humanoid.skeleton import HAND_JOINTS, SMPLX_RIGHT_HAND_POSE_JOINTS
 
 N_HAND_CLIPS: Final[int] = 40
 """Number of finger clips in the default library."""

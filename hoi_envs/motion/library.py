@@ -26,8 +26,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Final
 
+from hoi_envs.envs.base import cache_root
 from hoi_envs.motion.clip import CATEGORIES, MotionClip, load_npz, save_npz
-from hoi_envs.sim_core import cache_root
 
 LIBRARY_VERSION: Final[int] = 1
 """Version of the default library; bump when the generators change on purpose."""
@@ -45,12 +45,12 @@ _GENERATOR_SOURCES: Final = (
     "hoi_envs/motion/rig.py",
     "hoi_envs/motion/deepmimic.py",
     "hoi_envs/motion/quality.py",
-    "hoi_envs/hand_poses.py",
+    "hoi_envs/grasp/hand_poses.py",
     "hoi_envs/metrics/ground.py",
-    "smplx_assets/body.py",
-    "smplx_assets/actuation.py",
-    "smplx_assets/mjcf.py",
-    "smplx_assets/pose.py",
+    "smplx_assets/humanoid/body.py",
+    "smplx_assets/humanoid/actuation.py",
+    "smplx_assets/humanoid/mjcf.py",
+    "smplx_assets/humanoid/pose.py",
 )
 """Sources (repository-relative) the default clips depend on; part of the cache key."""
 _REPO: Final = Path(__file__).resolve().parents[2]

@@ -23,9 +23,9 @@ from typing import Final
 import mujoco
 import numpy as np
 
+from hoi_envs.envs.base import HumanoidEnv
 from hoi_envs.motion.clip import MotionClip, QposConversion, to_qpos
-from hoi_envs.sim_core import HumanoidEnv
-from smplx_assets.pose import PoseConverter
+from smplx_assets.humanoid.pose import PoseConverter
 
 PLAYBACK_ENVS: Final = MappingProxyType({"hand": "HandPrior-v0", "body": "BodyPrior-v0"})
 """Feature kind -> the environment whose model and feature functions playback uses."""
@@ -68,7 +68,7 @@ def converter_for(kind: str) -> PoseConverter:
         env = playback_env(kind)
         body = env._scene.body
         if body is None:
-            from smplx_assets.body import neutral_body
+            from smplx_assets.humanoid.body import neutral_body
 
             body = neutral_body()
         conv = PoseConverter(env.model, body.smplx_pelvis)

@@ -54,9 +54,9 @@ class BodyGeometry:
     """FK of the neutral ``body``-variant humanoid: lowest points and foot box corners."""
 
     def __init__(self) -> None:
-        from smplx_assets.body import neutral_body
-        from smplx_assets.mjcf import build_humanoid
-        from smplx_assets.pose import PoseConverter
+        from smplx_assets.humanoid.body import neutral_body
+        from smplx_assets.humanoid.mjcf import build_humanoid
+        from smplx_assets.humanoid.pose import PoseConverter
 
         self.model = build_humanoid(variant="body")
         self.data = mujoco.MjData(self.model)
@@ -150,9 +150,9 @@ _HAND: tuple[mujoco.MjModel, object] | None = None
 
 def hand_clip_quality(clip: MotionClip) -> dict[str, float]:
     """Joint-limit figures of a finger clip on the ``hand`` variant."""
-    from smplx_assets.body import neutral_body
-    from smplx_assets.mjcf import build_humanoid
-    from smplx_assets.pose import PoseConverter
+    from smplx_assets.humanoid.body import neutral_body
+    from smplx_assets.humanoid.mjcf import build_humanoid
+    from smplx_assets.humanoid.pose import PoseConverter
 
     global _HAND
     if _HAND is None:

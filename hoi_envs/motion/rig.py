@@ -7,7 +7,7 @@ hinges (with a posture pull, joint limits respected), plant the feet, and shift 
 trajectory vertically so that its lowest point touches the ground.
 
 World frame: z up; the humanoid at yaw 0 faces world -y with its left at +x
-(:data:`~smplx_assets.mjcf.CANONICAL_TO_WORLD_QUAT`). "Forward" below is the heading
+(:data:`~smplx_assets.humanoid.mjcf.CANONICAL_TO_WORLD_QUAT`). "Forward" below is the heading
 direction ``(sin yaw, -cos yaw)``; "left" is ``(cos yaw, sin yaw)``.
 """
 
@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from hoi_envs.motion.quality import BodyGeometry
-from hoi_envs.rotations import (
+from hoi_envs.util.rotations import (
     axis_angle_to_quat,
     euler_xyz_to_matrix,
     matrix_to_euler_xyz,
@@ -28,9 +28,9 @@ from hoi_envs.rotations import (
     quat_to_matrix,
     rot_x,
 )
-from smplx_assets.body import neutral_body
-from smplx_assets.mjcf import CANONICAL_TO_WORLD_QUAT
-from smplx_assets.skeleton import ACTUATED_BODY_JOINTS
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.humanoid.mjcf import CANONICAL_TO_WORLD_QUAT
+from smplx_assets.humanoid.skeleton import ACTUATED_BODY_JOINTS
 
 STANDING_ARMS: Final[dict[str, float]] = {"left_shoulder_z": -1.25, "right_shoulder_z": 1.25}
 """Hinge angles that lower the arms from the T-pose to the sides (as BodyPrior-v0's start)."""
@@ -315,7 +315,7 @@ class BodyRig(BodyGeometry):
 
 def body_joint_rot(rig: BodyRig, qpos: np.ndarray) -> dict[str, np.ndarray]:
     """Local axis-angle rotations ``(T, 3)`` of the 19 actuated body joints of ``qpos``."""
-    from smplx_assets.skeleton import SMPLX_BODY_POSE_JOINTS
+    from smplx_assets.humanoid.skeleton import SMPLX_BODY_POSE_JOINTS
 
     pose = rig.converter.to_smplx(qpos)["body_pose"]
     return {j: pose[:, SMPLX_BODY_POSE_JOINTS.index(j)] for j in ACTUATED_BODY_JOINTS}

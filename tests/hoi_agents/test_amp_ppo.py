@@ -10,16 +10,16 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from hoi_agents.amp_ppo import AdversarialPPO
-from hoi_agents.config import (
+from hoi_agents.adversarial.amp_ppo import AdversarialPPO
+from hoi_agents.adversarial.latents import LatentVecEnvWrapper
+from hoi_agents.adversarial.style_rewards import encoder_reward, style_reward
+from hoi_agents.training.config import (
     AdversarialConfig,
     DiscConfig,
     DiversityConfig,
     LatentConfig,
     RewardConfig,
 )
-from hoi_agents.latents import LatentVecEnvWrapper
-from hoi_agents.style_rewards import encoder_reward, style_reward
 
 DIM = 4
 GAMMA, LAM = 0.9, 0.8

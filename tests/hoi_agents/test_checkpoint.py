@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import toy_adversarial_env as toy
 
-from hoi_agents.checkpoint import (
+from hoi_agents.cli.train import main, run_training
+from hoi_agents.training.checkpoint import (
     atomic_save,
     latest_checkpoint,
     list_checkpoints,
@@ -19,8 +20,7 @@ from hoi_agents.checkpoint import (
     new_run_dir,
     resume,
 )
-from hoi_agents.config import dump_config
-from hoi_agents.train import main, run_training
+from hoi_agents.training.config import dump_config
 
 TOY_DIR = Path(toy.__file__).parent
 
@@ -87,7 +87,7 @@ def test_resume_after_kill(tmp_path):
     env = dict(
         os.environ, PYTHONPATH=os.pathsep.join([str(TOY_DIR), os.environ.get("PYTHONPATH", "")])
     )
-    cmd = [sys.executable, "-m", "hoi_agents.train", "hand", "--config", str(cfg_path),
+    cmd = [sys.executable, "-m", "hoi_agents.cli.train", "hand", "--config", str(cfg_path),
            "--out", str(tmp_path / "runs"), "--no-progress-bar"]  # fmt: skip
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     run_dir = tmp_path / "runs" / "killme-000"

@@ -1,7 +1,7 @@
 import pytest
 import yaml
 
-from hoi_agents.config import dump_config, load_config, preset_names
+from hoi_agents.training.config import dump_config, load_config, preset_names
 
 
 def test_all_presets_load():

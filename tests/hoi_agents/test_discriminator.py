@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch as th
 
-from hoi_agents.discriminator import (
+from hoi_agents.adversarial.discriminator import (
     DiscriminatorEncoder,
     RunningNorm,
     discriminator_loss,

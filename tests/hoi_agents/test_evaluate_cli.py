@@ -3,10 +3,10 @@ import json
 import numpy as np
 import pytest
 
-from hoi_agents.evaluate import main, output_dir
-from hoi_envs.motion_io import load_smplx_npz, record_from_qpos, save_smplx_npz
-from smplx_assets.body import neutral_body
-from smplx_assets.objects import load_object
+from hoi_agents.cli.evaluate import main, output_dir
+from hoi_envs.motion.export import load_smplx_npz, record_from_qpos, save_smplx_npz
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.objects.library import load_object
 from smplx_assets.scene import SceneConfig, build_scene
 
 N = 10
@@ -85,9 +85,9 @@ def test_output_dir_never_reused(tmp_path):
 @pytest.fixture(scope="module")
 def body_prior_run(tmp_path_factory):
     """A real (untrained) BodyPrior-v0 checkpoint directory, as training writes it."""
-    from hoi_agents.checkpoint import new_run_dir, save_checkpoint
-    from hoi_agents.config import dump_config, load_config
-    from hoi_agents.train import build_env, build_model
+    from hoi_agents.cli.train import build_env, build_model
+    from hoi_agents.training.checkpoint import new_run_dir, save_checkpoint
+    from hoi_agents.training.config import dump_config, load_config
 
     cfg = load_config("body_smoke").replace(rewards={"task_reward_only": True},
                                             env={"n_envs": 1})  # fmt: skip

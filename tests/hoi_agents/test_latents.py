@@ -3,7 +3,7 @@ import numpy as np
 import toy_adversarial_env as toy
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from hoi_agents.latents import LatentVecEnvWrapper, normalize_latents, sample_latents
+from hoi_agents.adversarial.latents import LatentVecEnvWrapper, normalize_latents, sample_latents
 
 
 def test_sample_latents_uniform_on_sphere(rng):

@@ -8,9 +8,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from hoi_agents.checkpoint import load_frozen_prior
-from hoi_agents.latents import sample_latents
-from hoi_agents.pretrained import PRETRAINED_DIR, prior_path
+from hoi_agents.adversarial.latents import sample_latents
+from hoi_agents.training.checkpoint import load_frozen_prior
+from hoi_agents.training.pretrained import PRETRAINED_DIR, prior_path
 
 
 @pytest.mark.parametrize(

@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from hoi_agents.config import load_config
-from hoi_agents.prior_report import main as report_main
-from hoi_agents.train import run_training
+from hoi_agents.cli.report import main as report_main
+from hoi_agents.cli.train import run_training
+from hoi_agents.training.config import load_config
 
 
 @pytest.mark.parametrize("kind", ["hand", "body"])

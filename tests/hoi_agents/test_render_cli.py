@@ -4,10 +4,10 @@ import cv2
 import numpy as np
 import pytest
 
-from hoi_agents.render import active_targets, main
-from hoi_envs.motion_io import record_from_qpos, save_smplx_npz
-from smplx_assets.body import neutral_body
-from smplx_assets.objects import load_object
+from hoi_agents.cli.render import active_targets, main
+from hoi_envs.motion.export import record_from_qpos, save_smplx_npz
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.objects.library import load_object
 from smplx_assets.scene import SceneConfig, build_scene
 
 N = 10
@@ -75,9 +75,9 @@ def test_bad_arguments(tmp_path, motion, capsys):
 
 
 def test_render_policy_rollout(tmp_path, capsys):
-    from hoi_agents.checkpoint import new_run_dir, save_checkpoint
-    from hoi_agents.config import dump_config, load_config
-    from hoi_agents.train import build_env, build_model
+    from hoi_agents.cli.train import build_env, build_model
+    from hoi_agents.training.checkpoint import new_run_dir, save_checkpoint
+    from hoi_agents.training.config import dump_config, load_config
 
     cfg = load_config("body_smoke").replace(rewards={"task_reward_only": True},
                                             env={"n_envs": 1})  # fmt: skip

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from hoi_agents.demo import ArrayDemoSource, DemoSource
-from hoi_agents.replay import DiscObsCollector, TransitionReplay
+from hoi_agents.adversarial.demo import ArrayDemoSource, DemoSource
+from hoi_agents.adversarial.replay import DiscObsCollector, TransitionReplay
 
 
 def test_fifo_replay_order_capacity_and_sampling(rng):

@@ -1,7 +1,12 @@
 import numpy as np
 import pytest
 
-from hoi_agents.style_rewards import STYLE_EPS, encoder_reward, mix_rewards, style_reward
+from hoi_agents.adversarial.style_rewards import (
+    STYLE_EPS,
+    encoder_reward,
+    mix_rewards,
+    style_reward,
+)
 
 
 def test_style_reward_at_half_is_log2():

@@ -12,8 +12,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hoi_agents.config import RunConfig, load_config
-from hoi_agents.demo import ArrayDemoSource
+from hoi_agents.adversarial.demo import ArrayDemoSource
+from hoi_agents.training.config import RunConfig, load_config
 
 ENV_ID = "ToyPoint-v0"
 MODULE_ENV_ID = f"toy_adversarial_env:{ENV_ID}"

@@ -141,7 +141,7 @@ def test_rgb_array_frame(env_id):
 
 
 def test_hand_prior_starts_near_a_reference_pose():
-    from hoi_envs.hand_poses import SYNERGY_POSES
+    from hoi_envs.grasp.hand_poses import SYNERGY_POSES
 
     env = gym.make("hoi_envs:HandPrior-v0", reset_noise=0.0).unwrapped
     env.reset(seed=0)
@@ -154,7 +154,7 @@ def test_hand_prior_starts_near_a_reference_pose():
 
 
 def test_body_prior_targets_and_fall_rule():
-    from hoi_envs.body_prior import FALL_PELVIS_HEIGHT, TARGET_PERIOD_S
+    from hoi_envs.envs.body_prior import FALL_PELVIS_HEIGHT, TARGET_PERIOD_S
 
     env = gym.make("hoi_envs:BodyPrior-v0", reset_noise=0.0).unwrapped
     _, info = env.reset(seed=0)

@@ -2,7 +2,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hoi_envs.evaluation import (
+from hoi_envs.metrics.protocol import (
     APPROACH_METRICS,
     EvaluationConfig,
     MotionEvaluator,
@@ -10,8 +10,8 @@ from hoi_envs.evaluation import (
     evaluate_many,
     smooth_record,
 )
-from hoi_envs.motion_io import record_from_qpos
-from smplx_assets.objects import load_object
+from hoi_envs.motion.export import record_from_qpos
+from smplx_assets.objects.library import load_object
 
 T = 12
 FPS = 30.0

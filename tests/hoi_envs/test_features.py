@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hoi_envs import features as ft
-from hoi_envs.rotations import (
+from hoi_envs.task import features as ft
+from hoi_envs.util.rotations import (
     axis_angle_to_matrix,
     euler_xyz_to_matrix,
     matrix_to_rot6d,
@@ -15,7 +15,7 @@ from hoi_envs.rotations import (
     rot_y,
     rot_z,
 )
-from smplx_assets.skeleton import HAND_JOINTS, HUMANOID_JOINTS, KEY_BODY_JOINTS
+from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS, KEY_BODY_JOINTS
 
 J = HUMANOID_JOINTS.index
 H = HAND_JOINTS.index

@@ -6,14 +6,14 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from hoi_envs.full_body_grasp import (
+from hoi_envs.envs.full_body_grasp import (
     INIT_DISTANCE_RANGE,
     OBJECT_EDGE_OFFSET,
     FullBodyGraspEnv,
     _reference_rotations_obj,
 )
-from hoi_envs.rewards import TARGET_REACHED_RADIUS
-from hoi_envs.trajectories import Trajectory
+from hoi_envs.task.rewards import TARGET_REACHED_RADIUS
+from hoi_envs.task.trajectories import Trajectory
 from smplx_assets.scene import TABLE_HALF_SIZE, TABLE_HEIGHT
 
 
@@ -101,7 +101,7 @@ def test_tpose_init_and_observation_blocks():
 
 
 def test_references_and_trajectory_from_files(tmp_path):
-    from hoi_envs.grasp_synthesis import load_grasps, save_references
+    from hoi_envs.grasp.synthesis import load_grasps, save_references
 
     refs = load_grasps("mug")
     save_references(tmp_path / "refs.npz", refs)

@@ -9,12 +9,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from hoi_envs import grasp_synthesis as gs
-from smplx_assets.body import neutral_body
-from smplx_assets.mjcf import compile_model
-from smplx_assets.objects import load_object
+from hoi_envs.grasp import synthesis as gs
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.humanoid.mjcf import compile_model
+from smplx_assets.humanoid.skeleton import HAND_JOINTS
+from smplx_assets.objects.library import load_object
 from smplx_assets.scene import SceneConfig, scene_mjcf
-from smplx_assets.skeleton import HAND_JOINTS
 
 OBJECTS = ("box", "cylinder", "sphere", "mug")
 N_DIRECTIONS = 5  # few directions keep the test lean; the defaults search more
@@ -98,7 +98,7 @@ def test_holding_grasp_found_and_replays(grasps, name):
 
 
 def test_axis_angle_matches_hinges(grasps):
-    from hoi_envs.rotations import axis_angle_to_matrix, euler_xyz_to_matrix
+    from hoi_envs.util.rotations import axis_angle_to_matrix, euler_xyz_to_matrix
 
     ref = grasps["sphere"][0]
     np.testing.assert_allclose(

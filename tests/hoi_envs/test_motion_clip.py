@@ -16,10 +16,10 @@ from hoi_envs.motion.clip import (
     to_qpos,
     window,
 )
-from hoi_envs.rotations import axis_angle_to_quat, quat_multiply
-from smplx_assets.body import neutral_body
-from smplx_assets.mjcf import build_humanoid
-from smplx_assets.pose import PoseConverter
+from hoi_envs.util.rotations import axis_angle_to_quat, quat_multiply
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.humanoid.mjcf import build_humanoid
+from smplx_assets.humanoid.pose import PoseConverter
 
 
 def _clip(rng: np.random.Generator, n: int = 31, fps: float = 30.0) -> MotionClip:
@@ -189,7 +189,7 @@ def test_to_qpos_round_trip_and_clipping(variant):
     q[:, adr] = rng.uniform(0.8 * lo + 0.2 * hi, 0.2 * lo + 0.8 * hi, (4, len(adr)))
     smplx = conv.to_smplx(q)
     joints = {}
-    from smplx_assets.skeleton import SMPLX_BODY_POSE_JOINTS, SMPLX_RIGHT_HAND_POSE_JOINTS
+    from smplx_assets.humanoid.skeleton import SMPLX_BODY_POSE_JOINTS, SMPLX_RIGHT_HAND_POSE_JOINTS
 
     for k, j in enumerate(SMPLX_BODY_POSE_JOINTS):
         joints[j] = smplx["body_pose"][:, k]

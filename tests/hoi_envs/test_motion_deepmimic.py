@@ -7,8 +7,8 @@ import pytest
 
 from hoi_envs.motion.deepmimic import FRAME_WIDTH, loop, retarget, retarget_frames
 from hoi_envs.motion.library import list_clips
-from hoi_envs.rotations import heading_angle, quat_to_matrix
-from smplx_assets.mjcf import CANONICAL_TO_WORLD_QUAT
+from hoi_envs.util.rotations import heading_angle, quat_to_matrix
+from smplx_assets.humanoid.mjcf import CANONICAL_TO_WORLD_QUAT
 
 
 def _rest_frames(n: int = 3) -> np.ndarray:

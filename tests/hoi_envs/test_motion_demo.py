@@ -7,9 +7,9 @@ import time
 import numpy as np
 import pytest
 
-from hoi_agents.demo import DemoSource
-from hoi_envs.features import HAND_DISC_FEATURES_SIZE
+from hoi_agents.adversarial.demo import DemoSource
 from hoi_envs.motion.demo import MotionDemoSource, demo_source
+from hoi_envs.task.features import HAND_DISC_FEATURES_SIZE
 
 
 def _toy(history_len):
@@ -61,7 +61,7 @@ def test_hand_demo_source(history_len, rng):
 
 
 def test_body_demo_source(rng):
-    from hoi_envs.features import BODY_DISC_FEATURES_SIZE, BODY_DISC_FEATURES_STRUCTURE
+    from hoi_envs.task.features import BODY_DISC_FEATURES_SIZE, BODY_DISC_FEATURES_STRUCTURE
 
     t0 = time.perf_counter()
     src = demo_source("body", 1)

@@ -8,8 +8,8 @@ import pytest
 from hoi_envs.motion.importers.amass import POSE_LAYOUTS, import_amass
 from hoi_envs.motion.importers.common import ImportFormatError
 from hoi_envs.motion.importers.kinematics import NeutralKinematics
-from hoi_envs.rotations import axis_angle_to_matrix, axis_angle_to_quat
-from smplx_assets.body import neutral_body
+from hoi_envs.util.rotations import axis_angle_to_matrix, axis_angle_to_quat
+from smplx_assets.humanoid.body import neutral_body
 
 
 def _amass(n: int = 121, width: int = 165, rate_key: str = "mocap_frame_rate", seed: int = 0):

@@ -7,10 +7,10 @@ import pytest
 
 from hoi_envs.motion.importers.bvh import CMU_JOINT_MAP, import_bvh, parse_bvh, retarget
 from hoi_envs.motion.importers.common import ImportFormatError
-from hoi_envs.rotations import axis_angle_to_matrix, quat_to_matrix, rot_x, rot_y, rot_z
-from smplx_assets.body import neutral_body
-from smplx_assets.mjcf import CANONICAL_TO_WORLD_QUAT
-from smplx_assets.skeleton import BODY_JOINTS, SMPLX_INDEX, SMPLX_PARENTS
+from hoi_envs.util.rotations import axis_angle_to_matrix, quat_to_matrix, rot_x, rot_y, rot_z
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.humanoid.mjcf import CANONICAL_TO_WORLD_QUAT
+from smplx_assets.humanoid.skeleton import BODY_JOINTS, SMPLX_INDEX, SMPLX_PARENTS
 
 THREE = """HIERARCHY
 ROOT Hips

@@ -24,9 +24,9 @@ from hoi_envs.motion.importers.grab import (
 )
 from hoi_envs.motion.importers.grab_refs import reference_frames
 from hoi_envs.motion.importers.kinematics import NeutralKinematics
-from hoi_envs.rotations import axis_angle_to_matrix, axis_angle_to_quat, quat_to_matrix
-from smplx_assets.skeleton import SMPLX_INDEX, SMPLX_PARENTS
-from smplx_assets.smplx_lbs import SMPLXPoser
+from hoi_envs.util.rotations import axis_angle_to_matrix, axis_angle_to_quat, quat_to_matrix
+from smplx_assets.humanoid.skeleton import SMPLX_INDEX, SMPLX_PARENTS
+from smplx_assets.smplx.lbs import SMPLXPoser
 
 RATE = 120
 V_OBJ = 20
@@ -326,7 +326,7 @@ def test_saved_clip_round_trips(neutral_import, tmp_path):
 
 def test_subject_thumb_alignment_keeps_hand_object_offset(tmp_path):
     from hoi_envs.motion.importers.kinematics import SMPLXKinematics
-    from smplx_assets.smplx_import import load_smplx_arrays
+    from smplx_assets.smplx.importer import load_smplx_arrays
 
     model, comps, mean = _model_file(tmp_path)
     path = tmp_path / "s1" / "banana_eat_1.npz"
@@ -353,9 +353,9 @@ def test_subject_thumb_alignment_keeps_hand_object_offset(tmp_path):
 
 
 def test_cli_writes_clip_references_trajectories_without_overwriting(tmp_path, capsys):
-    from hoi_envs.grasp_synthesis import load_references
+    from hoi_envs.grasp.synthesis import load_references
     from hoi_envs.motion.__main__ import main
-    from hoi_envs.trajectories import Trajectory
+    from hoi_envs.task.trajectories import Trajectory
 
     path = tmp_path / "s1" / "banana_eat_1.npz"
     path.parent.mkdir()

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hoi_envs.motion_io import (
+from hoi_envs.motion.export import (
     FORMAT_VERSION,
     MotionFormatError,
     MotionRecord,
@@ -11,8 +11,8 @@ from hoi_envs.motion_io import (
     record_from_qpos,
     save_smplx_npz,
 )
-from smplx_assets.body import neutral_body
-from smplx_assets.mjcf import build_humanoid
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.humanoid.mjcf import build_humanoid
 
 T = 6
 
@@ -139,7 +139,7 @@ def test_qpos_record_round_trip_exact(full_model):
 
 
 def test_scene_round_trip_with_object(tmp_path):
-    from smplx_assets.objects import load_object
+    from smplx_assets.objects.library import load_object
     from smplx_assets.scene import SceneConfig, build_scene
 
     body = neutral_body()

@@ -71,7 +71,7 @@ def test_body_clips_cover_the_motion_types():
     walk = load_clip(next(n for n in names if n.startswith("body_walk_0")))
     assert np.linalg.norm(walk.root_pos[-1, :2] - walk.root_pos[0, :2]) > 2.0
     turn = load_clip("body_turn_02")  # a half turn
-    from hoi_envs.rotations import heading_angle, quat_to_matrix
+    from hoi_envs.util.rotations import heading_angle, quat_to_matrix
 
     yaw = np.unwrap(heading_angle(quat_to_matrix(turn.root_rot)))
     assert abs(yaw[-1] - yaw[0]) == pytest.approx(np.pi, abs=0.1)

@@ -16,7 +16,7 @@ from hoi_envs.motion.playback import (
     clip_states,
     finite_difference_qvel,
 )
-from hoi_envs.rotations import axis_angle_to_quat, quat_multiply
+from hoi_envs.util.rotations import axis_angle_to_quat, quat_multiply
 
 
 def _moving_clip(kind: str, n: int = 12) -> MotionClip:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hoi_envs import phase as ph
-from hoi_envs.phase import Phase, phase_index_of, phase_of
+from hoi_envs.task import phase as ph
+from hoi_envs.task.phase import Phase, phase_index_of, phase_of
 
 ORIGIN = np.zeros(3)
 

@@ -7,9 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hoi_envs import rewards as rw
-from hoi_envs.rewards import BodyPriorRewardConfig, HOIRewardConfig
-from hoi_envs.rotations import rot_x, rot_y, rot_z
+from hoi_envs.task import rewards as rw
+from hoi_envs.task.rewards import BodyPriorRewardConfig, HOIRewardConfig
+from hoi_envs.util.rotations import rot_x, rot_y, rot_z
 
 M, G = 0.5, 9.81
 

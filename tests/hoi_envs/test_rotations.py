@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hoi_envs import rotations as rt
+from hoi_envs.util import rotations as rt
 
 S2 = np.sqrt(0.5)
 

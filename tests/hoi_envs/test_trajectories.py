@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hoi_envs import trajectories as tj
+from hoi_envs.task import trajectories as tj
 
 W0 = np.array([0.1, -0.6, 0.85])
 R0 = np.array([0.0, 0.0, 0.95])

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from smplx_assets.actuation import GAIN_GROUPS, JOINT_GROUP, JOINT_LIMITS, hinge_order
-from smplx_assets.body import BODY_DENSITY, DEFAULT_HEIGHT, neutral_body
-from smplx_assets.mjcf import (
+from smplx_assets.humanoid.actuation import GAIN_GROUPS, JOINT_GROUP, JOINT_LIMITS, hinge_order
+from smplx_assets.humanoid.body import BODY_DENSITY, DEFAULT_HEIGHT, neutral_body
+from smplx_assets.humanoid.mjcf import (
     PHYSICS_TIMESTEP,
     VARIANTS,
     actuator_names,
@@ -17,9 +17,8 @@ from smplx_assets.mjcf import (
     humanoid_mjcf,
     to_xml,
 )
-from smplx_assets.pose import PoseConverter
-from smplx_assets.scene import SceneConfig, build_scene
-from smplx_assets.skeleton import (
+from smplx_assets.humanoid.pose import PoseConverter
+from smplx_assets.humanoid.skeleton import (
     ACTUATED_BODY_JOINTS,
     HAND_JOINTS,
     HUMANOID_JOINTS,
@@ -30,6 +29,7 @@ from smplx_assets.skeleton import (
     SMPLX_JOINT_NAMES,
     SMPLX_PARENTS,
 )
+from smplx_assets.scene import SceneConfig, build_scene
 
 
 @pytest.fixture(scope="module")
@@ -205,7 +205,7 @@ def _fk_world_rotations(params, body_pose_joints):
     """World rotations of every joint from SMPL-X parameters by composing local rotations."""
     rots = {"pelvis": Rotation.from_rotvec(params["global_orient"])}
     local = dict(zip(body_pose_joints, params["body_pose"]))
-    from smplx_assets.skeleton import RIGHT_HAND_FINGER_JOINTS
+    from smplx_assets.humanoid.skeleton import RIGHT_HAND_FINGER_JOINTS
 
     local.update(zip(RIGHT_HAND_FINGER_JOINTS, params["right_hand_pose"]))
     for name, parent in zip(HUMANOID_JOINTS[1:], HUMANOID_PARENTS[1:]):
@@ -215,7 +215,7 @@ def _fk_world_rotations(params, body_pose_joints):
 
 def test_smplx_parameters_match_forward_kinematics(body, full):
     """Hinge angles are SMPL-X local rotations: composing them reproduces MuJoCo's xmat."""
-    from smplx_assets.skeleton import SMPLX_BODY_POSE_JOINTS
+    from smplx_assets.humanoid.skeleton import SMPLX_BODY_POSE_JOINTS
 
     rng = np.random.default_rng(3)
     d = mujoco.MjData(full)

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from smplx_assets import mesh_processing as mp
-from smplx_assets import objects as obj
-from smplx_assets.objects import ObjectError, load_object
+from smplx_assets.objects import library as obj
+from smplx_assets.objects import mesh as mp
+from smplx_assets.objects.library import ObjectError, load_object
 
 BOX = (0.08, 0.06, 0.05)
 

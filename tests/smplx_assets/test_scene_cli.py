@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from smplx_assets.__main__ import main as cli_main
-from smplx_assets.mjcf import BITS
-from smplx_assets.objects import DEFAULT_OBJECTS, load_object
+from smplx_assets.humanoid.mjcf import BITS
+from smplx_assets.objects.library import DEFAULT_OBJECTS, load_object
 from smplx_assets.scene import SceneConfig, build_scene
 
 
@@ -114,8 +114,8 @@ def test_cli_info_and_bad_input(capsys):
 
 
 def test_scripted_targets_within_limits():
-    from hoi_agents.showcase import KEYFRAMES, scripted_targets
-    from smplx_assets.mjcf import actuator_names, build_humanoid
+    from hoi_agents.cli.showcase import KEYFRAMES, scripted_targets
+    from smplx_assets.humanoid.mjcf import actuator_names, build_humanoid
 
     m = build_humanoid(variant="full")
     names = actuator_names("full")
@@ -128,7 +128,7 @@ def test_scripted_targets_within_limits():
 def test_video_writer_round_trip(tmp_path):
     import cv2
 
-    from hoi_envs.rendering import write_png, write_video
+    from hoi_envs.util.rendering import write_png, write_video
 
     frames = [np.full((48, 64, 3), i * 20, np.uint8) for i in range(10)]
     codec = write_video(frames, tmp_path / "v.mp4", fps=30)
@@ -146,7 +146,7 @@ def test_video_writer_round_trip(tmp_path):
 
 def test_demo_writes_video_and_png(tmp_path):
     """The `make demo` path end to end, shortened (software rendering is ~10-40 fps)."""
-    from hoi_agents.showcase import run_demo
+    from hoi_agents.cli.showcase import run_demo
 
     summary = run_demo(tmp_path, "box", seconds=0.5, width=160, height=120)
     assert (tmp_path / "demo.mp4").stat().st_size > 0

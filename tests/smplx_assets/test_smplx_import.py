@@ -14,10 +14,9 @@ import numpy as np
 import pytest
 import scipy.sparse
 
-from smplx_assets.body import GeomSpec, neutral_body
-from smplx_assets.mjcf import build_humanoid
-from smplx_assets.scene import SceneConfig, build_scene
-from smplx_assets.skeleton import (
+from smplx_assets.humanoid.body import GeomSpec, neutral_body
+from smplx_assets.humanoid.mjcf import build_humanoid
+from smplx_assets.humanoid.skeleton import (
     FINGERTIP_PARENTS,
     HUMANOID_JOINTS,
     RIGHT_HAND_FINGER_JOINTS,
@@ -25,7 +24,8 @@ from smplx_assets.skeleton import (
     SMPLX_JOINT_NAMES,
     SMPLX_PARENTS,
 )
-from smplx_assets.smplx_import import (
+from smplx_assets.scene import SceneConfig, build_scene
+from smplx_assets.smplx.importer import (
     REQUIRED_KEYS,
     SMPLXModelError,
     body_from_smplx,

@@ -14,9 +14,9 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from smplx_assets.skeleton import SMPLX_INDEX, SMPLX_PARENTS
-from smplx_assets.smplx_import import load_smplx_arrays
-from smplx_assets.smplx_lbs import (
+from smplx_assets.humanoid.skeleton import SMPLX_INDEX, SMPLX_PARENTS
+from smplx_assets.smplx.importer import load_smplx_arrays
+from smplx_assets.smplx.lbs import (
     FOOT_SKIN_JOINTS,
     N_POSE_FEATURES,
     RIGHT_HAND_SKIN_JOINTS,
@@ -96,7 +96,7 @@ def test_rigid_rotation_of_fully_weighted_vertices_about_joint():
     local = (x - J[j]) @ _rot(aa_j).T + J[j]
     expected = (local - J[0]) @ _rot(aa_go).T + J[0] + p["transl"][0]
     np.testing.assert_allclose(verts[rigid], expected, atol=1e-12)
-    # the posed pelvis joint is J_0 + transl (transl = pelvis_world - J_0, smplx_assets.pose)
+    # the posed pelvis joint is J_0 + transl (transl = pelvis_world - J_0, smplx_assets.humanoid.pose)
     np.testing.assert_allclose(poser.joints(**p)[0, 0], J[0] + p["transl"][0], atol=1e-12)
 
 
@@ -265,8 +265,8 @@ def _mesh_body_file(tmp_path) -> tuple:
 
 @pytest.fixture(scope="module")
 def mesh_eval(tmp_path_factory):
-    from hoi_envs.evaluation import EvaluationConfig, MotionEvaluator
-    from smplx_assets.objects import load_object
+    from hoi_envs.metrics.protocol import EvaluationConfig, MotionEvaluator
+    from smplx_assets.objects.library import load_object
 
     tmp = tmp_path_factory.mktemp("lbs")
     path, a, sphere = _mesh_body_file(tmp)
@@ -279,7 +279,7 @@ def mesh_eval(tmp_path_factory):
 
 def _standing_record(a, height: float, object_at=None, t: int = 4):
     """Zero body pose, the rest orientation of our world, lowest vertex at ``height``."""
-    from hoi_envs.motion_io import MotionRecord
+    from hoi_envs.motion.export import MotionRecord
 
     go = np.array([np.pi / 2, 0.0, 0.0])  # canonical y-up -> world z-up (mjcf)
     shaped = _shaped(a, np.zeros(10))

@@ -27,10 +27,10 @@ import numpy as np
 from hoi_envs.motion.clip import DEFAULT_FPS, MotionClip, resample
 from hoi_envs.motion.importers.common import ImportFormatError, get_array, load_archive
 from hoi_envs.motion.importers.kinematics import NeutralKinematics, SMPLXKinematics
-from hoi_envs.rotations import axis_angle_to_quat
-from smplx_assets.skeleton import SMPLX_BODY_POSE_JOINTS, SMPLX_RIGHT_HAND_POSE_JOINTS
-from smplx_assets.smplx_import import load_smplx_arrays
-from smplx_assets.smplx_lbs import SMPLXPoser
+from hoi_envs.util.rotations import axis_angle_to_quat
+from smplx_assets.humanoid.skeleton import SMPLX_BODY_POSE_JOINTS, SMPLX_RIGHT_HAND_POSE_JOINTS
+from smplx_assets.smplx.importer import load_smplx_arrays
+from smplx_assets.smplx.lbs import SMPLXPoser
 
 __all__ = ["POSE_LAYOUTS", "import_amass"]
 

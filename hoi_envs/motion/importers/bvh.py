@@ -19,7 +19,7 @@ only child, neutral body) onto the BVH rest bone (e.g. arms of a T-pose vs SMPL-
 SMPL-X joint without a BVH joint takes its parent's global rotation (so the rotations of
 unmapped BVH joints flow into their mapped descendants). Local SMPL-X rotations are then
 ``G_parent^T G``; the root rotation and position go to our z-up world through
-:data:`~smplx_assets.mjcf.CANONICAL_TO_WORLD_QUAT`. Positions are scaled by ``scale``
+:data:`~smplx_assets.humanoid.mjcf.CANONICAL_TO_WORLD_QUAT`. Positions are scaled by ``scale``
 (0.01 for centimetres, 0.0254 for inches; ``None`` = estimated so that the hip-to-ankle
 length equals the neutral body's).
 """
@@ -38,10 +38,10 @@ from scipy.spatial.transform import Rotation
 from hoi_envs.motion.clip import CLIP_JOINTS, DEFAULT_FPS, MotionClip, resample
 from hoi_envs.motion.importers.common import ImportFormatError
 from hoi_envs.motion.importers.kinematics import NeutralKinematics
-from hoi_envs.rotations import matrix_to_axis_angle, matrix_to_quat, quat_to_matrix
-from smplx_assets.body import neutral_body
-from smplx_assets.mjcf import CANONICAL_TO_WORLD_QUAT
-from smplx_assets.skeleton import HUMANOID_JOINTS, HUMANOID_PARENTS
+from hoi_envs.util.rotations import matrix_to_axis_angle, matrix_to_quat, quat_to_matrix
+from smplx_assets.humanoid.body import neutral_body
+from smplx_assets.humanoid.mjcf import CANONICAL_TO_WORLD_QUAT
+from smplx_assets.humanoid.skeleton import HUMANOID_JOINTS, HUMANOID_PARENTS
 
 __all__ = ["CMU_JOINT_MAP", "BvhJoint", "BvhMotion", "import_bvh", "parse_bvh", "retarget"]
 

@@ -52,7 +52,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from hoi_envs.grasp_synthesis import GraspReference
+from hoi_envs.grasp.synthesis import GraspReference
 from hoi_envs.motion.clip import DEFAULT_FPS, MotionClip, resample
 from hoi_envs.motion.importers.common import ImportFormatError, get_array, load_archive
 from hoi_envs.motion.importers.grab_refs import (
@@ -61,16 +61,16 @@ from hoi_envs.motion.importers.grab_refs import (
     target_trajectories,
 )
 from hoi_envs.motion.importers.kinematics import NeutralKinematics, SMPLXKinematics
-from hoi_envs.rotations import axis_angle_to_quat
-from hoi_envs.trajectories import DEFAULT_WINDOW_STRIDE_S, WINDOW_S, Trajectory
-from smplx_assets.skeleton import (
+from hoi_envs.task.trajectories import DEFAULT_WINDOW_STRIDE_S, WINDOW_S, Trajectory
+from hoi_envs.util.rotations import axis_angle_to_quat
+from smplx_assets.humanoid.skeleton import (
     HAND_JOINTS,
     SMPLX_BODY_POSE_JOINTS,
     SMPLX_INDEX,
     SMPLX_RIGHT_HAND_POSE_JOINTS,
 )
-from smplx_assets.smplx_import import load_smplx_arrays
-from smplx_assets.smplx_lbs import SMPLXPoser
+from smplx_assets.smplx.importer import load_smplx_arrays
+from smplx_assets.smplx.lbs import SMPLXPoser
 
 __all__ = [
     "GOAL_TEST_OBJECTS",

@@ -8,8 +8,8 @@
   inside the clip and have at least one contact. (The paper then refines them with
   ContactOpt; we do not.)
 * **Trajectories.** Root and wrist targets 1/15 s apart from the first contact frame
-  (:func:`hoi_envs.trajectories.from_clip`), cut into 4 s windows shifted by ``stride_s``
-  (:func:`hoi_envs.trajectories.sliding_windows`); a remainder shorter than 4 s gives
+  (:func:`hoi_envs.task.trajectories.from_clip`), cut into 4 s windows shifted by ``stride_s``
+  (:func:`hoi_envs.task.trajectories.sliding_windows`); a remainder shorter than 4 s gives
   one shorter trajectory.
 """
 
@@ -19,11 +19,10 @@ from typing import Final
 
 import numpy as np
 
-from hoi_envs.grasp_synthesis import GraspReference
+from hoi_envs.grasp.synthesis import GraspReference
 from hoi_envs.motion.clip import MotionClip
 from hoi_envs.motion.importers.kinematics import HandTrack
-from hoi_envs.rotations import matrix_to_axis_angle, quat_to_matrix
-from hoi_envs.trajectories import (
+from hoi_envs.task.trajectories import (
     DEFAULT_WINDOW_STRIDE_S,
     TARGET_SPACING_S,
     WINDOW_S,
@@ -31,7 +30,8 @@ from hoi_envs.trajectories import (
     from_clip,
     sliding_windows,
 )
-from smplx_assets.skeleton import SMPLX_RIGHT_HAND_POSE_JOINTS
+from hoi_envs.util.rotations import matrix_to_axis_angle, quat_to_matrix
+from smplx_assets.humanoid.skeleton import SMPLX_RIGHT_HAND_POSE_JOINTS
 
 __all__ = [
     "REFERENCE_NEIGHBOUR_FRAMES",

@@ -4,11 +4,11 @@ Two backends with one interface, :meth:`track` -> :class:`HandTrack`:
 
 * :class:`NeutralKinematics` -- MuJoCo forward kinematics of
   ``build_humanoid(neutral_body(), "full")`` with the clip converted by
-  :class:`~smplx_assets.pose.PoseConverter` (:func:`~hoi_envs.motion.clip.to_qpos`; hinge
+  :class:`~smplx_assets.humanoid.pose.PoseConverter` (:func:`~hoi_envs.motion.clip.to_qpos`; hinge
   values outside the joint limits are clipped, as the simulator would). The lowest point
   is that of the collision geoms.
 * :class:`SMPLXKinematics` -- the user's own SMPL-X model (``--smplx-model``) posed by
-  :class:`~smplx_assets.smplx_lbs.SMPLXPoser`: joints by forward kinematics, the lowest
+  :class:`~smplx_assets.smplx.lbs.SMPLXPoser`: joints by forward kinematics, the lowest
   point that of the skinned mesh (paper appendix B.2: "the lowest SMPL-X vertex").
   Fingertips, which SMPL-X has no joints for, are the neutral body's fingertip offsets
   carried by the posed distal finger joints.
@@ -22,11 +22,11 @@ import mujoco
 import numpy as np
 
 from hoi_envs.motion.clip import MotionClip, to_qpos
-from hoi_envs.rotations import axis_angle_to_matrix, quat_to_axis_angle, quat_to_matrix
-from smplx_assets.body import BodySpec, neutral_body
-from smplx_assets.mjcf import build_humanoid
-from smplx_assets.pose import PoseConverter
-from smplx_assets.skeleton import (
+from hoi_envs.util.rotations import axis_angle_to_matrix, quat_to_axis_angle, quat_to_matrix
+from smplx_assets.humanoid.body import BodySpec, neutral_body
+from smplx_assets.humanoid.mjcf import build_humanoid
+from smplx_assets.humanoid.pose import PoseConverter
+from smplx_assets.humanoid.skeleton import (
     FINGERTIP_PARENTS,
     FINGERTIPS,
     HAND_JOINTS,
@@ -38,7 +38,7 @@ from smplx_assets.skeleton import (
     SMPLX_RIGHT_HAND_POSE_JOINTS,
     hinge_joint_name,
 )
-from smplx_assets.smplx_lbs import SMPLXPoser
+from smplx_assets.smplx.lbs import SMPLXPoser
 
 __all__ = ["HandTrack", "NeutralKinematics", "SMPLXKinematics"]
 

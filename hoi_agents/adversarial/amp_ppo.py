@@ -1,0 +1,453 @@
+"""PPO with adversarial skill priors (AMP discriminator + ASE encoder) on Stable-Baselines3.
+
+:class:`AdversarialPPO` keeps SB3's rollout collection and PPO update and adds, per
+iteration:
+
+1. *Recording* (inside ``collect_rollouts``): a thin callback tap copies each step's raw
+   env reward, the discriminator transition built by :class:`DiscObsCollector` and the
+   latent the action was chosen with.
+2. *Relabelling* (right after ``super().collect_rollouts``): style and encoder rewards for
+   the whole ``(n_steps, n_envs)`` batch, mixed with the task reward, written back into
+   the rollout buffer; SB3's timeout bootstrap is carried over unchanged; returns and
+   advantages are recomputed. Only then does the user's ``on_rollout_end`` run.
+3. *Training*: ``super().train()`` (PPO), then discriminator/encoder steps, then the ASE
+   diversity loss as separate policy gradient steps.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3 import PPO
+from stable_baselines3.common.buffers import RolloutBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, unwrap_vec_wrapper
+
+from hoi_agents.adversarial.demo import DemoSource
+from hoi_agents.adversarial.discriminator import (
+    DiscriminatorEncoder,
+    discriminator_loss,
+    encoder_loss,
+)
+from hoi_agents.adversarial.latents import LatentVecEnvWrapper, sample_latents
+from hoi_agents.adversarial.replay import DiscObsCollector, TransitionReplay
+from hoi_agents.adversarial.style_rewards import encoder_reward, mix_rewards, style_reward
+from hoi_agents.training.config import AdversarialConfig
+
+#: Rows per discriminator forward pass when relabelling (bounds memory at paper scale).
+_EVAL_CHUNK = 65536
+
+
+def base_vec_env(env: VecEnv) -> VecEnv:
+    """The innermost VecEnv under any ``VecEnvWrapper`` layers."""
+    while isinstance(env, VecEnvWrapper):
+        env = env.venv
+    return env
+
+
+class _RolloutTap(BaseCallback):
+    """Forward to the user's callback while recording each step; withhold ``on_rollout_end``.
+
+    NOTE: SB3 calls ``on_step`` *before* it adds ``γ·V(terminal_obs)`` to ``rewards`` in
+    place, so ``locals["rewards"]`` seen here is the raw env reward. ``on_rollout_end`` runs
+    after GAE; we only grab ``values``/``dones`` there and let the model call the user's
+    ``on_rollout_end`` once the relabelled advantages are in the buffer.
+    """
+
+    def __init__(self, inner: BaseCallback, record: Callable[[dict[str, Any]], None]) -> None:
+        super().__init__(verbose=0)
+        self.inner = inner
+        self._record = record
+        self.final_locals: dict[str, Any] = {}
+
+    def update_child_locals(self, locals_: dict[str, Any]) -> None:
+        self.inner.update_locals(locals_)
+
+    def _on_rollout_start(self) -> None:
+        self.inner.on_rollout_start()
+
+    def _on_step(self) -> bool:
+        self._record(self.locals)
+        return self.inner.on_step()
+
+    def _on_rollout_end(self) -> None:
+        self.final_locals = {"values": self.locals["values"], "dones": self.locals["dones"]}
+
+
+class AdversarialPPO(PPO):
+    """PPO whose rewards are relabelled with AMP style and ASE encoder rewards.
+
+    The env must be wrapped (outermost or below other VecEnvWrappers) in
+    :class:`~hoi_agents.adversarial.latents.LatentVecEnvWrapper` and report ``info["disc_obs"]``
+    (``φ^D`` of the state reached) from ``step`` and ``reset``.
+
+    Args:
+        policy: SB3 policy (``"MlpPolicy"``).
+        env: Vectorised, latent-wrapped env.
+        adversarial: Latent, discriminator, reward and diversity settings.
+        demo_source: Sampler of demo transitions (needed unless ``task_reward_only``).
+        disc_obs_dim: Size of ``φ^D(s)``; inferred from the env (attribute ``disc_obs_dim``
+            or one reset) or the demo source when None.
+        fixed_log_std: Keep the policy's log σ constant (paper: constant variance).
+        run_config: Resolved run config (plain dict) stored with checkpoints.
+        **kwargs: Passed to :class:`stable_baselines3.PPO`.
+    """
+
+    def __init__(
+        self,
+        policy: str | type,
+        env: VecEnv | str | None,
+        adversarial: AdversarialConfig | None = None,
+        demo_source: DemoSource | None = None,
+        disc_obs_dim: int | None = None,
+        fixed_log_std: bool = False,
+        run_config: dict[str, Any] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        # NOTE: set before super().__init__, which calls _setup_model().
+        self.adversarial = adversarial if adversarial is not None else AdversarialConfig()
+        self.demo_source = demo_source
+        self.disc_obs_dim = disc_obs_dim
+        self.fixed_log_std = fixed_log_std
+        self.run_config = run_config
+        super().__init__(policy, env, **kwargs)
+
+    # ------------------------------------------------------------------ setup / save
+    def _setup_model(self) -> None:
+        # NOTE: weight decay and logit regularisation drive some discriminator weights into
+        # denormal floats, which made its CPU update ~30x slower after ~1M steps (measured:
+        # 159 ms vs 5 ms per batch). Flushing denormals to zero costs nothing in accuracy.
+        th.set_flush_denormal(True)
+        super()._setup_model()
+        cfg = self.adversarial
+        if self.fixed_log_std and hasattr(self.policy, "log_std"):
+            # Adam skips parameters whose grad stays None.
+            self.policy.log_std.requires_grad_(False)
+        if not hasattr(self, "_adv_rng") or self._adv_rng is None:
+            self._adv_rng = np.random.default_rng(self.seed)
+        if self.disc_obs_dim is None:
+            self.disc_obs_dim = self._infer_disc_obs_dim()
+        transition_dim = (cfg.disc.history_len + 1) * int(self.disc_obs_dim)
+        self.discriminator = DiscriminatorEncoder(
+            transition_dim,
+            cfg.latent.dim,
+            hidden=cfg.disc.hidden,
+            cond_dim=cfg.disc.cond_dim,
+            norm_clip=cfg.disc.norm_clip,
+        ).to(self.device)
+        self.disc_optimizer = th.optim.Adam(
+            self.discriminator.parameters(), lr=cfg.disc.learning_rate
+        )
+        self._agent_replay = TransitionReplay(
+            cfg.disc.replay_capacity, transition_dim, cfg.disc.replay_keep_prob
+        )
+        self._collector = DiscObsCollector(
+            self.n_envs, cfg.disc.history_len, cfg.disc.obs_key, cfg.disc.cond_key,
+            cfg.disc.cond_dim,
+        )  # fmt: skip
+        self._latent_env: LatentVecEnvWrapper | None = None
+        self._rollout: dict[str, np.ndarray] | None = None
+
+    def _infer_disc_obs_dim(self) -> int:
+        history = self.adversarial.disc.history_len
+        if self.env is not None:
+            try:
+                return int(self.env.get_attr("disc_obs_dim")[0])
+            except AttributeError:
+                pass
+        if self.demo_source is not None:
+            width = np.asarray(self.demo_source.sample(1, self._adv_rng)).shape[-1]
+            if width % (history + 1):
+                raise ValueError(
+                    f"demo transitions have {width} values, not a multiple of "
+                    f"history_len + 1 = {history + 1}"
+                )
+            return width // (history + 1)
+        if self.env is not None:
+            self.env.reset()
+            info = base_vec_env(self.env).reset_infos[0]
+            key = self.adversarial.disc.obs_key
+            if key in info:
+                return int(np.asarray(info[key]).size)
+        raise ValueError(
+            "cannot determine the discriminator feature size: pass disc_obs_dim=..., give "
+            "the env a `disc_obs_dim` attribute, return info['disc_obs'] from reset(), or "
+            "pass a demo_source"
+        )
+
+    def _excluded_save_params(self) -> list[str]:
+        # NOTE: torch objects must be excluded from pickling and listed in
+        # _get_torch_save_params, or load() cannot put them back on the right device.
+        return [
+            *super()._excluded_save_params(),
+            "discriminator",
+            "disc_optimizer",
+            "demo_source",
+            "_agent_replay",
+            "_collector",
+            "_latent_env",
+            "_rollout",
+        ]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        state_dicts, other = super()._get_torch_save_params()
+        return [*state_dicts, "discriminator", "disc_optimizer"], other
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: Any = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        if not self._collector.started:
+            # The collector needs φ^D(s_0) from the reset infos: force SB3 to reset.
+            self._last_obs = None  # type: ignore[assignment]
+        will_reset = reset_num_timesteps or self._last_obs is None
+        result = super()._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        if will_reset:
+            self._collector.start(base_vec_env(self.env).reset_infos)
+        self._latent_env = unwrap_vec_wrapper(self.env, LatentVecEnvWrapper)
+        if self._latent_env is None:
+            raise TypeError("AdversarialPPO needs the env wrapped in LatentVecEnvWrapper")
+        if self._latent_env.dim != self.adversarial.latent.dim:
+            raise ValueError(
+                f"LatentVecEnvWrapper.dim={self._latent_env.dim} but the config's latent.dim="
+                f"{self.adversarial.latent.dim}"
+            )
+        return result
+
+    # ------------------------------------------------------------------ rollouts
+    def collect_rollouts(
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        rollout_buffer: RolloutBuffer,
+        n_rollout_steps: int,
+    ) -> bool:
+        """Collect with SB3, then relabel rewards and recompute returns/advantages.
+
+        NOTE: SB3 computes GAE inside ``collect_rollouts`` *before* ``on_rollout_end``, so a
+        callback cannot relabel rewards; this override is the narrowest seam that can.
+        """
+        assert self._latent_env is not None
+        n_envs, dim = env.num_envs, self.adversarial.latent.dim
+        self._collector.begin_rollout(n_rollout_steps)
+        task = np.zeros((n_rollout_steps, n_envs), np.float32)
+        latents = np.zeros((n_rollout_steps, n_envs, dim), np.float32)
+        base = base_vec_env(env)
+        latent_env = self._latent_env
+
+        def record(loc: dict[str, Any]) -> None:
+            t = loc["n_steps"]
+            task[t] = loc["rewards"]  # copy: SB3 adds γ·V(terminal) to `rewards` in place
+            self._collector.record(t, loc["infos"], loc["dones"], base.reset_infos)
+            latents[t] = latent_env.step_latents
+
+        tap = _RolloutTap(callback, record)
+        tap.init_callback(self)
+        t0 = time.perf_counter()
+        if not super().collect_rollouts(env, tap, rollout_buffer, n_rollout_steps):
+            return False
+        t1 = time.perf_counter()
+        self._relabel(rollout_buffer, task, latents, **tap.final_locals)
+        self.logger.record("time/rollout_s", t1 - t0)
+        self.logger.record("time/relabel_s", time.perf_counter() - t1)
+        callback.on_rollout_end()
+        return True
+
+    def _relabel(
+        self,
+        buffer: RolloutBuffer,
+        task: np.ndarray,
+        latents: np.ndarray,
+        values: th.Tensor,
+        dones: np.ndarray,
+    ) -> None:
+        rcfg = self.adversarial.rewards
+        n_steps, n_envs = task.shape
+        # What SB3 added on top of the env reward: γ·V(s_T) at truncated steps, else 0.
+        bootstrap = buffer.rewards - task
+        transitions = self._collector.transitions.reshape(n_steps * n_envs, -1)
+        cond = self._collector.cond.reshape(n_steps * n_envs, -1)
+        z = latents.reshape(n_steps * n_envs, -1)
+        self._rollout = {"transitions": transitions, "cond": cond, "latents": z}
+        self.logger.record("reward/task", float(task.mean()))
+        self.logger.record("reward/bootstrap", float(bootstrap.mean()))
+        if rcfg.task_reward_only:
+            # Debug switch: SB3's rewards and GAE stand as computed.
+            self.logger.record("reward/total", float(task.mean()))
+            return
+        logits, q = self._evaluate_discriminator(transitions, cond)
+        style = style_reward(logits, rcfg.style_scale).reshape(n_steps, n_envs)
+        enc = encoder_reward(z, q, rcfg.enc_scale).reshape(n_steps, n_envs)
+        total = mix_rewards(task, style, enc, rcfg.task, rcfg.style, rcfg.enc)
+        # NOTE: V is fitted to returns of the *mixed* reward, so its bootstrap term is kept
+        # as is (not weighted by w_task as relabelling the whole `rewards` array would do).
+        buffer.rewards[:] = total + bootstrap
+        buffer.compute_returns_and_advantage(last_values=values, dones=dones)
+        self.logger.record("reward/style", float(style.mean()))
+        self.logger.record("reward/enc", float(enc.mean()))
+        self.logger.record("reward/total", float(total.mean()))
+
+    @th.no_grad()
+    def _evaluate_discriminator(
+        self, transitions: np.ndarray, cond: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        self.discriminator.eval()
+        logits, qs = [], []
+        for start in range(0, transitions.shape[0], _EVAL_CHUNK):
+            x = th.as_tensor(transitions[start : start + _EVAL_CHUNK], device=self.device)
+            c = self._cond_tensor(cond[start : start + _EVAL_CHUNK])
+            logits.append(self.discriminator.disc_logits(x).cpu().numpy())
+            qs.append(self.discriminator.encode(x, c).cpu().numpy())
+        return np.concatenate(logits), np.concatenate(qs)
+
+    def _cond_tensor(self, cond: np.ndarray) -> th.Tensor | None:
+        if not self.adversarial.disc.cond_dim:
+            return None
+        return th.as_tensor(cond, device=self.device)
+
+    # ------------------------------------------------------------------ training
+    def train(self) -> None:
+        """PPO update, then discriminator/encoder steps, then diversity steps.
+
+        Wall times of each part are logged (``time/ppo_update_s``, ``time/disc_update_s``,
+        ``time/diversity_s``; the rollout's own in ``time/rollout_s``) so the split between
+        simulation and network updates can be read off the run.
+        """
+        t0 = time.perf_counter()
+        super().train()
+        t1 = time.perf_counter()
+        self.logger.record("time/ppo_update_s", t1 - t0)
+        if self.adversarial.rewards.task_reward_only or self._rollout is None:
+            return
+        self._train_discriminator()
+        t2 = time.perf_counter()
+        self._train_diversity()
+        self.logger.record("time/disc_update_s", t2 - t1)
+        self.logger.record("time/diversity_s", time.perf_counter() - t2)
+
+    def _sample_demo(self, n: int) -> th.Tensor:
+        if self.demo_source is None:
+            raise RuntimeError(
+                "AdversarialPPO needs a demo_source to train the discriminator (pass "
+                "demo_source=... to the constructor or to load(), or set "
+                "rewards.task_reward_only=True)"
+            )
+        x = np.asarray(self.demo_source.sample(n, self._adv_rng), dtype=np.float32)
+        expected = (n, self.discriminator.transition_dim)
+        if x.shape != expected:
+            raise ValueError(
+                f"demo source returned shape {x.shape}, expected {expected} "
+                f"((history_len + 1) * disc_obs_dim per row)"
+            )
+        return th.as_tensor(x, device=self.device)
+
+    def _train_discriminator(self) -> None:
+        dcfg = self.adversarial.disc
+        if dcfg.minibatches == 0:
+            return
+        assert self._rollout is not None
+        disc, rng = self.discriminator, self._adv_rng
+        agent_np = self._rollout["transitions"]
+        agent_all = th.as_tensor(agent_np, device=self.device)
+        z_all = th.as_tensor(self._rollout["latents"], device=self.device)
+        cond_all = th.as_tensor(self._rollout["cond"], device=self.device)
+        n_agent = agent_all.shape[0]
+        disc.train()
+        disc.input_norm.update(th.cat([agent_all, self._sample_demo(n_agent)]))
+        if disc.cond_norm is not None:
+            disc.cond_norm.update(cond_all)
+        sums: dict[str, float] = {}
+        b = dcfg.batch_size
+        for _ in range(dcfg.minibatches):
+            # ASE: half of the agent batch from the replay of earlier policies.
+            n_replay = b // 2 if len(self._agent_replay) >= b // 2 else 0
+            idx = th.as_tensor(rng.integers(0, n_agent, size=b - n_replay), device=self.device)
+            agent = agent_all[idx]
+            if n_replay:
+                replay = self._agent_replay.sample(n_replay, rng)
+                agent = th.cat([agent, th.as_tensor(replay, device=self.device)])
+            loss_d, stats = discriminator_loss(
+                disc, agent, self._sample_demo(b), dcfg.grad_penalty, dcfg.logit_reg,
+                dcfg.weight_decay,
+            )  # fmt: skip
+            q = disc.encode(agent_all[idx], cond_all[idx] if dcfg.cond_dim else None)
+            loss_e = encoder_loss(q, z_all[idx])
+            loss_e = loss_e + dcfg.enc_weight_decay * disc.enc_head.weight.square().sum()
+            loss = dcfg.disc_coef * loss_d + dcfg.enc_coef * loss_e
+            self.disc_optimizer.zero_grad()
+            loss.backward()
+            th.nn.utils.clip_grad_norm_(disc.parameters(), dcfg.max_grad_norm)
+            self.disc_optimizer.step()
+            stats["enc_loss"] = float(loss_e.detach())
+            stats["enc_alignment"] = float((q.detach() * z_all[idx]).sum(-1).mean())
+            for k, v in stats.items():
+                sums[k] = sums.get(k, 0.0) + v
+        self._agent_replay.add(agent_np, rng)
+        n = dcfg.minibatches
+        for k in ("loss", "bce", "grad_penalty", "logit_reg", "agent_acc", "demo_acc"):
+            self.logger.record(f"disc/{k}", sums[k] / n)
+        self.logger.record("disc/agent_logit", sums["agent_logit"] / n)
+        self.logger.record("disc/demo_logit", sums["demo_logit"] / n)
+        self.logger.record("disc/replay_size", len(self._agent_replay))
+        self.logger.record("enc/loss", sums["enc_loss"] / n)
+        self.logger.record("enc/alignment", sums["enc_alignment"] / n)
+
+    def diversity_loss(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """ASE diversity loss of the policy on observations ``obs`` (latent in the last dims).
+
+        For an alternate latent ``z'`` drawn on the sphere:
+        ``bonus = mean((clip(μ(s,z)) − clip(μ(s,z')))²) / ((1 − z·z')/2 + 1e-5)`` and
+        ``loss = weight · E[(target − bonus)²]`` (ASE ``_diversity_loss``).
+
+        Returns:
+            ``(loss, mean bonus)``.
+        """
+        dcfg, dim = self.adversarial.diversity, self.adversarial.latent.dim
+        z = obs[:, -dim:]
+        z_new = th.as_tensor(
+            sample_latents(obs.shape[0], dim, self._adv_rng), device=obs.device, dtype=obs.dtype
+        )
+        obs_new = th.cat([obs[:, :-dim], z_new], dim=-1)
+        mu = self.policy.get_distribution(obs).distribution.mean
+        mu_new = self.policy.get_distribution(obs_new).distribution.mean
+        a_diff = (th.clamp(mu, -1.0, 1.0) - th.clamp(mu_new, -1.0, 1.0)).square().mean(-1)
+        z_diff = 0.5 - 0.5 * (z * z_new).sum(-1)
+        bonus = a_diff / (z_diff + 1e-5)
+        return dcfg.weight * (dcfg.target - bonus).square().mean(), bonus.mean()
+
+    def _train_diversity(self) -> None:
+        """ASE diversity loss as extra policy gradient steps after the PPO update.
+
+        NOTE: ASE adds this term to the PPO loss of every minibatch. Doing so in SB3 means
+        copying ``PPO.train``; a separate step on the same optimiser after
+        ``super().train()`` keeps SB3's loop intact at the cost of a few extra passes.
+        """
+        dcfg = self.adversarial.diversity
+        if dcfg.weight <= 0 or dcfg.minibatches == 0:
+            return
+        obs_all = self.rollout_buffer.observations.reshape(-1, self.observation_space.shape[0])
+        self.policy.set_training_mode(True)
+        losses, bonuses = [], []
+        for _ in range(dcfg.minibatches):
+            idx = self._adv_rng.integers(0, obs_all.shape[0], size=dcfg.batch_size)
+            obs = th.as_tensor(obs_all[idx], device=self.device)
+            loss, bonus = self.diversity_loss(obs)
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            self.policy.optimizer.step()
+            losses.append(float(loss.detach()))
+            bonuses.append(float(bonus.detach()))
+        self.policy.set_training_mode(False)
+        self.logger.record("train/diversity_loss", float(np.mean(losses)))
+        self.logger.record("train/diversity_bonus", float(np.mean(bonuses)))

@@ -1,0 +1,1 @@
+"""Configuration dataclasses and presets, run folders and checkpoints, shipped pretrained priors."""

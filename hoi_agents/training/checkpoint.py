@@ -1,0 +1,213 @@
+"""Run directories, atomic checkpoints, resuming, and frozen priors for the HOI layer.
+
+Layout of a run::
+
+    runs/<name>-<NNN>/            new runs never reuse a directory
+        config.yaml               resolved config at creation
+        checkpoints/ckpt_<num_timesteps>.zip
+        logs/seg-<KKK>/           one segment per (re)start: progress.csv, tensorboard events
+        learning_curves.png
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import re
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+
+from hoi_agents.adversarial.amp_ppo import AdversarialPPO
+from hoi_agents.adversarial.latents import normalize_latents
+
+CHECKPOINT_SUBDIR = "checkpoints"
+_CKPT_RE = re.compile(r"^ckpt_(\d+)\.zip$")
+
+
+def new_run_dir(root: str | Path, name: str) -> Path:
+    """Create and return ``root/<name>-<NNN>`` with the first free ``NNN`` (never reused)."""
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    for i in itertools.count():
+        candidate = root / f"{name}-{i:03d}"
+        try:
+            candidate.mkdir()
+        except FileExistsError:
+            continue
+        return candidate
+    raise AssertionError("unreachable")
+
+
+def atomic_save(model: AdversarialPPO, path: str | Path) -> Path:
+    """Save ``model`` to ``path`` atomically (temp file in the same dir, fsync, os.replace).
+
+    A reader (or a resume after ``SIGKILL``) sees either the previous file or the complete
+    new one, never a partial zip.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            model.save(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    dir_fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+    return path
+
+
+def checkpoint_path(run_dir: str | Path, num_timesteps: int) -> Path:
+    """Path of the checkpoint written at ``num_timesteps``."""
+    return Path(run_dir) / CHECKPOINT_SUBDIR / f"ckpt_{num_timesteps:012d}.zip"
+
+
+def list_checkpoints(run_dir: str | Path) -> list[Path]:
+    """Checkpoints of a run, oldest (fewest timesteps) first."""
+    ckpt_dir = Path(run_dir) / CHECKPOINT_SUBDIR
+    if not ckpt_dir.is_dir():
+        return []
+    found = [(int(m.group(1)), p) for p in ckpt_dir.iterdir() if (m := _CKPT_RE.match(p.name))]
+    return [p for _, p in sorted(found)]
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path:
+    """Newest checkpoint of a run.
+
+    Raises:
+        FileNotFoundError: If the run has none.
+    """
+    ckpts = list_checkpoints(run_dir)
+    if not ckpts:
+        raise FileNotFoundError(f"no checkpoints under {Path(run_dir) / CHECKPOINT_SUBDIR}")
+    return ckpts[-1]
+
+
+def save_checkpoint(model: AdversarialPPO, run_dir: str | Path) -> Path | None:
+    """Write ``ckpt_<num_timesteps>.zip``; returns None (and writes nothing) if it exists."""
+    path = checkpoint_path(run_dir, model.num_timesteps)
+    if path.exists():
+        return None
+    return atomic_save(model, path)
+
+
+class CheckpointCallback(BaseCallback):
+    """Checkpoint every ``every_updates`` PPO updates and at the end of training.
+
+    NOTE: SB3 has no hook after ``train()``; the next ``on_rollout_start`` is the first
+    point where the update is complete, so periodic checkpoints are written there.
+
+    Args:
+        run_dir: Run directory.
+        every_updates: Period in PPO updates (0: only at the end).
+        on_save: Called with the checkpoint path after each write (e.g. plotting).
+    """
+
+    def __init__(
+        self,
+        run_dir: str | Path,
+        every_updates: int,
+        on_save: Callable[[Path], Any] | None = None,
+    ) -> None:
+        super().__init__(verbose=0)
+        self.run_dir = Path(run_dir)
+        self.every_updates = int(every_updates)
+        self.on_save = on_save
+        self.updates_done = -1
+        self.saved: list[Path] = []
+
+    def _save(self) -> None:
+        path = save_checkpoint(self.model, self.run_dir)  # type: ignore[arg-type]
+        if path is not None:
+            self.saved.append(path)
+            if self.on_save is not None:
+                self.on_save(path)
+
+    def _on_rollout_start(self) -> None:
+        self.updates_done += 1
+        if self.every_updates and self.updates_done and self.updates_done % self.every_updates == 0:
+            self._save()
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        self._save()
+
+
+def load_checkpoint(
+    path: str | Path, env: Any = None, demo_source: Any = None, device: str = "cpu"
+) -> AdversarialPPO:
+    """Load a checkpoint (policy, discriminator, optimisers, normalisers, config)."""
+    return AdversarialPPO.load(path, env=env, device=device, demo_source=demo_source)
+
+
+def resume(run_dir: str | Path, **overrides: Any) -> AdversarialPPO:
+    """Continue a (killed) run from its newest checkpoint; returns the trained model.
+
+    ``num_timesteps`` and all weights continue from the checkpoint; training runs until the
+    config's ``total_steps``. Keyword overrides go to :func:`hoi_agents.cli.train.run_training`
+    (``total_steps``, ``n_envs``, ``progress_bar``).
+    """
+    from hoi_agents.cli.train import resume_training  # deferred: train imports this module
+
+    return resume_training(Path(run_dir), **overrides)
+
+
+class FrozenPrior:
+    """A trained skill prior as a function ``(obs, z) -> deterministic mean action``.
+
+    Args:
+        model: Loaded model.
+        normalize_latent: Project ``z`` onto the unit sphere first (the HOI policy outputs
+            unnormalised latents, paper §4.2).
+    """
+
+    def __init__(self, model: AdversarialPPO, normalize_latent: bool = True) -> None:
+        self.policy = model.policy
+        self.policy.set_training_mode(False)
+        self.latent_dim = model.adversarial.latent.dim
+        self.obs_dim = int(model.observation_space.shape[0]) - self.latent_dim
+        self.action_low = np.asarray(model.action_space.low, np.float32)
+        self.action_high = np.asarray(model.action_space.high, np.float32)
+        self.normalize_latent = normalize_latent
+        self.device = model.device
+
+    def __call__(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Mean actions for ``obs`` ``(B, obs_dim)`` and ``z`` ``(B, dim)`` (or unbatched)."""
+        obs = np.asarray(obs, np.float32)
+        z = np.asarray(z, np.float32)
+        single = obs.ndim == 1
+        obs, z = np.atleast_2d(obs), np.atleast_2d(z)
+        if obs.shape[1] != self.obs_dim or z.shape[1] != self.latent_dim:
+            raise ValueError(
+                f"expected obs (B, {self.obs_dim}) and z (B, {self.latent_dim}), got "
+                f"{obs.shape} and {z.shape}"
+            )
+        if self.normalize_latent:
+            z = normalize_latents(z)
+        x = th.as_tensor(np.concatenate([obs, z], axis=1), device=self.device)
+        with th.no_grad():
+            actions = self.policy.get_distribution(x).mode().cpu().numpy()
+        actions = np.clip(actions, self.action_low, self.action_high)
+        return actions[0] if single else actions
+
+
+def load_frozen_prior(run_dir_or_ckpt: str | Path, device: str = "cpu") -> FrozenPrior:
+    """Frozen prior from a run directory (newest checkpoint) or a checkpoint file."""
+    path = Path(run_dir_or_ckpt)
+    if path.is_dir():
+        path = latest_checkpoint(path)
+    return FrozenPrior(load_checkpoint(path, device=device))

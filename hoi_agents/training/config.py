@@ -1,0 +1,367 @@
+"""Run configuration of the skill-prior trainer: frozen dataclasses and a YAML loader.
+
+Every constant taken from the paper or from ASE (``ase_humanoid.yaml``, Peng et al. 2022)
+names its source in the field docstring. Presets live in ``hoi_agents/training/presets/``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+PRESET_DIR = Path(__file__).with_name("presets")
+KINDS = ("hand", "body")
+VEC_ENVS = ("dummy", "subproc")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Which environment to train in and how to vectorise it."""
+
+    id: str = "hoi_envs:HandPrior-v0"
+    """Gymnasium id; the ``module:Env-id`` form imports the module that registers it."""
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    """Keyword arguments forwarded to ``gymnasium.make``."""
+    n_envs: int = 4
+    """Parallel envs (paper B.3: 8192 for the priors)."""
+    vec_env: str = "dummy"
+    """``dummy`` (DummyVecEnv; fastest for cheap envs on 2 cores, DESIGN §9) or ``subproc``."""
+
+    def __post_init__(self) -> None:
+        if self.n_envs < 1:
+            raise ValueError(f"env.n_envs must be >= 1, got {self.n_envs}")
+        if self.vec_env not in VEC_ENVS:
+            raise ValueError(f"env.vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyper-parameters (SB3 names)."""
+
+    n_steps: int = 256
+    """Rollout length per env (paper B.3: 32)."""
+    batch_size: int = 512
+    """Minibatch size (ASE ``minibatch_size``: 16384 at 8192 envs)."""
+    n_epochs: int = 5
+    """Epochs per update (ASE ``mini_epochs``: 6)."""
+    learning_rate: float = 3e-5
+    """Adam learning rate (paper: 2e-5; DESIGN §9: 3e-5 learned on CPU probes)."""
+    gamma: float = 0.99
+    """Discount factor (paper §3: 0.99)."""
+    gae_lambda: float = 0.95
+    """GAE λ (ASE ``tau``: 0.95)."""
+    clip_range: float = 0.2
+    """PPO ratio clip (ASE ``e_clip``: 0.2)."""
+    ent_coef: float = 0.0
+    """Entropy bonus (ASE ``entropy_coef``: 0)."""
+    vf_coef: float = 0.5
+    """Value-loss weight (SB3 default; ASE uses ``critic_coef`` 5 in its own loss scale)."""
+    max_grad_norm: float = 1.0
+    """Gradient-norm clip (ASE ``grad_norm``: 1.0)."""
+    log_std_init: float = -2.0
+    """Initial log σ of the Gaussian policy (DESIGN §9: −2; ASE: −2.9)."""
+    fixed_log_std: bool = True
+    """Keep σ constant (paper §3: "Gaussian output model with a constant variance")."""
+    pi_net_arch: tuple[int, ...] = (256, 256)
+    """Actor hidden widths (paper: 4-layer MLP; ASE: 1024, 1024, 512 + output)."""
+    vf_net_arch: tuple[int, ...] = (256, 256)
+    """Critic hidden widths."""
+    target_kl: float | None = None
+    """SB3 early-stopping KL (None: off)."""
+
+    def __post_init__(self) -> None:
+        if self.n_steps < 1 or self.batch_size < 1 or self.n_epochs < 1:
+            raise ValueError(
+                f"ppo.n_steps/batch_size/n_epochs must be >= 1, got "
+                f"{self.n_steps}/{self.batch_size}/{self.n_epochs}"
+            )
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"ppo.gamma must be in (0, 1], got {self.gamma}")
+
+
+@dataclass(frozen=True)
+class LatentConfig:
+    """Latent skill space (ASE)."""
+
+    dim: int = 64
+    """Latent size (ASE ``latent_dim``: 64)."""
+    steps_min: int = 1
+    """Shortest latent holding time in steps (ASE ``latent_steps_min``: 1)."""
+    steps_max: int = 150
+    """Longest latent holding time in steps (ASE ``latent_steps_max``: 150)."""
+
+    def __post_init__(self) -> None:
+        if self.dim < 1 or not 1 <= self.steps_min <= self.steps_max:
+            raise ValueError(
+                f"latent needs dim >= 1 and 1 <= steps_min <= steps_max, got dim={self.dim}, "
+                f"steps_min={self.steps_min}, steps_max={self.steps_max}"
+            )
+
+
+@dataclass(frozen=True)
+class DiscConfig:
+    """Discriminator + encoder (shared trunk) and their training."""
+
+    hidden: tuple[int, ...] = (1024, 1024, 512)
+    """Shared trunk widths (paper §3: 3 shared layers; ASE ``disc.units``)."""
+    history_len: int = 1
+    """Frames before s' in a transition (1: paper's (φ(s), φ(s')))."""
+    learning_rate: float = 2e-5
+    """Adam learning rate of discriminator + encoder (ASE: shared lr 2e-5)."""
+    grad_penalty: float = 5.0
+    """Gradient-penalty weight on demo samples (ASE ``disc_grad_penalty``: 5)."""
+    logit_reg: float = 0.01
+    """Weight of ||W_logit||² (ASE ``disc_logit_reg``: 0.01)."""
+    weight_decay: float = 1e-4
+    """Weight of Σ||W||² over trunk + logit layer (ASE ``disc_weight_decay``: 1e-4)."""
+    enc_weight_decay: float = 0.0
+    """Weight of ||W_enc||² on the encoder head (ASE ``enc_weight_decay``: 0)."""
+    disc_coef: float = 5.0
+    """Discriminator-loss multiplier (ASE ``disc_coef``: 5)."""
+    enc_coef: float = 5.0
+    """Encoder-loss multiplier (ASE ``enc_coef``: 5)."""
+    batch_size: int = 512
+    """Agent (and demo) samples per discriminator minibatch (ASE ``amp_batch_size``: 512)."""
+    minibatches: int = 8
+    """Discriminator/encoder gradient steps per PPO update."""
+    replay_capacity: int = 200_000
+    """Agent replay size (ASE ``amp_replay_buffer_size``: 200000)."""
+    replay_keep_prob: float = 0.01
+    """Store probability once the replay is full (ASE ``amp_replay_keep_prob``: 0.01)."""
+    norm_clip: float = 5.0
+    """Clip of the normalised discriminator inputs (ASE clamps normalised obs at 5)."""
+    max_grad_norm: float = 1.0
+    """Gradient-norm clip of the discriminator step (ASE ``grad_norm``: 1.0)."""
+    cond_dim: int = 0
+    """Encoder conditioning size (body: t_b, t_h = 6; hand: 0)."""
+    obs_key: str = "disc_obs"
+    """Info key of φ^D(s) in reset and step infos."""
+    cond_key: str = "enc_cond"
+    """Info key of the encoder conditioning vector (used when cond_dim > 0)."""
+
+    def __post_init__(self) -> None:
+        if self.history_len < 1 or self.batch_size < 2 or self.minibatches < 0:
+            raise ValueError(
+                f"disc needs history_len >= 1, batch_size >= 2, minibatches >= 0, got "
+                f"{self.history_len}/{self.batch_size}/{self.minibatches}"
+            )
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward mixing: ``total = task·w_task + style·w_style + enc·w_enc``."""
+
+    task: float = 0.0
+    """Task-reward weight (ASE ``task_reward_w``: 0; the body prior adds its A.2 reward)."""
+    style: float = 0.5
+    """Style (discriminator) weight (ASE ``disc_reward_w``: 0.5)."""
+    enc: float = 0.5
+    """Encoder weight (ASE ``enc_reward_w``: 0.5)."""
+    style_scale: float = 2.0
+    """Style-reward scale (ASE ``disc_reward_scale``: 2)."""
+    enc_scale: float = 1.0
+    """Encoder-reward scale (ASE ``enc_reward_scale``: 1)."""
+    task_reward_only: bool = False
+    """Debug switch: plain PPO on the env reward (no discriminator, encoder, diversity)."""
+
+
+@dataclass(frozen=True)
+class DiversityConfig:
+    """ASE diversity loss on the policy."""
+
+    weight: float = 0.01
+    """Loss weight (ASE ``amp_diversity_bonus``: 0.01; 0 disables)."""
+    target: float = 1.0
+    """Target ratio of action distance to latent distance (ASE ``amp_diversity_tar``: 1)."""
+    batch_size: int = 512
+    """Observations per diversity step."""
+    minibatches: int = 4
+    """Diversity gradient steps per PPO update."""
+
+
+@dataclass(frozen=True)
+class AdversarialConfig:
+    """Everything :class:`~hoi_agents.adversarial.amp_ppo.AdversarialPPO` adds on top of PPO."""
+
+    latent: LatentConfig = field(default_factory=LatentConfig)
+    """Latent skill space."""
+    disc: DiscConfig = field(default_factory=DiscConfig)
+    """Discriminator and encoder."""
+    rewards: RewardConfig = field(default_factory=RewardConfig)
+    """Reward weights."""
+    diversity: DiversityConfig = field(default_factory=DiversityConfig)
+    """Diversity loss."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One training run."""
+
+    name: str = "hand_cpu"
+    """Run name; run directories are ``<out>/<name>-<NNN>``."""
+    kind: str = "hand"
+    """Prior kind, ``hand`` or ``body`` (passed to the demo-source factory)."""
+    env: EnvConfig = field(default_factory=EnvConfig)
+    """Environment."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO."""
+    latent: LatentConfig = field(default_factory=LatentConfig)
+    """Latent skill space."""
+    disc: DiscConfig = field(default_factory=DiscConfig)
+    """Discriminator and encoder."""
+    rewards: RewardConfig = field(default_factory=RewardConfig)
+    """Reward weights."""
+    diversity: DiversityConfig = field(default_factory=DiversityConfig)
+    """Diversity loss."""
+    total_steps: int = 1_000_000
+    """Env steps to train (all envs together)."""
+    checkpoint_every: int = 50
+    """Write a checkpoint every this many PPO updates (0: only at the end)."""
+    seed: int = 0
+    """Seed of SB3, the envs and the latent sampler."""
+    demo_source_factory: str = "hoi_envs.motion:demo_source"
+    """Dotted path of ``factory(kind, history_len) -> DemoSource``."""
+    device: str = "cpu"
+    """Torch device."""
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"kind must be one of {KINDS}, got {self.kind!r}")
+        if self.total_steps < 1 or self.checkpoint_every < 0:
+            raise ValueError(
+                f"need total_steps >= 1 and checkpoint_every >= 0, got "
+                f"{self.total_steps}/{self.checkpoint_every}"
+            )
+
+    @property
+    def adversarial(self) -> AdversarialConfig:
+        """The algorithm-side part of this config."""
+        return AdversarialConfig(self.latent, self.disc, self.rewards, self.diversity)
+
+    def replace(self, **changes: Any) -> RunConfig:
+        """Copy with top-level fields replaced; nested ones as ``{"env": {"n_envs": 2}}``."""
+        updates: dict[str, Any] = {}
+        for key, value in changes.items():
+            current = getattr(self, key)
+            if dataclasses.is_dataclass(current) and isinstance(value, dict):
+                value = dataclasses.replace(current, **value)
+            updates[key] = value
+        return dataclasses.replace(self, **updates)
+
+
+def _convert(tp: Any, value: Any, where: str, source: str) -> Any:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ValueError(f"{source}: '{where}' must be a mapping, got {value!r}")
+        return _from_dict(tp, value, where, source)
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        return _convert(next(a for a in args if a is not type(None)), value, where, source)
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ValueError(f"{source}: '{where}' must be a list, got {value!r}")
+        (elem,) = typing.get_args(tp)[:1]
+        return tuple(_convert(elem, v, where, source) for v in value)
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ValueError(f"{source}: '{where}' must be a mapping, got {value!r}")
+        return dict(value)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{source}: '{where}' must be true/false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{source}: '{where}' must be an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float | str):
+            raise ValueError(f"{source}: '{where}' must be a number, got {value!r}")
+        try:
+            return float(value)  # YAML 1.1 reads "2e-5" as a string
+        except ValueError as exc:
+            raise ValueError(f"{source}: '{where}' must be a number, got {value!r}") from exc
+    if tp is str:
+        if not isinstance(value, str):
+            raise ValueError(f"{source}: '{where}' must be a string, got {value!r}")
+        return value
+    return value
+
+
+def _from_dict(cls: type, data: dict[str, Any], prefix: str, source: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    for key in data:
+        if key not in names:
+            where = f"{prefix}.{key}" if prefix else key
+            raise ValueError(
+                f"{source}: unknown key '{where}'; valid keys{' of ' + prefix if prefix else ''}: "
+                f"{', '.join(names)}"
+            )
+    kwargs = {
+        k: _convert(hints[k], v, f"{prefix}.{k}" if prefix else k, source) for k, v in data.items()
+    }
+    try:
+        return cls(**kwargs)
+    except ValueError as exc:
+        raise ValueError(f"{source}: {exc}") from exc
+
+
+def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> RunConfig:
+    """Build a validated :class:`RunConfig` from a (YAML) mapping; missing keys take defaults."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{source}: top level must be a mapping, got {type(data).__name__}")
+    return _from_dict(RunConfig, data, "", source)
+
+
+def preset_names() -> list[str]:
+    """Names of the shipped presets (``hand_smoke``, ``body_cpu``, …)."""
+    return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
+
+
+def load_config(path_or_preset: str | Path) -> RunConfig:
+    """Load a YAML file or a preset name (``hand_smoke``, ``body_paper``, …).
+
+    Raises:
+        ValueError: Unknown preset/file, unknown key (named with the file), or bad value.
+    """
+    path = Path(path_or_preset)
+    if not path.is_file():
+        preset = PRESET_DIR / f"{path_or_preset}.yaml"
+        if not preset.is_file():
+            raise ValueError(
+                f"config {str(path_or_preset)!r} is neither a file nor a preset; "
+                f"presets: {', '.join(preset_names())}"
+            )
+        path = preset
+    with open(path, encoding="utf-8") as fh:
+        data = yaml.safe_load(fh) or {}
+    return config_from_dict(data, source=str(path))
+
+
+def config_to_dict(cfg: Any) -> dict[str, Any]:
+    """Plain-python (YAML-safe) dict of a config dataclass; tuples become lists."""
+
+    def plain(v: Any) -> Any:
+        if isinstance(v, tuple | list):
+            return [plain(x) for x in v]
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        return v
+
+    return plain(dataclasses.asdict(cfg))
+
+
+def dump_config(cfg: RunConfig, path: str | Path) -> None:
+    """Write ``cfg`` as YAML (round-trips through :func:`load_config`)."""
+    with open(path, "w", encoding="utf-8") as fh:
+        yaml.safe_dump(config_to_dict(cfg), fh, sort_keys=False)

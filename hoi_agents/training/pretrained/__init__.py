@@ -1,0 +1,36 @@
+"""Skill priors trained with the ``cpu`` presets on a 2-core CPU machine, shipped in the repo.
+
+Each folder (``hand_cpu/``, ``body_cpu/``) holds the final checkpoint (policy,
+discriminator/encoder, optimisers, normalisers, resolved config), the run's ``config.yaml``,
+its learning curves and the measured :mod:`hoi_agents.cli.report` figures
+(``report.json``). They were produced by ``make train-hand`` / ``make train-body`` (see
+``README.md`` in this folder for the exact commands and what they show).
+
+Usage::
+
+    from hoi_agents.training.pretrained import prior_path
+    from hoi_agents.training.checkpoint import load_frozen_prior
+    hand = load_frozen_prior(prior_path("hand"))     # callable (obs, z) -> action
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+PRETRAINED_DIR = Path(__file__).resolve().parent
+KINDS = ("hand", "body")
+
+
+def prior_path(kind: str) -> Path:
+    """Checkpoint file of the shipped ``cpu`` prior of ``kind`` (``"hand"`` or ``"body"``).
+
+    Raises:
+        ValueError: Unknown kind.
+        FileNotFoundError: The checkpoint is missing from this installation.
+    """
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    path = PRETRAINED_DIR / f"{kind}_cpu" / "checkpoint.zip"
+    if not path.exists():
+        raise FileNotFoundError(f"no shipped {kind} prior at {path}")
+    return path

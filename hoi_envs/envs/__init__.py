@@ -1,0 +1,1 @@
+"""The simulation core (``base``) and the three Gymnasium environments, one module each."""

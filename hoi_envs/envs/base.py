@@ -1,0 +1,331 @@
+"""The simulation core shared by the three environments.
+
+:class:`HumanoidEnv` owns the model, the data and the renderer (through Gymnasium's
+``MujocoEnv``) and adds what every task needs: PD targets from residual actions, the
+kinematic arrays the pure feature functions take (:class:`Kinematics`), net contact
+forces per humanoid body + object + table (39 values), and robust stepping (clipped
+actions, a clear error for non-finite ones, divergence ends the episode with
+``info["sim_unstable"] = True``). Tasks override a small set of methods:
+``_reset_task``, ``_observation``, ``_disc_obs``, ``_reward`` and ``_terminated``.
+
+PD control (paper section 3.1): target = reference + residual. The body reference is the
+centre of the joint limits and the residual spans the half range
+(``target = centre + half_range * a``, ``a`` in [-1, 1]); the finger reference is the
+current finger pose and the residual is ``FINGER_RESIDUAL_SCALE`` of the half range per
+policy step. Physics at 120 Hz, policy at 30 Hz: ``FRAME_SKIP = 4``.
+
+Models are generated MJCF, written once per content hash to the cache
+(``HOI_CACHE_DIR``/models, default ``~/.cache/hoi/models``) so that ``MujocoEnv`` can load
+them from a file and a user can open exactly the model an env ran.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.envs.mujoco import MujocoEnv
+from gymnasium.utils import EzPickle
+
+from hoi_envs.task.features import CONTACT_BODIES, N_CONTACT_BODIES
+from smplx_assets.humanoid.mjcf import PHYSICS_TIMESTEP, to_xml
+from smplx_assets.humanoid.skeleton import FINGERTIPS, HAND_JOINTS, HUMANOID_JOINTS
+from smplx_assets.scene import SceneConfig, scene_mjcf
+
+POLICY_HZ: int = 30
+"""Policy rate (Hz), as the paper (section 3.3)."""
+
+FRAME_SKIP: int = round(1.0 / (POLICY_HZ * PHYSICS_TIMESTEP))
+"""Physics steps per policy step: 120 Hz / 30 Hz = 4."""
+
+FINGER_RESIDUAL_SCALE: float = 0.25
+"""Finger residual per policy step as a fraction of the joint's half range (ours: the
+paper sets the finger reference to the current pose and does not give the residual's
+scale; a quarter of the half range lets a finger cross its range in ~8 steps = 0.27 s)."""
+
+DEFAULT_RENDER_SIZE: tuple[int, int] = (640, 480)
+
+
+def cache_root() -> Path:
+    """Root of the on-disk cache (``HOI_CACHE_DIR`` or ``~/.cache/hoi``)."""
+    return Path(os.environ.get("HOI_CACHE_DIR", Path.home() / ".cache" / "hoi"))
+
+
+def write_model_file(xml: str) -> Path:
+    """Write an MJCF text once per content hash (atomically); returns its path."""
+    digest = hashlib.sha256(xml.encode()).hexdigest()[:20]
+    path = cache_root() / "models" / f"{digest}.xml"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{digest}.")
+        with os.fdopen(fd, "w") as f:
+            f.write(xml)
+        os.replace(tmp, path)
+    return path
+
+
+@dataclass
+class Kinematics:
+    """World-frame kinematics of the humanoid's bodies (joint frames).
+
+    Attributes:
+        pos: ``(J, 3)`` positions, ``J`` bodies in :attr:`HumanoidEnv.joint_names` order.
+        rot: ``(J, 3, 3)`` rotation matrices.
+        linvel: ``(J, 3)`` linear velocities of the joint origins.
+        angvel: ``(J, 3)`` angular velocities.
+    """
+
+    pos: np.ndarray
+    rot: np.ndarray
+    linvel: np.ndarray
+    angvel: np.ndarray
+
+
+class HumanoidEnv(MujocoEnv, EzPickle):
+    """Base of the three environments (not registered itself).
+
+    Subclasses set :attr:`variant`, build a :class:`~smplx_assets.scene.SceneConfig` in
+    :meth:`_scene_config`, and implement the task methods.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"],
+        "render_fps": POLICY_HZ,
+    }
+    variant: ClassVar[str] = "full"
+    disc_obs_dim: int
+    """Size of ``info["disc_obs"]`` (set by each task)."""
+
+    def __init__(
+        self,
+        *,
+        scene: SceneConfig,
+        frame_skip: int = FRAME_SKIP,
+        render_mode: str | None = None,
+        width: int = DEFAULT_RENDER_SIZE[0],
+        height: int = DEFAULT_RENDER_SIZE[1],
+        camera_name: str | None = None,
+        **ezpickle_kwargs: Any,
+    ) -> None:
+        EzPickle.__init__(self, render_mode=render_mode, width=width, height=height,
+                          **ezpickle_kwargs)  # fmt: skip
+        self._scene = scene
+        model_file = write_model_file(to_xml(scene_mjcf(scene)))
+        MujocoEnv.__init__(
+            self,
+            str(model_file),
+            frame_skip,
+            observation_space=None,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_name=camera_name,
+            default_camera_config={"trackbodyid": 1, "distance": 3.5, "elevation": -15.0,
+                                   "azimuth": 135.0, "lookat": np.array([0.0, 0.0, 0.9])},
+        )  # fmt: skip
+        m = self.model
+        self._index_model()
+        lo, hi = m.actuator_ctrlrange.T.copy()
+        self._ctrl_lo, self._ctrl_hi = lo, hi
+        self._centre = 0.5 * (lo + hi)
+        self._half = 0.5 * (hi - lo)
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
+        self.actuator_names = tuple(names)
+        self._is_finger = np.array([n[:-2] in HAND_JOINTS[1:] for n in names])
+        self._act_qpos = m.jnt_qposadr[m.actuator_trnid[:, 0]]
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(m.nu,), dtype=np.float32)
+        self._warnings_seen = 0
+        self._state_version = 0
+        self._kin_cache: tuple[int, Kinematics] | None = None
+
+    # ------------------------------------------------------------------ model indexing
+    def _index_model(self) -> None:
+        m = self.model
+        present = [
+            n for n in HUMANOID_JOINTS if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) >= 0
+        ]
+        self.joint_names = tuple(present)
+        self._body_ids = np.array([m.body(n).id for n in present])
+        self._tip_sites = np.array([m.site(n).id for n in FINGERTIPS])
+        contact_ids = []
+        for name in CONTACT_BODIES:
+            contact_ids.append(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name))
+        self._contact_body_ids = np.array(contact_ids)
+        obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
+        self._object_body = obj
+        # Geom -> hand index (0..15) for hand-object contact detection, -1 elsewhere.
+        self._geom_hand = np.full(m.ngeom, -1, dtype=int)
+        for k, joint in enumerate(HAND_JOINTS):
+            bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, joint)
+            if bid >= 0:
+                self._geom_hand[m.geom_bodyid == bid] = k
+        self._geom_is_object = m.geom_bodyid == obj if obj >= 0 else np.zeros(m.ngeom, bool)
+
+    # ------------------------------------------------------------------ control
+    def pd_targets(self, action: np.ndarray) -> np.ndarray:
+        """PD targets from a residual action in [-1, 1] (see module docstring)."""
+        a = np.asarray(action, dtype=np.float64)
+        target = self._centre + self._half * a
+        current = self.data.qpos[self._act_qpos]
+        finger = current + FINGER_RESIDUAL_SCALE * self._half * a
+        target = np.where(self._is_finger, finger, target)
+        return np.clip(target, self._ctrl_lo, self._ctrl_hi)
+
+    def _check_action(self, action: Any) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self.model.nu,):
+            raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = np.flatnonzero(~np.isfinite(a))[:5].tolist()
+            raise ValueError(f"action contains non-finite values at indices {bad}")
+        return np.clip(a, -1.0, 1.0)
+
+    def _step_mujoco_simulation(self, ctrl, n_frames) -> None:
+        self._state_version += 1
+        self.data.ctrl[:] = ctrl
+        mujoco.mj_step(self.model, self.data, nstep=n_frames)
+        mujoco.mj_rnePostConstraint(self.model, self.data)  # cfrc_ext of the last substep
+        # Bring positions and velocities to the post-step state (no collision/constraints).
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+        mujoco.mj_comVel(self.model, self.data)
+
+    def set_state(self, qpos, qvel) -> None:
+        """Set ``qpos``/``qvel`` and recompute the derived quantities."""
+        super().set_state(qpos, qvel)
+        self._state_version += 1
+
+    def _unstable(self) -> bool:
+        # NOTE: iterating data.warning costs ~150 us per step; the .number view is ~2 us.
+        total = int(self.data.warning.number.sum())
+        new = total > self._warnings_seen
+        self._warnings_seen = total
+        finite = np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))
+        return bool(new or not finite or np.abs(self.data.qvel).max() > 1e4)
+
+    # ------------------------------------------------------------------ state extraction
+    def kinematics(self) -> Kinematics:
+        """World kinematics of the humanoid's bodies (:attr:`joint_names` order).
+
+        Cached until the next physics step or reset (features, rewards and infos of one
+        step all read the same state).
+        """
+        if self._kin_cache is not None and self._kin_cache[0] == self._state_version:
+            return self._kin_cache[1]
+        kin = self._compute_kinematics()
+        self._kin_cache = (self._state_version, kin)
+        return kin
+
+    def _compute_kinematics(self) -> Kinematics:
+        d = self.data
+        ids = self._body_ids
+        pos = d.xpos[ids].copy()
+        rot = d.xmat[ids].reshape(-1, 3, 3).copy()
+        cvel = d.cvel[ids]
+        # cvel is [angular, linear] about the subtree COM of each body's root body.
+        ref = d.subtree_com[self.model.body_rootid[ids]]
+        angvel = cvel[:, :3].copy()
+        r = pos - ref
+        w = angvel
+        cross = np.stack(  # w x r (np.cross is slow for small arrays)
+            [w[:, 1] * r[:, 2] - w[:, 2] * r[:, 1], w[:, 2] * r[:, 0] - w[:, 0] * r[:, 2],
+             w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0]], axis=1)  # fmt: skip
+        linvel = cvel[:, 3:] + cross
+        return Kinematics(pos, rot, linvel, angvel)
+
+    def fingertip_positions(self) -> np.ndarray:
+        """``(5, 3)`` world positions of the fingertip sites."""
+        return self.data.site_xpos[self._tip_sites].copy()
+
+    def contact_forces(self) -> np.ndarray:
+        """Net contact force magnitudes (39,): 37 humanoid bodies, object, table (N).
+
+        From ``cfrc_ext`` (the force part), i.e. the sum of all contact forces on each body
+        at the last substep. Bodies absent from the model read 0.
+        """
+        out = np.zeros(N_CONTACT_BODIES)
+        ok = self._contact_body_ids >= 0
+        f = self.data.cfrc_ext[self._contact_body_ids[ok], 3:]
+        out[ok] = np.linalg.norm(f, axis=1)
+        return out
+
+    def hand_object_contacts(self) -> np.ndarray:
+        """``(16,)`` bool: which hand bodies touch the object (from the contact list)."""
+        out = np.zeros(len(HAND_JOINTS), dtype=bool)
+        n = self.data.ncon
+        if n == 0 or self._object_body < 0:
+            return out
+        geom = self.data.contact.geom[:n]
+        g1, g2 = geom[:, 0], geom[:, 1]
+        h1, h2 = self._geom_hand[g1], self._geom_hand[g2]
+        o1, o2 = self._geom_is_object[g1], self._geom_is_object[g2]
+        out[h1[(h1 >= 0) & o2]] = True
+        out[h2[(h2 >= 0) & o1]] = True
+        return out
+
+    # ------------------------------------------------------------------ gym API
+    def step(self, action):
+        """Advance one policy step (4 physics steps)."""
+        a = self._check_action(action)
+        self.do_simulation(self.pd_targets(a), self.frame_skip)
+        if self._unstable():
+            obs = np.zeros(self.observation_space.shape, dtype=np.float64)
+            info = {"sim_unstable": True, "disc_obs": self._zero_disc_obs()}
+            info.update({k: 0.0 for k in self._reward_keys()})
+            return obs, 0.0, True, False, info
+        self._after_step()
+        obs = self._observation()
+        reward, terms = self._reward()
+        terminated = self._terminated()
+        info = {"sim_unstable": False, "disc_obs": self._disc_obs(), **terms}
+        info.update(self._step_info())
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward), bool(terminated), False, info
+
+    def reset_model(self):
+        """Reset the task (called by ``MujocoEnv.reset`` after ``mj_resetData``)."""
+        self._warnings_seen = 0
+        self._state_version += 1
+        self._reset_task()
+        mujoco.mj_forward(self.model, self.data)
+        self._state_version += 1
+        return self._observation()
+
+    def _get_reset_info(self) -> dict[str, Any]:
+        return {"disc_obs": self._disc_obs(), "sim_unstable": False, **self._step_info()}
+
+    # ------------------------------------------------------------------ task hooks
+    def _reset_task(self) -> None:
+        raise NotImplementedError
+
+    def _after_step(self) -> None:
+        """Task bookkeeping after the physics step and before features (optional)."""
+
+    def _observation(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _disc_obs(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _zero_disc_obs(self) -> np.ndarray:
+        return np.zeros(self.disc_obs_dim)
+
+    def _reward(self) -> tuple[float, dict[str, float]]:
+        raise NotImplementedError
+
+    def _reward_keys(self) -> tuple[str, ...]:
+        return ()
+
+    def _terminated(self) -> bool:
+        return False
+
+    def _step_info(self) -> dict[str, Any]:
+        return {}

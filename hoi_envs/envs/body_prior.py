@@ -1,0 +1,254 @@
+"""``BodyPrior-v0``: the full body (fingers held) for the goal-conditioned body prior.
+
+## Description
+The humanoid on a floor, right wrist and fingers rigid (the ``body`` model variant, 57
+actuated hinges). The policy is conditioned on a target root position ``t_b`` and a target
+wrist position ``t_h`` (paper section 4.1), resampled during the episode; the task reward
+(appendix A.2) pulls towards them and the style/skill rewards come from the agents layer.
+
+## Action space
+``Box(-1, 1, (57,))``: residuals of the 57 body hinges; target = centre of the joint limits
++ half range x a (paper section 3.1).
+
+## Observation space
+``phi_b`` (319, :func:`hoi_envs.task.features.body_features`) followed by the goal (6):
+
+| block | size | meaning |
+|---|---|---|
+| ``body_rot`` | 126 | 21 joints, 6D, heading frame |
+| ``body_angvel`` | 63 | |
+| ``body_pos`` | 63 | root-relative, heading frame |
+| ``body_linvel`` | 63 | |
+| ``root_height`` | 1 | |
+| ``root_linvel`` | 3 | heading frame |
+| ``goal_root`` | 3 | ``t_b - root`` in the heading frame |
+| ``goal_wrist`` | 3 | ``t_h - right wrist`` in the heading frame |
+
+``info["disc_obs"]``: ``phi_b^D`` (229, :func:`hoi_envs.task.features.body_disc_features`);
+``info["enc_cond"]``: the targets (6,) relative to the root in the heading frame, the body
+encoder's conditioning (``q_b(z | phi_b(s), phi_b(s'), t_b, t_h)``).
+
+## Rewards
+``reward = reward_root + reward_wrist + reward_wrist_velocity`` with
+``reward_root = alpha_b exp(-|t_b - root|_xy^2 / beta_b)``,
+``reward_wrist = alpha_h exp(-|t_h - wrist|^2 / beta_h)``,
+``reward_wrist_velocity = -w |wrist velocity|^2``; beta_b = 0.2, beta_h = 0.005,
+alpha_b = 2.0, alpha_h = 3.0 (paper A.2), w = 0.05 (ours) — see
+:func:`hoi_envs.task.rewards.body_prior_task_reward`.
+
+## Starting state
+A pose from ``init_qpos`` (reference state initialisation): ``"library"`` draws a random
+frame of the default body clips (:mod:`hoi_envs.motion`) with its velocity, an array gives
+the poses, ``None`` is the standing pose with the arms lowered; uniform noise ``reset_noise`` on
+the hinges. Targets: root target at ``TARGET_ROOT_RANGE`` m in a random direction, wrist
+target in front of the body in ``TARGET_WRIST_BOX`` (heading frame) — resampled every
+``TARGET_PERIOD_S`` s (random within the range).
+
+## Episode end
+Terminates when the humanoid falls: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head
+below ``FALL_HEAD_HEIGHT`` (fractions of the body height; a fallen or kneeling body
+crosses both, swaying does not), or on physics divergence. Time limit from the
+registration: 300 steps (10 s).
+
+## Arguments
+| argument | default |
+|---|---|
+| ``init_qpos`` | ``None`` (standing), ``"library"`` or ``(N, nq)`` |
+| ``reset_noise`` | 0.05 rad |
+| ``reward_config`` | :class:`hoi_envs.task.rewards.BodyPriorRewardConfig` |
+| ``render_mode``, ``width``, ``height`` | None, 640, 480 |
+
+## Version history
+* v0: initial version.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from hoi_envs.envs.base import POLICY_HZ, HumanoidEnv
+from hoi_envs.task.features import (
+    BODY_DISC_FEATURES_SIZE,
+    BODY_FEATURES_STRUCTURE,
+    body_disc_features,
+    body_features,
+    trajectory_goal,
+)
+from hoi_envs.task.rewards import BodyPriorRewardConfig, body_prior_task_reward
+from hoi_envs.util.rotations import heading_matrix
+from smplx_assets.humanoid.body import DEFAULT_HEIGHT
+from smplx_assets.scene import SceneConfig
+
+FALL_PELVIS_HEIGHT: float = 0.35
+"""Fall rule: pelvis height below this fraction of the body height (0.6 m at 1.70 m)."""
+FALL_HEAD_HEIGHT: float = 0.55
+"""Fall rule: head height below this fraction of the body height (0.94 m at 1.70 m)."""
+TARGET_ROOT_RANGE: tuple[float, float] = (0.0, 1.5)
+"""Distance (m) of the root target from the root at sampling (ours: table approach scale)."""
+TARGET_WRIST_BOX: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] = (
+    (-0.55, 0.15),  # lateral (heading x = the body's left), right hand side mostly
+    (-0.75, -0.15),  # forward is -y in the heading frame (the humanoid faces -y)
+    (0.6, 1.45),  # height above the ground
+)
+"""Box (heading frame, relative to the root on the ground) the wrist target is drawn from."""
+TARGET_PERIOD_S: tuple[float, float] = (2.0, 4.0)
+"""Targets are resampled after a random time in this range (s)."""
+DEFAULT_RESET_NOISE: float = 0.05
+
+
+def humanoid_fallen(pelvis_z: float, head_z: float, height: float = DEFAULT_HEIGHT) -> bool:
+    """The fall rule of both body envs.
+
+    Fallen: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head below ``FALL_HEAD_HEIGHT``
+    (fractions of the body ``height``).
+    """
+    return bool(pelvis_z < FALL_PELVIS_HEIGHT * height or head_z < FALL_HEAD_HEIGHT * height)
+
+
+STANDING_POSE: dict[str, float] = {"left_shoulder_z": -1.25, "right_shoulder_z": 1.25}
+"""Hinge angles of the default starting pose (arms lowered from the T-pose)."""
+
+
+class BodyPriorEnv(HumanoidEnv):
+    """The goal-conditioned full body (see the module docstring for the full manual)."""
+
+    variant = "body"
+
+    def __init__(
+        self,
+        init_qpos: np.ndarray | str | None = None,
+        reset_noise: float = DEFAULT_RESET_NOISE,
+        reward_config: BodyPriorRewardConfig | None = None,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+    ) -> None:
+        super().__init__(
+            scene=SceneConfig(variant="body"),
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            init_qpos=init_qpos,
+            reset_noise=reset_noise,
+            reward_config=reward_config,
+        )
+        self.init_qvel_bank: np.ndarray | None = None
+        if isinstance(init_qpos, str):
+            if init_qpos != "library":
+                raise ValueError(
+                    f"init_qpos must be an array, None or 'library', got {init_qpos!r}"
+                )
+            from hoi_envs.motion.states import reference_states
+
+            self.init_qpos_bank, self.init_qvel_bank = reference_states(self.model, "body")
+        elif init_qpos is not None:
+            q = np.asarray(init_qpos, dtype=np.float64)
+            if q.ndim == 1:
+                q = q[None]
+            if q.ndim != 2 or q.shape[1] != self.model.nq or not np.all(np.isfinite(q)):
+                raise ValueError(f"init_qpos must be a finite (N, {self.model.nq}) array, "
+                                 f"got shape {np.shape(init_qpos)}")  # fmt: skip
+            self.init_qpos_bank = q
+        else:
+            q = self.model.qpos0.copy()
+            for k, name in enumerate(self.actuator_names):
+                q[self._act_qpos[k]] = STANDING_POSE.get(name, 0.0)
+            self.init_qpos_bank = q[None]
+        if reset_noise < 0:
+            raise ValueError(f"reset_noise must be >= 0, got {reset_noise}")
+        self.reset_noise = float(reset_noise)
+        self.reward_config = reward_config or BodyPriorRewardConfig()
+        self.observation_structure = {**BODY_FEATURES_STRUCTURE, "goal_root": 3, "goal_wrist": 3}
+        n = sum(self.observation_structure.values())
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
+        self.disc_obs_dim = BODY_DISC_FEATURES_SIZE
+        self._height = DEFAULT_HEIGHT
+        self._wrist = self.joint_names.index("right_wrist")
+        self._head = self.joint_names.index("head")
+        self.root_target = np.zeros(3)
+        self.wrist_target = np.zeros(3)
+        self._steps_to_resample = 0
+        self._target_version = 0
+        self._goal_cache: tuple[tuple[int, int], np.ndarray] | None = None
+
+    # ------------------------------------------------------------------ targets
+    def _sample_targets(self) -> None:
+        rng = self.np_random
+        root = self.data.xpos[self._body_ids[0]]
+        heading = heading_matrix(self.data.xmat[self._body_ids[0]].reshape(3, 3))
+        dist = rng.uniform(*TARGET_ROOT_RANGE)
+        ang = rng.uniform(-np.pi, np.pi)
+        self.root_target = np.array([root[0] + dist * np.cos(ang), root[1] + dist * np.sin(ang),
+                                     root[2]])  # fmt: skip
+        local = np.array([rng.uniform(*TARGET_WRIST_BOX[0]), rng.uniform(*TARGET_WRIST_BOX[1]), 0])
+        wrist = heading @ local + np.array([root[0], root[1], 0.0])
+        wrist[2] = rng.uniform(*TARGET_WRIST_BOX[2])
+        self.wrist_target = wrist
+        self._target_version += 1
+        lo, hi = TARGET_PERIOD_S
+        self._steps_to_resample = int(rng.integers(int(lo * POLICY_HZ), int(hi * POLICY_HZ) + 1))
+
+    def _goal(self) -> np.ndarray:
+        key = (self._state_version, self._target_version)
+        if self._goal_cache is not None and self._goal_cache[0] == key:
+            return self._goal_cache[1]
+        k = self.kinematics()
+        goal = trajectory_goal(k.pos[0], k.rot[0], k.pos[self._wrist], self.root_target,
+                               self.wrist_target)  # fmt: skip
+        self._goal_cache = (key, goal)
+        return goal
+
+    # ------------------------------------------------------------------ hooks
+    def _reset_task(self) -> None:
+        i = self.np_random.integers(len(self.init_qpos_bank))
+        q = self.init_qpos_bank[i].copy()
+        noise = self.np_random.uniform(-self.reset_noise, self.reset_noise, self.model.nu)
+        q[self._act_qpos] = np.clip(q[self._act_qpos] + noise, self._ctrl_lo, self._ctrl_hi)
+        # Reference state initialisation: start at the frame and move with its velocity; the
+        # root's horizontal position is reset to the origin (targets are drawn around it).
+        q[:2] = 0.0
+        self.data.qpos[:] = q
+        self.data.qvel[:] = 0.0 if self.init_qvel_bank is None else self.init_qvel_bank[i]
+        mujoco.mj_kinematics(self.model, self.data)
+        self._sample_targets()
+
+    def _after_step(self) -> None:
+        self._steps_to_resample -= 1
+        if self._steps_to_resample <= 0:
+            self._sample_targets()
+
+    def _observation(self) -> np.ndarray:
+        k = self.kinematics()
+        return np.concatenate([body_features(k.pos, k.rot, k.linvel, k.angvel), self._goal()])
+
+    def _disc_obs(self) -> np.ndarray:
+        k = self.kinematics()
+        return body_disc_features(k.pos, k.rot, k.linvel, k.angvel)
+
+    def _reward(self) -> tuple[float, dict[str, float]]:
+        k = self.kinematics()
+        return body_prior_task_reward(
+            root_pos=k.pos[0],
+            wrist_pos=k.pos[self._wrist],
+            root_target=self.root_target,
+            wrist_target=self.wrist_target,
+            wrist_linvel=k.linvel[self._wrist],
+            config=self.reward_config,
+        )
+
+    def _reward_keys(self) -> tuple[str, ...]:
+        return ("reward_root", "reward_wrist", "reward_wrist_velocity")
+
+    def _terminated(self) -> bool:
+        d = self.data
+        return humanoid_fallen(
+            d.xpos[self._body_ids[0]][2], d.xpos[self._body_ids[self._head]][2], self._height
+        )
+
+    def _step_info(self) -> dict[str, Any]:
+        return {"enc_cond": self._goal(), "root_target": self.root_target.copy(),
+                "wrist_target": self.wrist_target.copy()}  # fmt: skip

@@ -1,0 +1,1 @@
+"""Grasp references: the data format, physics grasp synthesis and its cache, hand poses."""

@@ -1,0 +1,738 @@
+"""The paper's evaluation protocol (section 5.2.2, appendix C.1) on any motion.
+
+A motion -- a policy rollout, a reference clip, or a file from another method in our export
+format (:mod:`hoi_envs.motion.export`) -- is replayed kinematically in our full scene: per frame
+``qpos`` is set from the SMPL-X parameters and the object pose, then ``mj_kinematics``. The
+metric pure functions of :mod:`hoi_envs.metrics` are evaluated on what that gives:
+
+* "vertices" are points sampled by area on the humanoid's collision geoms
+  (:func:`~hoi_envs.metrics.sample_geom_surface_points`): all of them for the ground
+  distance GD, those of the ankles and feet for foot skating FS, those of the 16 hand
+  bodies (right wrist + fingers) for the contact ratio CR and the depth ID;
+* the solid hand of the interpenetration volume IV is the union of the hand geoms
+  (:func:`~hoi_envs.metrics.shapes_from_mujoco`), the object is a signed-distance grid
+  (:class:`~hoi_envs.metrics.ObjectSDF`, cached on disk per object) posed per frame;
+* the phase split: the approach runs up to and including the first frame with hand-object
+  contact (a hand vertex within 5 mm), or up to the first frame the record's ``phase``
+  reaches GRASP, or up to a given index; the manipulation phase is the rest. IV/ID use
+  the last five approach frames and five evenly spaced manipulation frames, GD/FS/CR all
+  frames of a phase, TTR the manipulation phase (when the record has wrist targets);
+* grasp success for kinematic motions (appendix C.1): the last frame with hand-object
+  contact is initialised in simulation *without the table*, the PD targets are the frame's
+  hinge angles, and for 0.5 s the object must not drop to the ground
+  (:func:`~hoi_envs.metrics.grasp_success_from_track`) nor fall by more than
+  :data:`GRASP_MAX_DROP`. NOTE: we hold the pelvis in place
+  during this test (:attr:`EvaluationConfig.grasp_fix_root`): a kinematic pose that floats
+  or penetrates the floor would otherwise fall or be thrown by ground contacts, failing
+  the grasp for reasons that are not the grasp's.
+
+With the user's own SMPL-X model file (``smplx_model``, never shipped), the "vertices" are
+the paper's: the SMPL-X mesh posed by linear blend skinning of the record's parameters and
+``betas`` (:class:`~smplx_assets.smplx.lbs.SMPLXPoser`). Then GD takes the lowest mesh
+vertex, FS the vertices of the ankles and feet, CR / ID the right-hand vertices (largest
+skinning weight on the right wrist or a finger), and IV the solid of the right-hand
+*mesh*: those vertices with the faces whose three corners are all hand vertices, as a
+:class:`~hoi_envs.metrics.MeshShape` (winding-number containment; the submesh is open at the
+forearm cut, which the generalised winding number tolerates). The grasp test and TTR stay
+on the simulated humanoid (the wrist of TTR is the simulated wrist body). NOTE: cost, on
+one core with a synthetic V = 10,475 model: posing ~4.4 ms/frame, the replay ~12 ms/frame,
+but the mesh-hand IV ~1.3-2.6 s per evaluated frame with the hand deep in the object
+(13-40 cm^3; the winding number runs over every voxel inside the object near the hand), so
+10-25 s per motion for its ten IV frames. This is the paper's definition, hence kept.
+
+Gaussian smoothing of the motion (paper section 5.2, appendix D) is optional
+(:func:`smooth_record`); report with and without.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import mujoco
+import numpy as np
+import trimesh
+
+from hoi_envs.metrics import (
+    CONTACT_THRESHOLD,
+    DEFAULT_DENSITY_PER_M2,
+    DEFAULT_RESOLUTION,
+    DEFAULT_VOXEL_PITCH,
+    EVAL_FRAMES,
+    GRASP_HOLD_S,
+    MeshShape,
+    ObjectSDF,
+    approach_frames,
+    foot_skating,
+    gaussian_smooth,
+    grasp_success_from_track,
+    ground_distance,
+    interpenetration,
+    manipulation_frames,
+    mean_interpenetration,
+    posed_points,
+    sample_geom_surface_points,
+    shapes_from_mujoco,
+    smooth_axis_angle,
+    targets_reached,
+)
+from hoi_envs.motion.export import MotionRecord, qpos_from_record
+from hoi_envs.task.phase import PHASE_VALUES, Phase
+from smplx_assets.humanoid.body import BodySpec, neutral_body
+from smplx_assets.humanoid.mjcf import PHYSICS_TIMESTEP
+from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS
+from smplx_assets.objects.library import ObjectAsset, load_object
+from smplx_assets.scene import SceneConfig, build_scene
+from smplx_assets.smplx.importer import load_smplx_arrays
+from smplx_assets.smplx.lbs import SMPLXPoser
+
+APPROACH_METRICS: Final[tuple[str, ...]] = ("gd", "fs", "iv", "id", "cr", "success")
+"""Metric keys of the approach phase (:data:`hoi_envs.metrics.table.COLUMNS`)."""
+
+MANIPULATION_METRICS: Final[tuple[str, ...]] = ("gd", "fs", "iv", "id", "cr", "ttr")
+"""Metric keys of the manipulation phase."""
+
+FOOT_BODIES: Final[tuple[str, ...]] = ("left_ankle", "left_foot", "right_ankle", "right_foot")
+"""Bodies whose surface points are the feet of the foot-skating metric."""
+
+GRASP_SIM_HZ: Final[int] = 30
+"""Rate (Hz) at which the grasp test records the object track (the policy rate)."""
+
+GRASP_MAX_DROP: Final[float] = 0.05
+"""Fall (m) of the object's lowest point during the grasp test that counts as a drop (ours).
+
+The paper's criterion, "does not drop to the ground within 0.5 s", assumes objects near
+table height: from 0.75 m a released object reaches the ground in 0.39 s. Held higher
+(from 1.23 m up) a released object is still in the air after 0.5 s, so a fall of more than
+5 cm -- 0.1 s of free fall, beyond the sag of an arm under PD holding the load (~1 cm) --
+also counts as dropped."""
+
+SMPLX_CHUNK_FRAMES: Final[int] = 32
+"""Frames posed at once when evaluating on the SMPL-X mesh (bounds the memory of the full
+``(frames, V, 3)`` vertices; only the hand / foot subsets and the lowest height are kept)."""
+
+SDF_FORMAT: Final[int] = 1
+"""Version of the cached SDF files (part of their name)."""
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """Settings of the evaluation protocol.
+
+    Attributes:
+        sdf_resolution: Nodes per axis of the object's SDF grid.
+        surface_density: Surface points per m^2 on the humanoid's geoms (MANO's density).
+        voxel_pitch: Voxel edge (m) of the IV estimate.
+        contact_threshold: Hand-object contact distance (m) of CR and the phase split.
+        eval_frames: Frames averaged for IV/ID per phase (paper: 5).
+        grasp_hold_s: Grasp test duration (s) (paper: 0.5).
+        grasp_fix_root: Hold the pelvis in place during the grasp test (see the module
+            docstring).
+        grasp_max_drop: See :data:`GRASP_MAX_DROP`.
+        sample_seed: Seed of the surface samples (same seed, same points).
+    """
+
+    sdf_resolution: int = DEFAULT_RESOLUTION
+    surface_density: float = DEFAULT_DENSITY_PER_M2
+    voxel_pitch: float = DEFAULT_VOXEL_PITCH
+    contact_threshold: float = CONTACT_THRESHOLD
+    eval_frames: int = EVAL_FRAMES
+    grasp_hold_s: float = GRASP_HOLD_S
+    grasp_fix_root: bool = True
+    grasp_max_drop: float = GRASP_MAX_DROP
+    sample_seed: int = 0
+
+
+# --------------------------------------------------------------------------- smoothing
+
+
+def smooth_record(record: MotionRecord, sigma_frames: float) -> MotionRecord:
+    """Gaussian-smoothed copy of a motion (paper appendix D); ``sigma_frames = 0`` copies.
+
+    Translations (humanoid and object) are smoothed per coordinate, rotations (global
+    orientation, joint rotations, object orientation) as sign-continuous quaternions
+    (:func:`~hoi_envs.metrics.smooth_axis_angle`). Phase and targets are unchanged.
+    """
+    if sigma_frames < 0 or not math.isfinite(sigma_frames):
+        raise ValueError(f"sigma_frames must be a finite number >= 0, got {sigma_frames}")
+    if sigma_frames == 0:
+        return record.replace()
+    changes: dict[str, Any] = {
+        "transl": gaussian_smooth(record.transl, sigma_frames),
+        "global_orient": smooth_axis_angle(record.global_orient, sigma_frames),
+        "body_pose": smooth_axis_angle(record.body_pose, sigma_frames),
+        "right_hand_pose": smooth_axis_angle(record.right_hand_pose, sigma_frames),
+        "left_hand_pose": smooth_axis_angle(record.left_hand_pose, sigma_frames),
+    }
+    if record.has_object:
+        changes["object_transl"] = gaussian_smooth(record.object_transl, sigma_frames)
+        changes["object_orient"] = smooth_axis_angle(record.object_orient, sigma_frames)
+    return record.replace(**changes)
+
+
+# --------------------------------------------------------------------------- object SDF
+
+
+def _sdf_function(obj: ObjectAsset):
+    """Signed distance (negative inside) of the object's solid.
+
+    The solid is the mesh if watertight, else the union of the convex collision pieces
+    (the minimum over the pieces' signed distances).
+    """
+    mesh = obj.load_mesh()
+    solids = [mesh] if mesh.is_watertight else obj.load_collision_meshes()
+
+    def sdf(points: np.ndarray) -> np.ndarray:
+        # NOTE: trimesh's signed_distance is positive inside; ours is negative inside.
+        return np.min([-trimesh.proximity.signed_distance(s, points) for s in solids], axis=0)
+
+    return sdf
+
+
+def object_sdf(
+    obj: ObjectAsset, resolution: int = DEFAULT_RESOLUTION, cache_dir: str | Path | None = None
+) -> ObjectSDF:
+    """The object's SDF grid, built once per object content and resolution, then cached.
+
+    Args:
+        obj: Processed object.
+        resolution: Grid nodes per axis.
+        cache_dir: Cache directory (default ``<HOI cache>/sdf``, see
+            :func:`hoi_envs.envs.base.cache_root`).
+
+    Returns:
+        The grid, in the object frame.
+    """
+    from hoi_envs.envs.base import cache_root
+
+    root = Path(cache_dir) if cache_dir is not None else cache_root() / "sdf"
+    path = root / f"{obj.content_hash[:32]}_r{int(resolution)}_v{SDF_FORMAT}.npz"
+    if path.exists():
+        return ObjectSDF.from_npz(path)
+    sdf = ObjectSDF.from_function(_sdf_function(obj), obj.bounds, int(resolution))
+    root.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=root, prefix=".sdf.")
+    os.close(fd)
+    try:
+        sdf.to_npz(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return sdf
+
+
+# --------------------------------------------------------------------------- evaluator
+
+
+def _geoms_of(model: mujoco.MjModel, bodies: Sequence[str]) -> np.ndarray:
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies]
+    missing = [b for b, i in zip(bodies, ids) if i < 0]
+    if missing:
+        raise ValueError(f"model has no bodies {missing}")
+    return np.flatnonzero(np.isin(model.geom_bodyid, ids) & (model.geom_type != 0))
+
+
+def _nan_metrics(keys: Sequence[str]) -> dict[str, float]:
+    return {k: float("nan") for k in keys}
+
+
+class MotionEvaluator:
+    """Evaluates motions with one object (models, samples and SDF are built once).
+
+    Args:
+        obj: The processed object of the motions.
+        body: Body shape of the humanoid (default: the neutral body). Its ``smplx_pelvis``
+            interprets the records' ``transl``.
+        config: Protocol settings.
+        sdf_cache_dir: Where SDF grids are cached (see :func:`object_sdf`).
+        smplx_model: The user's own SMPL-X ``.npz`` model file (licensed, never shipped).
+            When given, GD, FS, CR, IV and ID use the posed SMPL-X mesh of each record's
+            parameters and ``betas`` (module docstring); otherwise surface points of the
+            simulated humanoid's geoms.
+
+    Raises:
+        SMPLXModelError: If ``smplx_model`` is given but not a valid SMPL-X model file.
+    """
+
+    def __init__(
+        self,
+        obj: ObjectAsset,
+        body: BodySpec | None = None,
+        config: EvaluationConfig | None = None,
+        sdf_cache_dir: str | Path | None = None,
+        smplx_model: str | Path | None = None,
+    ) -> None:
+        self.obj = obj
+        self.body = body or neutral_body()
+        self.config = config or EvaluationConfig()
+        cfg = self.config
+        self.model = build_scene(SceneConfig(variant="full", body=self.body, object=obj))
+        self.data = mujoco.MjData(self.model)
+        self.grasp_model = build_scene(
+            SceneConfig(variant="full", body=self.body, object=obj, table=False)
+        )
+        self.sdf = object_sdf(obj, cfg.sdf_resolution, sdf_cache_dir)
+        m = self.model
+        density, seed = cfg.surface_density, cfg.sample_seed
+        self.body_samples = sample_geom_surface_points(
+            m, geom_ids=_geoms_of(m, HUMANOID_JOINTS), density_per_m2=density, seed=seed
+        )
+        self.foot_samples = sample_geom_surface_points(
+            m, geom_ids=_geoms_of(m, FOOT_BODIES), density_per_m2=density, seed=seed
+        )
+        self.hand_geoms = _geoms_of(m, HAND_JOINTS)
+        self.hand_samples = sample_geom_surface_points(
+            m, geom_ids=self.hand_geoms, density_per_m2=density, seed=seed
+        )
+        self._wrist = m.body("right_wrist").id
+        self.smplx_model = None if smplx_model is None else Path(smplx_model)
+        self._smplx_arrays: dict[str, np.ndarray] | None = None
+        self._posers: dict[bytes, SMPLXPoser] = {}
+        if self.smplx_model is not None:
+            self._smplx_arrays = load_smplx_arrays(self.smplx_model)
+            poser = self._poser(np.zeros(0))
+            self.smplx_hand_mask = poser.hand_vertex_mask()
+            self.smplx_foot_mask = poser.foot_vertex_mask()
+            self.smplx_hand_faces = poser.submesh_faces(self.smplx_hand_mask)
+            for name, mask in (("right-hand", self.smplx_hand_mask),
+                               ("foot", self.smplx_foot_mask)):  # fmt: skip
+                if not mask.any():
+                    raise ValueError(
+                        f"SMPL-X model {self.smplx_model}: no vertex has its largest skinning "
+                        f"weight on a {name} joint (key 'weights'); cannot evaluate on it"
+                    )
+
+    def _poser(self, betas: np.ndarray) -> SMPLXPoser:
+        """The SMPL-X poser of ``betas`` (cached per value)."""
+        if self._smplx_arrays is None:
+            raise ValueError("this evaluator has no SMPL-X model (pass smplx_model)")
+        b = np.asarray(betas, dtype=np.float64)
+        key = b.tobytes()
+        if key not in self._posers:
+            self._posers[key] = SMPLXPoser(self._smplx_arrays, b if b.size else None)
+        return self._posers[key]
+
+    def _smplx_points(self, record: MotionRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Lowest mesh height ``(T,)``, foot ``(T, Nf, 3)`` and hand ``(T, Nh, 3)`` vertices."""
+        poser = self._poser(record.betas)
+        n = record.n_frames
+        lowest = np.empty(n)
+        foot = np.empty((n, int(self.smplx_foot_mask.sum()), 3))
+        hand = np.empty((n, int(self.smplx_hand_mask.sum()), 3))
+        for s in range(0, n, SMPLX_CHUNK_FRAMES):
+            sl = slice(s, min(n, s + SMPLX_CHUNK_FRAMES))
+            verts = poser.pose(
+                record.global_orient[sl],
+                record.body_pose[sl],
+                record.right_hand_pose[sl],
+                record.transl[sl],
+                left_hand_pose=record.left_hand_pose[sl],
+            )
+            lowest[sl] = verts[..., 2].min(axis=1)
+            foot[sl] = verts[:, self.smplx_foot_mask]
+            hand[sl] = verts[:, self.smplx_hand_mask]
+        return lowest, foot, hand
+
+    # ------------------------------------------------------------------ replay
+    def replay(self, record: MotionRecord) -> dict[str, np.ndarray]:
+        """Per-frame arrays of a kinematic replay.
+
+        Returns:
+            ``qpos`` (T, nq), ``lowest_z`` (T,) of the body, ``foot`` (T, Nf, 3),
+            ``hand`` (T, Nh, 3) world hand points, ``hand_sdf`` (T, Nh) their signed
+            distances to the object, ``wrist`` (T, 3), ``obj_rot`` (T, 3, 3), ``obj_pos``
+            (T, 3). With ``smplx_model`` the body, foot and hand points are SMPL-X mesh
+            vertices (the hand's in :attr:`smplx_hand_mask` order).
+
+        Raises:
+            ValueError: If the record has no object poses.
+        """
+        if not record.has_object:
+            raise ValueError(
+                "the motion has no object poses (object_transl / object_orient); the "
+                "hand-object metrics need the object trajectory"
+            )
+        m, d = self.model, self.data
+        qpos = qpos_from_record(record, m, self.body.smplx_pelvis)
+        n = len(qpos)
+        rot = record.object_rotations()
+        pos = record.object_transl
+        on_mesh = self._smplx_arrays is not None
+        if on_mesh:
+            lowest, foot, hand = self._smplx_points(record)
+        else:
+            lowest = np.empty(n)
+            foot = np.empty((n, len(self.foot_samples.points_local), 3))
+            hand = np.empty((n, len(self.hand_samples.points_local), 3))
+        wrist = np.empty((n, 3))
+        for t in range(n):
+            d.qpos[:] = qpos[t]
+            mujoco.mj_kinematics(m, d)
+            if not on_mesh:
+                lowest[t] = posed_points(m, d, self.body_samples)[:, 2].min()
+                foot[t] = posed_points(m, d, self.foot_samples)
+                hand[t] = posed_points(m, d, self.hand_samples)
+            wrist[t] = d.xpos[self._wrist]
+        local = np.einsum("tnj,tji->tni", hand - pos[:, None], rot)  # R^T (p - t)
+        hand_sdf = self.sdf(local)
+        return {
+            "qpos": qpos,
+            "lowest_z": lowest,
+            "foot": foot,
+            "hand": hand,
+            "hand_sdf": hand_sdf,
+            "wrist": wrist,
+            "obj_rot": rot,
+            "obj_pos": pos,
+        }
+
+    def _interpenetration(self, replay: dict[str, np.ndarray], frames: np.ndarray) -> tuple:
+        m, d = self.model, self.data
+        results = []
+        for t in frames:
+            if self._smplx_arrays is not None:
+                mesh = trimesh.Trimesh(replay["hand"][t], self.smplx_hand_faces, process=False)
+                shapes: Any = MeshShape(mesh)
+            else:
+                d.qpos[:] = replay["qpos"][t]
+                mujoco.mj_kinematics(m, d)
+                shapes = shapes_from_mujoco(m, d, self.hand_geoms)
+            results.append(
+                interpenetration(
+                    shapes,
+                    self.sdf,
+                    points=replay["hand"][t],
+                    pitch=self.config.voxel_pitch,
+                    object_rotation=replay["obj_rot"][t],
+                    object_translation=replay["obj_pos"][t],
+                )
+            )
+        mean = mean_interpenetration(results)
+        return mean.volume, mean.depth
+
+    # ------------------------------------------------------------------ grasp test
+    def _object_vertices(self) -> tuple[np.ndarray, list[np.ndarray]]:
+        gm = self.grasp_model
+        geoms = [
+            g
+            for g in range(gm.ngeom)
+            if gm.geom_bodyid[g] == gm.body("object").id
+            and gm.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH
+            and gm.geom_contype[g] != 0
+        ]
+        verts = []
+        for g in geoms:
+            mid = int(gm.geom_dataid[g])
+            a, n = gm.mesh_vertadr[mid], gm.mesh_vertnum[mid]
+            # NOTE: mesh_vert is stored in the geom frame (MuJoCo re-centres meshes).
+            verts.append(gm.mesh_vert[a : a + n].astype(np.float64))
+        return np.array(geoms), verts
+
+    def grasp_test(self, qpos: np.ndarray) -> dict[str, Any]:
+        """Hold one frame's pose under PD without the table for ``grasp_hold_s``.
+
+        Args:
+            qpos: ``(nq,)`` state of the evaluation scene (same layout as the table-free
+                grasp scene: the table is a mocap body without joints).
+
+        Returns:
+            ``success`` (off the ground throughout and a fall below ``grasp_max_drop``),
+            ``off_ground`` (the paper's criterion alone), ``drop`` (m, largest fall of the
+            object's lowest point),
+            ``start_height`` (m), ``unstable`` (physics diverged) and ``frames``.
+        """
+        gm, cfg = self.grasp_model, self.config
+        d = mujoco.MjData(gm)
+        d.qpos[:] = qpos
+        d.qvel[:] = 0.0
+        act_q = gm.jnt_qposadr[gm.actuator_trnid[:, 0]]
+        d.ctrl[:] = np.clip(qpos[act_q], gm.actuator_ctrlrange[:, 0], gm.actuator_ctrlrange[:, 1])
+        root = gm.joint("root")
+        qa, va = int(root.qposadr[0]), int(root.dofadr[0])
+        root_q = qpos[qa : qa + 7].copy()
+        geoms, verts = self._object_vertices()
+
+        def lowest() -> float:
+            return min(
+                float((v @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g])[:, 2].min())
+                for g, v in zip(geoms, verts)
+            )
+
+        substeps = round(1.0 / (GRASP_SIM_HZ * PHYSICS_TIMESTEP))
+        n_frames = int(np.ceil(cfg.grasp_hold_s * GRASP_SIM_HZ - 1e-9)) + 1
+        mujoco.mj_forward(gm, d)
+        track = [lowest()]
+        unstable = False
+        for _ in range(n_frames - 1):
+            for _ in range(substeps):
+                if cfg.grasp_fix_root:
+                    d.qpos[qa : qa + 7] = root_q
+                    d.qvel[va : va + 6] = 0.0
+                mujoco.mj_step(gm, d)
+            mujoco.mj_kinematics(gm, d)
+            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+                unstable = True
+                break
+            track.append(lowest())
+        if unstable:
+            return {"success": False, "drop": float("nan"), "start_height": track[0],
+                    "unstable": True, "frames": len(track)}  # fmt: skip
+        off_ground = grasp_success_from_track(
+            np.array(track), GRASP_SIM_HZ, table_height=None, hold_s=cfg.grasp_hold_s
+        )
+        drop = track[0] - min(track)
+        success = off_ground and drop < cfg.grasp_max_drop
+        return {"success": bool(success), "off_ground": bool(off_ground), "drop": drop,
+                "start_height": track[0], "unstable": False, "frames": len(track)}  # fmt: skip
+
+    # ------------------------------------------------------------------ phases
+    def phase_split(
+        self, record: MotionRecord, in_contact: np.ndarray, approach_end: int | None = None
+    ) -> int:
+        """End (exclusive) of the approach phase; see the module docstring for the rules."""
+        n = record.n_frames
+        if approach_end is not None:
+            if not 1 <= int(approach_end) <= n:
+                raise ValueError(f"approach_end must be in [1, {n}], got {approach_end}")
+            return int(approach_end)
+        if record.phase is not None:
+            grasp = PHASE_VALUES[Phase.GRASP] - 0.5 * (PHASE_VALUES[1] - PHASE_VALUES[0])
+            hit = np.flatnonzero(record.phase >= grasp)
+        else:
+            hit = np.flatnonzero(in_contact)
+        return n if not hit.size else int(hit[0]) + 1
+
+    def _phase_metrics(
+        self, record: MotionRecord, rep: dict[str, np.ndarray], start: int, end: int, approach: bool
+    ) -> dict[str, float]:
+        keys = APPROACH_METRICS if approach else MANIPULATION_METRICS
+        out = _nan_metrics(keys)
+        if end <= start:
+            return out
+        sl = slice(start, end)
+        out["gd"] = ground_distance(rep["lowest_z"][sl]).gd
+        if end - start >= 2:
+            out["fs"] = foot_skating(rep["foot"][sl], record.fps)
+        out["cr"] = float(np.mean(rep["hand_sdf"][sl] <= self.config.contact_threshold))
+        k = self.config.eval_frames
+        frames = approach_frames(end, k) if approach else manipulation_frames(start, end, k)
+        out["iv"], out["id"] = self._interpenetration(rep, frames)
+        if not approach and record.wrist_targets is not None and len(record.wrist_targets):
+            if record.wrist_target_frames is not None:
+                res = targets_reached(
+                    rep["wrist"], record.wrist_targets, record.fps, record.wrist_target_frames
+                )
+            else:
+                res = targets_reached(rep["wrist"][sl], record.wrist_targets, record.fps)
+            out["ttr"] = res.ttr
+        return out
+
+    def evaluate(
+        self,
+        record: MotionRecord,
+        *,
+        approach_end: int | None = None,
+        grasp_frame: int | None = None,
+        smooth_sigma: float = 0.0,
+    ) -> dict[str, Any]:
+        """Metrics of one motion per phase.
+
+        Args:
+            record: The motion (with object poses).
+            approach_end: End (exclusive) of the approach phase; default from the record's
+                phase or the first hand-object contact.
+            grasp_frame: Frame of the grasp test; default the last frame with contact.
+            smooth_sigma: Gaussian smoothing (frames) applied first; 0 for none.
+
+        Returns:
+            ``{"approach": {gd, fs, iv, id, cr, success}, "manipulation": {gd, fs, iv, id,
+            cr, ttr}, "info": {...}}`` in SI units (m, m^3, fractions); NaN where a metric
+            is undefined (e.g. an empty manipulation phase, TTR without targets).
+        """
+        if smooth_sigma:
+            record = smooth_record(record, smooth_sigma)
+        rep = self.replay(record)
+        n = record.n_frames
+        contact_frames = rep["hand_sdf"] <= self.config.contact_threshold
+        in_contact = contact_frames.any(axis=1)
+        split = self.phase_split(record, in_contact, approach_end)
+        approach = self._phase_metrics(record, rep, 0, split, approach=True)
+        manipulation = self._phase_metrics(record, rep, split, n, approach=False)
+        contacts = np.flatnonzero(in_contact)
+        if grasp_frame is None and contacts.size:
+            grasp_frame = int(contacts[-1])
+        grasp: dict[str, Any] = {"frame": grasp_frame}
+        if grasp_frame is None:
+            grasp.update(success=False, reason="no hand-object contact in the motion")
+        else:
+            if not 0 <= int(grasp_frame) < n:
+                raise ValueError(f"grasp_frame must be in [0, {n}), got {grasp_frame}")
+            grasp.update(self.grasp_test(rep["qpos"][int(grasp_frame)]))
+        approach["success"] = float(grasp["success"])
+        gd_parts = {
+            phase: ground_distance(rep["lowest_z"][sl]).as_dict() if sl.stop > sl.start else None
+            for phase, sl in (("approach", slice(0, split)), ("manipulation", slice(split, n)))
+        }
+        info = {
+            "object": self.obj.name,
+            "n_frames": n,
+            "fps": record.fps,
+            "smooth_sigma": float(smooth_sigma),
+            "approach_frames": [0, split],
+            "manipulation_frames": [split, n],
+            "first_contact_frame": int(contacts[0]) if contacts.size else None,
+            "grasp": grasp,
+            "ground_distance": gd_parts,
+            "vertices": "smplx_mesh" if self._smplx_arrays is not None else "sim_geoms",
+            "config": asdict(self.config),
+        }
+        return {"approach": approach, "manipulation": manipulation, "info": info}
+
+
+# --------------------------------------------------------------------------- entry points
+
+
+def evaluate_motion(
+    record: MotionRecord,
+    obj: ObjectAsset | str | None = None,
+    *,
+    body: BodySpec | None = None,
+    config: EvaluationConfig | None = None,
+    approach_end: int | None = None,
+    grasp_frame: int | None = None,
+    smooth_sigma: float = 0.0,
+    sdf_cache_dir: str | Path | None = None,
+    smplx_model: str | Path | None = None,
+) -> dict[str, Any]:
+    """Metrics of one motion (see :meth:`MotionEvaluator.evaluate`).
+
+    Args:
+        record: The motion.
+        obj: The object asset or library name (default: ``record.object_name``).
+        body: Humanoid body shape (default neutral).
+        config: Protocol settings.
+        approach_end: End (exclusive) of the approach phase.
+        grasp_frame: Frame of the grasp test.
+        smooth_sigma: Gaussian smoothing (frames); 0 for none.
+        sdf_cache_dir: SDF cache directory.
+        smplx_model: The user's own SMPL-X model file: evaluate on the posed SMPL-X mesh.
+
+    Returns:
+        Per-phase metrics and info.
+    """
+    asset = _resolve_object(record, obj)
+    evaluator = MotionEvaluator(asset, body, config, sdf_cache_dir, smplx_model)
+    return evaluator.evaluate(
+        record, approach_end=approach_end, grasp_frame=grasp_frame, smooth_sigma=smooth_sigma
+    )
+
+
+def _resolve_object(
+    record: MotionRecord, obj: ObjectAsset | str | Mapping[str, ObjectAsset] | None
+) -> ObjectAsset:
+    if isinstance(obj, ObjectAsset):
+        return obj
+    if isinstance(obj, Mapping):
+        if record.object_name not in obj:
+            raise ValueError(
+                f"no object asset for motion object {record.object_name!r}; have {sorted(obj)}"
+            )
+        return obj[record.object_name]
+    name = obj if obj is not None else record.object_name
+    if name is None:
+        raise ValueError("the motion names no object; pass obj (an asset or library name)")
+    return load_object(name)
+
+
+def aggregate(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Mean of each metric over motions, ignoring NaN (undefined) values.
+
+    Returns:
+        ``{"approach": {...}, "manipulation": {...}, "n_motions": n}``; a metric that is
+        undefined for every motion stays NaN.
+    """
+    out: dict[str, Any] = {"n_motions": len(results)}
+    for phase, keys in (("approach", APPROACH_METRICS), ("manipulation", MANIPULATION_METRICS)):
+        means = {}
+        for k in keys:
+            vals = np.array([r[phase][k] for r in results], dtype=float)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                means[k] = float(np.nanmean(vals)) if vals.size else float("nan")
+        out[phase] = means
+    return out
+
+
+def evaluate_many(
+    records: Sequence[MotionRecord],
+    objects: ObjectAsset | str | Mapping[str, ObjectAsset] | None = None,
+    *,
+    names: Sequence[str] | None = None,
+    body: BodySpec | None = None,
+    config: EvaluationConfig | None = None,
+    smooth_sigma: float = 0.0,
+    approach_ends: Sequence[int | None] | None = None,
+    sdf_cache_dir: str | Path | None = None,
+    smplx_model: str | Path | None = None,
+) -> dict[str, Any]:
+    """Evaluates motions and aggregates per object and overall.
+
+    Args:
+        records: The motions.
+        objects: One asset / name for all motions, a ``{object_name: asset}`` mapping, or
+            None to load each record's ``object_name`` from the library.
+        names: A name per motion (default ``motion_<i>``).
+        body: Humanoid body shape (default neutral).
+        config: Protocol settings.
+        smooth_sigma: Gaussian smoothing (frames) of every motion; 0 for none.
+        approach_ends: Optional approach end per motion.
+        sdf_cache_dir: SDF cache directory.
+        smplx_model: The user's own SMPL-X model file: evaluate on the posed SMPL-X mesh.
+
+    Returns:
+        ``{"per_motion": [{"name", "object", "approach", "manipulation", "info"}],
+        "per_object": {name: aggregate}, "overall": aggregate}``.
+
+    Raises:
+        ValueError: On no records or mismatched ``names`` / ``approach_ends`` lengths.
+    """
+    if not records:
+        raise ValueError("records must hold at least one motion")
+    names = list(names) if names is not None else [f"motion_{i}" for i in range(len(records))]
+    ends = list(approach_ends) if approach_ends is not None else [None] * len(records)
+    if len(names) != len(records) or len(ends) != len(records):
+        raise ValueError(
+            f"got {len(records)} records but {len(names)} names and {len(ends)} approach ends"
+        )
+    evaluators: dict[str, MotionEvaluator] = {}
+    per_motion = []
+    for name, record, end in zip(names, records, ends):
+        asset = _resolve_object(record, objects)
+        key = asset.content_hash
+        if key not in evaluators:
+            evaluators[key] = MotionEvaluator(asset, body, config, sdf_cache_dir, smplx_model)
+        res = evaluators[key].evaluate(record, approach_end=end, smooth_sigma=smooth_sigma)
+        per_motion.append({"name": name, "object": asset.name, **res})
+    by_object: dict[str, list[dict[str, Any]]] = {}
+    for r in per_motion:
+        by_object.setdefault(r["object"], []).append(r)
+    return {
+        "per_motion": per_motion,
+        "per_object": {k: aggregate(v) for k, v in by_object.items()},
+        "overall": aggregate(per_motion),
+    }
+
+
+def table_row(summary: Mapping[str, Any]) -> dict[str, dict[str, float]]:
+    """The ``{phase: {metric: value}}`` row of an aggregate for the metrics table writer."""
+    return {
+        "approach": {k: summary["approach"][k] for k in APPROACH_METRICS},
+        "manipulation": {k: summary["manipulation"][k] for k in MANIPULATION_METRICS},
+    }

@@ -1,0 +1,1 @@
+"""Task quantities as pure functions: observation features, rewards, phase heuristic, target trajectories."""

@@ -1,0 +1,1 @@
+"""Shared helpers: rotations, headless rendering, atomic writes and cache folders."""

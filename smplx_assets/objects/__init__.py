@@ -1,0 +1,1 @@
+"""Object library (procedural, pybullet_data meshes, user meshes) and mesh processing."""

@@ -1,0 +1,1 @@
+"""The user's own SMPL-X model: import into the humanoid's body format, skinning of exported parameters."""
