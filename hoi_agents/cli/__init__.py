@@ -1,1 +1,3 @@
-"""Command-line programs (``python -m hoi_agents.<name>``): train, evaluate, render, report, plots, showcase."""
+"""Command-line programs (``python -m hoi_agents.<name>``): train, evaluate, render, report, plots,
+showcase.
+"""

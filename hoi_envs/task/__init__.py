@@ -1,1 +1,3 @@
-"""Task quantities as pure functions: observation features, rewards, phase heuristic, target trajectories."""
+"""Task quantities as pure functions: observation features, rewards, phase heuristic, target
+trajectories.
+"""

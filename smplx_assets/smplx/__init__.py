@@ -1,1 +1,3 @@
-"""The user's own SMPL-X model: import into the humanoid's body format, skinning of exported parameters."""
+"""The user's own SMPL-X model: import into the humanoid's body format, skinning of exported
+parameters.
+"""

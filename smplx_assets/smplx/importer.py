@@ -3,7 +3,7 @@
 Licence rule. SMPL-X, MANO and GRAB are licensed for non-commercial research and forbid
 redistribution. This module only *reads* a model file that the user downloaded themselves
 (``SMPLX_NEUTRAL.npz`` from https://smpl-x.is.tue.mpg.de); never commit such a file, nor
-anything derived from it (a :class:`~smplx_assets.humanoid.body.BodySpec` built here, an MJCF written
+anything derived from it (a :class:`~.BodySpec` built here, an MJCF written
 from one, cached arrays). Tests generate synthetic model files with the right keys and shapes.
 
 File format. Only ``.npz`` is read (the SMPL-X download ships ``.npz`` files next to the

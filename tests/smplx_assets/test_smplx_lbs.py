@@ -96,7 +96,7 @@ def test_rigid_rotation_of_fully_weighted_vertices_about_joint():
     local = (x - J[j]) @ _rot(aa_j).T + J[j]
     expected = (local - J[0]) @ _rot(aa_go).T + J[0] + p["transl"][0]
     np.testing.assert_allclose(verts[rigid], expected, atol=1e-12)
-    # the posed pelvis joint is J_0 + transl (transl = pelvis_world - J_0, smplx_assets.humanoid.pose)
+    # the posed pelvis joint is J_0 + transl (transl = pelvis_world - J_0; see PoseConverter)
     np.testing.assert_allclose(poser.joints(**p)[0, 0], J[0] + p["transl"][0], atol=1e-12)
 
 
