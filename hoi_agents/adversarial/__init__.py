@@ -1,3 +1,4 @@
-"""The adversarial skill-prior layer on SB3: discriminator + encoder, style rewards, replay, demo
-source, latents, the PPO subclass.
+"""The adversarial skill-prior layer on SB3.
+
+Discriminator + encoder, style rewards, replay, demo source, latents, the PPO subclass.
 """

@@ -1,3 +1,4 @@
-"""Command-line programs (``python -m hoi_agents.<name>``): train, evaluate, render, report, plots,
-showcase.
+"""Command-line programs, run as ``python -m hoi_agents.<name>``.
+
+train, evaluate, render, report, plots, showcase.
 """

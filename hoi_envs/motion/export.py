@@ -31,7 +31,7 @@ key                   shape       meaning
 ====================  ==========  ===========================================================
 
 The conversion to and from simulation ``qpos`` (:func:`record_from_qpos`,
-:func:`qpos_from_record`) goes through :class:`~smplx_assets.humanoid.pose.PoseConverter` and is exact
+:func:`qpos_from_record`) goes through :class:`~.PoseConverter` and is exact
 for poses inside the joint limits (the hinge decomposition of a rotation is unique there).
 """
 

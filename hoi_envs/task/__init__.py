@@ -1,3 +1,4 @@
-"""Task quantities as pure functions: observation features, rewards, phase heuristic, target
-trajectories.
+"""Task quantities as pure functions.
+
+Observation features, rewards, the phase heuristic, target trajectories.
 """

@@ -1,3 +1,4 @@
-"""The humanoid: SMPL-X skeleton vocabulary, actuation tables, neutral body, MJCF builder, qpos <->
-SMPL-X.
+"""The humanoid.
+
+SMPL-X skeleton vocabulary, actuation tables, neutral body, MJCF builder, qpos <-> SMPL-X.
 """

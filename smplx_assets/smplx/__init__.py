@@ -1,3 +1,4 @@
-"""The user's own SMPL-X model: import into the humanoid's body format, skinning of exported
-parameters.
+"""The user's own SMPL-X model file.
+
+Import into the humanoid's body format, and skinning of exported parameters.
 """
