@@ -8,11 +8,13 @@ actions, a clear error for non-finite ones, divergence ends the episode with
 ``info["sim_unstable"] = True``). Tasks override a small set of methods:
 ``_reset_task``, ``_observation``, ``_disc_obs``, ``_reward`` and ``_terminated``.
 
-PD control (paper section 3.1): target = reference + residual. The body reference is the
-centre of the joint limits and the residual spans the half range
-(``target = centre + half_range * a``, ``a`` in [-1, 1]); the finger reference is the
-current finger pose and the residual is ``FINGER_RESIDUAL_SCALE`` of the half range per
-policy step. Physics at 120 Hz, policy at 30 Hz: ``FRAME_SKIP = 4``.
+PD control (paper section 3.1): target = reference + residual. The body reference is set by
+``pd_reference`` (:data:`PD_REFERENCES`): ``"limits_centre"`` (the paper's) is the centre of
+the joint limits, ``"standing"`` the standing pose (:data:`STANDING_POSE`); the residual
+spans the half range (``target = reference + half_range * a``, ``a`` in [-1, 1], clipped
+to the limits). The finger reference is the current finger pose and the residual is
+``FINGER_RESIDUAL_SCALE`` of the half range per policy step. Physics at 120 Hz, policy at
+30 Hz: ``FRAME_SKIP = 4``.
 
 Models are generated MJCF, written once per content hash to the cache
 (``HOI_CACHE_DIR``/models, default ``~/.cache/hoi/models``) so that ``MujocoEnv`` can load
@@ -51,6 +53,32 @@ paper sets the finger reference to the current pose and does not give the residu
 scale; a quarter of the half range lets a finger cross its range in ~8 steps = 0.27 s)."""
 
 DEFAULT_RENDER_SIZE: tuple[int, int] = (640, 480)
+
+PD_REFERENCES: tuple[str, ...] = ("limits_centre", "standing")
+"""Body PD references: ``"limits_centre"`` (the paper's: zero action is the centre of the
+joint limits, a deep crouch for this skeleton) or ``"standing"`` (zero action holds
+:data:`STANDING_POSE`; ASE centres its joints at the rest pose likewise)."""
+DEFAULT_PD_REFERENCE: str = "limits_centre"
+"""The paper's PD reference (section 3.1)."""
+
+STANDING_POSE: dict[str, float] = {"left_shoulder_z": -1.25, "right_shoulder_z": 1.25}
+"""Hinge angles (rad) of the standing pose, the default starting pose of the body envs:
+the T-pose with the arms lowered; hinges not listed are 0."""
+
+FALL_PELVIS_HEIGHT: float = 0.35
+"""Fall rule: pelvis height below this fraction of the body height (0.6 m at 1.70 m)."""
+FALL_HEAD_HEIGHT: float = 0.55
+"""Fall rule: head height below this fraction of the body height (0.94 m at 1.70 m)."""
+
+
+def humanoid_fallen(pelvis_z: float, head_z: float, height: float) -> bool:
+    """The fall rule of both body envs.
+
+    Fallen: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head below ``FALL_HEAD_HEIGHT``
+    (fractions of the body ``height``); a fallen or kneeling body crosses both, swaying
+    does not.
+    """
+    return bool(pelvis_z < FALL_PELVIS_HEIGHT * height or head_z < FALL_HEAD_HEIGHT * height)
 
 
 def cache_root() -> Path:
@@ -112,8 +140,17 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         width: int = DEFAULT_RENDER_SIZE[0],
         height: int = DEFAULT_RENDER_SIZE[1],
         camera_name: str | None = None,
+        pd_reference: str | None = None,
         **ezpickle_kwargs: Any,
     ) -> None:
+        if pd_reference is not None:  # a task argument: pickled with the others
+            ezpickle_kwargs["pd_reference"] = pd_reference
+        pd_reference = DEFAULT_PD_REFERENCE if pd_reference is None else pd_reference
+        if pd_reference not in PD_REFERENCES:
+            raise ValueError(
+                f"pd_reference must be one of {', '.join(map(repr, PD_REFERENCES))}, "
+                f"got {pd_reference!r}"
+            )
         EzPickle.__init__(self, render_mode=render_mode, width=width, height=height,
                           **ezpickle_kwargs)  # fmt: skip
         self._scene = scene
@@ -140,6 +177,10 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         self.actuator_names = tuple(names)
         self._is_finger = np.array([n[:-2] in HAND_JOINTS[1:] for n in names])
         self._act_qpos = m.jnt_qposadr[m.actuator_trnid[:, 0]]
+        self.standing_hinges = np.clip([STANDING_POSE.get(n, 0.0) for n in names], lo, hi)
+        """Hinge angles of :data:`STANDING_POSE` in actuator order (clipped to the limits)."""
+        self.pd_reference = pd_reference
+        self._pd_offset = self._centre if pd_reference == "limits_centre" else self.standing_hinges
         self.action_space = spaces.Box(-1.0, 1.0, shape=(m.nu,), dtype=np.float32)
         self._warnings_seen = 0
         self._state_version = 0
@@ -168,11 +209,17 @@ class HumanoidEnv(MujocoEnv, EzPickle):
                 self._geom_hand[m.geom_bodyid == bid] = k
         self._geom_is_object = m.geom_bodyid == obj if obj >= 0 else np.zeros(m.ngeom, bool)
 
+    def standing_qpos(self) -> np.ndarray:
+        """``qpos`` of the standing pose: ``qpos0`` with :attr:`standing_hinges`."""
+        q = self.model.qpos0.copy()
+        q[self._act_qpos] = self.standing_hinges
+        return q
+
     # ------------------------------------------------------------------ control
     def pd_targets(self, action: np.ndarray) -> np.ndarray:
         """PD targets from a residual action in [-1, 1] (see module docstring)."""
         a = np.asarray(action, dtype=np.float64)
-        target = self._centre + self._half * a
+        target = self._pd_offset + self._half * a
         current = self.data.qpos[self._act_qpos]
         finger = current + FINGER_RESIDUAL_SCALE * self._half * a
         target = np.where(self._is_finger, finger, target)
@@ -281,11 +328,12 @@ class HumanoidEnv(MujocoEnv, EzPickle):
             info.update({k: 0.0 for k in self._reward_keys()})
             return obs, 0.0, True, False, info
         self._after_step()
-        obs = self._observation()
         reward, terms = self._reward()
         terminated = self._terminated()
         info = {"sim_unstable": False, "disc_obs": self._disc_obs(), **terms}
         info.update(self._step_info())
+        self._after_reward()
+        obs = self._observation()
         if self.render_mode == "human":
             self.render()
         return obs, float(reward), bool(terminated), False, info
@@ -308,6 +356,9 @@ class HumanoidEnv(MujocoEnv, EzPickle):
 
     def _after_step(self) -> None:
         """Task bookkeeping after the physics step and before features (optional)."""
+
+    def _after_reward(self) -> None:
+        """Task bookkeeping after the reward and infos, before the observation (optional)."""
 
     def _observation(self) -> np.ndarray:
         raise NotImplementedError

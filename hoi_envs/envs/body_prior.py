@@ -7,8 +7,11 @@ wrist position ``t_h`` (paper section 4.1), resampled during the episode; the ta
 (appendix A.2) pulls towards them and the style/skill rewards come from the agents layer.
 
 ## Action space
-``Box(-1, 1, (57,))``: residuals of the 57 body hinges; target = centre of the joint limits
-+ half range x a (paper section 3.1).
+``Box(-1, 1, (57,))``: residuals of the 57 body hinges; PD target = reference + half range
+x a, clipped to the joint limits. The reference is ``pd_reference``: ``"limits_centre"``
+(the paper's, section 3.1: the centre of the joint limits, a deep crouch) or
+``"standing"`` (the standing pose, :data:`~hoi_envs.envs.base.STANDING_POSE`, so zero action
+holds the body upright under PD).
 
 ## Observation space
 ``phi_b`` (319, :func:`hoi_envs.task.features.body_features`) followed by the goal (6):
@@ -42,7 +45,10 @@ frame of the default body clips (:mod:`hoi_envs.motion`) with its velocity, an a
 the poses, ``None`` is the standing pose with the arms lowered; uniform noise ``reset_noise`` on
 the hinges. Targets: root target at ``TARGET_ROOT_RANGE`` m in a random direction, wrist
 target in front of the body in ``TARGET_WRIST_BOX`` (heading frame) — resampled every
-``TARGET_PERIOD_S`` s (random within the range).
+``TARGET_PERIOD_S`` s (random within the range). Resampling happens after the step's reward
+and infos: ``reward``, ``info["root_target"]``, ``info["wrist_target"]`` and
+``info["enc_cond"]`` use the targets the step's action pursued, the observation's goal
+blocks already show the new ones.
 
 ## Episode end
 Terminates when the humanoid falls: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head
@@ -56,6 +62,7 @@ registration: 300 steps (10 s).
 | ``init_qpos`` | ``None`` (standing), ``"library"`` or ``(N, nq)`` |
 | ``reset_noise`` | 0.05 rad |
 | ``reward_config`` | :class:`hoi_envs.task.rewards.BodyPriorRewardConfig` |
+| ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` |
 | ``render_mode``, ``width``, ``height`` | None, 640, 480 |
 
 ## Version history
@@ -70,7 +77,15 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from hoi_envs.envs.base import POLICY_HZ, HumanoidEnv
+from hoi_envs.envs.base import (
+    DEFAULT_PD_REFERENCE,
+    FALL_HEAD_HEIGHT,
+    FALL_PELVIS_HEIGHT,
+    POLICY_HZ,
+    STANDING_POSE,
+    HumanoidEnv,
+    humanoid_fallen,
+)
 from hoi_envs.task.features import (
     BODY_DISC_FEATURES_SIZE,
     BODY_FEATURES_STRUCTURE,
@@ -83,10 +98,6 @@ from hoi_envs.util.rotations import heading_matrix
 from smplx_assets.humanoid.body import DEFAULT_HEIGHT
 from smplx_assets.scene import SceneConfig
 
-FALL_PELVIS_HEIGHT: float = 0.35
-"""Fall rule: pelvis height below this fraction of the body height (0.6 m at 1.70 m)."""
-FALL_HEAD_HEIGHT: float = 0.55
-"""Fall rule: head height below this fraction of the body height (0.94 m at 1.70 m)."""
 TARGET_ROOT_RANGE: tuple[float, float] = (0.0, 1.5)
 """Distance (m) of the root target from the root at sampling (ours: table approach scale)."""
 TARGET_WRIST_BOX: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] = (
@@ -100,17 +111,7 @@ TARGET_PERIOD_S: tuple[float, float] = (2.0, 4.0)
 DEFAULT_RESET_NOISE: float = 0.05
 
 
-def humanoid_fallen(pelvis_z: float, head_z: float, height: float = DEFAULT_HEIGHT) -> bool:
-    """The fall rule of both body envs.
-
-    Fallen: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head below ``FALL_HEAD_HEIGHT``
-    (fractions of the body ``height``).
-    """
-    return bool(pelvis_z < FALL_PELVIS_HEIGHT * height or head_z < FALL_HEAD_HEIGHT * height)
-
-
-STANDING_POSE: dict[str, float] = {"left_shoulder_z": -1.25, "right_shoulder_z": 1.25}
-"""Hinge angles of the default starting pose (arms lowered from the T-pose)."""
+__all__ = ["FALL_HEAD_HEIGHT", "FALL_PELVIS_HEIGHT", "STANDING_POSE", "BodyPriorEnv"]
 
 
 class BodyPriorEnv(HumanoidEnv):
@@ -123,12 +124,14 @@ class BodyPriorEnv(HumanoidEnv):
         init_qpos: np.ndarray | str | None = None,
         reset_noise: float = DEFAULT_RESET_NOISE,
         reward_config: BodyPriorRewardConfig | None = None,
+        pd_reference: str = DEFAULT_PD_REFERENCE,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
     ) -> None:
         super().__init__(
             scene=SceneConfig(variant="body"),
+            pd_reference=pd_reference,
             render_mode=render_mode,
             width=width,
             height=height,
@@ -154,10 +157,7 @@ class BodyPriorEnv(HumanoidEnv):
                                  f"got shape {np.shape(init_qpos)}")  # fmt: skip
             self.init_qpos_bank = q
         else:
-            q = self.model.qpos0.copy()
-            for k, name in enumerate(self.actuator_names):
-                q[self._act_qpos[k]] = STANDING_POSE.get(name, 0.0)
-            self.init_qpos_bank = q[None]
+            self.init_qpos_bank = self.standing_qpos()[None]
         if reset_noise < 0:
             raise ValueError(f"reset_noise must be >= 0, got {reset_noise}")
         self.reset_noise = float(reset_noise)
@@ -216,7 +216,9 @@ class BodyPriorEnv(HumanoidEnv):
         mujoco.mj_kinematics(self.model, self.data)
         self._sample_targets()
 
-    def _after_step(self) -> None:
+    def _after_reward(self) -> None:
+        # NOTE: after the reward, so the step that ends a window is rewarded against the
+        # targets its action pursued; the observation then shows the new targets.
         self._steps_to_resample -= 1
         if self._steps_to_resample <= 0:
             self._sample_targets()

@@ -10,8 +10,9 @@ active. Two-stage option (paper 5.1): ``stage=1`` fixes the object to the table 
 ``object_fix``), ``stage=2`` leaves it free.
 
 ## Action space
-``Box(-1, 1, (105,))``: body residuals around the centre of the joint limits and finger
-residuals around the current finger pose (see :mod:`hoi_envs.envs.base`). The hierarchical
+``Box(-1, 1, (105,))``: body residuals around ``pd_reference`` (the centre of the joint
+limits or the standing pose, as in ``BodyPrior-v0``) and finger residuals around the
+current finger pose (see :mod:`hoi_envs.envs.base`). The hierarchical
 policy acts in the priors' latent spaces and reaches this env through the agents layer.
 
 ## Observation space
@@ -64,6 +65,7 @@ divergence. Time limit from the registration: 300 steps (10 s).
 | ``init`` | ``"standing"`` |
 | ``noise`` | True |
 | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` |
+| ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
 
 ## Version history
 * v0: initial version.
@@ -78,8 +80,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from hoi_envs.envs.base import POLICY_HZ, HumanoidEnv
-from hoi_envs.envs.body_prior import STANDING_POSE, humanoid_fallen
+from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, humanoid_fallen
 from hoi_envs.grasp.synthesis import GraspReference, load_grasps, load_references
 from hoi_envs.task.features import (
     BODY_DISC_FEATURES_SIZE,
@@ -149,6 +150,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         init_qpos: np.ndarray | None = None,
         noise: bool = True,
         reward_config: HOIRewardConfig | None = None,
+        pd_reference: str = DEFAULT_PD_REFERENCE,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -162,6 +164,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         obj = load_object(object_name)
         super().__init__(
             scene=SceneConfig(variant="full", object=obj),
+            pd_reference=pd_reference,
             render_mode=render_mode,
             width=width,
             height=height,
@@ -210,9 +213,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         n = sum(self.observation_structure.values())
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self.disc_obs_dim = BODY_DISC_FEATURES_SIZE + HAND_DISC_FEATURES_SIZE
-        self._standing = self.model.qpos0.copy()
-        for k, name in enumerate(self.actuator_names):
-            self._standing[self._act_qpos[k]] = STANDING_POSE.get(name, 0.0)
+        self._standing = self.standing_qpos()
         self._init_episode_state()
 
     # ------------------------------------------------------------------ episode state

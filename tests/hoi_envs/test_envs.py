@@ -207,3 +207,67 @@ def test_body_prior_reference_state_initialisation():
     assert env.init_qvel_bank.shape == (len(env.init_qpos_bank), env.model.nv)
     with pytest.raises(ValueError, match="library"):
         gym.make("hoi_envs:BodyPrior-v0", init_qpos="clips")
+
+
+def test_pd_reference_standing_holds_the_standing_pose_at_zero_action():
+    from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, STANDING_POSE
+
+    assert DEFAULT_PD_REFERENCE == "limits_centre"  # the paper's reference
+    centre = gym.make("hoi_envs:BodyPrior-v0").unwrapped
+    lo, hi = centre.model.actuator_ctrlrange.T
+    np.testing.assert_allclose(centre.pd_targets(np.zeros(57)), 0.5 * (lo + hi))
+    env = gym.make("hoi_envs:BodyPrior-v0", pd_reference="standing", reset_noise=0.0).unwrapped
+    env.reset(seed=0)
+    standing = env.standing_qpos()[env._act_qpos]
+    assert (
+        standing[env.actuator_names.index("right_shoulder_z")] == STANDING_POSE["right_shoulder_z"]
+    )
+    np.testing.assert_array_equal(env.pd_targets(np.zeros(57)), standing)
+    env.step(np.zeros(57))
+    np.testing.assert_array_equal(env.data.ctrl, standing)  # the PD targets of the step
+    # The residual still spans the half range around the new reference (clipped).
+    one = env.pd_targets(np.ones(57))
+    np.testing.assert_allclose(one, np.minimum(standing + 0.5 * (hi - lo), hi))
+    with pytest.raises(ValueError, match="pd_reference must be one of 'limits_centre'"):
+        gym.make("hoi_envs:BodyPrior-v0", pd_reference="crouch")
+    grasp = gym.make("hoi_envs:FullBodyGrasp-v0", pd_reference="standing").unwrapped
+    assert grasp.pd_reference == "standing"
+    assert pickle.loads(pickle.dumps(env)).pd_reference == "standing"
+
+
+def test_body_targets_are_resampled_after_the_reward():
+    env = gym.make("hoi_envs:BodyPrior-v0", reset_noise=0.0).unwrapped
+    env.reset(seed=0)
+    for _ in range(200):
+        before = env.root_target.copy()
+        obs, reward, _, _, info = env.step(np.zeros(57))
+        if not np.array_equal(env.root_target, before):
+            break
+    else:
+        pytest.fail("targets were never resampled")
+    # The step's reward and infos use the targets its action pursued ...
+    np.testing.assert_array_equal(info["root_target"], before)
+    k = env.kinematics()
+    expect, _ = body_prior_reward(env, before, info["wrist_target"])
+    assert reward == pytest.approx(expect, abs=1e-12)
+    # ... the observation's goal blocks show the new ones.
+    goal_root = obs[-6:-3]
+    from hoi_envs.util.rotations import heading_matrix
+
+    H = heading_matrix(k.rot[0])
+    np.testing.assert_allclose(goal_root, H.T @ (env.root_target - k.pos[0]), atol=1e-12)
+
+
+def body_prior_reward(env, root_target, wrist_target):
+    from hoi_envs.task.rewards import body_prior_task_reward
+
+    k = env.kinematics()
+    wrist = env.joint_names.index("right_wrist")
+    return body_prior_task_reward(
+        root_pos=k.pos[0],
+        wrist_pos=k.pos[wrist],
+        root_target=root_target,
+        wrist_target=wrist_target,
+        wrist_linvel=k.linvel[wrist],
+        config=env.reward_config,
+    )
