@@ -24,6 +24,7 @@ them from a file and a user can open exactly the model an env ran.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import tempfile
 from dataclasses import dataclass
@@ -37,6 +38,7 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.utils import EzPickle
 
 from hoi_envs.task.features import CONTACT_BODIES, N_CONTACT_BODIES
+from smplx_assets.humanoid.body import DEFAULT_HEIGHT
 from smplx_assets.humanoid.mjcf import PHYSICS_TIMESTEP, to_xml
 from smplx_assets.humanoid.skeleton import FINGERTIPS, HAND_JOINTS, HUMANOID_JOINTS
 from smplx_assets.scene import SceneConfig, scene_mjcf
@@ -53,6 +55,11 @@ paper sets the finger reference to the current pose and does not give the residu
 scale; a quarter of the half range lets a finger cross its range in ~8 steps = 0.27 s)."""
 
 DEFAULT_RENDER_SIZE: tuple[int, int] = (640, 480)
+
+QVEL_LIMIT: float = 1e4
+"""A step whose ``|qvel|`` exceeds this counts as diverged (ends the episode)."""
+_YZX = np.array([1, 2, 0])
+_ZXY = np.array([2, 0, 1])
 
 PD_REFERENCES: tuple[str, ...] = ("limits_centre", "standing")
 """Body PD references: ``"limits_centre"`` (the paper's: zero action is the centre of the
@@ -71,7 +78,7 @@ FALL_HEAD_HEIGHT: float = 0.55
 """Fall rule: head height below this fraction of the body height (0.94 m at 1.70 m)."""
 
 
-def humanoid_fallen(pelvis_z: float, head_z: float, height: float) -> bool:
+def humanoid_fallen(pelvis_z: float, head_z: float, height: float = DEFAULT_HEIGHT) -> bool:
     """The fall rule of both body envs.
 
     Fallen: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head below ``FALL_HEAD_HEIGHT``
@@ -182,9 +189,11 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         self.pd_reference = pd_reference
         self._pd_offset = self._centre if pd_reference == "limits_centre" else self.standing_hinges
         self.action_space = spaces.Box(-1.0, 1.0, shape=(m.nu,), dtype=np.float32)
+        fingers = np.flatnonzero(self._is_finger)
+        self._finger_act = fingers if len(fingers) else None
+        self._finger_qpos = self._act_qpos[fingers]
+        self._finger_step = FINGER_RESIDUAL_SCALE * self._half[fingers]
         self._warnings_seen = 0
-        self._state_version = 0
-        self._kin_cache: tuple[int, Kinematics] | None = None
 
     # ------------------------------------------------------------------ model indexing
     def _index_model(self) -> None:
@@ -199,8 +208,14 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         for name in CONTACT_BODIES:
             contact_ids.append(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name))
         self._contact_body_ids = np.array(contact_ids)
+        self._all_contact_bodies = bool(np.all(self._contact_body_ids >= 0))
         obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
         self._object_body = obj
+        body = {n: i for n, i in zip(present, self._body_ids)}
+        self._pelvis_id, self._head_id = body.get("pelvis", -1), body.get("head", -1)
+        self._height = DEFAULT_HEIGHT
+        roots = np.unique(m.body_rootid[self._body_ids])
+        self._root_com = int(roots[0]) if len(roots) == 1 else m.body_rootid[self._body_ids]
         # Geom -> hand index (0..15) for hand-object contact detection, -1 elsewhere.
         self._geom_hand = np.full(m.ngeom, -1, dtype=int)
         for k, joint in enumerate(HAND_JOINTS):
@@ -220,71 +235,63 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         """PD targets from a residual action in [-1, 1] (see module docstring)."""
         a = np.asarray(action, dtype=np.float64)
         target = self._pd_offset + self._half * a
-        current = self.data.qpos[self._act_qpos]
-        finger = current + FINGER_RESIDUAL_SCALE * self._half * a
-        target = np.where(self._is_finger, finger, target)
-        return np.clip(target, self._ctrl_lo, self._ctrl_hi)
+        if self._finger_act is not None:
+            target[self._finger_act] = (
+                self.data.qpos[self._finger_qpos] + self._finger_step * a[self._finger_act]
+            )
+        return np.minimum(np.maximum(target, self._ctrl_lo, out=target), self._ctrl_hi, out=target)
 
     def _check_action(self, action: Any) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.model.nu,):
             raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        # NOTE: one reduction instead of isfinite().all() on the hot path; a sum of finite
+        # values that overflows is checked element-wise below, so no finite action is refused.
+        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
             bad = np.flatnonzero(~np.isfinite(a))[:5].tolist()
             raise ValueError(f"action contains non-finite values at indices {bad}")
-        return np.clip(a, -1.0, 1.0)
+        return a.clip(-1.0, 1.0)
 
     def _step_mujoco_simulation(self, ctrl, n_frames) -> None:
-        self._state_version += 1
-        self.data.ctrl[:] = ctrl
-        mujoco.mj_step(self.model, self.data, nstep=n_frames)
-        mujoco.mj_rnePostConstraint(self.model, self.data)  # cfrc_ext of the last substep
+        m, d = self.model, self.data
+        d.ctrl[:] = ctrl
+        mujoco.mj_step(m, d, nstep=n_frames)
+        if self.uses_contact_forces:
+            mujoco.mj_rnePostConstraint(m, d)  # cfrc_ext of the last substep
         # Bring positions and velocities to the post-step state (no collision/constraints).
-        mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_comPos(self.model, self.data)
-        mujoco.mj_comVel(self.model, self.data)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
 
-    def set_state(self, qpos, qvel) -> None:
-        """Set ``qpos``/``qvel`` and recompute the derived quantities."""
-        super().set_state(qpos, qvel)
-        self._state_version += 1
+    uses_contact_forces: ClassVar[bool] = False
+    """Whether the task reads :meth:`contact_forces` (then each step computes ``cfrc_ext``)."""
 
     def _unstable(self) -> bool:
         # NOTE: iterating data.warning costs ~150 us per step; the .number view is ~2 us.
-        total = int(self.data.warning.number.sum())
+        d = self.data
+        total = int(d.warning.number.sum())
         new = total > self._warnings_seen
         self._warnings_seen = total
-        finite = np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))
-        return bool(new or not finite or np.abs(self.data.qvel).max() > 1e4)
+        # NaN fails every comparison: "not (max <= limit)" also catches non-finite values.
+        return bool(new or not (np.abs(d.qvel).max() <= QVEL_LIMIT) or not
+                    math.isfinite(d.qpos.sum()))  # fmt: skip
 
     # ------------------------------------------------------------------ state extraction
     def kinematics(self) -> Kinematics:
-        """World kinematics of the humanoid's bodies (:attr:`joint_names` order).
-
-        Cached until the next physics step or reset (features, rewards and infos of one
-        step all read the same state).
-        """
-        if self._kin_cache is not None and self._kin_cache[0] == self._state_version:
-            return self._kin_cache[1]
-        kin = self._compute_kinematics()
-        self._kin_cache = (self._state_version, kin)
-        return kin
+        """World kinematics of the humanoid's bodies (:attr:`joint_names` order), current state."""
+        return self._compute_kinematics()
 
     def _compute_kinematics(self) -> Kinematics:
         d = self.data
         ids = self._body_ids
-        pos = d.xpos[ids].copy()
-        rot = d.xmat[ids].reshape(-1, 3, 3).copy()
+        pos = d.xpos[ids]
+        rot = d.xmat[ids].reshape(-1, 3, 3)
         cvel = d.cvel[ids]
         # cvel is [angular, linear] about the subtree COM of each body's root body.
-        ref = d.subtree_com[self.model.body_rootid[ids]]
-        angvel = cvel[:, :3].copy()
-        r = pos - ref
-        w = angvel
-        cross = np.stack(  # w x r (np.cross is slow for small arrays)
-            [w[:, 1] * r[:, 2] - w[:, 2] * r[:, 1], w[:, 2] * r[:, 0] - w[:, 0] * r[:, 2],
-             w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0]], axis=1)  # fmt: skip
-        linvel = cvel[:, 3:] + cross
+        angvel = cvel[:, :3]
+        r = pos - d.subtree_com[self._root_com]
+        # linvel = v + w x r (np.cross is slow for small arrays)
+        linvel = cvel[:, 3:] + (angvel[:, _YZX] * r[:, _ZXY] - angvel[:, _ZXY] * r[:, _YZX])
         return Kinematics(pos, rot, linvel, angvel)
 
     def fingertip_positions(self) -> np.ndarray:
@@ -297,10 +304,14 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         From ``cfrc_ext`` (the force part), i.e. the sum of all contact forces on each body
         at the last substep. Bodies absent from the model read 0.
         """
+        ids = self._contact_body_ids
+        if self._all_contact_bodies:
+            f = self.data.cfrc_ext[ids, 3:]
+            return np.sqrt((f * f).sum(1))
         out = np.zeros(N_CONTACT_BODIES)
-        ok = self._contact_body_ids >= 0
-        f = self.data.cfrc_ext[self._contact_body_ids[ok], 3:]
-        out[ok] = np.linalg.norm(f, axis=1)
+        ok = ids >= 0
+        f = self.data.cfrc_ext[ids[ok], 3:]
+        out[ok] = np.sqrt((f * f).sum(1))
         return out
 
     def hand_object_contacts(self) -> np.ndarray:
@@ -317,23 +328,50 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         out[h2[(h2 >= 0) & o1]] = True
         return out
 
+    def _validate_init_qpos(self, init_qpos: Any) -> np.ndarray:
+        """``init_qpos`` as a finite ``(N, nq)`` array (one row allowed as ``(nq,)``).
+
+        Raises:
+            ValueError: Naming the shape given and the one expected.
+        """
+        q = np.asarray(init_qpos, dtype=np.float64)
+        if q.ndim == 1:
+            q = q[None]
+        if q.ndim != 2 or q.shape[1] != self.model.nq or len(q) == 0 or not np.all(np.isfinite(q)):
+            raise ValueError(f"init_qpos must be a finite (N, {self.model.nq}) array of qpos rows, "
+                             f"got shape {np.shape(init_qpos)}")  # fmt: skip
+        return q
+
+    def fallen(self) -> bool:
+        """The fall rule (:func:`humanoid_fallen`) on the current state (body variants)."""
+        xpos = self.data.xpos
+        return humanoid_fallen(xpos[self._pelvis_id, 2], xpos[self._head_id, 2], self._height)
+
     # ------------------------------------------------------------------ gym API
     def step(self, action):
-        """Advance one policy step (4 physics steps)."""
+        """Advance one policy step (``FRAME_SKIP`` physics steps).
+
+        Order: physics; divergence check; kinematics; task bookkeeping (:meth:`_after_step`);
+        the step's snapshot (:meth:`_snapshot`, every quantity of the post-step state computed
+        once); reward, termination and infos from the snapshot; bookkeeping after the reward
+        (:meth:`_after_reward`); the observation.
+        """
         a = self._check_action(action)
-        self.do_simulation(self.pd_targets(a), self.frame_skip)
+        self._step_mujoco_simulation(self.pd_targets(a), self.frame_skip)
         if self._unstable():
             obs = np.zeros(self.observation_space.shape, dtype=np.float64)
             info = {"sim_unstable": True, "disc_obs": self._zero_disc_obs()}
-            info.update({k: 0.0 for k in self._reward_keys()})
+            info.update(dict.fromkeys(self.reward_keys, 0.0))
             return obs, 0.0, True, False, info
-        self._after_step()
-        reward, terms = self._reward()
-        terminated = self._terminated()
-        info = {"sim_unstable": False, "disc_obs": self._disc_obs(), **terms}
-        info.update(self._step_info())
-        self._after_reward()
-        obs = self._observation()
+        kin = self._compute_kinematics()
+        self._after_step(kin)
+        snap = self._snapshot(kin)
+        reward, terms = self._reward(snap)
+        terminated = self._terminated(snap)
+        info = {"sim_unstable": False, "disc_obs": snap.disc_obs, **terms}
+        info.update(self._step_info(snap))
+        self._after_reward(snap)
+        obs = self._observation_of(snap)
         if self.render_mode == "human":
             self.render()
         return obs, float(reward), bool(terminated), False, info
@@ -341,42 +379,52 @@ class HumanoidEnv(MujocoEnv, EzPickle):
     def reset_model(self):
         """Reset the task (called by ``MujocoEnv.reset`` after ``mj_resetData``)."""
         self._warnings_seen = 0
-        self._state_version += 1
         self._reset_task()
         mujoco.mj_forward(self.model, self.data)
-        self._state_version += 1
-        return self._observation()
+        self._reset_snapshot = self._snapshot(self._compute_kinematics())
+        return self._observation_of(self._reset_snapshot)
 
     def _get_reset_info(self) -> dict[str, Any]:
-        return {"disc_obs": self._disc_obs(), "sim_unstable": False, **self._step_info()}
+        snap = self._reset_snapshot
+        return {"disc_obs": snap.disc_obs, "sim_unstable": False, **self._step_info(snap)}
+
+    def _observation(self) -> np.ndarray:
+        """The observation of the current state (e.g. after :meth:`set_state`)."""
+        return self._observation_of(self._snapshot(self._compute_kinematics()))
+
+    def _disc_obs(self) -> np.ndarray:
+        """The discriminator features of the current state (e.g. after :meth:`set_state`)."""
+        return self._snapshot(self._compute_kinematics()).disc_obs
 
     # ------------------------------------------------------------------ task hooks
+    reward_keys: ClassVar[tuple[str, ...]] = ()
+    """The ``reward_<name>`` info keys of the task (all present on every step)."""
+
     def _reset_task(self) -> None:
         raise NotImplementedError
 
-    def _after_step(self) -> None:
-        """Task bookkeeping after the physics step and before features (optional)."""
+    def _after_step(self, kin: Kinematics) -> None:
+        """Task bookkeeping after the physics step and before the snapshot (optional)."""
 
-    def _after_reward(self) -> None:
-        """Task bookkeeping after the reward and infos, before the observation (optional)."""
-
-    def _observation(self) -> np.ndarray:
+    def _snapshot(self, kin: Kinematics) -> Any:
+        """Everything of the current state the task reads; has a ``disc_obs`` attribute."""
         raise NotImplementedError
 
-    def _disc_obs(self) -> np.ndarray:
+    def _observation_of(self, snap: Any) -> np.ndarray:
         raise NotImplementedError
 
     def _zero_disc_obs(self) -> np.ndarray:
         return np.zeros(self.disc_obs_dim)
 
-    def _reward(self) -> tuple[float, dict[str, float]]:
-        raise NotImplementedError
+    def _reward(self, snap: Any) -> tuple[float, dict[str, float]]:
+        """``(reward, terms)`` of the snapshot; no side effects."""
+        return 0.0, {}
 
-    def _reward_keys(self) -> tuple[str, ...]:
-        return ()
-
-    def _terminated(self) -> bool:
+    def _terminated(self, snap: Any) -> bool:
         return False
 
-    def _step_info(self) -> dict[str, Any]:
+    def _step_info(self, snap: Any) -> dict[str, Any]:
         return {}
+
+    def _after_reward(self, snap: Any) -> None:
+        """Task bookkeeping after the reward and infos, before the observation (optional)."""

@@ -1,76 +1,11 @@
 """``BodyPrior-v0``: the full body (fingers held) for the goal-conditioned body prior.
 
-## Description
-The humanoid on a floor, right wrist and fingers rigid (the ``body`` model variant, 57
-actuated hinges). The policy is conditioned on a target root position ``t_b`` and a target
-wrist position ``t_h`` (paper section 4.1), resampled during the episode; the task reward
-(appendix A.2) pulls towards them and the style/skill rewards come from the agents layer.
-
-## Action space
-``Box(-1, 1, (57,))``: residuals of the 57 body hinges; PD target = reference + half range
-x a, clipped to the joint limits. The reference is ``pd_reference``: ``"limits_centre"``
-(the paper's, section 3.1: the centre of the joint limits, a deep crouch) or
-``"standing"`` (the standing pose, :data:`~hoi_envs.envs.base.STANDING_POSE`, so zero action
-holds the body upright under PD).
-
-## Observation space
-``phi_b`` (319, :func:`hoi_envs.task.features.body_features`) followed by the goal (6):
-
-| block | size | meaning |
-|---|---|---|
-| ``body_rot`` | 126 | 21 joints, 6D, heading frame |
-| ``body_angvel`` | 63 | |
-| ``body_pos`` | 63 | root-relative, heading frame |
-| ``body_linvel`` | 63 | |
-| ``root_height`` | 1 | |
-| ``root_linvel`` | 3 | heading frame |
-| ``goal_root`` | 3 | ``t_b - root`` in the heading frame |
-| ``goal_wrist`` | 3 | ``t_h - right wrist`` in the heading frame |
-
-``info["disc_obs"]``: ``phi_b^D`` (229, :func:`hoi_envs.task.features.body_disc_features`);
-``info["enc_cond"]``: the targets (6,) relative to the root in the heading frame, the body
-encoder's conditioning (``q_b(z | phi_b(s), phi_b(s'), t_b, t_h)``).
-
-## Rewards
-``reward = reward_root + reward_wrist + reward_wrist_velocity`` with
-``reward_root = alpha_b exp(-|t_b - root|_xy^2 / beta_b)``,
-``reward_wrist = alpha_h exp(-|t_h - wrist|^2 / beta_h)``,
-``reward_wrist_velocity = -w |wrist velocity|^2``; beta_b = 0.2, beta_h = 0.005,
-alpha_b = 2.0, alpha_h = 3.0 (paper A.2), w = 0.05 (ours) — see
-:func:`hoi_envs.task.rewards.body_prior_task_reward`.
-
-## Starting state
-A pose from ``init_qpos`` (reference state initialisation): ``"library"`` draws a random
-frame of the default body clips (:mod:`hoi_envs.motion`) with its velocity, an array gives
-the poses, ``None`` is the standing pose with the arms lowered; uniform noise ``reset_noise`` on
-the hinges. Targets: root target at ``TARGET_ROOT_RANGE`` m in a random direction, wrist
-target in front of the body in ``TARGET_WRIST_BOX`` (heading frame) — resampled every
-``TARGET_PERIOD_S`` s (random within the range). Resampling happens after the step's reward
-and infos: ``reward``, ``info["root_target"]``, ``info["wrist_target"]`` and
-``info["enc_cond"]`` use the targets the step's action pursued, the observation's goal
-blocks already show the new ones.
-
-## Episode end
-Terminates when the humanoid falls: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head
-below ``FALL_HEAD_HEIGHT`` (fractions of the body height; a fallen or kneeling body
-crosses both, swaying does not), or on physics divergence. Time limit from the
-registration: 300 steps (10 s).
-
-## Arguments
-| argument | default |
-|---|---|
-| ``init_qpos`` | ``None`` (standing), ``"library"`` or ``(N, nq)`` |
-| ``reset_noise`` | 0.05 rad |
-| ``reward_config`` | :class:`hoi_envs.task.rewards.BodyPriorRewardConfig` |
-| ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` |
-| ``render_mode``, ``width``, ``height`` | None, 640, 480 |
-
-## Version history
-* v0: initial version.
+The manual is the class docstring: ``help(gym.make("hoi_envs:BodyPrior-v0").unwrapped)``.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -78,24 +13,18 @@ import numpy as np
 from gymnasium import spaces
 
 from hoi_envs.envs.base import (
-    DEFAULT_PD_REFERENCE,
     FALL_HEAD_HEIGHT,
     FALL_PELVIS_HEIGHT,
     POLICY_HZ,
     STANDING_POSE,
     HumanoidEnv,
-    humanoid_fallen,
+    Kinematics,
 )
-from hoi_envs.task.features import (
-    BODY_DISC_FEATURES_SIZE,
-    BODY_FEATURES_STRUCTURE,
-    body_disc_features,
-    body_features,
-    trajectory_goal,
-)
-from hoi_envs.task.rewards import BodyPriorRewardConfig, body_prior_task_reward
+from hoi_envs.task.features import BODY_DISC_FEATURES_SIZE, BODY_FEATURES_STRUCTURE
+from hoi_envs.task.features.fused import BodyStepFeatures, body_step_features
+from hoi_envs.task.rewards import BODY_PRIOR_REWARD_KEYS, BodyPriorRewardConfig
+from hoi_envs.task.step_reward import body_prior_step_reward
 from hoi_envs.util.rotations import heading_matrix
-from smplx_assets.humanoid.body import DEFAULT_HEIGHT
 from smplx_assets.scene import SceneConfig
 
 TARGET_ROOT_RANGE: tuple[float, float] = (0.0, 1.5)
@@ -109,22 +38,120 @@ TARGET_WRIST_BOX: tuple[tuple[float, float], tuple[float, float], tuple[float, f
 TARGET_PERIOD_S: tuple[float, float] = (2.0, 4.0)
 """Targets are resampled after a random time in this range (s)."""
 DEFAULT_RESET_NOISE: float = 0.05
+"""Uniform noise (rad) on the starting hinge angles (ours)."""
+
+__all__ = [
+    "FALL_HEAD_HEIGHT",
+    "FALL_PELVIS_HEIGHT",
+    "STANDING_POSE",
+    "BodyPriorEnv",
+    "BodyPriorSnapshot",
+]
 
 
-__all__ = ["FALL_HEAD_HEIGHT", "FALL_PELVIS_HEIGHT", "STANDING_POSE", "BodyPriorEnv"]
+@dataclass(slots=True)
+class BodyPriorSnapshot:
+    """What one step of ``BodyPrior-v0`` reads from the post-step state, computed once."""
+
+    kin: Kinematics
+    """World kinematics of the 22 body joints."""
+    features: BodyStepFeatures
+    """``phi_b``, ``phi_b^D`` and the heading frame."""
+    goal: np.ndarray
+    """``(6,)`` the step's targets relative to the root / wrist, heading frame."""
+    root_target: np.ndarray
+    wrist_target: np.ndarray
+
+    @property
+    def disc_obs(self) -> np.ndarray:
+        """``phi_b^D`` (229)."""
+        return self.features.disc
 
 
 class BodyPriorEnv(HumanoidEnv):
-    """The goal-conditioned full body (see the module docstring for the full manual)."""
+    """The humanoid on a floor, conditioned on root and wrist targets.
+
+    ## Description
+    The humanoid on a floor, right wrist and fingers rigid (the ``body`` model variant, 57
+    actuated hinges). The policy is conditioned on a target root position ``t_b`` and a target
+    wrist position ``t_h`` (paper section 4.1), resampled during the episode; the task reward
+    (appendix A.2) pulls towards them and the style/skill rewards come from the agents layer.
+
+    ## Action space
+    ``Box(-1, 1, (57,))``: residuals of the 57 body hinges; PD target = reference + half range
+    x a, clipped to the joint limits. The reference is ``pd_reference``: ``"limits_centre"``
+    (the paper's, section 3.1: the centre of the joint limits, a deep crouch) or
+    ``"standing"`` (the standing pose, :data:`~hoi_envs.envs.base.STANDING_POSE`, so zero action
+    holds the body upright under PD).
+
+    ## Observation space
+    ``phi_b`` (319, :func:`hoi_envs.task.features.body_features`) followed by the goal (6):
+
+    | block | size | meaning |
+    |---|---|---|
+    | ``body_rot`` | 126 | 21 joints, 6D, heading frame |
+    | ``body_angvel`` | 63 | |
+    | ``body_pos`` | 63 | root-relative, heading frame |
+    | ``body_linvel`` | 63 | |
+    | ``root_height`` | 1 | |
+    | ``root_linvel`` | 3 | heading frame |
+    | ``goal_root`` | 3 | ``t_b - root`` in the heading frame |
+    | ``goal_wrist`` | 3 | ``t_h - right wrist`` in the heading frame |
+
+    ``info["disc_obs"]``: ``phi_b^D`` (229, :func:`hoi_envs.task.features.body_disc_features`);
+    ``info["enc_cond"]``: the targets (6,) relative to the root in the heading frame, the body
+    encoder's conditioning (``q_b(z | phi_b(s), phi_b(s'), t_b, t_h)``).
+
+    ## Rewards
+    ``reward = reward_root + reward_wrist + reward_wrist_velocity`` (keys
+    :data:`~hoi_envs.task.rewards.BODY_PRIOR_REWARD_KEYS`) with
+    ``reward_root = alpha_b exp(-|t_b - root|_xy^2 / beta_b)``,
+    ``reward_wrist = alpha_h exp(-|t_h - wrist|^2 / beta_h)``,
+    ``reward_wrist_velocity = -w |wrist velocity|^2``; beta_b = 0.2, beta_h = 0.005,
+    alpha_b = 2.0, alpha_h = 3.0 (paper A.2), w = 0.05 (ours) — see
+    :func:`hoi_envs.task.rewards.body_prior_task_reward`.
+
+    ## Starting state
+    A pose from ``init_qpos`` (reference state initialisation): ``"library"`` draws a random
+    frame of the default body clips (:mod:`hoi_envs.motion`) with its velocity, an array gives
+    the poses, ``None`` is the standing pose with the arms lowered; uniform noise ``reset_noise`` on
+    the hinges. Targets: root target at ``TARGET_ROOT_RANGE`` m in a random direction, wrist
+    target in front of the body in ``TARGET_WRIST_BOX`` (heading frame) — resampled every
+    ``TARGET_PERIOD_S`` s (random within the range). Resampling happens after the step's reward
+    and infos: ``reward``, ``info["root_target"]``, ``info["wrist_target"]`` and
+    ``info["enc_cond"]`` use the targets the step's action pursued, the observation's goal
+    blocks already show the new ones.
+
+    ## Episode end
+    Terminates when the humanoid falls: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head
+    below ``FALL_HEAD_HEIGHT`` (fractions of the body height; a fallen or kneeling body
+    crosses both, swaying does not), or on physics divergence. Time limit from the
+    registration: 300 steps (10 s).
+
+    ## Arguments
+    | argument | default |
+    |---|---|
+    | ``init_qpos`` | ``None`` (standing), ``"library"`` or ``(N, nq)`` |
+    | ``reset_noise`` | 0.05 rad |
+    | ``reward_config`` | :class:`hoi_envs.task.rewards.BodyPriorRewardConfig` |
+    | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` |
+    | ``render_mode``, ``width``, ``height`` | None, 640, 480 |
+
+    See also :mod:`hoi_envs.envs.base` (PD control, contact forces, divergence).
+
+    ## Version history
+    * v0: initial version.
+    """
 
     variant = "body"
+    reward_keys = BODY_PRIOR_REWARD_KEYS
 
     def __init__(
         self,
         init_qpos: np.ndarray | str | None = None,
         reset_noise: float = DEFAULT_RESET_NOISE,
         reward_config: BodyPriorRewardConfig | None = None,
-        pd_reference: str = DEFAULT_PD_REFERENCE,
+        pd_reference: str = "limits_centre",
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -149,13 +176,7 @@ class BodyPriorEnv(HumanoidEnv):
 
             self.init_qpos_bank, self.init_qvel_bank = reference_states(self.model, "body")
         elif init_qpos is not None:
-            q = np.asarray(init_qpos, dtype=np.float64)
-            if q.ndim == 1:
-                q = q[None]
-            if q.ndim != 2 or q.shape[1] != self.model.nq or not np.all(np.isfinite(q)):
-                raise ValueError(f"init_qpos must be a finite (N, {self.model.nq}) array, "
-                                 f"got shape {np.shape(init_qpos)}")  # fmt: skip
-            self.init_qpos_bank = q
+            self.init_qpos_bank = self._validate_init_qpos(init_qpos)
         else:
             self.init_qpos_bank = self.standing_qpos()[None]
         if reset_noise < 0:
@@ -166,14 +187,10 @@ class BodyPriorEnv(HumanoidEnv):
         n = sum(self.observation_structure.values())
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self.disc_obs_dim = BODY_DISC_FEATURES_SIZE
-        self._height = DEFAULT_HEIGHT
         self._wrist = self.joint_names.index("right_wrist")
-        self._head = self.joint_names.index("head")
         self.root_target = np.zeros(3)
         self.wrist_target = np.zeros(3)
         self._steps_to_resample = 0
-        self._target_version = 0
-        self._goal_cache: tuple[tuple[int, int], np.ndarray] | None = None
 
     # ------------------------------------------------------------------ targets
     def _sample_targets(self) -> None:
@@ -188,19 +205,13 @@ class BodyPriorEnv(HumanoidEnv):
         wrist = heading @ local + np.array([root[0], root[1], 0.0])
         wrist[2] = rng.uniform(*TARGET_WRIST_BOX[2])
         self.wrist_target = wrist
-        self._target_version += 1
         lo, hi = TARGET_PERIOD_S
         self._steps_to_resample = int(rng.integers(int(lo * POLICY_HZ), int(hi * POLICY_HZ) + 1))
 
-    def _goal(self) -> np.ndarray:
-        key = (self._state_version, self._target_version)
-        if self._goal_cache is not None and self._goal_cache[0] == key:
-            return self._goal_cache[1]
-        k = self.kinematics()
-        goal = trajectory_goal(k.pos[0], k.rot[0], k.pos[self._wrist], self.root_target,
-                               self.wrist_target)  # fmt: skip
-        self._goal_cache = (key, goal)
-        return goal
+    def _goal(self, kin: Kinematics, H: np.ndarray) -> np.ndarray:
+        """``trajectory_goal`` of the current targets (one product with the heading frame)."""
+        d = np.stack((self.root_target - kin.pos[0], self.wrist_target - kin.pos[self._wrist]))
+        return (d @ H).ravel()
 
     # ------------------------------------------------------------------ hooks
     def _reset_task(self) -> None:
@@ -216,41 +227,32 @@ class BodyPriorEnv(HumanoidEnv):
         mujoco.mj_kinematics(self.model, self.data)
         self._sample_targets()
 
-    def _after_reward(self) -> None:
+    def _snapshot(self, kin: Kinematics) -> BodyPriorSnapshot:
+        f = body_step_features(kin.pos, kin.rot, kin.linvel, kin.angvel)
+        return BodyPriorSnapshot(kin, f, self._goal(kin, f.H), self.root_target,
+                                 self.wrist_target)  # fmt: skip
+
+    def _observation_of(self, snap: BodyPriorSnapshot) -> np.ndarray:
+        goal = snap.goal
+        if snap.root_target is not self.root_target:  # resampled after the reward
+            goal = self._goal(snap.kin, snap.features.H)
+        return np.concatenate((snap.features.obs, goal))
+
+    def _reward(self, snap: BodyPriorSnapshot) -> tuple[float, dict[str, float]]:
+        k, w = snap.kin, self._wrist
+        return body_prior_step_reward(k.pos[0], k.pos[w], snap.root_target, snap.wrist_target,
+                                      k.linvel[w], self.reward_config)  # fmt: skip
+
+    def _terminated(self, snap: BodyPriorSnapshot) -> bool:
+        return self.fallen()
+
+    def _step_info(self, snap: BodyPriorSnapshot) -> dict[str, Any]:
+        return {"enc_cond": snap.goal.copy(), "root_target": snap.root_target.copy(),
+                "wrist_target": snap.wrist_target.copy()}  # fmt: skip
+
+    def _after_reward(self, snap: BodyPriorSnapshot) -> None:
         # NOTE: after the reward, so the step that ends a window is rewarded against the
         # targets its action pursued; the observation then shows the new targets.
         self._steps_to_resample -= 1
         if self._steps_to_resample <= 0:
             self._sample_targets()
-
-    def _observation(self) -> np.ndarray:
-        k = self.kinematics()
-        return np.concatenate([body_features(k.pos, k.rot, k.linvel, k.angvel), self._goal()])
-
-    def _disc_obs(self) -> np.ndarray:
-        k = self.kinematics()
-        return body_disc_features(k.pos, k.rot, k.linvel, k.angvel)
-
-    def _reward(self) -> tuple[float, dict[str, float]]:
-        k = self.kinematics()
-        return body_prior_task_reward(
-            root_pos=k.pos[0],
-            wrist_pos=k.pos[self._wrist],
-            root_target=self.root_target,
-            wrist_target=self.wrist_target,
-            wrist_linvel=k.linvel[self._wrist],
-            config=self.reward_config,
-        )
-
-    def _reward_keys(self) -> tuple[str, ...]:
-        return ("reward_root", "reward_wrist", "reward_wrist_velocity")
-
-    def _terminated(self) -> bool:
-        d = self.data
-        return humanoid_fallen(
-            d.xpos[self._body_ids[0]][2], d.xpos[self._body_ids[self._head]][2], self._height
-        )
-
-    def _step_info(self) -> dict[str, Any]:
-        return {"enc_cond": self._goal(), "root_target": self.root_target.copy(),
-                "wrist_target": self.wrist_target.copy()}  # fmt: skip

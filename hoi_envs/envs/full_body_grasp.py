@@ -1,107 +1,50 @@
 """``FullBodyGrasp-v0``: approach, grasp and carry an object along a target trajectory.
 
-## Description
-The full humanoid (105 actuated hinges), a floating table (mocap box) and one object
-(paper section 3, 4.2, appendix A.3/A.4). The episode has two phases: walk to the table
-and reach a stable grasp given by a hand pose reference Ψ (:class:`GraspReference`), then
-move the object along a target trajectory ξ of root and wrist targets 1/15 s apart. A
-target counts as reached when the wrist is within 12 cm of it; then the next one becomes
-active. Two-stage option (paper 5.1): ``stage=1`` fixes the object to the table (weld
-``object_fix``), ``stage=2`` leaves it free.
-
-## Action space
-``Box(-1, 1, (105,))``: body residuals around ``pd_reference`` (the centre of the joint
-limits or the standing pose, as in ``BodyPrior-v0``) and finger residuals around the
-current finger pose (see :mod:`hoi_envs.envs.base`). The hierarchical
-policy acts in the priors' latent spaces and reaches this env through the agents layer.
-
-## Observation space
-``observation_structure`` (749 in all):
-
-| block | size | meaning |
-|---|---|---|
-| ``object_pos/rot/linvel/angvel`` | 15 | root-relative object pose, velocity (6D) |
-| ``goal_position`` | 48 | g_x: reference minus current hand joint positions (root frame) |
-| ``goal_rotation`` | 96 | g_theta: 6D rotation difference per hand joint |
-| ``target_contacts``, ``achieved_contacts`` | 32 | g_c |
-| ``goal_trajectory`` | 6 | g_xi: next root target - root, next wrist target - wrist |
-| ``contact_forces`` | 39 | net contact force magnitudes (37 bodies, object, table) |
-| ``wrist_table_distance`` | 1 | signed wrist-table box distance |
-| ``phase`` | 1 | eta in {0, 0.2, ..., 1} (six-state heuristic, appendix A.3) |
-| ``body`` | 319 | phi_b (body prior features; with ``goal_trajectory`` the body prior's input) |
-| ``hand`` | 192 | phi_h (hand prior features) |
-
-``info["disc_obs"]``: body (229) and hand (159) discriminator features concatenated
-(``info["disc_obs_body"]``, ``info["disc_obs_hand"]`` separately) for the style reward.
-
-## Rewards
-The task reward r_T of appendix A.4 (:func:`hoi_envs.task.rewards.hoi_task_reward`, paper
-constants beta_x = 0.01, beta_theta = 0.1, beta_b = beta_h = 0.01, alpha_b = 1.25,
-alpha_h = 3.0, alpha_s = 0.008): ``reward_position``, ``reward_orientation``,
-``reward_contact_mask``, ``reward_contact_force``, ``reward_contact_table``,
-``reward_trajectory_root``, ``reward_trajectory_wrist``, ``reward_trajectory_success``,
-``reward_object_velocity``, ``reward_jerk``; they sum exactly to the reward. The style
-reward w_S r_S is added by the agents layer.
-
-## Starting state
-``init="standing"``: standing (arms lowered) at a distance drawn from
-``INIT_DISTANCE_RANGE`` in front of the table; ``init="tpose"``: the T-pose (paper's
-evaluation); ``init="qpos"``: a row of ``init_qpos`` (e.g. approach-phase frames of a
-reference clip). Training noise (``noise=True``): object position (and the table with it)
-and yaw, the reference joint positions and the trajectory targets (uniform).
-
-## Episode end
-Terminates when the object drops (below the table top by ``DROP_MARGIN`` or on the floor)
-or the humanoid falls (pelvis / head height rule of ``BodyPrior-v0``), or on physics
-divergence. Time limit from the registration: 300 steps (10 s).
-
-## Arguments
-| argument | default |
-|---|---|
-| ``object_name`` | ``"mug"`` |
-| ``grasp_references`` | synthesised + cached (:func:`load_grasps`); or a list / ``.npz`` |
-| ``trajectory`` | procedural (:func:`procedural_trajectory`); or a Trajectory / ``.npz`` |
-| ``stage`` | 2 |
-| ``init`` | ``"standing"`` |
-| ``noise`` | True |
-| ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` |
-| ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
-
-## Version history
-* v0: initial version.
+The manual is the class docstring: ``help(gym.make("hoi_envs:FullBodyGrasp-v0").unwrapped)``.
 """
 
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, humanoid_fallen
+from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, Kinematics
 from hoi_envs.grasp.synthesis import GraspReference, load_grasps, load_references
 from hoi_envs.task.features import (
     BODY_DISC_FEATURES_SIZE,
     BODY_FEATURES_SIZE,
+    BODY_NONROOT_INDICES,
     CONTACT_HAND_INDICES,
     CONTACT_TABLE_INDEX,
     HAND_DISC_FEATURES_SIZE,
     HAND_FEATURES_SIZE,
+    HAND_FINGER_PARENTS,
+    HAND_JOINT_INDICES,
     HOI_FEATURES_STRUCTURE,
-    body_disc_features,
-    body_features,
-    hand_disc_features,
-    hand_features,
-    hoi_features,
-    wrist_table_distance,
+    N_FINGERTIPS,
+    N_HAND_JOINTS,
+    N_HUMANOID_JOINTS,
+    reference_in_world,
 )
-from hoi_envs.task.phase import phase_of
-from hoi_envs.task.rewards import HOIRewardConfig, hoi_task_reward, target_reached
+from hoi_envs.task.features.fused import (
+    BodyStepFeatures,
+    HandStepFeatures,
+    body_step_features,
+    hand_step_features,
+    hoi_step_features,
+    parent_relative,
+    rotation_angles,
+)
+from hoi_envs.task.phase import phase_value
+from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig
+from hoi_envs.task.step_reward import hoi_step_reward
 from hoi_envs.task.trajectories import TARGET_NOISE_M, Trajectory, add_noise, procedural_trajectory
 from hoi_envs.util.rotations import axis_angle_to_matrix
-from smplx_assets.humanoid.body import DEFAULT_HEIGHT
 from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS, HUMANOID_PARENTS
 from smplx_assets.objects.library import load_object
 from smplx_assets.scene import TABLE_HALF_SIZE, TABLE_HEIGHT, SceneConfig
@@ -118,10 +61,20 @@ REFERENCE_NOISE: float = 0.01
 from our copy of the paper: 1 cm is our choice)."""
 OBJECT_EDGE_OFFSET: float = 0.15
 """Distance (m) from the table's near edge to the object at reset."""
+OBJECT_TABLE_GAP: float = 1e-4
+"""Gap (m) between the object's lowest point and the table top at reset."""
 DROP_MARGIN: float = 0.10
 """The object counts as dropped this far (m) below the table top, or on the floor."""
 ROOT_STANDOFF: tuple[float, float] = (0.35, 0.95)
 """Root target at the grasp: horizontal distance (m) from the wrist and height (m)."""
+WRIST_HISTORY: int = 4
+"""Wrist positions kept for the jerk (third backward difference)."""
+
+N_REFERENCE_POINTS: int = N_HAND_JOINTS + N_FINGERTIPS
+"""Reference points of ``r_x``: the 16 hand joints, then the 5 fingertips (21)."""
+_NONROOT_PARENTS = np.array(HUMANOID_PARENTS[1:])
+_HAND_LOCAL_ROWS = HAND_JOINT_INDICES - 1  # rows of the 36 non-root joints
+_BODY_LOCAL_ROWS = slice(0, len(BODY_NONROOT_INDICES))
 
 
 def _reference_rotations_obj(ref: GraspReference) -> np.ndarray:
@@ -135,10 +88,147 @@ def _reference_rotations_obj(ref: GraspReference) -> np.ndarray:
     return rots
 
 
+def wrist_table_clearance(ref: GraspReference, object_min_z: float) -> float:
+    """Height (m) of the reference's wrist over the table top with the object on the table.
+
+    The object rests on the table with its lowest point ``object_min_z`` (object frame)
+    ``OBJECT_TABLE_GAP`` above the top and is only turned about the vertical, so the
+    wrist's height over the top is ``wrist_z - object_min_z + OBJECT_TABLE_GAP``.
+    """
+    return float(ref.joint_pos_obj[0, 2] - object_min_z + OBJECT_TABLE_GAP)
+
+
+@dataclass(slots=True)
+class GraspSnapshot:
+    """What one step of ``FullBodyGrasp-v0`` reads from the post-step state, computed once."""
+
+    kin: Kinematics
+    """World kinematics of the 37 humanoid joints."""
+    body: BodyStepFeatures
+    hand: HandStepFeatures
+    hoi: np.ndarray
+    """``phi_ho`` (238)."""
+    tips: np.ndarray
+    obj_pos: np.ndarray
+    obj_vel: np.ndarray
+    """Object ``(linear, angular)`` world velocity (6,)."""
+    ref_pos: np.ndarray
+    """``(21, 3)`` reference hand joints and fingertips in the world."""
+    pose_angles: np.ndarray
+    """``(16,)`` angles of ``A_j^T A_bar_j`` (current vs reference hand pose)."""
+    forces: np.ndarray
+    contacts: np.ndarray
+    target_contacts: np.ndarray
+    root_target: np.ndarray
+    wrist_target: np.ndarray
+    phase: float
+    n_success: int
+    dropped: bool
+
+    @property
+    def disc_obs(self) -> np.ndarray:
+        """Body (229) and hand (159) discriminator features."""
+        return np.concatenate((self.body.disc, self.hand.disc))
+
+
 class FullBodyGraspEnv(HumanoidEnv):
-    """Full-body grasping and carrying (see the module docstring for the full manual)."""
+    """The full humanoid, a table and an object to grasp and carry.
+
+    ## Description
+    The full humanoid (105 actuated hinges), a floating table (mocap box) and one object (paper
+    section 3, 4.2, appendix A.3/A.4). The episode has two phases: walk to the table and reach a
+    stable grasp given by a hand pose reference Ψ
+    (:class:`~hoi_envs.grasp.synthesis.GraspReference`), then move the object along a target
+    trajectory ξ of root and wrist targets 1/15 s apart. A target counts as reached when the wrist
+    is within 12 cm of it; then the next one becomes active. Two-stage option (paper 5.1):
+    ``stage=1`` fixes the object to the table (weld ``object_fix``), ``stage=2`` leaves it free.
+
+    ## Action space
+    ``Box(-1, 1, (105,))``: body residuals around ``pd_reference`` (the centre of the joint
+    limits or the standing pose, as in ``BodyPrior-v0``) and finger residuals around the
+    current finger pose (see :mod:`hoi_envs.envs.base`). The hierarchical
+    policy acts in the priors' latent spaces and reaches this env through the agents layer.
+
+    ## Observation space
+    ``observation_structure`` (749 in all):
+
+    | block | size | meaning |
+    |---|---|---|
+    | ``object_pos/rot/linvel/angvel`` | 15 | root-relative object pose, velocity (6D) |
+    | ``goal_position`` | 48 | g_x: reference minus current hand joint positions (root frame) |
+    | ``goal_rotation`` | 96 | g_theta: 6D rotation difference per hand joint |
+    | ``target_contacts``, ``achieved_contacts`` | 32 | g_c |
+    | ``goal_trajectory`` | 6 | g_xi: next root target - root, next wrist target - wrist |
+    | ``contact_forces`` | 39 | net contact force magnitudes (37 bodies, object, table) |
+    | ``wrist_table_distance`` | 1 | signed wrist-table box distance |
+    | ``phase`` | 1 | eta in {0, 0.2, ..., 1} (six-state heuristic, appendix A.3) |
+    | ``body`` | 319 | phi_b (with ``goal_trajectory``: the body prior's input) |
+    | ``hand`` | 192 | phi_h (hand prior features) |
+
+    ``info["disc_obs"]``: body (229) and hand (159) discriminator features concatenated
+    (``info["disc_obs_body"]``, ``info["disc_obs_hand"]`` separately) for the style reward.
+
+    ## Rewards
+    The task reward r_T of appendix A.4 (:func:`hoi_envs.task.rewards.hoi_task_reward`, paper
+    constants beta_x = 0.01, beta_theta = 0.1, beta_b = beta_h = 0.01, alpha_b = 1.25,
+    alpha_h = 3.0, alpha_s = 0.008): ``reward_position``, ``reward_orientation``,
+    ``reward_contact_mask``, ``reward_contact_force``, ``reward_contact_table``,
+    ``reward_trajectory_root``, ``reward_trajectory_wrist``, ``reward_trajectory_success``,
+    ``reward_object_velocity``, ``reward_jerk`` (:data:`~hoi_envs.task.rewards.HOI_REWARD_KEYS`);
+    they sum exactly to the reward:
+
+    * ``reward_position = w_x exp(-(1/21) sum_j |x_bar_j - x_j|^2 / beta_x)`` over the 16 hand
+      joints and 5 fingertips (reference from the object frame, :func:`reference_in_world`),
+    * ``reward_orientation = w_theta exp(-(1/16) sum_j angle(A_j^T A_bar_j) / beta_theta)``
+      (global wrist, parent-relative fingers),
+    * ``reward_contact_mask = w_c (c_bar.c + c_bar.(c AND c_prev)) / c_bar.c_bar``,
+    * ``reward_contact_force = w_c clip(sum_j c_bar_j f_j / (k m g), 0, 1)``,
+    * ``reward_contact_table = w_c any(c) (1 - clip(f_table / (m g), 0, 1))``,
+    * ``reward_trajectory_root = w_xi alpha_b exp(-|t_b^i - t_b|^2 / beta_b)``,
+    * ``reward_trajectory_wrist = w_xi alpha_h exp(-|(t_h^i - t_b^i) - (t_h - t_b)|^2 / beta_h)``,
+    * ``reward_trajectory_success = w_xi alpha_s N_success``,
+    * ``reward_object_velocity = -w_reg w_obj_vel |v_o|^2``, ``reward_jerk = -w_reg w_jerk
+      |jerk_h|^2``.
+     The style
+    reward w_S r_S is added by the agents layer.
+
+    ## Starting state
+    ``init="standing"``: standing (arms lowered) at a distance drawn from
+    ``INIT_DISTANCE_RANGE`` in front of the table; ``init="tpose"``: the T-pose (paper's
+    evaluation); ``init="qpos"``: a row of ``init_qpos`` (e.g. approach-phase frames of a
+    reference clip). Training noise (``noise=True``): object position (and the table with it)
+    and yaw, the reference joint positions and the trajectory targets (uniform).
+
+    References whose wrist would start below the table top (:func:`wrist_table_clearance`,
+    with the reference noise to spare) are dropped; if none is left the constructor raises
+    ``ValueError``.
+
+    ## Episode end
+    Terminates when the object drops (below the table top by ``DROP_MARGIN`` or on the floor)
+    or the humanoid falls (pelvis / head height rule of ``BodyPrior-v0``), or on physics
+    divergence. Time limit from the registration: 300 steps (10 s).
+
+    ## Arguments
+    | argument | default |
+    |---|---|
+    | ``object_name`` | ``"mug"``: a name of the object library or the path of a mesh file |
+    | ``grasp_references`` | synthesised + cached (:func:`load_grasps`); or a list / ``.npz`` |
+    | ``trajectory`` | procedural (:func:`procedural_trajectory`); or a Trajectory / ``.npz`` |
+    | ``stage`` | 2 |
+    | ``init`` | ``"standing"``, ``"tpose"`` or ``"qpos"`` |
+    | ``init_qpos`` | ``None``; ``(N, nq)`` rows for ``init="qpos"`` |
+    | ``noise`` | True |
+    | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` |
+    | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
+    | ``render_mode``, ``width``, ``height`` | None, 640, 480 |
+
+    ## Version history
+    * v0: initial version.
+    """
 
     variant = "full"
+    reward_keys = HOI_REWARD_KEYS
+    uses_contact_forces = True
 
     def __init__(
         self,
@@ -178,56 +268,78 @@ class FullBodyGraspEnv(HumanoidEnv):
             reward_config=reward_config,
         )
         self.object_asset = obj
+        self.stage, self.init, self.noise = stage, init, bool(noise)
         if isinstance(grasp_references, (str, os.PathLike)):
             grasp_references = load_references(grasp_references)
         if isinstance(trajectory, (str, os.PathLike)):
             trajectory = Trajectory.from_npz(trajectory)
         refs = list(grasp_references) if grasp_references else load_grasps(obj)
-        # Prefer references whose hand stays above the table (the synthesiser marks the rest).
-        self.references = [r for r in refs if getattr(r, "table_clear", True)] or refs
-        if not self.references:
-            raise ValueError(f"no grasp references for object {object_name!r}")
+        self.references = self._usable_references(refs, object_name)
         self._ref_rot_obj = [_reference_rotations_obj(r) for r in self.references]
+        # A_bar of the reward's hand pose: the fingers' parent-relative rotations do not
+        # depend on the object's pose; row 0 (the wrist, object frame) is turned per step.
+        self._ref_pose_obj = []
+        for rot in self._ref_rot_obj:
+            pose = rot.copy()
+            pose[1:] = rot[HAND_FINGER_PARENTS].swapaxes(1, 2) @ rot[1:]
+            self._ref_pose_obj.append(pose)
+        self._ref_points_obj = [np.concatenate((r.joint_pos_obj, r.fingertip_pos_obj))
+                                for r in self.references]  # fmt: skip
         self.fixed_trajectory = trajectory
-        self.stage, self.init, self.noise = stage, init, bool(noise)
         self.reward_config = reward_config or HOIRewardConfig()
-        self.init_qpos_bank = None
-        if init_qpos is not None:
-            q = np.atleast_2d(np.asarray(init_qpos, dtype=np.float64))
-            if q.shape[1] != self.model.nq or not np.all(np.isfinite(q)):
-                raise ValueError(f"init_qpos must be a finite (N, {self.model.nq}) array, "
-                                 f"got shape {q.shape}")  # fmt: skip
-            self.init_qpos_bank = q
+        self.init_qpos_bank = None if init_qpos is None else self._validate_init_qpos(init_qpos)
         m = self.model
         self._obj_qadr = m.jnt_qposadr[m.joint("object_root").id]
         self._obj_vadr = m.jnt_dofadr[m.joint("object_root").id]
         self._table_mocap = m.body_mocapid[m.body("table").id]
         self._table_geom = m.geom("table_top").id
         self._fix_eq = m.equality("object_fix").id
-        self._hand_idx = np.array([self.joint_names.index(j) for j in HAND_JOINTS])
-        self._elbow = self.joint_names.index("right_elbow")
+        if len(self.joint_names) != N_HUMANOID_JOINTS:
+            raise RuntimeError(f"the full model must have the {N_HUMANOID_JOINTS} joints")
+        self._hand_idx = HAND_JOINT_INDICES
         self._wrist = self.joint_names.index("right_wrist")
-        self._head = self.joint_names.index("head")
         self.observation_structure = {**HOI_FEATURES_STRUCTURE, "body": BODY_FEATURES_SIZE,
                                       "hand": HAND_FEATURES_SIZE}  # fmt: skip
         n = sum(self.observation_structure.values())
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self.disc_obs_dim = BODY_DISC_FEATURES_SIZE + HAND_DISC_FEATURES_SIZE
         self._standing = self.standing_qpos()
+        self._table_half = m.geom_size[self._table_geom].copy()
+        self._object_bottom = float(obj.bounds[0][2])
+        self._weight = obj.mass * self.reward_config.gravity
         self._init_episode_state()
+
+    def _usable_references(self, refs: list[GraspReference], name: str) -> list[GraspReference]:
+        """References whose wrist starts above the table (with ``REFERENCE_NOISE`` to spare).
+
+        Prefers those the synthesiser marks ``table_clear``. Raises ``ValueError`` naming the
+        object and the best clearance when none is usable.
+        """
+        if not refs:
+            raise ValueError(f"no grasp references for object {name!r}")
+        margin = REFERENCE_NOISE if self.noise else 0.0
+        bottom = float(self.object_asset.bounds[0][2])
+        clear = [wrist_table_clearance(r, bottom) for r in refs]
+        usable = [r for r, c in zip(refs, clear) if c > margin]
+        if not usable:
+            raise ValueError(
+                f"no usable grasp reference for object {name!r}: each of the {len(refs)} puts "
+                f"the wrist at most {max(clear):.4f} m above the table top at the start, the "
+                f"reference noise needs > {margin} m; synthesise grasps from above the object "
+                f"or pass grasp_references"
+            )
+        return [r for r in usable if getattr(r, "table_clear", True)] or usable
 
     # ------------------------------------------------------------------ episode state
     def _init_episode_state(self) -> None:
         self.ref_index = 0
-        self._ref_noise = np.zeros((21, 3))
+        self._ref_noise = np.zeros((N_REFERENCE_POINTS, 3))
         self.trajectory: Trajectory | None = None
         self.target_index = 0
         self.n_success = 0
-        self._prev_contacts = np.zeros(len(HAND_JOINTS), dtype=bool)
-        self._wrist_hist = np.zeros((4, 3))
+        self._prev_contacts = np.zeros(N_HAND_JOINTS, dtype=bool)
+        self._wrist_hist = np.zeros((WRIST_HISTORY, 3))
         self._obj_init = np.zeros(3)
-        self._state_cache_version = -1
-        self._disc_cache: tuple[int, tuple[np.ndarray, np.ndarray]] | None = None
 
     def _object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Object world position and rotation (from the kinematics of the current state)."""
@@ -236,10 +348,9 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     def _reference_world(self) -> tuple[np.ndarray, np.ndarray]:
         """(21, 3) reference joint + fingertip positions and (16, 3, 3) rotations, world."""
-        ref = self.references[self.ref_index]
         pos, rot = self._object_pose()
-        local = np.concatenate([ref.joint_pos_obj, ref.fingertip_pos_obj]) + self._ref_noise
-        return local @ rot.T + pos, rot @ self._ref_rot_obj[self.ref_index]
+        local = self._ref_points_obj[self.ref_index] + self._ref_noise
+        return reference_in_world(local, pos, rot), rot @ self._ref_rot_obj[self.ref_index]
 
     # ------------------------------------------------------------------ reset
     def _reset_task(self) -> None:
@@ -263,7 +374,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         table_pos = np.array([obj_xy[0], obj_xy[1] - (hy - OBJECT_EDGE_OFFSET),
                               TABLE_HEIGHT - TABLE_HALF_SIZE[2]])  # fmt: skip
         d.mocap_pos[self._table_mocap] = table_pos
-        z = TABLE_HEIGHT - float(self.object_asset.bounds[0][2]) + 1e-4
+        z = TABLE_HEIGHT - self._object_bottom + OBJECT_TABLE_GAP
         q[self._obj_qadr : self._obj_qadr + 3] = [obj_xy[0], obj_xy[1], z]
         q[self._obj_qadr + 3 : self._obj_qadr + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
         d.qpos[:] = q
@@ -276,7 +387,9 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._obj_init = q[self._obj_qadr : self._obj_qadr + 3].copy()
         self.ref_index = int(rng.integers(len(self.references)))
         if self.noise:
-            self._ref_noise = rng.uniform(-REFERENCE_NOISE, REFERENCE_NOISE, (21, 3))
+            self._ref_noise = rng.uniform(
+                -REFERENCE_NOISE, REFERENCE_NOISE, (N_REFERENCE_POINTS, 3)
+            )
         self.trajectory = self._make_trajectory(rng)
         self._wrist_hist[:] = d.xpos[self._body_ids[self._wrist]]
 
@@ -294,123 +407,104 @@ class FullBodyGraspEnv(HumanoidEnv):
         return traj
 
     # ------------------------------------------------------------------ per step
-    def _after_step(self) -> None:
-        k = self.kinematics()
-        wrist = k.pos[self._wrist]
-        self._wrist_hist = np.roll(self._wrist_hist, -1, axis=0)
-        self._wrist_hist[-1] = wrist
+    def _after_step(self, kin: Kinematics) -> None:
+        wrist = kin.pos[self._wrist]
+        h = self._wrist_hist
+        h[:-1] = h[1:].copy()
+        h[-1] = wrist
         traj = self.trajectory
-        if self.target_index < len(traj) and target_reached(
-            wrist, traj.wrist_targets[self.target_index], self.reward_config.target_reached_radius
-        ):
-            self.n_success += 1
-            self.target_index += 1
+        if self.target_index < len(traj):
+            d = wrist - traj.wrist_targets[self.target_index]
+            r = self.reward_config.target_reached_radius
+            if float(d @ d) <= r * r:  # target_reached()
+                self.n_success += 1
+                self.target_index += 1
 
     def _targets(self) -> tuple[np.ndarray, np.ndarray]:
         i = min(self.target_index, len(self.trajectory) - 1)
         return self.trajectory.root_targets[i], self.trajectory.wrist_targets[i]
 
-    def _state(self) -> dict[str, Any]:
-        """Everything features and rewards of this step need, computed once per step."""
-        if self._state_cache_version == self._state_version:
-            return self._cache
-        k = self.kinematics()
-        obj_pos, obj_rot = self._object_pose()
-        v = self.data.qvel[self._obj_vadr : self._obj_vadr + 6]
-        ref_pos, ref_rot = self._reference_world()
+    def _snapshot(self, kin: Kinematics) -> GraspSnapshot:
+        d = self.data
+        local = parent_relative(kin.rot[1:], kin.angvel[1:], kin.rot[_NONROOT_PARENTS],
+                                kin.angvel[_NONROOT_PARENTS])  # fmt: skip
+        body = body_step_features(kin.pos, kin.rot, kin.linvel, kin.angvel,
+                                  local[_BODY_LOCAL_ROWS])  # fmt: skip
+        hand_l = local[_HAND_LOCAL_ROWS]
+        tips = d.site_xpos[self._tip_sites]
+        hand_pos, hand_rot = kin.pos[self._hand_idx], kin.rot[self._hand_idx]
+        hand = hand_step_features(hand_pos, hand_rot, tips, hand_l)
+        b = self._object_body
+        obj_pos, obj_rot = d.xpos[b].copy(), d.xmat[b].reshape(3, 3)
+        v0 = self._obj_vadr
+        obj_vel = d.qvel[v0 : v0 + 6].copy()
+        i = self.ref_index
+        ref_pos = reference_in_world(self._ref_points_obj[i] + self._ref_noise, obj_pos, obj_rot)
+        # Hand pose as the reward compares it (hand_pose_rotations): global wrist, local fingers.
+        pose = hand_l[:, :, :3].copy()
+        pose[0] = hand_rot[0]
+        ref_pose = self._ref_pose_obj[i].copy()
+        ref_pose[0] = obj_rot @ ref_pose[0]
+        diff = pose.swapaxes(1, 2) @ ref_pose
         forces = self.contact_forces()
         contacts = self.hand_object_contacts()
-        target_contacts = self.references[self.ref_index].target_contacts.astype(bool)
+        target_contacts = self.references[i].target_contacts
         root_t, wrist_t = self._targets()
-        wrist = k.pos[self._wrist]
-        table = self.data.geom_xpos[self._table_geom]
-        table_rot = self.data.geom_xmat[self._table_geom].reshape(3, 3)
-        state = {
-            "kin": k, "obj_pos": obj_pos, "obj_rot": obj_rot, "obj_linvel": v[:3].copy(),
-            "obj_angvel": v[3:].copy(), "ref_pos": ref_pos, "ref_rot": ref_rot,
-            "forces": forces, "contacts": contacts, "target_contacts": target_contacts,
-            "root_target": root_t, "wrist_target": wrist_t,
-            "wrist_table": wrist_table_distance(wrist, table, table_rot,
-                                                self.model.geom_size[self._table_geom]),
-            "phase": phase_of(wrist, obj_pos, self._obj_init,
-                              bool(np.any(contacts & target_contacts)), self.n_success),
-        }  # fmt: skip
-        self._cache, self._state_cache_version = state, self._state_version
-        return state
-
-    def _observation(self) -> np.ndarray:
-        s = self._state()
-        k = s["kin"]
-        hand = self._hand_idx
-        hoi = hoi_features(
-            root_pos=k.pos[0], root_rot=k.rot[0], obj_pos=s["obj_pos"], obj_rot=s["obj_rot"],
-            obj_linvel=s["obj_linvel"], obj_angvel=s["obj_angvel"], hand_pos=k.pos[hand],
-            hand_rot=k.rot[hand], ref_hand_pos=s["ref_pos"][:16], ref_hand_rot=s["ref_rot"],
-            target_contacts=s["target_contacts"], contacts=s["contacts"],
-            root_target=s["root_target"], wrist_target=s["wrist_target"],
-            contact_forces=s["forces"], wrist_table=s["wrist_table"], phase=s["phase"],
+        wrist = hand_pos[0]
+        q = np.abs((wrist - d.geom_xpos[self._table_geom]) @ d.geom_xmat[self._table_geom]
+                   .reshape(3, 3)) - self._table_half  # fmt: skip
+        out = np.maximum(q, 0.0)
+        wrist_table = float(np.sqrt(out @ out)) + min(float(q.max()), 0.0)
+        in_contact = bool((contacts & target_contacts).any())
+        phase = phase_value(wrist, obj_pos, self._obj_init, in_contact, self.n_success)
+        hoi = hoi_step_features(
+            H=body.H, root_pos=kin.pos[0], obj_pos=obj_pos, obj_rot=obj_rot, obj_vel=obj_vel,
+            hand_pos=hand_pos, ref_hand_pos=ref_pos[:N_HAND_JOINTS], pose_diff=diff,
+            target_contacts=target_contacts, contacts=contacts, root_target=root_t,
+            wrist_target=wrist_t, contact_forces=forces, wrist_table=wrist_table, phase=phase,
         )  # fmt: skip
-        body = body_features(k.pos[:22], k.rot[:22], k.linvel[:22], k.angvel[:22])
-        hand_f = hand_features(k.pos[hand], k.rot[hand], k.angvel[hand], k.rot[self._elbow],
-                               k.angvel[self._elbow])  # fmt: skip
-        return np.concatenate([hoi, body, hand_f])
-
-    def _disc_parts(self) -> tuple[np.ndarray, np.ndarray]:
-        if self._disc_cache is not None and self._disc_cache[0] == self._state_version:
-            return self._disc_cache[1]
-        k = self.kinematics()
-        hand = self._hand_idx
-        body = body_disc_features(k.pos[:22], k.rot[:22], k.linvel[:22], k.angvel[:22])
-        hand_d = hand_disc_features(k.pos[hand], k.rot[hand], k.angvel[hand],
-                                    self.fingertip_positions(), k.rot[self._elbow],
-                                    k.angvel[self._elbow])  # fmt: skip
-        self._disc_cache = (self._state_version, (body, hand_d))
-        return body, hand_d
-
-    def _disc_obs(self) -> np.ndarray:
-        return np.concatenate(self._disc_parts())
-
-    def _reward(self) -> tuple[float, dict[str, float]]:
-        s = self._state()
-        k = s["kin"]
-        hand = self._hand_idx
-        joint_pos = np.concatenate([k.pos[hand], self.fingertip_positions()])
-        total, terms = hoi_task_reward(
-            joint_pos=joint_pos, ref_joint_pos=s["ref_pos"], hand_rot=k.rot[hand],
-            ref_hand_rot=s["ref_rot"], target_contacts=s["target_contacts"],
-            contacts=s["contacts"], prev_contacts=self._prev_contacts,
-            hand_forces=s["forces"][CONTACT_HAND_INDICES],
-            table_force=s["forces"][CONTACT_TABLE_INDEX], object_mass=self.object_asset.mass,
-            root_pos=k.pos[0], wrist_pos=k.pos[self._wrist], root_target=s["root_target"],
-            wrist_target=s["wrist_target"], n_success=self.n_success,
-            object_linvel=s["obj_linvel"], wrist_history=self._wrist_hist, dt=1.0 / POLICY_HZ,
-            config=self.reward_config,
+        return GraspSnapshot(
+            kin=kin, body=body, hand=hand, hoi=hoi, tips=tips, obj_pos=obj_pos, obj_vel=obj_vel,
+            ref_pos=ref_pos, pose_angles=rotation_angles(diff), forces=forces,
+            contacts=contacts, target_contacts=target_contacts, root_target=root_t,
+            wrist_target=wrist_t, phase=phase, n_success=self.n_success,
+            dropped=self._dropped(obj_pos[2]),
         )  # fmt: skip
-        self._prev_contacts = s["contacts"].copy()
-        return total, terms
 
-    def _reward_keys(self) -> tuple[str, ...]:
-        return ("reward_position", "reward_orientation", "reward_contact_mask",
-                "reward_contact_force", "reward_contact_table", "reward_trajectory_root",
-                "reward_trajectory_wrist", "reward_trajectory_success",
-                "reward_object_velocity", "reward_jerk")  # fmt: skip
+    def _observation_of(self, snap: GraspSnapshot) -> np.ndarray:
+        return np.concatenate((snap.hoi, snap.body.obs, snap.hand.obs))
+
+    def _reward(self, snap: GraspSnapshot) -> tuple[float, dict[str, float]]:
+        k = snap.kin
+        hand_pos = k.pos[self._hand_idx]
+        return hoi_step_reward(
+            joint_pos=np.concatenate((hand_pos, snap.tips)), ref_joint_pos=snap.ref_pos,
+            pose_angles=snap.pose_angles, target_contacts=snap.target_contacts,
+            contacts=snap.contacts, prev_contacts=self._prev_contacts,
+            hand_forces=snap.forces[CONTACT_HAND_INDICES],
+            table_force=float(snap.forces[CONTACT_TABLE_INDEX]), object_weight=self._weight,
+            root_pos=k.pos[0], wrist_pos=hand_pos[0], root_target=snap.root_target,
+            wrist_target=snap.wrist_target, n_success=snap.n_success,
+            object_linvel=snap.obj_vel[:3], wrist_history=self._wrist_hist,
+            dt=1.0 / POLICY_HZ, config=self.reward_config,
+        )  # fmt: skip
+
+    def _after_reward(self, snap: GraspSnapshot) -> None:
+        self._prev_contacts = snap.contacts
+
+    def _dropped(self, obj_z: float) -> bool:
+        bottom = obj_z + self._object_bottom
+        return bool(bottom < TABLE_HEIGHT - DROP_MARGIN or bottom < 0.02)
 
     def object_dropped(self) -> bool:
         """Whether the object fell below the table top (by ``DROP_MARGIN``) or to the floor."""
-        z = self.data.qpos[self._obj_qadr + 2]
-        bottom = z + float(self.object_asset.bounds[0][2])
-        return bool(bottom < TABLE_HEIGHT - DROP_MARGIN or bottom < 0.02)
+        return self._dropped(float(self.data.qpos[self._obj_qadr + 2]))
 
-    def _terminated(self) -> bool:
-        d = self.data
-        fallen = humanoid_fallen(
-            d.xpos[self._body_ids[0]][2], d.xpos[self._body_ids[self._head]][2], DEFAULT_HEIGHT
-        )
-        return fallen or self.object_dropped()
+    def _terminated(self, snap: GraspSnapshot) -> bool:
+        return self.fallen() or snap.dropped
 
-    def _step_info(self) -> dict[str, Any]:
-        body, hand = self._disc_parts()
-        s = self._state()
-        return {"disc_obs_body": body, "disc_obs_hand": hand, "phase": float(s["phase"]),
-                "n_success": self.n_success, "target_index": self.target_index,
-                "object_dropped": self.object_dropped()}  # fmt: skip
+    def _step_info(self, snap: GraspSnapshot) -> dict[str, Any]:
+        return {"disc_obs_body": snap.body.disc, "disc_obs_hand": snap.hand.disc,
+                "phase": snap.phase, "n_success": snap.n_success,
+                "target_index": self.target_index, "object_dropped": snap.dropped,
+                "wrist_target": snap.wrist_target.copy()}  # fmt: skip

@@ -1,69 +1,94 @@
 """``HandPrior-v0``: the detached right hand for training the hand skill prior.
 
-## Description
-The right hand detached from the body, its wrist fixed in space, wrist rotation and
-fingers actuated, finger self-collision on (paper section 4.1, appendix B.1). There is no
-task reward: the style and skill rewards come from the agents layer (AMP discriminator and
-ASE encoder on ``info["disc_obs"]``).
-
-## Action space
-``Box(-1, 1, (48,))``: residuals of the 48 hand hinges (right wrist + 15 fingers, x 3, in
-actuator order). Wrist: target = centre of limits + half range x a; fingers: target =
-current angle + ``FINGER_RESIDUAL_SCALE`` x half range x a (paper section 3.1).
-
-## Observation space
-``phi_h`` (192), see :func:`hoi_envs.task.features.hand_features`:
-
-| block | size |
-|---|---|
-| ``hand_local_rot`` | 96 (16 x 6D, parent-relative; the wrist relative to the fixed mount) |
-| ``hand_local_angvel`` | 48 (16 x 3) |
-| ``hand_joint_pos`` | 48 (16 x 3, wrist frame) |
-
-``info["disc_obs"]`` is ``phi_h^D`` (159): the same with the 5 fingertip positions instead of
-the 16 joints.
-
-## Rewards
-``reward = 0`` (``info`` carries no task terms).
-
-## Starting state
-A reference hand pose (hinge angles, 48) drawn from ``reference_poses`` (default
-:data:`hoi_envs.grasp.hand_poses.SYNERGY_POSES`) plus uniform noise of ``reset_noise`` rad,
-clipped to the joint limits; zero velocity.
-
-## Episode end
-Never terminates by itself (time limit from the registration: 300 steps = 10 s), except on
-physics divergence (``info["sim_unstable"]``).
-
-## Arguments
-| argument | default | meaning |
-|---|---|---|
-| ``reference_poses`` | synergy poses | ``(N, 48)`` hinge-angle poses to start from |
-| ``reset_noise`` | 0.1 | uniform noise (rad) on the starting pose |
-| ``render_mode``, ``width``, ``height`` | None, 640, 480 | rendering |
-
-## Version history
-* v0: initial version.
+The manual is the class docstring: ``help(gym.make("hoi_envs:HandPrior-v0").unwrapped)``.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
+from gymnasium import spaces
 
-from hoi_envs.envs.base import HumanoidEnv
+from hoi_envs.envs.base import HumanoidEnv, Kinematics
 from hoi_envs.grasp.hand_poses import SYNERGY_POSES, synergy_matrix
 from hoi_envs.task.features import HAND_DISC_FEATURES_SIZE, HAND_FEATURES_STRUCTURE
-from hoi_envs.task.features import hand_disc_features as _hand_disc
-from hoi_envs.task.features import hand_features as _hand
+from hoi_envs.task.features.fused import HandStepFeatures, hand_local, hand_step_features
 from smplx_assets.scene import SceneConfig
 
 DEFAULT_RESET_NOISE: float = 0.1
 """Uniform noise (rad) added to the reference hand pose at reset (ours)."""
 
 
+_ZERO3 = np.zeros(3)
+
+
+@dataclass(slots=True)
+class HandPriorSnapshot:
+    """What one step of ``HandPrior-v0`` reads from the post-step state, computed once."""
+
+    kin: Kinematics
+    """World kinematics of the 16 hand joints."""
+    features: HandStepFeatures
+    """``phi_h`` and ``phi_h^D``."""
+
+    @property
+    def disc_obs(self) -> np.ndarray:
+        """``phi_h^D`` (159)."""
+        return self.features.disc
+
+
 class HandPriorEnv(HumanoidEnv):
-    """The detached hand (see the module docstring for the full manual)."""
+    """The detached right hand, wrist fixed in space.
+
+    ## Description
+    The right hand detached from the body, its wrist fixed in space, wrist rotation and
+    fingers actuated, finger self-collision on (paper section 4.1, appendix B.1). There is no
+    task reward: the style and skill rewards come from the agents layer (AMP discriminator and
+    ASE encoder on ``info["disc_obs"]``).
+
+    ## Action space
+    ``Box(-1, 1, (48,))``: residuals of the 48 hand hinges (right wrist + 15 fingers, x 3, in
+    actuator order). Wrist: target = centre of limits + half range x a; fingers: target =
+    current angle + ``FINGER_RESIDUAL_SCALE`` x half range x a (paper section 3.1).
+
+    ## Observation space
+    ``phi_h`` (192), see :func:`hoi_envs.task.features.hand_features`:
+
+    | block | size |
+    |---|---|
+    | ``hand_local_rot`` | 96 (16 x 6D, parent-relative; the wrist relative to the fixed mount) |
+    | ``hand_local_angvel`` | 48 (16 x 3) |
+    | ``hand_joint_pos`` | 48 (16 x 3, wrist frame) |
+
+    ``info["disc_obs"]`` is ``phi_h^D`` (159): the same with the 5 fingertip positions instead of
+    the 16 joints.
+
+    ## Rewards
+    ``reward = 0`` (``info`` carries no task terms).
+
+    ## Starting state
+    A reference hand pose (hinge angles, 48) drawn from ``reference_poses`` (default
+    :data:`hoi_envs.grasp.hand_poses.SYNERGY_POSES`) plus uniform noise of ``reset_noise`` rad,
+    clipped to the joint limits; zero velocity.
+
+    ## Episode end
+    Never terminates by itself (time limit from the registration: 300 steps = 10 s), except on
+    physics divergence (``info["sim_unstable"]``).
+
+    ## Arguments
+    | argument | default | meaning |
+    |---|---|---|
+    | ``reference_poses`` | synergy poses | ``(N, 48)`` hinge-angle poses to start from |
+    | ``reset_noise`` | 0.1 | uniform noise (rad) on the starting pose |
+    | ``render_mode``, ``width``, ``height`` | None, 640, 480 | rendering |
+
+    See also :mod:`hoi_envs.envs.base` (PD control, divergence).
+
+    ## Version history
+    * v0: initial version.
+    """
 
     variant = "hand"
 
@@ -97,8 +122,6 @@ class HandPriorEnv(HumanoidEnv):
         self.reset_noise = float(reset_noise)
         self.observation_structure = dict(HAND_FEATURES_STRUCTURE)
         n = sum(self.observation_structure.values())
-        from gymnasium import spaces
-
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self.disc_obs_dim = HAND_DISC_FEATURES_SIZE
         # NOTE: data.xmat is all zeros until the first kinematics pass: compute it first.
@@ -106,11 +129,6 @@ class HandPriorEnv(HumanoidEnv):
         self._mount_rot = self.data.xmat[self.model.body("hand_mount").id].reshape(3, 3).copy()
         if not np.allclose(self._mount_rot @ self._mount_rot.T, np.eye(3), atol=1e-9):
             raise RuntimeError("hand mount rotation is not a rotation matrix")
-
-    # The hand variant's bodies are HAND_JOINTS (16) in order.
-    def _hand_state(self):
-        k = self.kinematics()
-        return k.pos, k.rot, k.angvel
 
     def _reset_task(self) -> None:
         i = self.np_random.integers(len(self.reference_poses))
@@ -122,16 +140,14 @@ class HandPriorEnv(HumanoidEnv):
         self.data.qvel[:] = 0.0
         self.data.ctrl[:] = pose
 
-    def _observation(self) -> np.ndarray:
-        pos, rot, angvel = self._hand_state()
-        return _hand(pos, rot, angvel, self._mount_rot)
+    def _snapshot(self, kin: Kinematics) -> HandPriorSnapshot:
+        # The hand variant's bodies are HAND_JOINTS (16) in order; the mount does not move.
+        local = hand_local(kin.rot, kin.angvel, self._mount_rot, _ZERO3)
+        tips = self.data.site_xpos[self._tip_sites]
+        return HandPriorSnapshot(kin, hand_step_features(kin.pos, kin.rot, tips, local))
 
-    def _disc_obs(self) -> np.ndarray:
-        pos, rot, angvel = self._hand_state()
-        return _hand_disc(pos, rot, angvel, self.fingertip_positions(), self._mount_rot)
-
-    def _reward(self) -> tuple[float, dict[str, float]]:
-        return 0.0, {}
+    def _observation_of(self, snap: HandPriorSnapshot) -> np.ndarray:
+        return snap.features.obs
 
 
-__all__ = ["SYNERGY_POSES", "HandPriorEnv"]
+__all__ = ["SYNERGY_POSES", "HandPriorEnv", "HandPriorSnapshot"]

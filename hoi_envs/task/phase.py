@@ -93,6 +93,29 @@ def phase_index_of(
     return int(idx) if idx.ndim == 0 else idx.astype(np.int64)
 
 
+def phase_value(
+    wrist_pos: np.ndarray,
+    obj_pos: np.ndarray,
+    obj_init_pos: np.ndarray,
+    in_contact: bool,
+    n_targets_reached: int,
+) -> float:
+    """:func:`phase_of` of one state (``(3,)`` float arrays), in plain Python scalars.
+
+    The environment's per-step path: the same table as :func:`phase_index_of` without
+    array dispatch.
+    """
+    d = obj_pos - wrist_pos
+    d2 = float(d @ d)
+    if float(obj_pos[2]) - float(obj_init_pos[2]) > LIFT_HEIGHT:
+        idx = Phase.LIFT + (n_targets_reached >= 1)
+    elif d2 <= PHASE_NEAR * PHASE_NEAR:
+        idx = Phase.CLOSE + bool(in_contact)
+    else:
+        idx = int(d2 <= PHASE_FAR * PHASE_FAR)
+    return PHASE_VALUES[idx]
+
+
 def phase_of(
     wrist_pos: ArrayLike,
     obj_pos: ArrayLike,

@@ -69,6 +69,27 @@ GRAVITY: Final[float] = 9.81
 """Gravitational acceleration (m/s^2)."""
 
 
+BODY_PRIOR_REWARD_KEYS: Final[tuple[str, ...]] = (
+    "reward_root",
+    "reward_wrist",
+    "reward_wrist_velocity",
+)
+"""Terms of :func:`body_prior_task_reward`, in order (the ``BodyPrior-v0`` info keys)."""
+HOI_REWARD_KEYS: Final[tuple[str, ...]] = (
+    "reward_position",
+    "reward_orientation",
+    "reward_contact_mask",
+    "reward_contact_force",
+    "reward_contact_table",
+    "reward_trajectory_root",
+    "reward_trajectory_wrist",
+    "reward_trajectory_success",
+    "reward_object_velocity",
+    "reward_jerk",
+)
+"""Terms of :func:`hoi_task_reward`, in order (the ``FullBodyGrasp-v0`` info keys)."""
+
+
 @dataclass(frozen=True)
 class BodyPriorRewardConfig:
     """Body-prior task reward (appendix A.2): goal reward plus wrist-speed cost."""
@@ -378,14 +399,14 @@ def body_prior_task_reward(
     """
     config = BodyPriorRewardConfig() if config is None else config
     v = check_shape("wrist_linvel", wrist_linvel, (3,))
-    terms = {
-        "reward_root": exp_distance_reward(
+    values = (
+        exp_distance_reward(
             root_pos, root_target, config.alpha_b, config.beta_b, config.root_xy_only
         ),
-        "reward_wrist": exp_distance_reward(wrist_pos, wrist_target, config.alpha_h, config.beta_h),
-        "reward_wrist_velocity": _out(-config.w_wrist_vel * (v * v).sum(-1)),
-    }
-    return sum(terms.values()), terms
+        exp_distance_reward(wrist_pos, wrist_target, config.alpha_h, config.beta_h),
+        _out(-config.w_wrist_vel * (v * v).sum(-1)),
+    )
+    return sum(values), dict(zip(BODY_PRIOR_REWARD_KEYS, values, strict=True))
 
 
 def hoi_task_reward(
@@ -470,24 +491,16 @@ def hoi_task_reward(
         d_root = d_root[..., :2]
     d_wrist = rel_target - rel_wrist
     w_xi = c.w_xi
-    terms = {
-        "reward_position": c.w_x * position_reward(joint_pos, ref_joint_pos, c.beta_x),
-        "reward_orientation": c.w_theta * orient,
-        "reward_contact_mask": _out(c.w_c * _mask(c_bar, c_now, c_prev)),
-        "reward_contact_force": _out(c.w_c * _force(f, c_bar, c.contact_force_scale * weight)),
-        "reward_contact_table": _out(
-            c.w_c * _table(c_now, np.asarray(table_force, dtype=np.float64), weight)
-        ),
-        "reward_trajectory_root": _out(
-            w_xi * c.alpha_b * np.exp(-(d_root * d_root).sum(-1) / c.beta_b)
-        ),
-        "reward_trajectory_wrist": _out(
-            w_xi * c.alpha_h * np.exp(-(d_wrist * d_wrist).sum(-1) / c.beta_h)
-        ),
-        "reward_trajectory_success": _out(
-            w_xi * c.alpha_s * np.asarray(n_success, dtype=np.float64)
-        ),
-        "reward_object_velocity": _out(-c.w_reg * c.w_obj_vel * (v_o * v_o).sum(-1)),
-        "reward_jerk": _out(-c.w_reg * c.w_jerk * (jerk * jerk).sum(-1)),
-    }
-    return sum(terms.values()), terms
+    values = (
+        c.w_x * position_reward(joint_pos, ref_joint_pos, c.beta_x),
+        c.w_theta * orient,
+        _out(c.w_c * _mask(c_bar, c_now, c_prev)),
+        _out(c.w_c * _force(f, c_bar, c.contact_force_scale * weight)),
+        _out(c.w_c * _table(c_now, np.asarray(table_force, dtype=np.float64), weight)),
+        _out(w_xi * c.alpha_b * np.exp(-(d_root * d_root).sum(-1) / c.beta_b)),
+        _out(w_xi * c.alpha_h * np.exp(-(d_wrist * d_wrist).sum(-1) / c.beta_h)),
+        _out(w_xi * c.alpha_s * np.asarray(n_success, dtype=np.float64)),
+        _out(-c.w_reg * c.w_obj_vel * (v_o * v_o).sum(-1)),
+        _out(-c.w_reg * c.w_jerk * (jerk * jerk).sum(-1)),
+    )
+    return sum(values), dict(zip(HOI_REWARD_KEYS, values, strict=True))

@@ -171,7 +171,7 @@ def test_body_prior_targets_and_fall_rule():
     import mujoco
 
     mujoco.mj_kinematics(env.model, env.data)
-    assert env._terminated() and 0.3 < FALL_PELVIS_HEIGHT * 1.7
+    assert env.fallen() and 0.3 < FALL_PELVIS_HEIGHT * 1.7
 
 
 def test_body_prior_standing_start_is_standing():
