@@ -228,8 +228,11 @@ class BodyPriorEnv(HumanoidEnv):
         self._sample_targets()
 
     def _snapshot(self, kin: Kinematics) -> BodyPriorSnapshot:
-        f = body_step_features(kin.pos, kin.rot, kin.linvel, kin.angvel)
-        return BodyPriorSnapshot(kin, f, self._goal(kin, f.H), self.root_target,
+        goal = np.empty((2, 3))
+        np.subtract(self.root_target, kin.pos[0], out=goal[0])
+        np.subtract(self.wrist_target, kin.pos[self._wrist], out=goal[1])
+        f = body_step_features(kin.pos, kin.rot, kin.linvel, kin.angvel, extra=goal)
+        return BodyPriorSnapshot(kin, f, f.extra.ravel(), self.root_target,
                                  self.wrist_target)  # fmt: skip
 
     def _observation_of(self, snap: BodyPriorSnapshot) -> np.ndarray:

@@ -85,12 +85,15 @@ def _rot6d_rows(local: FloatArray) -> FloatArray:
 
 
 class BodyStepFeatures:
-    """Body features of one state: ``obs`` (319), ``disc`` (229) and the heading frame ``H``."""
+    """Body features of one state: ``obs`` (319), ``disc`` (229), heading frame ``H``.
 
-    __slots__ = ("H", "disc", "obs")
+    ``extra`` holds the caller's extra world vectors in the heading frame ``(K, 3)``.
+    """
 
-    def __init__(self, obs: FloatArray, disc: FloatArray, H: FloatArray) -> None:
-        self.obs, self.disc, self.H = obs, disc, H
+    __slots__ = ("H", "disc", "extra", "obs")
+
+    def __init__(self, obs: FloatArray, disc: FloatArray, H: FloatArray, extra: FloatArray):
+        self.obs, self.disc, self.H, self.extra = obs, disc, H, extra
 
 
 # Rows of the stacked world vectors of body_step_features.
@@ -112,6 +115,7 @@ def body_step_features(
     linvel: FloatArray,
     angvel: FloatArray,
     local: FloatArray | None = None,
+    extra: FloatArray | None = None,
 ) -> BodyStepFeatures:
     """:func:`body_features` and :func:`body_disc_features` of one state, fused.
 
@@ -122,13 +126,18 @@ def body_step_features(
         angvel: ``(J, 3)`` world angular velocities.
         local: :func:`parent_relative` of joints 1..21 (rows 0..20) if already computed
             (the full body computes it for all 36 joints at once).
+        extra: ``(K, 3)`` further world vectors to express in the heading frame in the same
+            product (e.g. goals, :func:`trajectory_goal`).
 
     Returns:
         :class:`BodyStepFeatures`.
     """
     root = pos[0]
     H = heading_frame(rot[0])
-    v = np.empty((_N_BODY_ROWS, 3))
+    n_extra = 0 if extra is None else len(extra)
+    v = np.empty((_N_BODY_ROWS + n_extra, 3))
+    if n_extra:
+        v[_N_BODY_ROWS:] = extra
     v[_THETA] = rot[1:N_BODY_JOINTS, :, :2].swapaxes(1, 2).reshape(2 * _NB, 3)
     v[_OMEGA] = angvel[1:N_BODY_JOINTS]
     np.subtract(pos[1:N_BODY_JOINTS], root, out=v[_X])
@@ -158,7 +167,7 @@ def body_step_features(
             h[_TILT].ravel(),
         )
     )
-    return BodyStepFeatures(obs, disc, H)
+    return BodyStepFeatures(obs, disc, H, h[_N_BODY_ROWS:])
 
 
 class HandStepFeatures:
