@@ -2,10 +2,13 @@
 
 Importing the package registers ``HandPrior-v0``, ``BodyPrior-v0`` and ``FullBodyGrasp-v0``,
 so ``gym.make("hoi_envs:FullBodyGrasp-v0")`` works from any project (Gymnasium 1.x has no
-plugin entry points: registration happens on import).
+plugin entry points: registration happens on import). ``hoi_envs.make_vec_env`` (from
+:mod:`hoi_envs.vector`) builds vectorised copies with several envs per worker process.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 from gymnasium.envs.registration import register, registry
 
@@ -26,3 +29,13 @@ for _id, (_entry, _steps) in _ENVS.items():
         register(id=_id, entry_point=_entry, max_episode_steps=_steps)
 
 ENV_IDS: tuple[str, ...] = tuple(_ENVS)
+
+
+def __getattr__(name: str) -> Any:
+    # NOTE: lazy, so that importing the envs (e.g. in every worker process) does not import
+    # Stable-Baselines3 and torch.
+    if name == "make_vec_env":
+        from hoi_envs.vector import make_vec_env
+
+        return make_vec_env
+    raise AttributeError(f"module 'hoi_envs' has no attribute {name!r}")
