@@ -1,8 +1,20 @@
-"""Env steps/s of each environment vs raw ``mj_step x frame_skip`` of the same model.
+"""Env steps/s of each environment vs raw ``mj_step x frame_skip`` in the same states.
 
-Both measured in the same run, interleaved in chunks so machine noise hits both alike, with
-process CPU time (one core). Also SubprocVecEnv scaling 1 -> 2 workers (wall time; needs
-two free cores to reach 2x). Prints JSON: ``python benchmarks/env_step.py [--seconds S]``.
+Single core (``vs_raw``): a seeded rollout of the env (random actions in [-0.3, 0.3],
+resets included) is timed step by step in process CPU time while the physics state before
+each step (``qpos``, ``qvel``, warm start, mocap, equality flags) and the control it
+applied are recorded; then ``mj_step x frame_skip`` is timed from exactly those states with
+exactly those controls. So both sides do the same physics (same contacts, same solver
+work) and ``vs_raw = raw time / env time`` is the share of an env step spent in MuJoCo's
+stepping: 1.0 would be zero Python cost. Chunks of env and raw steps alternate so machine
+noise hits both alike.
+
+Vectorised (``speedup_2``): env steps/s of :func:`hoi_envs.vector.make_vec_env` with
+``n_envs`` envs on 1 worker (in-process ``DummyVecEnv``) and on 2 worker processes
+(``MultiEnvSubprocVecEnv``), wall time, alternating runs; needs two free cores to reach 2x.
+
+Prints JSON: ``python benchmarks/env_step.py [--seconds S] [--envs ids] [--n-envs N]``.
+Run from the repository root with ``PYTHONPATH=.`` to measure the working tree.
 """
 
 from __future__ import annotations
@@ -21,82 +33,96 @@ import numpy as np
 import hoi_envs
 
 
-def _env_chunk(env, n: int, rng) -> float:
-    t0 = time.process_time()
+def _chunk(env, raw, n: int, rng) -> tuple[float, float]:
+    """``n`` env steps (timed, states recorded), then ``n`` raw steps from those states."""
+    d = env.data
+    states = []
+    t_env = 0.0
     for _ in range(n):
-        _, _, terminated, truncated, _ = env.step(rng.uniform(-0.3, 0.3, env.action_space.shape))
+        pre = (d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy(), d.mocap_pos.copy(),
+               d.mocap_quat.copy(), d.eq_active.copy())  # fmt: skip
+        a = rng.uniform(-0.3, 0.3, env.action_space.shape)
+        t0 = time.process_time()
+        _, _, terminated, truncated, _ = env.step(a)
         if terminated or truncated:
             env.reset()
-    return time.process_time() - t0
-
-
-def _raw_chunk(model, data, n: int, frame_skip: int, rng) -> float:
-    lo, hi = model.actuator_ctrlrange.T
-    t0 = time.process_time()
-    for _ in range(n):
-        data.ctrl[:] = np.clip(rng.uniform(-0.3, 0.3, model.nu), lo, hi)
-        mujoco.mj_step(model, data, nstep=frame_skip)
-        if data.qpos[2] < 0.5 and model.nq > 48:
-            mujoco.mj_resetData(model, data)
-    return time.process_time() - t0
+        t_env += time.process_time() - t0
+        states.append((pre, d.ctrl.copy()))
+    m, r = env.model, raw
+    t_raw = 0.0
+    for (qpos, qvel, warm, mpos, mquat, eq), ctrl in states:
+        r.qpos[:], r.qvel[:], r.qacc_warmstart[:] = qpos, qvel, warm
+        r.mocap_pos[:], r.mocap_quat[:], r.eq_active[:] = mpos, mquat, eq
+        r.ctrl[:] = ctrl
+        t0 = time.process_time()
+        mujoco.mj_step(m, r, nstep=env.frame_skip)
+        t_raw += time.process_time() - t0
+    return t_env, t_raw
 
 
 def single_core(env_id: str, seconds: float) -> dict:
+    """Env and raw steps/s on one core and their ratio ``vs_raw``."""
     env = gym.make(env_id).unwrapped
     env.reset(seed=0)
-    model = env.model
-    data = mujoco.MjData(model)
+    raw = mujoco.MjData(env.model)
     rng = np.random.default_rng(0)
     t_env = t_raw = 0.0
-    n_env = n_raw = 0
-    chunk = 60
+    n = 0
     deadline = time.perf_counter() + seconds
     while time.perf_counter() < deadline:
-        t_env += _env_chunk(env, chunk, rng)
-        n_env += chunk
-        t_raw += _raw_chunk(model, data, chunk, env.frame_skip, rng)
-        n_raw += chunk
+        a, b = _chunk(env, raw, 60, rng)
+        t_env, t_raw, n = t_env + a, t_raw + b, n + 60
     env.close()
-    env_rate, raw_rate = n_env / t_env, n_raw / t_raw
-    return {"env_steps_per_s": env_rate, "raw_steps_per_s": raw_rate,
-            "ratio_env_over_raw": env_rate / raw_rate}  # fmt: skip
+    return {"env_steps_per_s": n / t_env, "raw_steps_per_s": n / t_raw, "vs_raw": t_raw / t_env,
+            "env_step_us": 1e6 * t_env / n, "raw_step_us": 1e6 * t_raw / n}  # fmt: skip
 
 
-def subproc_scaling(env_id: str, seconds: float) -> dict:
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import SubprocVecEnv
+def vec_scaling(env_id: str, seconds: float, n_envs: int) -> dict:
+    """Vectorised env steps/s with 1 and 2 workers (wall time) and ``speedup_2``."""
+    from hoi_envs.vector import make_vec_env
 
-    rates = {}
-    for n in (1, 2):
-        venv = make_vec_env(env_id, n_envs=n, seed=0, vec_env_cls=SubprocVecEnv)
-        venv.reset()
-        act = np.zeros((n, *venv.action_space.shape))
-        steps = 0
-        t0 = time.perf_counter()
-        while time.perf_counter() - t0 < seconds:
-            venv.step(act)
-            steps += n
-        rates[n] = steps / (time.perf_counter() - t0)
-        venv.close()
-    return {"workers_1_steps_per_s": rates[1], "workers_2_steps_per_s": rates[2],
-            "scaling_1_to_2": rates[2] / rates[1]}  # fmt: skip
+    venvs = {w: make_vec_env(env_id, n_envs=n_envs, n_workers=w, seed=0) for w in (1, 2)}
+    steps = dict.fromkeys(venvs, 0)
+    wall = dict.fromkeys(venvs, 0.0)
+    rng = np.random.default_rng(0)
+    try:
+        for v in venvs.values():
+            v.reset()
+        shape = (n_envs, *venvs[1].action_space.shape)
+        deadline = time.perf_counter() + 2 * seconds
+        while time.perf_counter() < deadline:
+            for w, v in venvs.items():  # alternate: noise hits both alike
+                t0 = time.perf_counter()
+                for _ in range(10):
+                    v.step(rng.uniform(-0.3, 0.3, shape))
+                wall[w] += time.perf_counter() - t0
+                steps[w] += 10 * n_envs
+    finally:
+        for v in venvs.values():
+            v.close()
+    rate = {w: steps[w] / wall[w] for w in venvs}
+    return {"n_envs": n_envs, "workers_1_steps_per_s": rate[1], "workers_2_steps_per_s": rate[2],
+            "speedup_2": rate[2] / rate[1]}  # fmt: skip
 
 
 def main() -> None:
-    p = argparse.ArgumentParser()
-    p.add_argument("--seconds", type=float, default=4.0)
-    p.add_argument("--envs", default=",".join(f"hoi_envs:{e}" for e in hoi_envs.ENV_IDS))
+    """Print the JSON report."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--seconds", type=float, default=4.0, help="per measurement and env")
+    p.add_argument("--envs", default=",".join(f"hoi_envs:{e}" for e in hoi_envs.ENV_IDS),
+                   help="comma-separated env ids")  # fmt: skip
+    p.add_argument("--n-envs", type=int, default=8, help="envs of the vectorised measurement")
+    p.add_argument("--no-vec", action="store_true", help="single-core figures only")
     args = p.parse_args()
     out = {}
     for env_id in args.envs.split(","):
-        try:
-            gym.spec(env_id.split(":")[-1])
-        except gym.error.Error:
-            continue
         res = single_core(env_id, args.seconds)
-        res.update(subproc_scaling(env_id, args.seconds / 2))
+        if not args.no_vec:
+            res.update(vec_scaling(env_id, args.seconds, args.n_envs))
         out[env_id] = res
-    print(json.dumps({"benchmark": "env_step", "cpu_count": os.cpu_count(), "envs": out}, indent=2))
+    load = os.getloadavg()[0]
+    print(json.dumps({"benchmark": "env_step", "cpu_count": os.cpu_count(),
+                      "load_avg_1min": load, "envs": out}, indent=2))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -1,12 +1,18 @@
-"""mj_step throughput of the full scene: tuned configuration vs a naive one, same run.
+"""mj_step throughput of the full scene, with the share of the constraint solver.
 
-For the humanoid with table and each default object: ``mj_step`` per second on one core,
-mean contacts and constraint rows, and the ratio tuned / naive where *naive* is the same
-model with MuJoCo's default solver options and every contact pair on (self-collision,
-human-table). Both keep ``implicitfast`` (Euler with the light finger segments diverges at
-1/120 s). The control is the standing T-pose plus smooth noise (0.03 rad steps), reset every
-2 s, so the humanoid stays up and the contact set is that of standing and swaying.
-Episodes of the two configurations are interleaved and timed in process CPU time.
+For the humanoid with table and each default object: ``mj_step`` per second on one core
+(absolute, process CPU time), mean contacts and constraint rows, and where the time goes:
+``solver_share`` (MuJoCo's constraint stage: building and solving the constraint rows),
+``collision_share`` and ``forward_share`` of ``mj_step``, read from MuJoCo's stage timers
+in one extra episode with ``mjcb_time`` set (the timer callback adds a little time to
+every stage, so the rates come from the untimed episodes). The same figures are given for
+a *naive* configuration for reference (MuJoCo's default solver options and every contact
+pair on: self-collision, human-table) with ``tuned_over_naive``; this model has few
+contacts, so the tuning saves little and no ratio is aimed at. Both keep ``implicitfast``
+(Euler with the light finger segments diverges at 1/120 s). The control is the standing
+T-pose plus smooth noise (0.03 rad steps), reset every 2 s, so the humanoid stays up and
+the contact set is that of standing and swaying. Episodes of the two configurations are
+interleaved.
 
 Prints JSON. ``python benchmarks/sim_step.py [--seconds S] [--objects a,b]``.
 """
@@ -58,9 +64,25 @@ class _Runner:
         self.episodes += 1
         self.fell += int(d.qpos[2] < 0.6)
 
+    def stage_shares(self) -> dict:
+        """Shares of ``mj_step`` time per stage over one episode, from MuJoCo's timers."""
+        mujoco.set_mjcb_time(time.perf_counter)
+        try:
+            self.episode()  # mj_resetData at its start clears the timers
+        finally:
+            mujoco.set_mjcb_time(None)
+        t = self.d.timer
+        step = t[mujoco.mjtTimer.mjTIMER_STEP].duration
+        return {
+            "solver_share": t[mujoco.mjtTimer.mjTIMER_CONSTRAINT].duration / step,
+            "collision_share": t[mujoco.mjtTimer.mjTIMER_POS_COLLISION].duration / step,
+            "forward_share": t[mujoco.mjtTimer.mjTIMER_FORWARD].duration / step,
+        }
+
     def result(self) -> dict:
         return {
             "steps_per_s": self.steps / self.cpu,
+            "us_per_step": 1e6 * self.cpu / self.steps,
             "mean_contacts": self.ncon / self.steps,
             "mean_constraint_rows": self.nefc / self.steps,
             "episodes": self.episodes,
@@ -77,7 +99,10 @@ def measure(models: dict[str, mujoco.MjModel], seconds: float) -> dict[str, dict
     while time.perf_counter() < deadline:
         for r in runners.values():
             r.episode()
-    return {k: r.result() for k, r in runners.items()}
+    results = {k: r.result() for k, r in runners.items()}
+    for k, r in runners.items():
+        results[k].update(r.stage_shares())
+    return results
 
 
 def main() -> None:
@@ -94,18 +119,16 @@ def main() -> None:
             SceneConfig(body=body, object=obj, options=SolverOptions.naive(), all_contacts=True)
         )
         res = measure({"tuned": tuned, "naive": naive}, args.seconds)
-        res["ratio"] = res["tuned"]["steps_per_s"] / res["naive"]["steps_per_s"]
+        res["tuned_over_naive"] = res["tuned"]["steps_per_s"] / res["naive"]["steps_per_s"]
         results[name] = res
-    ratios = [r["ratio"] for r in results.values()]
     print(
         json.dumps(
             {
                 "benchmark": "sim_step",
                 "mujoco": mujoco.__version__,
                 "timestep_s": 1 / 120,
+                "load_avg_1min": os.getloadavg()[0],
                 "objects": results,
-                "ratio_min": min(ratios),
-                "ratio_geomean": float(np.exp(np.mean(np.log(ratios)))),
             },
             indent=2,
         )
