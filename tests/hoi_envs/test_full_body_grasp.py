@@ -114,3 +114,33 @@ def test_references_and_trajectory_from_files(tmp_path):
     np.testing.assert_allclose(e.trajectory.wrist_targets, 1.0)
     with pytest.raises(ValueError):
         FullBodyGraspEnv(grasp_references=str(tmp_path / "missing.npz"))
+
+
+def _lowered(ref, dz):
+    import dataclasses
+
+    shift = np.array([0.0, 0.0, dz])
+    return dataclasses.replace(ref, joint_pos_obj=ref.joint_pos_obj + shift,
+                               fingertip_pos_obj=ref.fingertip_pos_obj + shift,
+                               wrist_pos_obj=ref.wrist_pos_obj + shift)  # fmt: skip
+
+
+def test_references_under_the_table_are_refused_or_dropped():
+    from hoi_envs.envs.full_body_grasp import REFERENCE_NOISE, wrist_table_clearance
+    from hoi_envs.grasp.synthesis import load_grasps
+    from smplx_assets.objects.library import load_object
+
+    refs = load_grasps("mug")
+    bottom = float(load_object("mug").bounds[0][2])
+    # Put every wrist just below the noise margin: no usable reference, a clear error.
+    low = [_lowered(r, REFERENCE_NOISE / 2 - wrist_table_clearance(r, bottom)) for r in refs]
+    with pytest.raises(ValueError, match="no usable grasp reference for object 'mug'"):
+        FullBodyGraspEnv(grasp_references=low)
+    # Mixed: only the usable ones are kept, and resets never fail on the others.
+    e = FullBodyGraspEnv(grasp_references=[*low, refs[0]])
+    assert len(e.references) == 1 and e.references[0] is refs[0]
+    for seed in range(20):
+        e.reset(seed=seed)
+        assert e.trajectory.wrist_targets[0][2] > TABLE_HEIGHT - 0.05
+    # Without reference noise the margin is zero.
+    assert len(FullBodyGraspEnv(grasp_references=low, noise=False).references) == len(low)
