@@ -13,7 +13,13 @@ import argparse
 import json
 import time
 
-from hoi_envs.util.rendering import FollowCamera, ensure_headless_gl, make_renderer, render_frame
+from hoi_envs.util.rendering import (
+    DEFAULT_RENDER_SIZE,
+    FollowCamera,
+    ensure_headless_gl,
+    make_renderer,
+    render_frame,
+)
 
 ensure_headless_gl()
 
@@ -24,7 +30,7 @@ from smplx_assets.objects.library import load_object  # noqa: E402
 from smplx_assets.scene import SceneConfig, build_scene  # noqa: E402
 
 REFLECTANCE_ON = 0.2
-WIDTH, HEIGHT = 640, 480
+WIDTH, HEIGHT = DEFAULT_RENDER_SIZE
 
 
 def _chunk(renderer, data, camera, n: int) -> float:

@@ -21,26 +21,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from hoi_envs.util.io import write_text
 from smplx_assets.humanoid.body import DEFAULT_HEIGHT, BodySpec, neutral_body
 from smplx_assets.humanoid.mjcf import VARIANTS, humanoid_mjcf, to_xml
 from smplx_assets.scene import SceneConfig, scene_mjcf
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
 
 
 def _body(args: argparse.Namespace) -> BodySpec:
@@ -68,7 +59,7 @@ def write_models(
     written: list[Path] = []
     for variant in variants:
         model_file = out_dir / f"hoi_humanoid_{variant}.xml"
-        _atomic_write(model_file, to_xml(humanoid_mjcf(body, variant)))
+        write_text(model_file, to_xml(humanoid_mjcf(body, variant)))
         use_obj = obj if variant == "full" else None
         cfg = SceneConfig(variant=variant, body=body, object=use_obj, floor=variant != "hand")
         scene = scene_mjcf(cfg, include=model_file.name)
@@ -79,7 +70,7 @@ def write_models(
             shutil.copyfile(src, dst)
             mesh.set("file", str(dst.relative_to(out_dir)))
         scene_file = out_dir / f"scene_{variant}.xml"
-        _atomic_write(scene_file, to_xml(scene))
+        write_text(scene_file, to_xml(scene))
         mujoco.MjModel.from_xml_path(str(scene_file))  # must compile
         written += [model_file, scene_file]
     return written

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -26,6 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from hoi_envs.metrics.table import COLUMNS
+from hoi_envs.util.io import atomic_path
 
 
 def plot_metrics(metrics_json: str | Path, out: str | Path) -> Path:
@@ -67,11 +67,9 @@ def plot_metrics(metrics_json: str | Path, out: str | Path) -> Path:
         ax.axis("off")
     fig.tight_layout()
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp.png")
-    fig.savefig(tmp, dpi=90)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=90)
     plt.close(fig)
-    os.replace(tmp, out)
     return out
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from hoi_envs.util.rendering import (
+    DEFAULT_RENDER_SIZE,
     FollowCamera,
     ensure_headless_gl,
     make_renderer,
@@ -78,8 +79,13 @@ def scripted_targets(t: float, names: tuple[str, ...], ctrlrange: np.ndarray) ->
     return np.clip(out, ctrlrange[:, 0], ctrlrange[:, 1])
 
 
-def run_demo(out: Path, object_name: str = "mug", seconds: float = 4.0, width: int = 640,
-             height: int = 480) -> dict:  # fmt: skip
+def run_demo(
+    out: Path,
+    object_name: str = "mug",
+    seconds: float = 4.0,
+    width: int = DEFAULT_RENDER_SIZE[0],
+    height: int = DEFAULT_RENDER_SIZE[1],
+) -> dict:
     """Build the scene, roll out the scripted PD motion, write mp4 + PNG + JSON."""
     from smplx_assets.objects.library import load_object
 
@@ -129,8 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=Path("out/demo"))
     p.add_argument("--object", default="mug", help="object library name or mesh path")
     p.add_argument("--seconds", type=float, default=4.0)
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--width", type=int, default=DEFAULT_RENDER_SIZE[0])
+    p.add_argument("--height", type=int, default=DEFAULT_RENDER_SIZE[1])
     args = p.parse_args(argv)
     summary = run_demo(args.out, args.object, args.seconds, args.width, args.height)
     print(json.dumps(summary, indent=2))

@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import csv
 import importlib
-import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -39,11 +38,13 @@ from hoi_agents.training.checkpoint import (
     new_run_dir,
 )
 from hoi_agents.training.config import (
+    KINDS,
     RunConfig,
     config_to_dict,
     dump_config,
     load_config,
 )
+from hoi_envs.util.io import atomic_path
 
 PRESET_LEVELS = ("smoke", "cpu", "paper")
 #: Curves plotted into ``learning_curves.png``: (title, logger keys).
@@ -166,10 +167,9 @@ def plot_learning_curves(run_dir: str | Path) -> Path:
             ax.legend(fontsize=8)
     fig.tight_layout()
     out = run_dir / "learning_curves.png"
-    tmp = run_dir / f".learning_curves.{os.getpid()}.tmp.png"
-    fig.savefig(tmp, dpi=80)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=80)
     plt.close(fig)
-    os.replace(tmp, out)
     return out
 
 
@@ -251,7 +251,7 @@ def resume_training(
 
 def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m hoi_agents.train", description=__doc__)
-    parser.add_argument("kind", choices=("hand", "body"), help="which skill prior")
+    parser.add_argument("kind", choices=KINDS, help="which skill prior")
     parser.add_argument("--config", default="cpu", help="YAML path, preset, or smoke/cpu/paper")
     parser.add_argument("--resume", type=Path, default=None, help="run directory to continue")
     parser.add_argument("--total-steps", type=int, default=None)

@@ -12,7 +12,6 @@ Layout of a run::
 from __future__ import annotations
 
 import itertools
-import os
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -24,6 +23,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from hoi_agents.adversarial.amp_ppo import AdversarialPPO
 from hoi_agents.adversarial.latents import normalize_latents
+from hoi_envs.util.io import atomic_open
 
 CHECKPOINT_SUBDIR = "checkpoints"
 _CKPT_RE = re.compile(r"^ckpt_(\d+)\.zip$")
@@ -49,24 +49,9 @@ def atomic_save(model: AdversarialPPO, path: str | Path) -> Path:
     A reader (or a resume after ``SIGKILL``) sees either the previous file or the complete
     new one, never a partial zip.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as fh:
-            model.save(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
-    return path
+    with atomic_open(path, "wb") as fh:
+        model.save(fh)
+    return Path(path)
 
 
 def checkpoint_path(run_dir: str | Path, num_timesteps: int) -> Path:

@@ -17,6 +17,7 @@ import yaml
 
 PRESET_DIR = Path(__file__).with_name("presets")
 KINDS = ("hand", "body")
+"""The skill priors: the hand prior and the body prior."""
 VEC_ENVS = ("dummy", "subproc")
 
 

@@ -22,8 +22,6 @@ them from a file and a user can open exactly the model an env ran.
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -35,6 +33,8 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.utils import EzPickle
 
 from hoi_envs.task.features import CONTACT_BODIES, N_CONTACT_BODIES
+from hoi_envs.util.io import cache_dir, write_text
+from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from smplx_assets.humanoid.mjcf import PHYSICS_TIMESTEP, to_xml
 from smplx_assets.humanoid.skeleton import FINGERTIPS, HAND_JOINTS, HUMANOID_JOINTS
 from smplx_assets.scene import SceneConfig, scene_mjcf
@@ -50,24 +50,13 @@ FINGER_RESIDUAL_SCALE: float = 0.25
 paper sets the finger reference to the current pose and does not give the residual's
 scale; a quarter of the half range lets a finger cross its range in ~8 steps = 0.27 s)."""
 
-DEFAULT_RENDER_SIZE: tuple[int, int] = (640, 480)
-
-
-def cache_root() -> Path:
-    """Root of the on-disk cache (``HOI_CACHE_DIR`` or ``~/.cache/hoi``)."""
-    return Path(os.environ.get("HOI_CACHE_DIR", Path.home() / ".cache" / "hoi"))
-
 
 def write_model_file(xml: str) -> Path:
     """Write an MJCF text once per content hash (atomically); returns its path."""
     digest = hashlib.sha256(xml.encode()).hexdigest()[:20]
-    path = cache_root() / "models" / f"{digest}.xml"
+    path = cache_dir("models") / f"{digest}.xml"
     if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{digest}.")
-        with os.fdopen(fd, "w") as f:
-            f.write(xml)
-        os.replace(tmp, path)
+        write_text(path, xml)
     return path
 
 

@@ -79,6 +79,7 @@ from hoi_envs.task.features import (
     trajectory_goal,
 )
 from hoi_envs.task.rewards import BodyPriorRewardConfig, body_prior_task_reward
+from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from hoi_envs.util.rotations import heading_matrix
 from smplx_assets.humanoid.body import DEFAULT_HEIGHT
 from smplx_assets.scene import SceneConfig
@@ -124,8 +125,8 @@ class BodyPriorEnv(HumanoidEnv):
         reset_noise: float = DEFAULT_RESET_NOISE,
         reward_config: BodyPriorRewardConfig | None = None,
         render_mode: str | None = None,
-        width: int = 640,
-        height: int = 480,
+        width: int = DEFAULT_RENDER_SIZE[0],
+        height: int = DEFAULT_RENDER_SIZE[1],
     ) -> None:
         super().__init__(
             scene=SceneConfig(variant="body"),

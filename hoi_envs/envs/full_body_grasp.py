@@ -99,6 +99,7 @@ from hoi_envs.task.features import (
 from hoi_envs.task.phase import phase_of
 from hoi_envs.task.rewards import HOIRewardConfig, hoi_task_reward, target_reached
 from hoi_envs.task.trajectories import TARGET_NOISE_M, Trajectory, add_noise, procedural_trajectory
+from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from hoi_envs.util.rotations import axis_angle_to_matrix
 from smplx_assets.humanoid.body import DEFAULT_HEIGHT
 from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS, HUMANOID_PARENTS
@@ -150,8 +151,8 @@ class FullBodyGraspEnv(HumanoidEnv):
         noise: bool = True,
         reward_config: HOIRewardConfig | None = None,
         render_mode: str | None = None,
-        width: int = 640,
-        height: int = 480,
+        width: int = DEFAULT_RENDER_SIZE[0],
+        height: int = DEFAULT_RENDER_SIZE[1],
     ) -> None:
         if stage not in (1, 2):
             raise ValueError(f"stage must be 1 (object fixed) or 2 (free), got {stage!r}")

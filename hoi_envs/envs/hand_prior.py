@@ -56,6 +56,7 @@ from hoi_envs.grasp.hand_poses import SYNERGY_POSES, synergy_matrix
 from hoi_envs.task.features import HAND_DISC_FEATURES_SIZE, HAND_FEATURES_STRUCTURE
 from hoi_envs.task.features import hand_disc_features as _hand_disc
 from hoi_envs.task.features import hand_features as _hand
+from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from smplx_assets.scene import SceneConfig
 
 DEFAULT_RESET_NOISE: float = 0.1
@@ -72,8 +73,8 @@ class HandPriorEnv(HumanoidEnv):
         reference_poses: np.ndarray | None = None,
         reset_noise: float = DEFAULT_RESET_NOISE,
         render_mode: str | None = None,
-        width: int = 640,
-        height: int = 480,
+        width: int = DEFAULT_RENDER_SIZE[0],
+        height: int = DEFAULT_RENDER_SIZE[1],
     ) -> None:
         scene = SceneConfig(variant="hand", floor=False, hand_self_collision=True)
         super().__init__(

@@ -52,7 +52,6 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
@@ -62,6 +61,8 @@ from typing import Final
 import mujoco
 import numpy as np
 
+from hoi_envs.util.io import cache_dir as io_cache_dir
+from hoi_envs.util.io import write_npz
 from hoi_envs.util.rotations import matrix_to_axis_angle, matrix_to_quat, quat_to_matrix
 from smplx_assets.humanoid.actuation import JOINT_LIMITS
 from smplx_assets.humanoid.body import BodySpec, neutral_body
@@ -79,7 +80,6 @@ __all__ = [
     "GraspSynthesisError",
     "approach_directions",
     "cache_key",
-    "default_cache_dir",
     "grasp_score",
     "load_grasps",
     "load_references",
@@ -315,16 +315,7 @@ def save_references(path: os.PathLike | str, refs: list[GraspReference]) -> None
     }
     for name in _ARRAY_FIELDS:
         data[name] = np.stack([getattr(r, name) for r in refs])
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp.npz")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_npz(path, **data)
 
 
 def load_references(path: os.PathLike | str) -> list[GraspReference]:
@@ -951,12 +942,6 @@ def _body_key(body: BodySpec) -> str:
     return h.hexdigest()[:16]
 
 
-def default_cache_dir() -> Path:
-    """``$HOI_CACHE_DIR/grasps`` if set, else ``~/.cache/hoi/grasps``."""
-    root = os.environ.get("HOI_CACHE_DIR")
-    return (Path(root) if root else Path.home() / ".cache" / "hoi") / "grasps"
-
-
 def cache_key(
     obj: ObjectAsset, body: BodySpec, n_keep: int, n_directions: int, seed: int, hold_s: float
 ) -> str:
@@ -1045,7 +1030,7 @@ def load_grasps(
 
     The cache file is ``<cache_dir>/<object name>-<key>.npz`` with the key from
     :func:`cache_key` (object content hash, body, :data:`SYNTHESIZER_VERSION` and the
-    parameters), written atomically. ``cache_dir`` defaults to :func:`default_cache_dir`.
+    parameters), written atomically. ``cache_dir`` defaults to ``cache_dir("grasps")``.
 
     Args:
         obj: The object, or its library name.
@@ -1068,7 +1053,7 @@ def load_grasps(
         return synthesize_grasps(
             asset, n_keep=n_keep, n_directions=n_directions, seed=seed, body=body, hold_s=hold_s
         )
-    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    root = Path(cache_dir) if cache_dir is not None else io_cache_dir("grasps")
     path = root / f"{asset.name}-{cache_key(asset, body, n_keep, n_directions, seed, hold_s)}.npz"
     if path.exists():
         return load_references(path)

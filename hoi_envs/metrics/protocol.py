@@ -47,8 +47,6 @@ Gaussian smoothing of the motion (paper section 5.2, appendix D) is optional
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -84,6 +82,7 @@ from hoi_envs.metrics import (
 )
 from hoi_envs.motion.export import MotionRecord, qpos_from_record
 from hoi_envs.task.phase import PHASE_VALUES, Phase
+from hoi_envs.util.io import cache_dir as io_cache_dir
 from smplx_assets.humanoid.body import BodySpec, neutral_body
 from smplx_assets.humanoid.mjcf import PHYSICS_TIMESTEP
 from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS
@@ -203,28 +202,18 @@ def object_sdf(
     Args:
         obj: Processed object.
         resolution: Grid nodes per axis.
-        cache_dir: Cache directory (default ``<HOI cache>/sdf``, see
-            :func:`hoi_envs.envs.base.cache_root`).
+        cache_dir: Cache directory (default ``cache_dir("sdf")``, see
+            :func:`hoi_envs.util.io.cache_dir`).
 
     Returns:
         The grid, in the object frame.
     """
-    from hoi_envs.envs.base import cache_root
-
-    root = Path(cache_dir) if cache_dir is not None else cache_root() / "sdf"
+    root = Path(cache_dir) if cache_dir is not None else io_cache_dir("sdf")
     path = root / f"{obj.content_hash[:32]}_r{int(resolution)}_v{SDF_FORMAT}.npz"
     if path.exists():
         return ObjectSDF.from_npz(path)
     sdf = ObjectSDF.from_function(_sdf_function(obj), obj.bounds, int(resolution))
-    root.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=root, prefix=".sdf.")
-    os.close(fd)
-    try:
-        sdf.to_npz(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    sdf.to_npz(path)
     return sdf
 
 

@@ -17,6 +17,7 @@ import numpy as np
 import trimesh
 
 from hoi_envs.metrics._validation import as_array, check_last_dim, check_positive
+from hoi_envs.util.io import write_npz
 
 DEFAULT_RESOLUTION: Final[int] = 48
 """Grid samples per axis. 48^3 gives ~0.1 mm error for a 10 cm object."""
@@ -143,9 +144,14 @@ class ObjectSDF:
         return cls.from_function(sdf, mesh.bounds, resolution, margin)
 
     def to_npz(self, path: str | Path) -> None:
-        """Saves the grid (values, origin, spacing, bounds) to a ``.npz`` file."""
-        np.savez_compressed(
-            path, values=self.values, origin=self.origin, spacing=self.spacing, bounds=self.bounds
+        """Saves the grid (values, origin, spacing, bounds) to a ``.npz`` file, atomically."""
+        write_npz(
+            path,
+            compressed=True,
+            values=self.values,
+            origin=self.origin,
+            spacing=self.spacing,
+            bounds=self.bounds,
         )
 
     @classmethod

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from hoi_envs.util.rendering import ensure_headless_gl
+from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE, ensure_headless_gl
 
 ensure_headless_gl()  # before anything imports mujoco (the backend is chosen at import)
 
@@ -105,9 +105,10 @@ def _cmd_stats(args: argparse.Namespace) -> int:
 def _cmd_import(args: argparse.Namespace) -> int:
     from hoi_envs.grasp.synthesis import save_references
     from hoi_envs.motion.clip import save_npz
-    from hoi_envs.motion.importers.common import default_output_dir, unique_path
+    from hoi_envs.motion.importers.common import unique_path
+    from hoi_envs.util.io import cache_dir
 
-    out = Path(args.out) if args.out else default_output_dir()
+    out = Path(args.out) if args.out else cache_dir("motion/user")
     written: list[str] = []
     if args.format == "grab":
         from hoi_envs.motion.importers.grab import import_grab
@@ -168,8 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("render", help="render a clip to mp4 (headless)")
     p.add_argument("clip")
     p.add_argument("out")
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--width", type=int, default=DEFAULT_RENDER_SIZE[0])
+    p.add_argument("--height", type=int, default=DEFAULT_RENDER_SIZE[1])
     p.add_argument("--every", type=int, default=1, help="render every N-th frame")
     p.set_defaults(func=_cmd_render)
     p = sub.add_parser("stats", help="clip counts, seconds and quality figures")

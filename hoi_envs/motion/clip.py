@@ -23,7 +23,6 @@ Time: frame ``k`` is at ``t = k / fps``; a clip of ``T`` frames lasts ``(T - 1) 
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final, NamedTuple
@@ -31,6 +30,7 @@ from typing import Final, NamedTuple
 import mujoco
 import numpy as np
 
+from hoi_envs.util.io import write_npz
 from hoi_envs.util.rotations import axis_angle_to_quat, quat_normalize, quat_to_axis_angle
 from smplx_assets.humanoid.mjcf import CANONICAL_TO_WORLD_QUAT
 from smplx_assets.humanoid.pose import PoseConverter
@@ -211,15 +211,7 @@ def save_npz(clip: MotionClip, path: str | os.PathLike) -> Path:
         value = getattr(clip, key)
         if value is not None:
             arrays[key] = value
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=path.parent, prefix=f".{path.stem}.")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return write_npz(path, **arrays)
 
 
 def load_npz(path: str | os.PathLike) -> MotionClip:

@@ -17,8 +17,6 @@ change to any of them rebuilds the buffer.
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Final
@@ -27,6 +25,7 @@ import numpy as np
 
 from hoi_envs.motion.library import library_dir, list_clips, load_clip
 from hoi_envs.motion.playback import PLAYBACK_ENVS, clip_disc_features
+from hoi_envs.util.io import write_npz
 
 FEATURE_CODE_FILES: Final[tuple[str, ...]] = (
     "hoi_envs/task/features.py",
@@ -138,20 +137,12 @@ def _load_cached(path: Path, names: list[str]) -> list[np.ndarray] | None:
 
 
 def _save_cached(path: Path, names: list[str], feats: list[np.ndarray]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=path.parent, prefix=f".{path.stem}.")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(
-                f,
-                names=np.array(names, dtype=str),
-                lengths=np.array([len(x) for x in feats]),
-                frames=np.concatenate(feats),
-            )
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_npz(
+        path,
+        names=np.array(names, dtype=str),
+        lengths=np.array([len(x) for x in feats]),
+        frames=np.concatenate(feats),
+    )
 
 
 def clip_features(kind: str) -> tuple[list[str], list[np.ndarray], float]:

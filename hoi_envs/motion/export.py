@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
@@ -48,6 +47,7 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from hoi_envs.util.io import write_npz
 from smplx_assets.humanoid.pose import PoseConverter
 
 FORMAT_VERSION: Final[int] = 1
@@ -253,17 +253,7 @@ def save_smplx_npz(path: str | os.PathLike, record: MotionRecord) -> Path:
     arrays.update({k: v for k, v in optional.items() if v is not None})
     if record.object_name is not None:
         arrays["object_name"] = np.array(record.object_name)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".npz", dir=path.parent, prefix=f".{path.stem}.")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return write_npz(path, **arrays)
 
 
 def load_smplx_npz(path: str | os.PathLike) -> MotionRecord:

@@ -19,15 +19,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Final
 
-from hoi_envs.envs.base import cache_root
 from hoi_envs.motion.clip import CATEGORIES, MotionClip, load_npz, save_npz
+from hoi_envs.util.io import cache_dir, write_json
 
 LIBRARY_VERSION: Final[int] = 1
 """Version of the default library; bump when the generators change on purpose."""
@@ -94,18 +92,11 @@ def library_key() -> str:
 
 def library_dir() -> Path:
     """Directory of the cached default library."""
-    return cache_root() / "motion" / library_key()
+    return cache_dir("motion") / library_key()
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
-    fd, tmp = tempfile.mkstemp(suffix=".json", dir=path.parent, prefix=f".{path.stem}.")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1, sort_keys=True)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_json(path, data, indent=1, sort_keys=True)
 
 
 def _group_index(group: str) -> dict[str, Any]:

@@ -26,14 +26,14 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Final
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from hoi_envs.util.io import write_npz
 
 __all__ = [
     "CARRY_LENGTH_RANGE_M",
@@ -145,23 +145,14 @@ class Trajectory:
 
     def to_npz(self, path: os.PathLike | str) -> None:
         """Write a version-:data:`FILE_FORMAT_VERSION` ``.npz`` atomically."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp.npz")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(
-                    f,
-                    format_version=np.array(FILE_FORMAT_VERSION),
-                    root_targets=self.root_targets,
-                    wrist_targets=self.wrist_targets,
-                    dt=np.array(self.dt),
-                    kind=np.array(self.kind),
-                )
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        write_npz(
+            path,
+            format_version=np.array(FILE_FORMAT_VERSION),
+            root_targets=self.root_targets,
+            wrist_targets=self.wrist_targets,
+            dt=np.array(self.dt),
+            kind=np.array(self.kind),
+        )
 
     @classmethod
     def from_npz(cls, path: os.PathLike | str) -> Trajectory:

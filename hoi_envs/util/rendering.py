@@ -16,14 +16,15 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-DEFAULT_WIDTH: int = 640
-DEFAULT_HEIGHT: int = 480
+from hoi_envs.util.io import atomic_path
+
+DEFAULT_RENDER_SIZE: tuple[int, int] = (640, 480)
+"""Default frame size (width, height) in pixels of every renderer and video."""
+DEFAULT_WIDTH, DEFAULT_HEIGHT = DEFAULT_RENDER_SIZE
 
 
 def ensure_headless_gl() -> None:
@@ -122,12 +123,9 @@ def write_video(frames: list[np.ndarray] | np.ndarray, path: str | os.PathLike, 
         raise ValueError("frames must all be (H, W, 3) uint8 of the same size")
     if fps <= 0:
         raise ValueError(f"fps must be positive, got {fps}")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".mp4", dir=path.parent, prefix=f".{path.stem}.")
-    os.close(fd)
     codec = "h264"
-    try:
+    with atomic_path(path) as tmp_path:
+        tmp = str(tmp_path)
         exe = _ffmpeg_exe()
         ok = False
         if exe is not None:
@@ -144,10 +142,6 @@ def write_video(frames: list[np.ndarray] | np.ndarray, path: str | os.PathLike, 
             for f in frames:
                 writer.write(f[:, :, ::-1])
             writer.release()
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return codec
 
 
@@ -155,9 +149,6 @@ def write_png(frame: np.ndarray, path: str | os.PathLike) -> None:
     """Write one RGB frame as PNG (atomically)."""
     import cv2
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    if not cv2.imwrite(str(tmp), np.ascontiguousarray(frame[:, :, ::-1])):
-        raise OSError(f"could not write {path}")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        if not cv2.imwrite(str(tmp), np.ascontiguousarray(frame[:, :, ::-1])):
+            raise OSError(f"could not write {path}")

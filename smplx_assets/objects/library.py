@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from hoi_envs.util.io import cache_dir as io_cache_dir
 from smplx_assets.objects import mesh as mp
 from smplx_assets.objects.mesh import ObjectError
 
@@ -489,7 +490,7 @@ def load_object(
         mp.params_dict(params),
         mp.decimator(),
     )
-    entry = mp.CacheEntry(cache_dir if cache_dir is not None else mp.default_cache_dir(), key)
+    entry = mp.CacheEntry(cache_dir if cache_dir is not None else io_cache_dir("objects"), key)
     if not entry.exists():
         _build_entry(src, entry, used_scale, float(density), int(max_faces), params)
     meta = entry.read_meta()

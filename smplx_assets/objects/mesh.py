@@ -592,17 +592,6 @@ def export_mesh(mesh: trimesh.Trimesh, path: Path) -> None:
     path.write_text(text)
 
 
-def default_cache_dir() -> Path:
-    """``$HOI_CACHE_DIR/objects`` if set, else ``~/.cache/hoi/objects``.
-
-    ``HOI_CACHE_DIR`` is the root of every cache of the toolkit (objects, grasps, models,
-    motion, sdf), each in its own subfolder.
-    """
-    env = os.environ.get("HOI_CACHE_DIR")
-    root = Path(env).expanduser() if env else Path.home() / ".cache" / "hoi"
-    return root / "objects"
-
-
 class CacheEntry:
     """One content-addressed cache entry: a directory ``<cache>/<key>`` with ``meta.json``.
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from hoi_envs.util.io import cache_dir
 from smplx_assets.objects import library as obj
 from smplx_assets.objects import mesh as mp
 from smplx_assets.objects.library import ObjectError, load_object
@@ -394,7 +395,7 @@ def test_lost_race_keeps_the_first_entry(tmp_path: Path) -> None:
 
 def test_cache_dir_from_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("HOI_CACHE_DIR", str(tmp_path / "env_cache"))
-    assert mp.default_cache_dir() == tmp_path / "env_cache" / "objects"
+    assert cache_dir("objects") == tmp_path / "env_cache" / "objects"
     asset = load_object("box")
     assert asset.visual_mesh.parent.parent == tmp_path / "env_cache" / "objects"
 

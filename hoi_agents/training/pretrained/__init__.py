@@ -17,8 +17,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from hoi_agents.training.config import KINDS
+
 PRETRAINED_DIR = Path(__file__).resolve().parent
-KINDS = ("hand", "body")
 
 
 def prior_path(kind: str) -> Path:

@@ -3,8 +3,9 @@
 Every importer reads a user's own (licensed) data file and raises
 :class:`ImportFormatError` naming the file and the key on anything malformed: a missing
 key, a wrong shape, non-finite values, zero frames, an unknown joint. Outputs go to a
-user directory (:func:`default_output_dir`), never into the shipped library; files are
-written atomically and never overwrite an existing file (:func:`unique_path`).
+user directory (``cache_dir("motion/user")`` of :mod:`hoi_envs.util.io`), never into the
+shipped library; files are written atomically and never overwrite an existing file
+(:func:`unique_path`).
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from hoi_envs.motion.clip import ClipFormatError
 
 __all__ = [
     "ImportFormatError",
-    "default_output_dir",
     "get_array",
     "load_archive",
     "unique_path",
@@ -34,12 +34,6 @@ class ImportFormatError(ClipFormatError):
     A :class:`~hoi_envs.motion.clip.ClipFormatError` (hence a ``ValueError``); the message
     names the file and the key or line.
     """
-
-
-def default_output_dir() -> Path:
-    """``$HOI_CACHE_DIR/motion/user`` if set, else ``~/.cache/hoi/motion/user``."""
-    root = os.environ.get("HOI_CACHE_DIR")
-    return (Path(root) if root else Path.home() / ".cache" / "hoi") / "motion" / "user"
 
 
 def load_archive(path: str | os.PathLike, *, allow_pickle: bool) -> dict[str, Any]:
