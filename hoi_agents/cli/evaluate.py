@@ -13,7 +13,7 @@ Usage::
   format); their row is labelled ``GT`` as in the paper's Table 2.
 * ``--policy``: rolls out a trained policy. A skill-prior run directory
   (:mod:`hoi_agents.training.checkpoint`) is loaded with
-  :func:`~hoi_agents.training.checkpoint.load_frozen_prior` and driven with one latent ``z`` per
+  :func:`~hoi_agents.training.prior.load_frozen_prior` and driven with one latent ``z`` per
   episode, drawn uniformly on the sphere from the seed. The env is the run's own
   (``config.yaml``) or ``--env``. Every episode's states become a
   :class:`~hoi_envs.motion.export.MotionRecord` (exported to ``DIR/motions``) and are
@@ -150,7 +150,7 @@ def rollout_policy(
     import gymnasium as gym
 
     from hoi_agents.adversarial.latents import sample_latents
-    from hoi_agents.training.checkpoint import load_frozen_prior
+    from hoi_agents.training.prior import load_frozen_prior
     from hoi_envs.motion.export import OBJECT_JOINT
     from smplx_assets.humanoid.body import neutral_body
 

@@ -39,7 +39,8 @@ import torch as th
 import hoi_envs  # noqa: F401  (registers the envs)
 from hoi_agents.adversarial.latents import sample_latents
 from hoi_agents.adversarial.style_rewards import style_reward
-from hoi_agents.training.checkpoint import FrozenPrior, latest_checkpoint, load_checkpoint
+from hoi_agents.training.checkpoint import latest_checkpoint, load_checkpoint
+from hoi_agents.training.prior import FrozenPrior
 from hoi_envs.task.features import HAND_DISC_FEATURES_STRUCTURE
 
 HAND_EPISODE_STEPS: int = 150

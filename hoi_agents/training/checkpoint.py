@@ -1,4 +1,4 @@
-"""Run directories, atomic checkpoints, resuming, and frozen priors for the HOI layer.
+"""Run directories, atomic checkpoints and resuming (frozen priors: :mod:`.prior`).
 
 Layout of a run::
 
@@ -18,14 +18,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from hoi_agents.adversarial.amp_ppo import AdversarialPPO
-from hoi_agents.adversarial.latents import normalize_latents
 
 CHECKPOINT_SUBDIR = "checkpoints"
+#: Kept-best checkpoint of a run (see :class:`CheckpointCallback`).
+BEST_CHECKPOINT = "best.zip"
 _CKPT_RE = re.compile(r"^ckpt_(\d+)\.zip$")
 
 
@@ -164,50 +163,3 @@ def resume(run_dir: str | Path, **overrides: Any) -> AdversarialPPO:
     from hoi_agents.cli.train import resume_training  # deferred: train imports this module
 
     return resume_training(Path(run_dir), **overrides)
-
-
-class FrozenPrior:
-    """A trained skill prior as a function ``(obs, z) -> deterministic mean action``.
-
-    Args:
-        model: Loaded model.
-        normalize_latent: Project ``z`` onto the unit sphere first (the HOI policy outputs
-            unnormalised latents, paper §4.2).
-    """
-
-    def __init__(self, model: AdversarialPPO, normalize_latent: bool = True) -> None:
-        self.policy = model.policy
-        self.policy.set_training_mode(False)
-        self.latent_dim = model.adversarial.latent.dim
-        self.obs_dim = int(model.observation_space.shape[0]) - self.latent_dim
-        self.action_low = np.asarray(model.action_space.low, np.float32)
-        self.action_high = np.asarray(model.action_space.high, np.float32)
-        self.normalize_latent = normalize_latent
-        self.device = model.device
-
-    def __call__(self, obs: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """Mean actions for ``obs`` ``(B, obs_dim)`` and ``z`` ``(B, dim)`` (or unbatched)."""
-        obs = np.asarray(obs, np.float32)
-        z = np.asarray(z, np.float32)
-        single = obs.ndim == 1
-        obs, z = np.atleast_2d(obs), np.atleast_2d(z)
-        if obs.shape[1] != self.obs_dim or z.shape[1] != self.latent_dim:
-            raise ValueError(
-                f"expected obs (B, {self.obs_dim}) and z (B, {self.latent_dim}), got "
-                f"{obs.shape} and {z.shape}"
-            )
-        if self.normalize_latent:
-            z = normalize_latents(z)
-        x = th.as_tensor(np.concatenate([obs, z], axis=1), device=self.device)
-        with th.no_grad():
-            actions = self.policy.get_distribution(x).mode().cpu().numpy()
-        actions = np.clip(actions, self.action_low, self.action_high)
-        return actions[0] if single else actions
-
-
-def load_frozen_prior(run_dir_or_ckpt: str | Path, device: str = "cpu") -> FrozenPrior:
-    """Frozen prior from a run directory (newest checkpoint) or a checkpoint file."""
-    path = Path(run_dir_or_ckpt)
-    if path.is_dir():
-        path = latest_checkpoint(path)
-    return FrozenPrior(load_checkpoint(path, device=device))

@@ -16,11 +16,11 @@ from hoi_agents.training.checkpoint import (
     latest_checkpoint,
     list_checkpoints,
     load_checkpoint,
-    load_frozen_prior,
     new_run_dir,
     resume,
 )
 from hoi_agents.training.config import dump_config
+from hoi_agents.training.prior import load_frozen_prior
 
 TOY_DIR = Path(toy.__file__).parent
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from hoi_agents.adversarial.latents import sample_latents
-from hoi_agents.training.checkpoint import load_frozen_prior
 from hoi_agents.training.pretrained import PRETRAINED_DIR, prior_path
+from hoi_agents.training.prior import load_frozen_prior
 
 
 @pytest.mark.parametrize(

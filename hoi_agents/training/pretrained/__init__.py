@@ -8,9 +8,8 @@ its learning curves and the measured :mod:`hoi_agents.cli.report` figures
 
 Usage::
 
-    from hoi_agents.training.pretrained import prior_path
-    from hoi_agents.training.checkpoint import load_frozen_prior
-    hand = load_frozen_prior(prior_path("hand"))     # callable (obs, z) -> action
+    from hoi_agents import load_prior
+    hand = load_prior("hand")     # callable (obs, z) -> action; see hoi_agents.training.prior
 """
 
 from __future__ import annotations
