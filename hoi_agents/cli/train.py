@@ -25,6 +25,7 @@ import torch as th
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
@@ -149,12 +150,14 @@ def _read_progress(run_dir: Path) -> dict[str, list[tuple[float, float]]]:
     return series
 
 
-def plot_learning_curves(run_dir: str | Path) -> Path:
+def plot_learning_curves(
+    run_dir: str | Path, curves: Sequence[tuple[str, tuple[str, ...]]] = CURVES
+) -> Path:
     """Write ``<run_dir>/learning_curves.png`` from all log segments (atomic)."""
     run_dir = Path(run_dir)
     series = _read_progress(run_dir)
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), squeeze=False)
-    for ax, (title, keys) in zip(axes.flat, CURVES):
+    for ax, (title, keys) in zip(axes.flat, curves):
         for key in keys:
             points = sorted(series.get(key, []))
             if points:
@@ -185,13 +188,26 @@ def _new_log_segment(run_dir: Path) -> Path:
 
 
 def _learn(
-    model: AdversarialPPO, cfg: RunConfig, run_dir: Path, resumed: bool, progress_bar: bool
+    model: AdversarialPPO,
+    cfg: RunConfig,
+    run_dir: Path,
+    resumed: bool,
+    progress_bar: bool,
+    extra_callbacks: Sequence[BaseCallback] = (),
+    curves: Sequence[tuple[str, tuple[str, ...]]] = CURVES,
 ) -> AdversarialPPO:
     seg = _new_log_segment(run_dir)
     dump_config(cfg, seg / "config.yaml")
     model.set_logger(configure(str(seg), ["csv", "tensorboard"]))
-    callback = CheckpointCallback(
-        run_dir, cfg.checkpoint_every, on_save=lambda _p: plot_learning_curves(run_dir)
+    callback = CallbackList(
+        [
+            CheckpointCallback(
+                run_dir,
+                cfg.checkpoint_every,
+                on_save=lambda _p: plot_learning_curves(run_dir, curves),
+            ),
+            *extra_callbacks,
+        ]
     )
     remaining = cfg.total_steps - model.num_timesteps
     if remaining > 0:
@@ -202,7 +218,7 @@ def _learn(
             reset_num_timesteps=not resumed,
             progress_bar=progress_bar,
         )
-    plot_learning_curves(run_dir)
+    plot_learning_curves(run_dir, curves)
     return model
 
 
@@ -251,7 +267,9 @@ def resume_training(
 
 def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m hoi_agents.train", description=__doc__)
-    parser.add_argument("kind", choices=("hand", "body"), help="which skill prior")
+    parser.add_argument(
+        "kind", choices=("hand", "body", "hoi"), help="skill prior, or the hand-object policy"
+    )
     parser.add_argument("--config", default="cpu", help="YAML path, preset, or smoke/cpu/paper")
     parser.add_argument("--resume", type=Path, default=None, help="run directory to continue")
     parser.add_argument("--total-steps", type=int, default=None)
@@ -278,6 +296,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # that oversubscribes them (PPO updates measured 10x slower with two runs side by side).
     th.set_num_threads(args.threads)
     progress = not args.no_progress_bar
+    if args.kind == "hoi":
+        return _main_hoi(args, progress)
     if args.resume is not None:
         model: Any = resume_training(args.resume, args.total_steps, args.n_envs, progress)
         print(f"resumed {args.resume} to {model.num_timesteps} steps")
@@ -290,6 +310,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 2
     model, run_dir = run_training(cfg, args.out, progress)
+    print(f"run {run_dir}: {model.num_timesteps} steps")
+    return 0
+
+
+def _main_hoi(args: argparse.Namespace, progress: bool) -> int:
+    """``train hoi``: the hand-object policy over the frozen priors."""
+    from hoi_agents.hierarchical.trainer import resume_hoi_training, run_hoi_training
+
+    if args.resume is not None:
+        model: Any = resume_hoi_training(args.resume, args.total_steps, args.n_envs, progress)
+        print(f"resumed {args.resume} to {model.num_timesteps} steps")
+        return 0
+    name = f"hoi_{args.config}" if args.config in PRESET_LEVELS else args.config
+    cfg = _apply_overrides(load_config(name), args.total_steps, args.n_envs)
+    if cfg.kind != "hoi":
+        print(f"error: config {name!r} is for kind {cfg.kind!r}, not 'hoi'", file=sys.stderr)
+        return 2
+    model, run_dir = run_hoi_training(cfg, args.out, progress)
     print(f"run {run_dir}: {model.num_timesteps} steps")
     return 0
 

@@ -6,7 +6,7 @@ from hoi_agents.training.config import dump_config, load_config, preset_names
 
 def test_all_presets_load():
     assert set(preset_names()) == {
-        f"{k}_{lvl}" for k in ("hand", "body") for lvl in ("smoke", "cpu", "paper")
+        f"{k}_{lvl}" for k in ("hand", "body", "hoi") for lvl in ("smoke", "cpu", "paper")
     }
     for name in preset_names():
         cfg = load_config(name)

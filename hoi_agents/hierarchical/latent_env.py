@@ -1,0 +1,313 @@
+"""The hand-object policy's environment: FullBodyGrasp-v0 driven through the frozen priors.
+
+:class:`LatentGraspEnv` wraps ``FullBodyGrasp-v0`` (paper section 4.2). An action is a pair
+of unnormalised latents ``(z_b, z_h)``; each is projected onto its prior's unit sphere and
+decoded by the frozen body and hand priors into PD residuals for ``llc_steps`` simulation
+policy steps (ASE's low-level-controller steps; the latents stay fixed, the priors run
+closed-loop on each new state). The body prior drives the 57 body hinges and the hand prior
+the right wrist and the 45 finger hinges: together the 105 actuators, each exactly once
+(matched by actuator name and checked at construction).
+
+Each prior receives exactly the observation it was trained on, sliced from the named blocks
+of ``FullBodyGrasp-v0`` (``observation_structure``), which the env computes with the same
+feature functions as the prior envs (:mod:`hoi_envs.task.features`):
+
+* body prior: ``body`` (φ_b, 319) followed by ``goal_trajectory`` (6: next root and wrist
+  target relative to the root, the body prior's goal ``t_b``, ``t_h``) — *target guidance*:
+  with ``target_guidance=False`` the goal is zeros (targets at the current root and wrist);
+* hand prior: ``hand`` (φ_h, 192).
+
+Reward (paper Eq. 7): ``r = w_T r_T + w_S r_S`` with ``r_T`` the env's task reward (appendix
+A.4) and ``r_S = w_b r_S^b + w_h r_S^h`` the AMP style rewards of the frozen body and hand
+discriminators on the transitions of this step, each averaged over the ``llc_steps``
+simulation steps. ``info`` carries ``reward_task``, ``reward_style``, ``reward_style_body``,
+``reward_style_hand`` (so that ``reward = w_T reward_task + w_S reward_style`` exactly) and
+the env's task terms ``reward_<term>`` (averaged likewise), plus the grasp status of
+:mod:`hoi_agents.hierarchical.grasp_status` (``stage1_grasp``, ``grasp_reached``,
+``held_frames``, ``grasp_success``).
+
+``action_mode="joint"`` is the ablation without priors: the action is the env's own 105 PD
+residuals (same reward, same decision rate), the baseline that shows what the priors buy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Final
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from hoi_agents.adversarial.latents import normalize_latents
+from hoi_agents.hierarchical.grasp_status import (
+    held_off_table,
+    hold_frames,
+    obs_block,
+    stage1_grasp,
+)
+from hoi_agents.hierarchical.priors import Prior
+from smplx_assets.humanoid.skeleton import HAND_JOINTS
+
+ACTION_MODES: Final[tuple[str, ...]] = ("latent", "joint")
+BODY_GOAL_SIZE: Final[int] = 6
+"""Size of the body prior's goal (root and wrist target offsets)."""
+
+
+@dataclass(frozen=True)
+class LatentEnvConfig:
+    """How the high-level policy acts and is rewarded (all fields are ablation switches)."""
+
+    action_mode: str = "latent"
+    """``latent``: act in the priors' latent spaces; ``joint``: act on the 105 PD residuals
+    directly (no priors: the paper-style baseline)."""
+    llc_steps: int = 1
+    """Simulation policy steps (30 Hz) per high-level action (paper: policies at 30 Hz, i.e. 1;
+    ASE's hierarchical controller holds a latent for several low-level steps)."""
+    target_guidance: bool = True
+    """Feed the trajectory's next root/wrist targets to the body prior (paper 4.2)."""
+    task_weight: float = 1.0
+    """w_T (the paper's value is not in our copy of it; ours: the task dominates)."""
+    style_weight: float = 0.2
+    """w_S (ours: a fifth of the task weight, so the priors' style regularises without
+    outweighing the grasp)."""
+    style_body_weight: float = 0.5
+    """Share of the body discriminator in r_S (ours: the mean of both)."""
+    style_hand_weight: float = 0.5
+    """Share of the hand discriminator in r_S."""
+
+    def __post_init__(self) -> None:
+        if self.action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {self.action_mode!r}")
+        if self.llc_steps < 1:
+            raise ValueError(f"llc_steps must be >= 1, got {self.llc_steps}")
+        for name in ("task_weight", "style_weight", "style_body_weight", "style_hand_weight"):
+            if not np.isfinite(getattr(self, name)) or getattr(self, name) < 0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {getattr(self, name)}")
+
+
+def _actuator_index(names: tuple[str, ...], wanted: tuple[str, ...], who: str) -> np.ndarray:
+    pos = {n: i for i, n in enumerate(names)}
+    missing = [n for n in wanted if n not in pos]
+    if missing:
+        raise ValueError(f"FullBodyGrasp-v0 has no actuators {missing[:5]} of the {who} prior")
+    return np.array([pos[n] for n in wanted])
+
+
+def pd_offset(env: Any) -> np.ndarray:
+    """The reference a body/wrist action is a residual around, in ``env``'s actuator order.
+
+    ``target = offset + half_range * a`` (clipped to the limits) for every non-finger hinge;
+    the offset is the centre of the limits (the paper's reference) or the env's standing
+    hinges (``pd_reference="standing"``).
+    """
+    lo, hi = env.model.actuator_ctrlrange.T
+    if getattr(env, "pd_reference", "limits_centre") == "limits_centre":
+        return 0.5 * (lo + hi)
+    return np.asarray(env.standing_hinges, dtype=np.float64)
+
+
+def _prior_env(prior: Prior) -> Any:
+    """The prior's env (unwrapped), built with the kwargs that change what an action means."""
+    kwargs = {k: v for k, v in prior.env_kwargs.items() if k == "pd_reference"}
+    return gym.make(prior.env_id, **kwargs).unwrapped
+
+
+class LatentGraspEnv(gym.Wrapper):
+    """``FullBodyGrasp-v0`` acted on through the frozen priors (module docstring).
+
+    Args:
+        env: A ``FullBodyGrasp-v0`` env (as from ``gym.make``, time limit included).
+        body_prior: Frozen body prior (trained on ``BodyPrior-v0``).
+        hand_prior: Frozen hand prior (trained on ``HandPrior-v0``).
+        config: Action mode, low-level steps, guidance and reward weights.
+
+    Raises:
+        ValueError: The priors' observation or action sizes do not match the env's blocks,
+            or the two priors do not cover the env's actuators exactly once.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        body_prior: Prior,
+        hand_prior: Prior,
+        config: LatentEnvConfig | None = None,
+    ) -> None:
+        super().__init__(env)
+        self.config = config or LatentEnvConfig()
+        self.body_prior, self.hand_prior = body_prior, hand_prior
+        base = env.unwrapped
+        self._base = base
+        self.structure = dict(base.observation_structure)
+        for block in ("body", "hand", "goal_trajectory", "goal_position", "target_contacts",
+                      "achieved_contacts"):  # fmt: skip
+            if block not in self.structure:
+                raise ValueError(f"env observation has no {block!r} block: {list(self.structure)}")
+        n_body = self.structure["body"] + BODY_GOAL_SIZE
+        if body_prior.obs_dim != n_body:
+            raise ValueError(f"body prior expects obs of size {body_prior.obs_dim}, the env's "
+                             f"body + goal blocks give {n_body}")  # fmt: skip
+        if hand_prior.obs_dim != self.structure["hand"]:
+            raise ValueError(f"hand prior expects obs of size {hand_prior.obs_dim}, the env's "
+                             f"hand block has {self.structure['hand']}")  # fmt: skip
+        names = tuple(base.actuator_names)
+        lo, hi = base.model.actuator_ctrlrange.T
+        self._lo, self._hi, self._half = lo, hi, 0.5 * (hi - lo)
+        self._env_offset = pd_offset(base)
+        self._is_finger = np.array([n[:-2] in HAND_JOINTS[1:] for n in names])
+        self._prior_offset = np.zeros(len(names))
+        index = {}
+        for who, prior in (("body", body_prior), ("hand", hand_prior)):
+            prior_env = _prior_env(prior)
+            try:
+                idx = _actuator_index(names, tuple(prior_env.actuator_names), who)
+                plo, phi = prior_env.model.actuator_ctrlrange.T
+                if not (np.allclose(plo, lo[idx]) and np.allclose(phi, hi[idx])):
+                    raise ValueError(f"the {who} prior's joint ranges differ from the env's")
+                self._prior_offset[idx] = pd_offset(prior_env)
+            finally:
+                prior_env.close()
+            index[who] = idx
+        self.body_index, self.hand_index = index["body"], index["hand"]
+        covered = np.sort(np.concatenate([self.body_index, self.hand_index]))
+        if not np.array_equal(covered, np.arange(len(names))):
+            raise ValueError("body and hand priors must drive every env actuator exactly once")
+        if self.config.action_mode == "latent":
+            n = body_prior.latent_dim + hand_prior.latent_dim
+            self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        else:
+            self.action_space = base.action_space
+        self._hold = hold_frames(base.metadata.get("render_fps", 30))
+        self._obs: np.ndarray | None = None
+        self._hist_body: list[np.ndarray] = []
+        self._hist_hand: list[np.ndarray] = []
+        self._episode: dict[str, Any] = {}
+
+    # ------------------------------------------------------------------ decoding
+    def prior_observations(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The body prior's and the hand prior's observations in an env observation."""
+        goal = obs_block(obs, self.structure, "goal_trajectory")
+        if not self.config.target_guidance:
+            goal = np.zeros_like(goal)
+        body = np.concatenate([obs_block(obs, self.structure, "body"), goal], axis=-1)
+        return body, obs_block(obs, self.structure, "hand")
+
+    def split_latents(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(z_b, z_h)`` of an action, projected onto the unit spheres."""
+        a = np.asarray(action, dtype=np.float32)
+        nb = self.body_prior.latent_dim
+        return normalize_latents(a[..., :nb]), normalize_latents(a[..., nb:])
+
+    def to_env_actions(self, prior_actions: np.ndarray) -> np.ndarray:
+        """Prior actions (105, env actuator order) as the env's residuals: same PD targets.
+
+        A body or wrist action is a residual around its prior env's PD reference; it is
+        converted to the env's reference (identity when both use the same). Finger actions
+        are residuals around the current finger pose in every env and pass through.
+        """
+        a = np.asarray(prior_actions, dtype=np.float64)
+        target = np.clip(self._prior_offset + self._half * a, self._lo, self._hi)
+        converted = np.clip((target - self._env_offset) / self._half, -1.0, 1.0)
+        return np.where(self._is_finger, np.clip(a, -1.0, 1.0), converted)
+
+    def decode(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """The env action (105 residuals) the priors produce for a latent action at ``obs``."""
+        z_b, z_h = self.split_latents(action)
+        body_obs, hand_obs = self.prior_observations(obs)
+        low = np.zeros(len(self._half))
+        low[self.body_index] = self.body_prior(body_obs, z_b)
+        low[self.hand_index] = self.hand_prior(hand_obs, z_h)
+        return self.to_env_actions(low)
+
+    # ------------------------------------------------------------------ rewards
+    def _style(self, info: dict[str, Any]) -> tuple[float, float]:
+        """Style rewards of the transition into the state ``info`` describes."""
+        if info.get("sim_unstable", False) or "disc_obs_body" not in info:
+            return 0.0, 0.0
+        out = []
+        for prior, hist, key in ((self.body_prior, self._hist_body, "disc_obs_body"),
+                                 (self.hand_prior, self._hist_hand, "disc_obs_hand")):  # fmt: skip
+            hist.append(np.asarray(info[key], dtype=np.float32))
+            del hist[: -(prior.history_len + 1)]
+            frames = [hist[0]] * (prior.history_len + 1 - len(hist)) + hist
+            out.append(float(prior.style_reward(np.concatenate(frames)[None])[0]))
+        return out[0], out[1]
+
+    def _reset_history(self, info: dict[str, Any]) -> None:
+        self._hist_body = [np.asarray(info["disc_obs_body"], dtype=np.float32)]
+        self._hist_hand = [np.asarray(info["disc_obs_hand"], dtype=np.float32)]
+
+    # ------------------------------------------------------------------ status
+    def _object_z(self) -> float:
+        return float(self._base.data.joint("object_root").qpos[2])
+
+    def _grasp_status(self, obs: np.ndarray) -> dict[str, Any]:
+        ep = self._episode
+        s = self.structure
+        at_ref = stage1_grasp(obs_block(obs, s, "goal_position"),
+                              obs_block(obs, s, "target_contacts"),
+                              obs_block(obs, s, "achieved_contacts"))  # fmt: skip
+        touching = bool(np.any(self._base.hand_object_contacts()))
+        held = held_off_table(self._object_z(), ep["object_z0"], touching)
+        ep["held_frames"] = ep["held_frames"] + 1 if held else 0
+        ep["grasp_reached"] = ep["grasp_reached"] or at_ref
+        ep["grasp_success"] = ep["grasp_success"] or ep["held_frames"] >= self._hold
+        return {"stage1_grasp": at_ref, "grasp_reached": ep["grasp_reached"],
+                "held_frames": ep["held_frames"], "grasp_success": ep["grasp_success"]}  # fmt: skip
+
+    # ------------------------------------------------------------------ gym API
+    @property
+    def stage(self) -> int:
+        """Training stage of the env (1: object fixed to the table, 2: free); applies at reset."""
+        return int(self._base.stage)
+
+    def set_stage(self, stage: int) -> None:
+        """Switch the training stage from the next reset on."""
+        if stage not in (1, 2):
+            raise ValueError(f"stage must be 1 (object fixed) or 2 (free), got {stage!r}")
+        self._base.stage = int(stage)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Reset the env; the info carries the grasp status of the first state."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._obs = obs
+        self._reset_history(info)
+        self._episode = {"object_z0": self._object_z(), "held_frames": 0,
+                         "grasp_reached": False, "grasp_success": False}  # fmt: skip
+        return obs, {**info, **self._grasp_status(obs)}
+
+    def step(self, action: np.ndarray):
+        """Decode ``action`` and run ``llc_steps`` env steps (module docstring)."""
+        if self._obs is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be a finite array of shape {self.action_space.shape}, "
+                             f"got shape {a.shape}")  # fmt: skip
+        cfg = self.config
+        task = style_b = style_h = 0.0
+        terms: dict[str, float] = {}
+        n = 0
+        terminated = truncated = False
+        info: dict[str, Any] = {}
+        obs = self._obs
+        for _ in range(cfg.llc_steps):
+            low = self.decode(obs, a) if cfg.action_mode == "latent" else np.clip(a, -1.0, 1.0)
+            obs, r, terminated, truncated, info = self.env.step(low)
+            sb, sh = self._style(info)
+            task, style_b, style_h, n = task + float(r), style_b + sb, style_h + sh, n + 1
+            for key, value in info.items():
+                if key.startswith("reward_"):
+                    terms[key] = terms.get(key, 0.0) + float(value)
+            if terminated or truncated:
+                break
+        self._obs = obs
+        task, style_b, style_h = task / n, style_b / n, style_h / n
+        style = cfg.style_body_weight * style_b + cfg.style_hand_weight * style_h
+        reward = cfg.task_weight * task + cfg.style_weight * style
+        out = {**info, **{k: v / n for k, v in terms.items()}}
+        out.update(reward_task=task, reward_style=style, reward_style_body=style_b,
+                   reward_style_hand=style_h, llc_steps_done=n)  # fmt: skip
+        out.update(self._grasp_status(obs))
+        return obs, float(reward), bool(terminated), bool(truncated), out

@@ -1,0 +1,218 @@
+"""Training of the hand-object policy: plain SB3 PPO on :class:`LatentGraspEnv`.
+
+``python -m hoi_agents.train hoi --config cpu`` (``make train-hoi``) calls
+:func:`run_hoi_training`; ``--resume RUN`` calls :func:`resume_hoi_training`. Run folders,
+atomic checkpoints, log segments and learning curves are the skill priors' own
+(:mod:`hoi_agents.training.checkpoint`, :mod:`hoi_agents.cli.train`); this module adds the
+env factory, the observation normaliser stored inside each checkpoint (``model.obs_rms``),
+the two-stage schedule and the HOI logs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+from stable_baselines3 import PPO
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.utils import set_random_seed
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+
+from hoi_agents.hierarchical.callbacks import HOILogger, StageSchedule
+from hoi_agents.hierarchical.latent_env import LatentGraspEnv
+from hoi_agents.hierarchical.priors import load_prior
+from hoi_agents.training.checkpoint import latest_checkpoint, new_run_dir
+from hoi_agents.training.config import HOIRunConfig, config_to_dict, dump_config, load_config
+
+#: Curves of ``learning_curves.png`` for HOI runs: (title, logger keys).
+HOI_CURVES = (
+    ("task reward", ("task/total",)),
+    ("style reward", ("style/body", "style/hand")),
+    ("total reward", ("reward/total",)),
+    ("grasp outcomes", ("grasp/reached_rate", "grasp/success_rate")),
+    ("hand-reference rewards", ("task/position", "task/orientation", "task/contact_mask")),
+    ("stage", ("train/stage",)),
+)
+#: Episode outcomes Monitor copies into ``info["episode"]``.
+EPISODE_KEYS = ("grasp_reached", "grasp_success")
+
+
+def env_kwargs(cfg: HOIRunConfig) -> dict[str, Any]:
+    """``gym.make`` kwargs of ``FullBodyGrasp-v0`` for a run (task-reward overrides applied)."""
+    kwargs = dict(cfg.env.kwargs)
+    if cfg.task_reward:
+        from hoi_envs.task.rewards import HOIRewardConfig
+
+        kwargs["reward_config"] = HOIRewardConfig(**cfg.task_reward)
+    return kwargs
+
+
+def make_hoi_env(cfg: HOIRunConfig, priors: tuple[Any, Any] | None = None,
+                 **overrides: Any) -> LatentGraspEnv:  # fmt: skip
+    """One latent-action env of a run (``overrides`` go to ``gym.make``).
+
+    Args:
+        cfg: Run config.
+        priors: ``(body, hand)`` already loaded (shared between the envs of a process);
+            default: loaded from ``cfg.body_prior`` / ``cfg.hand_prior``.
+        **overrides: ``FullBodyGrasp-v0`` kwargs replacing the config's.
+    """
+    body, hand = priors if priors is not None else (load_prior(cfg.body_prior),
+                                                    load_prior(cfg.hand_prior))  # fmt: skip
+    kwargs = {**env_kwargs(cfg), **overrides}
+    pd = body.env_kwargs.get("pd_reference")
+    if pd is not None and "pd_reference" not in kwargs:
+        # NOTE: the body prior's PD reference is the natural one for the env's body actions
+        # too (the latent env converts between references either way).
+        kwargs["pd_reference"] = pd
+    return LatentGraspEnv(gym.make(cfg.env.id, **kwargs), body, hand, cfg.policy)
+
+
+def _env_fns(cfg: HOIRunConfig, n_envs: int, seed: int) -> list[Callable[[], gym.Env]]:
+    shared: dict[str, Any] = {}
+
+    def make(rank: int) -> Callable[[], gym.Env]:
+        def thunk() -> gym.Env:
+            if "priors" not in shared:  # one copy of the frozen nets per process
+                shared["priors"] = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
+            env = Monitor(make_hoi_env(cfg, shared["priors"]), info_keywords=EPISODE_KEYS)
+            env.reset(seed=seed + rank)
+            env.action_space.seed(seed + rank)
+            return env
+
+        return thunk
+
+    return [make(k) for k in range(n_envs)]
+
+
+def build_vec_env(cfg: HOIRunConfig, n_envs: int | None = None, seed: int | None = None) -> VecEnv:
+    """The run's vectorised env (Monitor per env; ``VecNormalize`` of observations if set)."""
+    n = cfg.env.n_envs if n_envs is None else n_envs
+    s = cfg.seed if seed is None else seed
+    set_random_seed(s)
+    cls = DummyVecEnv if cfg.env.vec_env == "dummy" else SubprocVecEnv
+    venv: VecEnv = cls(_env_fns(cfg, n, s))
+    venv.seed(s)
+    if cfg.normalize_obs:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=False, clip_obs=cfg.obs_clip,
+                            gamma=cfg.ppo.gamma)  # fmt: skip
+    return venv
+
+
+def _freeze_log_std(model: PPO, fixed: bool) -> None:
+    if fixed and hasattr(model.policy, "log_std"):
+        model.policy.log_std.requires_grad_(False)  # Adam skips params whose grad stays None
+
+
+def build_model(cfg: HOIRunConfig, venv: VecEnv) -> PPO:
+    """A fresh PPO for the high-level policy; ``model.obs_rms`` is the env's normaliser."""
+    p = cfg.ppo
+    model = PPO(
+        "MlpPolicy", venv, n_steps=p.n_steps, batch_size=p.batch_size, n_epochs=p.n_epochs,
+        learning_rate=p.learning_rate, gamma=p.gamma, gae_lambda=p.gae_lambda,
+        clip_range=p.clip_range, ent_coef=p.ent_coef, vf_coef=p.vf_coef,
+        max_grad_norm=p.max_grad_norm, target_kl=p.target_kl,
+        policy_kwargs={"net_arch": {"pi": list(p.pi_net_arch), "vf": list(p.vf_net_arch)},
+                       "log_std_init": p.log_std_init},
+        seed=cfg.seed, device=cfg.device, verbose=0,
+    )  # fmt: skip
+    _freeze_log_std(model, p.fixed_log_std)
+    model.run_config = config_to_dict(cfg)
+    attach_normalizer(model, venv)
+    return model
+
+
+def attach_normalizer(model: PPO, venv: VecEnv) -> None:
+    """Share the observation statistics between env and model (saved with the model).
+
+    NOTE: SB3 pickles every model attribute it does not exclude into the checkpoint zip, so
+    ``model.obs_rms`` travels with the policy; a loaded model hands it back to a new env.
+    """
+    if isinstance(venv, VecNormalize):
+        if getattr(model, "obs_rms", None) is not None:
+            venv.obs_rms = model.obs_rms
+        model.obs_rms = venv.obs_rms
+    else:
+        model.obs_rms = None
+
+
+def load_hoi_model(path: str | Path, venv: VecEnv | None = None, device: str = "cpu") -> PPO:
+    """A HOI checkpoint (zip, run folder: newest checkpoint, or shipped folder)."""
+    path = Path(path)
+    if path.is_dir():
+        shipped = path / "checkpoint.zip"
+        path = shipped if shipped.is_file() else latest_checkpoint(path)
+    model = PPO.load(path, env=venv, device=device)
+    cfg = getattr(model, "run_config", None) or {}
+    _freeze_log_std(model, bool(cfg.get("ppo", {}).get("fixed_log_std", True)))
+    if venv is not None:
+        attach_normalizer(model, venv)
+    return model
+
+
+def _callbacks(cfg: HOIRunConfig, run_dir: Path) -> list[Any]:
+    return [StageSchedule(cfg.stages, run_dir), HOILogger()]
+
+
+def run_hoi_training(cfg: HOIRunConfig, out: str | Path = "runs",
+                     progress_bar: bool = True) -> tuple[PPO, Path]:  # fmt: skip
+    """Start a new HOI run under ``out``; returns the model and the run directory."""
+    from hoi_agents.cli.train import _learn
+
+    run_dir = new_run_dir(out, cfg.name)
+    dump_config(cfg, run_dir / "config.yaml")
+    venv = build_vec_env(cfg)
+    try:
+        model = build_model(cfg, venv)
+        _learn(model, cfg, run_dir, resumed=False, progress_bar=progress_bar,
+               extra_callbacks=_callbacks(cfg, run_dir), curves=HOI_CURVES)  # fmt: skip
+    finally:
+        venv.close()
+    return model, run_dir
+
+
+def resume_hoi_training(run_dir: str | Path, total_steps: int | None = None,
+                        n_envs: int | None = None, progress_bar: bool = False) -> PPO:  # fmt: skip
+    """Continue a HOI run from its newest checkpoint (and recorded stage) to ``total_steps``."""
+    from hoi_agents.cli.train import _learn
+
+    run_dir = Path(run_dir)
+    cfg = load_hoi_run_config(run_dir)
+    if total_steps is not None:
+        cfg = cfg.replace(total_steps=total_steps)
+    if n_envs is not None:
+        cfg = cfg.replace(env={"n_envs": n_envs})
+    venv = build_vec_env(cfg)
+    try:
+        model = load_hoi_model(latest_checkpoint(run_dir), venv, device=cfg.device)
+        _learn(model, cfg, run_dir, resumed=True, progress_bar=progress_bar,
+               extra_callbacks=_callbacks(cfg, run_dir), curves=HOI_CURVES)  # fmt: skip
+    finally:
+        venv.close()
+    return model
+
+
+def load_hoi_run_config(run_dir: str | Path) -> HOIRunConfig:
+    """The config of a HOI run folder (or a shipped HOI policy folder).
+
+    Raises:
+        ValueError: The folder has no config, or it is not a HOI config.
+    """
+    path = Path(run_dir) / "config.yaml"
+    if not path.is_file():
+        raise ValueError(f"{run_dir}: no config.yaml (not a HOI run or policy folder)")
+    cfg = load_config(path)
+    if not isinstance(cfg, HOIRunConfig):
+        raise ValueError(f"{path}: kind {cfg.kind!r} is not a hand-object policy ('hoi')")
+    return cfg
+
+
+def is_hoi_run(run_dir: str | Path) -> bool:
+    """Whether ``run_dir`` holds a HOI run (its ``config.yaml`` says ``kind: hoi``)."""
+    try:
+        load_hoi_run_config(run_dir)
+    except ValueError:
+        return False
+    return True

@@ -1,0 +1,22 @@
+# Fits a 2-core CPU machine in about an hour (~210 high-level steps/s per process with both
+# priors in the loop): small nets, a larger learning rate than the paper's 2e-5 so that
+# ~1M samples can move the policy, two simulation steps per latent (the priors run
+# closed-loop in between), and stage 2 after 600k steps at the latest.
+name: hoi_cpu
+kind: hoi
+env: {n_envs: 8}
+# The wrist-jerk cost (ours, 1e-5) reaches -15 per step while the humanoid stumbles (-1.5
+# at 1e-6, measured), so the mixed reward is negative and ending the episode early pays;
+# at 1e-7 it stays a regulariser below the style reward.
+task_reward: {w_jerk: 1.0e-7}
+policy: {llc_steps: 2}
+stages: {switch_steps: 600000, switch_grasp_rate: 0.5, window: 100}
+ppo:
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 5
+  learning_rate: 1.0e-4
+  pi_net_arch: [256, 256]
+  vf_net_arch: [256, 256]
+total_steps: 2000000
+checkpoint_every: 20

@@ -1,0 +1,8 @@
+# Seconds: a few PPO updates on tiny nets (tests and a first look at the pipeline).
+name: hoi_smoke
+kind: hoi
+env: {n_envs: 2}
+ppo: {n_steps: 16, batch_size: 32, n_epochs: 1, pi_net_arch: [16], vf_net_arch: [16]}
+stages: {switch_steps: 32}
+total_steps: 64
+checkpoint_every: 1
