@@ -24,6 +24,7 @@ from hoi_envs.task.features import BODY_DISC_FEATURES_SIZE, BODY_FEATURES_STRUCT
 from hoi_envs.task.features.fused import BodyStepFeatures, body_step_features
 from hoi_envs.task.rewards import BODY_PRIOR_REWARD_KEYS, BodyPriorRewardConfig
 from hoi_envs.task.step_reward import body_prior_step_reward
+from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from hoi_envs.util.rotations import heading_matrix
 from smplx_assets.scene import SceneConfig
 
@@ -151,10 +152,10 @@ class BodyPriorEnv(HumanoidEnv):
         init_qpos: np.ndarray | str | None = None,
         reset_noise: float = DEFAULT_RESET_NOISE,
         reward_config: BodyPriorRewardConfig | None = None,
-        pd_reference: str = "limits_centre",
+        pd_reference: str = DEFAULT_PD_REFERENCE,
         render_mode: str | None = None,
-        width: int = 640,
-        height: int = 480,
+        width: int = DEFAULT_RENDER_SIZE[0],
+        height: int = DEFAULT_RENDER_SIZE[1],
     ) -> None:
         super().__init__(
             scene=SceneConfig(variant="body"),

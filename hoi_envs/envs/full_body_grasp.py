@@ -44,6 +44,7 @@ from hoi_envs.task.phase import phase_value
 from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig
 from hoi_envs.task.step_reward import hoi_step_reward
 from hoi_envs.task.trajectories import TARGET_NOISE_M, Trajectory, add_noise, procedural_trajectory
+from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from hoi_envs.util.rotations import axis_angle_to_matrix
 from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS, HUMANOID_PARENTS
 from smplx_assets.objects.library import load_object
@@ -242,8 +243,8 @@ class FullBodyGraspEnv(HumanoidEnv):
         reward_config: HOIRewardConfig | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
         render_mode: str | None = None,
-        width: int = 640,
-        height: int = 480,
+        width: int = DEFAULT_RENDER_SIZE[0],
+        height: int = DEFAULT_RENDER_SIZE[1],
     ) -> None:
         if stage not in (1, 2):
             raise ValueError(f"stage must be 1 (object fixed) or 2 (free), got {stage!r}")
