@@ -13,6 +13,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hoi_envs.envs.base import (
+    DEFAULT_PD_REFERENCE,
     FALL_HEAD_HEIGHT,
     FALL_PELVIS_HEIGHT,
     POLICY_HZ,
