@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import pickle
 
 import gymnasium as gym
@@ -271,3 +272,39 @@ def body_prior_reward(env, root_target, wrist_target):
         wrist_linvel=k.linvel[wrist],
         config=env.reward_config,
     )
+
+
+def test_reward_keys_are_the_reward_functions_keys_also_on_divergence(env_id):
+    from hoi_envs.task.rewards import BODY_PRIOR_REWARD_KEYS, HOI_REWARD_KEYS
+
+    env = gym.make(env_id).unwrapped
+    expected = {"hoi_envs:BodyPrior-v0": BODY_PRIOR_REWARD_KEYS,
+                "hoi_envs:FullBodyGrasp-v0": HOI_REWARD_KEYS}.get(env_id, ())  # fmt: skip
+    assert env.reward_keys == expected
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+    assert tuple(k for k in info if k.startswith("reward_")) == expected
+    env.data.qvel[:] = 1e6
+    _, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
+    assert info["sim_unstable"] and terminated and reward == 0.0
+    assert tuple(k for k in info if k.startswith("reward_")) == expected
+    assert all(info[k] == 0.0 for k in expected)
+
+
+def test_class_docstring_is_the_manual(env_id):
+    env = gym.make(env_id).unwrapped
+    doc = type(env).__doc__
+    for section in (
+        "## Description",
+        "## Action space",
+        "## Observation space",
+        "## Rewards",
+        "## Starting state",
+        "## Episode end",
+        "## Arguments",
+        "## Version history",
+    ):
+        assert section in doc, section  # fmt: skip
+    for arg in inspect.signature(type(env).__init__).parameters:
+        if arg != "self":
+            assert f"``{arg}``" in doc, arg  # every argument is in the arguments table
