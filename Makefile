@@ -36,7 +36,7 @@ sysdeps:
 	fi
 
 test: install
-	$(PY) -m pytest -q -n 2 --dist loadgroup tests
+	$(PY) -m pytest -q -n 2 tests
 
 test-slow: install
 	$(PY) -m pytest -q -m slow tests

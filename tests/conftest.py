@@ -1,14 +1,42 @@
-"""Shared fixtures: a seeded rng, single-threaded torch, a temp cache dir for assets."""
+"""Shared fixtures: a seeded rng, single-threaded torch, and a temporary cache root.
+
+Every test runs with ``HOI_CACHE_DIR`` pointing at a folder under pytest's temporary
+directory, so the suite never reads or writes the user's ``~/.cache/hoi``. The folder is
+shared by the whole run (all xdist workers): the caches are content-addressed and written
+atomically, so workers may fill them concurrently, and rebuilding the motion library,
+objects and grasps once per test would multiply the suite's time. A test that needs an
+empty cache sets its own ``HOI_CACHE_DIR`` with ``monkeypatch``.
+"""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from hoi_envs.util.io import CACHE_ENV_VAR
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _temporary_cache_root(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    base = tmp_path_factory.getbasetemp()
+    # NOTE: under xdist each worker has its own basetemp (``popen-gwN``) below one shared
+    # run folder; the cache goes there so the workers share it.
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "hoi_cache"
+    root.mkdir(parents=True, exist_ok=True)
+    previous = os.environ.get(CACHE_ENV_VAR)
+    os.environ[CACHE_ENV_VAR] = str(root)
+    yield root
+    if previous is None:
+        os.environ.pop(CACHE_ENV_VAR, None)
+    else:
+        os.environ[CACHE_ENV_VAR] = previous
 
 
 @pytest.fixture

@@ -61,12 +61,21 @@ def test_spaces_and_observation_structure(env_id):
 def test_reward_terms_sum_to_reward(env_id):
     env = gym.make(env_id)
     env.reset(seed=1)
+    rewards = []
     for _ in range(30):
         _, reward, terminated, truncated, info = env.step(env.action_space.sample() * 0.2)
         terms = [v for k, v in info.items() if k.startswith("reward_")]
-        assert reward == pytest.approx(sum(terms), abs=1e-12)
+        if env_id == "hoi_envs:HandPrior-v0":
+            # The hand prior has no task reward: it learns from the style reward alone.
+            assert terms == [] and reward == 0.0
+        else:
+            assert len(terms) >= 3, f"{env_id} reports {len(terms)} reward_* terms"
+            assert reward == pytest.approx(sum(terms), abs=1e-12)
+        rewards.append(reward)
         if terminated or truncated:
             env.reset()
+    if env_id != "hoi_envs:HandPrior-v0":
+        assert np.ptp(rewards) > 0  # the terms respond to the state
 
 
 def test_determinism_under_seed(env_id):

@@ -12,6 +12,7 @@ from hoi_envs.envs.full_body_grasp import (
     FullBodyGraspEnv,
     _reference_rotations_obj,
 )
+from hoi_envs.task.phase import PHASE_VALUES, Phase
 from hoi_envs.task.rewards import TARGET_REACHED_RADIUS
 from hoi_envs.task.trajectories import Trajectory
 from smplx_assets.scene import TABLE_HALF_SIZE, TABLE_HEIGHT
@@ -95,7 +96,8 @@ def test_tpose_init_and_observation_blocks():
     assert e.observation_structure["contact_forces"] == 39
     assert e.observation_structure["body"] == 319 and e.observation_structure["hand"] == 192
     assert info["disc_obs_body"].shape == (229,) and info["disc_obs_hand"].shape == (159,)
-    assert 0.0 <= info["phase"] <= 1.0
+    # T-pose: the wrist is far from the object on the table, the first of the six states.
+    assert info["phase"] == PHASE_VALUES[Phase.FAR]
     with pytest.raises(ValueError, match="init"):
         FullBodyGraspEnv(init="crouch")
 
