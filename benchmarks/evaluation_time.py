@@ -17,7 +17,8 @@ import time
 
 import numpy as np
 
-from hoi_envs.metrics.protocol import MotionEvaluator, aggregate
+from hoi_envs.metrics.aggregation import aggregate
+from hoi_envs.metrics.protocol import MotionEvaluator
 from hoi_envs.motion.export import record_from_qpos
 from smplx_assets.objects.library import load_object
 

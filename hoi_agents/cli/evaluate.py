@@ -50,7 +50,8 @@ from typing import Any
 import numpy as np
 
 from hoi_envs.metrics import DEFAULT_SIGMA_FRAMES, metrics_table_json, write_metrics_table
-from hoi_envs.metrics.protocol import EvaluationConfig, MotionEvaluator, aggregate, table_row
+from hoi_envs.metrics.aggregation import aggregate, table_row
+from hoi_envs.metrics.protocol import EvaluationConfig, MotionEvaluator
 from hoi_envs.motion.export import MotionRecord, load_smplx_npz, record_from_qpos, save_smplx_npz
 
 DEFAULT_POLICY_ENV = "hoi_envs:BodyPrior-v0"

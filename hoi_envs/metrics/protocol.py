@@ -21,7 +21,7 @@ metric pure functions of :mod:`hoi_envs.metrics` are evaluated on what that give
   contact is initialised in simulation *without the table*, the PD targets are the frame's
   hinge angles, and for 0.5 s the object must not drop to the ground
   (:func:`~hoi_envs.metrics.grasp_success_from_track`) nor fall by more than
-  :data:`GRASP_MAX_DROP`. NOTE: we hold the pelvis in place
+  :data:`~hoi_envs.metrics.grasp_test.GRASP_MAX_DROP`. NOTE: we hold the pelvis in place
   during this test (:attr:`EvaluationConfig.grasp_fix_root`): a kinematic pose that floats
   or penetrates the floor would otherwise fall or be thrown by ground contacts, failing
   the grasp for reasons that are not the grasp's.
@@ -47,7 +47,6 @@ Gaussian smoothing of the motion (paper section 5.2, appendix D) is optional
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -65,11 +64,9 @@ from hoi_envs.metrics import (
     EVAL_FRAMES,
     GRASP_HOLD_S,
     MeshShape,
-    ObjectSDF,
     approach_frames,
     foot_skating,
     gaussian_smooth,
-    grasp_success_from_track,
     ground_distance,
     interpenetration,
     manipulation_frames,
@@ -80,44 +77,24 @@ from hoi_envs.metrics import (
     smooth_axis_angle,
     targets_reached,
 )
+from hoi_envs.metrics.aggregation import (
+    APPROACH_METRICS,
+    MANIPULATION_METRICS,
+    aggregate,
+    nan_metrics,
+)
+from hoi_envs.metrics.grasp_test import GRASP_MAX_DROP, hold_test
+from hoi_envs.metrics.object_sdf import object_sdf
+from hoi_envs.metrics.smplx_vertices import SMPLXVertices
 from hoi_envs.motion.export import MotionRecord, qpos_from_record
 from hoi_envs.task.phase import PHASE_VALUES, Phase
-from hoi_envs.util.io import cache_dir as io_cache_dir
 from smplx_assets.humanoid.body import BodySpec, neutral_body
-from smplx_assets.humanoid.mjcf import PHYSICS_TIMESTEP
 from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS
 from smplx_assets.objects.library import ObjectAsset, load_object
 from smplx_assets.scene import SceneConfig, build_scene
-from smplx_assets.smplx.importer import load_smplx_arrays
-from smplx_assets.smplx.lbs import SMPLXPoser
-
-APPROACH_METRICS: Final[tuple[str, ...]] = ("gd", "fs", "iv", "id", "cr", "success")
-"""Metric keys of the approach phase (:data:`hoi_envs.metrics.table.COLUMNS`)."""
-
-MANIPULATION_METRICS: Final[tuple[str, ...]] = ("gd", "fs", "iv", "id", "cr", "ttr")
-"""Metric keys of the manipulation phase."""
 
 FOOT_BODIES: Final[tuple[str, ...]] = ("left_ankle", "left_foot", "right_ankle", "right_foot")
 """Bodies whose surface points are the feet of the foot-skating metric."""
-
-GRASP_SIM_HZ: Final[int] = 30
-"""Rate (Hz) at which the grasp test records the object track (the policy rate)."""
-
-GRASP_MAX_DROP: Final[float] = 0.05
-"""Fall (m) of the object's lowest point during the grasp test that counts as a drop (ours).
-
-The paper's criterion, "does not drop to the ground within 0.5 s", assumes objects near
-table height: from 0.75 m a released object reaches the ground in 0.39 s. Held higher
-(from 1.23 m up) a released object is still in the air after 0.5 s, so a fall of more than
-5 cm -- 0.1 s of free fall, beyond the sag of an arm under PD holding the load (~1 cm) --
-also counts as dropped."""
-
-SMPLX_CHUNK_FRAMES: Final[int] = 32
-"""Frames posed at once when evaluating on the SMPL-X mesh (bounds the memory of the full
-``(frames, V, 3)`` vertices; only the hand / foot subsets and the lowest height are kept)."""
-
-SDF_FORMAT: Final[int] = 1
-"""Version of the cached SDF files (part of their name)."""
 
 
 @dataclass(frozen=True)
@@ -133,7 +110,7 @@ class EvaluationConfig:
         grasp_hold_s: Grasp test duration (s) (paper: 0.5).
         grasp_fix_root: Hold the pelvis in place during the grasp test (see the module
             docstring).
-        grasp_max_drop: See :data:`GRASP_MAX_DROP`.
+        grasp_max_drop: See :data:`~hoi_envs.metrics.grasp_test.GRASP_MAX_DROP`.
         sample_seed: Seed of the surface samples (same seed, same points).
     """
 
@@ -175,48 +152,6 @@ def smooth_record(record: MotionRecord, sigma_frames: float) -> MotionRecord:
     return record.replace(**changes)
 
 
-# --------------------------------------------------------------------------- object SDF
-
-
-def _sdf_function(obj: ObjectAsset):
-    """Signed distance (negative inside) of the object's solid.
-
-    The solid is the mesh if watertight, else the union of the convex collision pieces
-    (the minimum over the pieces' signed distances).
-    """
-    mesh = obj.load_mesh()
-    solids = [mesh] if mesh.is_watertight else obj.load_collision_meshes()
-
-    def sdf(points: np.ndarray) -> np.ndarray:
-        # NOTE: trimesh's signed_distance is positive inside; ours is negative inside.
-        return np.min([-trimesh.proximity.signed_distance(s, points) for s in solids], axis=0)
-
-    return sdf
-
-
-def object_sdf(
-    obj: ObjectAsset, resolution: int = DEFAULT_RESOLUTION, cache_dir: str | Path | None = None
-) -> ObjectSDF:
-    """The object's SDF grid, built once per object content and resolution, then cached.
-
-    Args:
-        obj: Processed object.
-        resolution: Grid nodes per axis.
-        cache_dir: Cache directory (default ``cache_dir("sdf")``, see
-            :func:`hoi_envs.util.io.cache_dir`).
-
-    Returns:
-        The grid, in the object frame.
-    """
-    root = Path(cache_dir) if cache_dir is not None else io_cache_dir("sdf")
-    path = root / f"{obj.content_hash[:32]}_r{int(resolution)}_v{SDF_FORMAT}.npz"
-    if path.exists():
-        return ObjectSDF.from_npz(path)
-    sdf = ObjectSDF.from_function(_sdf_function(obj), obj.bounds, int(resolution))
-    sdf.to_npz(path)
-    return sdf
-
-
 # --------------------------------------------------------------------------- evaluator
 
 
@@ -228,10 +163,6 @@ def _geoms_of(model: mujoco.MjModel, bodies: Sequence[str]) -> np.ndarray:
     return np.flatnonzero(np.isin(model.geom_bodyid, ids) & (model.geom_type != 0))
 
 
-def _nan_metrics(keys: Sequence[str]) -> dict[str, float]:
-    return {k: float("nan") for k in keys}
-
-
 class MotionEvaluator:
     """Evaluates motions with one object (models, samples and SDF are built once).
 
@@ -240,7 +171,8 @@ class MotionEvaluator:
         body: Body shape of the humanoid (default: the neutral body). Its ``smplx_pelvis``
             interprets the records' ``transl``.
         config: Protocol settings.
-        sdf_cache_dir: Where SDF grids are cached (see :func:`object_sdf`).
+        sdf_cache_dir: Where SDF grids are cached
+            (:func:`~hoi_envs.metrics.object_sdf.object_sdf`).
         smplx_model: The user's own SMPL-X ``.npz`` model file (licensed, never shipped).
             When given, GD, FS, CR, IV and ID use the posed SMPL-X mesh of each record's
             parameters and ``betas`` (module docstring); otherwise surface points of the
@@ -282,52 +214,7 @@ class MotionEvaluator:
         )
         self._wrist = m.body("right_wrist").id
         self.smplx_model = None if smplx_model is None else Path(smplx_model)
-        self._smplx_arrays: dict[str, np.ndarray] | None = None
-        self._posers: dict[bytes, SMPLXPoser] = {}
-        if self.smplx_model is not None:
-            self._smplx_arrays = load_smplx_arrays(self.smplx_model)
-            poser = self._poser(np.zeros(0))
-            self.smplx_hand_mask = poser.hand_vertex_mask()
-            self.smplx_foot_mask = poser.foot_vertex_mask()
-            self.smplx_hand_faces = poser.submesh_faces(self.smplx_hand_mask)
-            for name, mask in (("right-hand", self.smplx_hand_mask),
-                               ("foot", self.smplx_foot_mask)):  # fmt: skip
-                if not mask.any():
-                    raise ValueError(
-                        f"SMPL-X model {self.smplx_model}: no vertex has its largest skinning "
-                        f"weight on a {name} joint (key 'weights'); cannot evaluate on it"
-                    )
-
-    def _poser(self, betas: np.ndarray) -> SMPLXPoser:
-        """The SMPL-X poser of ``betas`` (cached per value)."""
-        if self._smplx_arrays is None:
-            raise ValueError("this evaluator has no SMPL-X model (pass smplx_model)")
-        b = np.asarray(betas, dtype=np.float64)
-        key = b.tobytes()
-        if key not in self._posers:
-            self._posers[key] = SMPLXPoser(self._smplx_arrays, b if b.size else None)
-        return self._posers[key]
-
-    def _smplx_points(self, record: MotionRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Lowest mesh height ``(T,)``, foot ``(T, Nf, 3)`` and hand ``(T, Nh, 3)`` vertices."""
-        poser = self._poser(record.betas)
-        n = record.n_frames
-        lowest = np.empty(n)
-        foot = np.empty((n, int(self.smplx_foot_mask.sum()), 3))
-        hand = np.empty((n, int(self.smplx_hand_mask.sum()), 3))
-        for s in range(0, n, SMPLX_CHUNK_FRAMES):
-            sl = slice(s, min(n, s + SMPLX_CHUNK_FRAMES))
-            verts = poser.pose(
-                record.global_orient[sl],
-                record.body_pose[sl],
-                record.right_hand_pose[sl],
-                record.transl[sl],
-                left_hand_pose=record.left_hand_pose[sl],
-            )
-            lowest[sl] = verts[..., 2].min(axis=1)
-            foot[sl] = verts[:, self.smplx_foot_mask]
-            hand[sl] = verts[:, self.smplx_hand_mask]
-        return lowest, foot, hand
+        self.smplx = None if smplx_model is None else SMPLXVertices(smplx_model)
 
     # ------------------------------------------------------------------ replay
     def replay(self, record: MotionRecord) -> dict[str, np.ndarray]:
@@ -338,7 +225,7 @@ class MotionEvaluator:
             ``hand`` (T, Nh, 3) world hand points, ``hand_sdf`` (T, Nh) their signed
             distances to the object, ``wrist`` (T, 3), ``obj_rot`` (T, 3, 3), ``obj_pos``
             (T, 3). With ``smplx_model`` the body, foot and hand points are SMPL-X mesh
-            vertices (the hand's in :attr:`smplx_hand_mask` order).
+            vertices (the hand's in ``smplx.hand_mask`` order).
 
         Raises:
             ValueError: If the record has no object poses.
@@ -353,9 +240,9 @@ class MotionEvaluator:
         n = len(qpos)
         rot = record.object_rotations()
         pos = record.object_transl
-        on_mesh = self._smplx_arrays is not None
+        on_mesh = self.smplx is not None
         if on_mesh:
-            lowest, foot, hand = self._smplx_points(record)
+            lowest, foot, hand = self.smplx.points(record)
         else:
             lowest = np.empty(n)
             foot = np.empty((n, len(self.foot_samples.points_local), 3))
@@ -386,8 +273,8 @@ class MotionEvaluator:
         m, d = self.model, self.data
         results = []
         for t in frames:
-            if self._smplx_arrays is not None:
-                mesh = trimesh.Trimesh(replay["hand"][t], self.smplx_hand_faces, process=False)
+            if self.smplx is not None:
+                mesh = trimesh.Trimesh(replay["hand"][t], self.smplx.hand_faces, process=False)
                 shapes: Any = MeshShape(mesh)
             else:
                 d.qpos[:] = replay["qpos"][t]
@@ -406,80 +293,21 @@ class MotionEvaluator:
         mean = mean_interpenetration(results)
         return mean.volume, mean.depth
 
-    # ------------------------------------------------------------------ grasp test
-    def _object_vertices(self) -> tuple[np.ndarray, list[np.ndarray]]:
-        gm = self.grasp_model
-        geoms = [
-            g
-            for g in range(gm.ngeom)
-            if gm.geom_bodyid[g] == gm.body("object").id
-            and gm.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH
-            and gm.geom_contype[g] != 0
-        ]
-        verts = []
-        for g in geoms:
-            mid = int(gm.geom_dataid[g])
-            a, n = gm.mesh_vertadr[mid], gm.mesh_vertnum[mid]
-            # NOTE: mesh_vert is stored in the geom frame (MuJoCo re-centres meshes).
-            verts.append(gm.mesh_vert[a : a + n].astype(np.float64))
-        return np.array(geoms), verts
-
     def grasp_test(self, qpos: np.ndarray) -> dict[str, Any]:
-        """Hold one frame's pose under PD without the table for ``grasp_hold_s``.
+        """The physics grasp test (:func:`~hoi_envs.metrics.grasp_test.hold_test`) of one pose.
 
         Args:
             qpos: ``(nq,)`` state of the evaluation scene (same layout as the table-free
                 grasp scene: the table is a mocap body without joints).
-
-        Returns:
-            ``success`` (off the ground throughout and a fall below ``grasp_max_drop``),
-            ``off_ground`` (the paper's criterion alone), ``drop`` (m, largest fall of the
-            object's lowest point),
-            ``start_height`` (m), ``unstable`` (physics diverged) and ``frames``.
         """
-        gm, cfg = self.grasp_model, self.config
-        d = mujoco.MjData(gm)
-        d.qpos[:] = qpos
-        d.qvel[:] = 0.0
-        act_q = gm.jnt_qposadr[gm.actuator_trnid[:, 0]]
-        d.ctrl[:] = np.clip(qpos[act_q], gm.actuator_ctrlrange[:, 0], gm.actuator_ctrlrange[:, 1])
-        root = gm.joint("root")
-        qa, va = int(root.qposadr[0]), int(root.dofadr[0])
-        root_q = qpos[qa : qa + 7].copy()
-        geoms, verts = self._object_vertices()
-
-        def lowest() -> float:
-            return min(
-                float((v @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g])[:, 2].min())
-                for g, v in zip(geoms, verts)
-            )
-
-        substeps = round(1.0 / (GRASP_SIM_HZ * PHYSICS_TIMESTEP))
-        n_frames = int(np.ceil(cfg.grasp_hold_s * GRASP_SIM_HZ - 1e-9)) + 1
-        mujoco.mj_forward(gm, d)
-        track = [lowest()]
-        unstable = False
-        for _ in range(n_frames - 1):
-            for _ in range(substeps):
-                if cfg.grasp_fix_root:
-                    d.qpos[qa : qa + 7] = root_q
-                    d.qvel[va : va + 6] = 0.0
-                mujoco.mj_step(gm, d)
-            mujoco.mj_kinematics(gm, d)
-            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-                unstable = True
-                break
-            track.append(lowest())
-        if unstable:
-            return {"success": False, "drop": float("nan"), "start_height": track[0],
-                    "unstable": True, "frames": len(track)}  # fmt: skip
-        off_ground = grasp_success_from_track(
-            np.array(track), GRASP_SIM_HZ, table_height=None, hold_s=cfg.grasp_hold_s
+        cfg = self.config
+        return hold_test(
+            self.grasp_model,
+            qpos,
+            hold_s=cfg.grasp_hold_s,
+            fix_root=cfg.grasp_fix_root,
+            max_drop=cfg.grasp_max_drop,
         )
-        drop = track[0] - min(track)
-        success = off_ground and drop < cfg.grasp_max_drop
-        return {"success": bool(success), "off_ground": bool(off_ground), "drop": drop,
-                "start_height": track[0], "unstable": False, "frames": len(track)}  # fmt: skip
 
     # ------------------------------------------------------------------ phases
     def phase_split(
@@ -502,7 +330,7 @@ class MotionEvaluator:
         self, record: MotionRecord, rep: dict[str, np.ndarray], start: int, end: int, approach: bool
     ) -> dict[str, float]:
         keys = APPROACH_METRICS if approach else MANIPULATION_METRICS
-        out = _nan_metrics(keys)
+        out = nan_metrics(keys)
         if end <= start:
             return out
         sl = slice(start, end)
@@ -579,48 +407,13 @@ class MotionEvaluator:
             "first_contact_frame": int(contacts[0]) if contacts.size else None,
             "grasp": grasp,
             "ground_distance": gd_parts,
-            "vertices": "smplx_mesh" if self._smplx_arrays is not None else "sim_geoms",
+            "vertices": "smplx_mesh" if self.smplx is not None else "sim_geoms",
             "config": asdict(self.config),
         }
         return {"approach": approach, "manipulation": manipulation, "info": info}
 
 
 # --------------------------------------------------------------------------- entry points
-
-
-def evaluate_motion(
-    record: MotionRecord,
-    obj: ObjectAsset | str | None = None,
-    *,
-    body: BodySpec | None = None,
-    config: EvaluationConfig | None = None,
-    approach_end: int | None = None,
-    grasp_frame: int | None = None,
-    smooth_sigma: float = 0.0,
-    sdf_cache_dir: str | Path | None = None,
-    smplx_model: str | Path | None = None,
-) -> dict[str, Any]:
-    """Metrics of one motion (see :meth:`MotionEvaluator.evaluate`).
-
-    Args:
-        record: The motion.
-        obj: The object asset or library name (default: ``record.object_name``).
-        body: Humanoid body shape (default neutral).
-        config: Protocol settings.
-        approach_end: End (exclusive) of the approach phase.
-        grasp_frame: Frame of the grasp test.
-        smooth_sigma: Gaussian smoothing (frames); 0 for none.
-        sdf_cache_dir: SDF cache directory.
-        smplx_model: The user's own SMPL-X model file: evaluate on the posed SMPL-X mesh.
-
-    Returns:
-        Per-phase metrics and info.
-    """
-    asset = _resolve_object(record, obj)
-    evaluator = MotionEvaluator(asset, body, config, sdf_cache_dir, smplx_model)
-    return evaluator.evaluate(
-        record, approach_end=approach_end, grasp_frame=grasp_frame, smooth_sigma=smooth_sigma
-    )
 
 
 def _resolve_object(
@@ -638,25 +431,6 @@ def _resolve_object(
     if name is None:
         raise ValueError("the motion names no object; pass obj (an asset or library name)")
     return load_object(name)
-
-
-def aggregate(results: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """Mean of each metric over motions, ignoring NaN (undefined) values.
-
-    Returns:
-        ``{"approach": {...}, "manipulation": {...}, "n_motions": n}``; a metric that is
-        undefined for every motion stays NaN.
-    """
-    out: dict[str, Any] = {"n_motions": len(results)}
-    for phase, keys in (("approach", APPROACH_METRICS), ("manipulation", MANIPULATION_METRICS)):
-        means = {}
-        for k in keys:
-            vals = np.array([r[phase][k] for r in results], dtype=float)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                means[k] = float(np.nanmean(vals)) if vals.size else float("nan")
-        out[phase] = means
-    return out
 
 
 def evaluate_many(
@@ -716,12 +490,4 @@ def evaluate_many(
         "per_motion": per_motion,
         "per_object": {k: aggregate(v) for k, v in by_object.items()},
         "overall": aggregate(per_motion),
-    }
-
-
-def table_row(summary: Mapping[str, Any]) -> dict[str, dict[str, float]]:
-    """The ``{phase: {metric: value}}`` row of an aggregate for the metrics table writer."""
-    return {
-        "approach": {k: summary["approach"][k] for k in APPROACH_METRICS},
-        "manipulation": {k: summary["manipulation"][k] for k in MANIPULATION_METRICS},
     }

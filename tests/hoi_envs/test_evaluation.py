@@ -2,11 +2,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from hoi_envs.metrics.aggregation import APPROACH_METRICS, aggregate
 from hoi_envs.metrics.protocol import (
-    APPROACH_METRICS,
     EvaluationConfig,
     MotionEvaluator,
-    aggregate,
     evaluate_many,
     smooth_record,
 )

@@ -304,7 +304,7 @@ def test_evaluator_on_smplx_mesh_floating_3cm(mesh_eval):
     assert app["gd"] == pytest.approx(0.03, abs=1e-9)
     assert res["info"]["ground_distance"]["approach"]["floating_frames"] == 1.0
     assert app["fs"] == 0.0 and app["cr"] == 0.0 and app["iv"] == 0.0 and app["id"] == 0.0
-    assert ev.smplx_hand_mask.sum() == len(a["v_template"]) - V
+    assert ev.smplx.hand_mask.sum() == len(a["v_template"]) - V
 
 
 def test_evaluator_on_smplx_mesh_hand_inside_object(mesh_eval):
