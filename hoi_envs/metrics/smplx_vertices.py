@@ -15,8 +15,8 @@ from typing import Final
 import numpy as np
 
 from hoi_envs.motion.export import MotionRecord
-from smplx_assets.smplx.importer import load_smplx_arrays
 from smplx_assets.smplx.lbs import SMPLXPoser
+from smplx_assets.smplx.model_file import load_smplx_arrays
 
 SMPLX_CHUNK_FRAMES: Final[int] = 32
 """Frames posed at once (bounds the memory of the full ``(frames, V, 3)`` vertices; only the

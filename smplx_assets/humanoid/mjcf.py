@@ -39,7 +39,6 @@ from smplx_assets.humanoid.skeleton import (
     FINGERTIP_PARENTS,
     HAND_JOINTS,
     HINGE_AXES,
-    HUMANOID_JOINTS,
     children_of,
     hinge_joint_name,
 )
@@ -138,14 +137,6 @@ def actuated_joints(variant: Variant) -> tuple[str, ...]:
 def actuator_names(variant: Variant) -> tuple[str, ...]:
     """Actuator names in actuator order (``"<joint>_<axis>"``)."""
     return tuple(hinge_joint_name(j, a) for j in actuated_joints(variant) for a in HINGE_AXES)
-
-
-def model_bodies(variant: Variant) -> tuple[str, ...]:
-    """Humanoid bodies present in ``variant`` (SMPL-X order)."""
-    _check_variant(variant)
-    if variant == "hand":
-        return HAND_JOINTS
-    return HUMANOID_JOINTS
 
 
 def _check_variant(variant: str) -> None:

@@ -1,7 +1,7 @@
 """SMPL-X mesh posed by linear blend skinning (LBS) of exported SMPL-X parameters.
 
 Given the user's own SMPL-X model file (read by
-:func:`~smplx_assets.smplx.importer.load_smplx_arrays`; never shipped, see the licence note
+:func:`~smplx_assets.smplx.model_file.load_smplx_arrays`; never shipped, see the licence note
 there) and a motion's SMPL-X parameters, :class:`SMPLXPoser` gives the posed mesh vertices
 and joints per frame, as the reference ``smplx`` package computes them (Loper et al. 2015,
 Pavlakos et al. 2019):
@@ -55,7 +55,7 @@ from smplx_assets.humanoid.skeleton import (
     SMPLX_INDEX,
     SMPLX_JOINT_NAMES,
 )
-from smplx_assets.smplx.importer import load_smplx_arrays, shaped_vertices
+from smplx_assets.smplx.model_file import load_smplx_arrays, shaped_vertices
 
 N_JOINTS: Final[int] = len(SMPLX_JOINT_NAMES)
 """Joints of SMPL-X (55)."""
@@ -121,7 +121,7 @@ class SMPLXPoser:
     """Poses an SMPL-X mesh of fixed shape by linear blend skinning (module docstring).
 
     Args:
-        arrays: The model arrays of :func:`~smplx_assets.smplx.importer.load_smplx_arrays`
+        arrays: The model arrays of :func:`~smplx_assets.smplx.model_file.load_smplx_arrays`
             (``v_template``, ``f``, ``shapedirs``, ``J_regressor``, ``weights``,
             ``kintree_table``, optional ``posedirs`` with P = 486).
         betas: Shape coefficients (default zeros; at most the components of

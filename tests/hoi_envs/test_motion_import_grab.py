@@ -326,7 +326,7 @@ def test_saved_clip_round_trips(neutral_import, tmp_path):
 
 def test_subject_thumb_alignment_keeps_hand_object_offset(tmp_path):
     from hoi_envs.motion.importers.kinematics import SMPLXKinematics
-    from smplx_assets.smplx.importer import load_smplx_arrays
+    from smplx_assets.smplx.model_file import load_smplx_arrays
 
     model, comps, mean = _model_file(tmp_path)
     path = tmp_path / "s1" / "banana_eat_1.npz"

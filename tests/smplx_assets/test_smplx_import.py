@@ -25,10 +25,10 @@ from smplx_assets.humanoid.skeleton import (
     SMPLX_PARENTS,
 )
 from smplx_assets.scene import SceneConfig, build_scene
-from smplx_assets.smplx.importer import (
+from smplx_assets.smplx.importer import body_from_smplx
+from smplx_assets.smplx.model_file import (
     REQUIRED_KEYS,
     SMPLXModelError,
-    body_from_smplx,
     load_smplx_arrays,
     smplx_joints,
 )

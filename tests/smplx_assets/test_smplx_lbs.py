@@ -15,13 +15,13 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from smplx_assets.humanoid.skeleton import SMPLX_INDEX, SMPLX_PARENTS
-from smplx_assets.smplx.importer import load_smplx_arrays
 from smplx_assets.smplx.lbs import (
     FOOT_SKIN_JOINTS,
     N_POSE_FEATURES,
     RIGHT_HAND_SKIN_JOINTS,
     SMPLXPoser,
 )
+from smplx_assets.smplx.model_file import load_smplx_arrays
 
 V = 300
 N_COMPONENTS = 12

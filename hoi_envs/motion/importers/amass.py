@@ -29,8 +29,8 @@ from hoi_envs.motion.importers.common import ImportFormatError, get_array, load_
 from hoi_envs.motion.importers.kinematics import NeutralKinematics, SMPLXKinematics
 from hoi_envs.util.rotations import axis_angle_to_quat
 from smplx_assets.humanoid.skeleton import SMPLX_BODY_POSE_JOINTS, SMPLX_RIGHT_HAND_POSE_JOINTS
-from smplx_assets.smplx.importer import load_smplx_arrays
 from smplx_assets.smplx.lbs import SMPLXPoser
+from smplx_assets.smplx.model_file import load_smplx_arrays
 
 __all__ = ["POSE_LAYOUTS", "import_amass"]
 

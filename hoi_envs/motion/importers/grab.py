@@ -69,8 +69,8 @@ from smplx_assets.humanoid.skeleton import (
     SMPLX_INDEX,
     SMPLX_RIGHT_HAND_POSE_JOINTS,
 )
-from smplx_assets.smplx.importer import load_smplx_arrays
 from smplx_assets.smplx.lbs import SMPLXPoser
+from smplx_assets.smplx.model_file import load_smplx_arrays
 
 __all__ = [
     "GOAL_TEST_OBJECTS",
