@@ -15,13 +15,13 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from smplx_assets.humanoid.skeleton import SMPLX_INDEX, SMPLX_PARENTS
-from smplx_assets.smplx.importer import load_smplx_arrays
 from smplx_assets.smplx.lbs import (
     FOOT_SKIN_JOINTS,
     N_POSE_FEATURES,
     RIGHT_HAND_SKIN_JOINTS,
     SMPLXPoser,
 )
+from smplx_assets.smplx.model_file import load_smplx_arrays
 
 V = 300
 N_COMPONENTS = 12
@@ -304,7 +304,7 @@ def test_evaluator_on_smplx_mesh_floating_3cm(mesh_eval):
     assert app["gd"] == pytest.approx(0.03, abs=1e-9)
     assert res["info"]["ground_distance"]["approach"]["floating_frames"] == 1.0
     assert app["fs"] == 0.0 and app["cr"] == 0.0 and app["iv"] == 0.0 and app["id"] == 0.0
-    assert ev.smplx_hand_mask.sum() == len(a["v_template"]) - V
+    assert ev.smplx.hand_mask.sum() == len(a["v_template"]) - V
 
 
 def test_evaluator_on_smplx_mesh_hand_inside_object(mesh_eval):
