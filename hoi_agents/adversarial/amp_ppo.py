@@ -10,8 +10,10 @@ iteration:
    the whole ``(n_steps, n_envs)`` batch, mixed with the task reward, written back into
    the rollout buffer; SB3's timeout bootstrap is carried over unchanged; returns and
    advantages are recomputed. Only then does the user's ``on_rollout_end`` run.
-3. *Training*: ``super().train()`` (PPO), then discriminator/encoder steps, then the ASE
-   diversity loss as separate policy gradient steps.
+3. *Training*: the PPO update with the ASE diversity and action-bounds terms inside every
+   minibatch's loss (:func:`~hoi_agents.adversarial.ppo_update.ppo_update`), then the
+   policy's observation statistics, then discriminator and encoder steps (each with its own
+   Adam).
 """
 
 from __future__ import annotations
@@ -30,16 +32,22 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, unwrap_vec_w
 from hoi_agents.adversarial.demo import DemoSource
 from hoi_agents.adversarial.discriminator import (
     DiscriminatorEncoder,
+    demo_constant_mask,
     discriminator_loss,
     encoder_loss,
 )
-from hoi_agents.adversarial.latents import LatentVecEnvWrapper, sample_latents
+from hoi_agents.adversarial.latents import LatentVecEnvWrapper
+from hoi_agents.adversarial.policy_inputs import LatentPolicyInput
+from hoi_agents.adversarial.policy_losses import bounds_loss, diversity_bonus
+from hoi_agents.adversarial.ppo_update import ppo_update
 from hoi_agents.adversarial.replay import DiscObsCollector, TransitionReplay
 from hoi_agents.adversarial.style_rewards import encoder_reward, mix_rewards, style_reward
-from hoi_agents.training.config import AdversarialConfig
+from hoi_agents.training.config import AdversarialConfig, upgrade_adversarial
 
 #: Rows per discriminator forward pass when relabelling (bounds memory at paper scale).
 _EVAL_CHUNK = 65536
+#: Demo transitions sampled to find the features constant in the demo data.
+_MASK_SAMPLES = 20_000
 
 
 def base_vec_env(env: VecEnv) -> VecEnv:
@@ -94,7 +102,10 @@ class AdversarialPPO(PPO):
             or one reset) or the demo source when None.
         fixed_log_std: Keep the policy's log σ constant (paper: constant variance).
         run_config: Resolved run config (plain dict) stored with checkpoints.
-        **kwargs: Passed to :class:`stable_baselines3.PPO`.
+        **kwargs: Passed to :class:`stable_baselines3.PPO`. Unless ``policy_kwargs`` names
+            a ``features_extractor_class``, the policy input is
+            :class:`~hoi_agents.adversarial.policy_inputs.LatentPolicyInput` set up from
+            ``adversarial.policy``.
     """
 
     def __init__(
@@ -114,7 +125,23 @@ class AdversarialPPO(PPO):
         self.disc_obs_dim = disc_obs_dim
         self.fixed_log_std = fixed_log_std
         self.run_config = run_config
-        super().__init__(policy, env, **kwargs)
+        self.disc_input_mask: np.ndarray | None = None
+        self.adaptive_lr: float | None = None
+        pcfg = self.adversarial.policy
+        policy_kwargs = dict(kwargs.pop("policy_kwargs", None) or {})
+        policy_kwargs.setdefault("features_extractor_class", LatentPolicyInput)
+        if policy_kwargs["features_extractor_class"] is LatentPolicyInput:
+            policy_kwargs.setdefault(
+                "features_extractor_kwargs",
+                {
+                    "latent_dim": self.adversarial.latent.dim,
+                    "normalize_obs": pcfg.normalize_obs,
+                    "obs_clip": pcfg.obs_clip,
+                    "latent_scale": pcfg.latent_scale,
+                    "latent_embed": tuple(pcfg.latent_embed),
+                },
+            )
+        super().__init__(policy, env, policy_kwargs=policy_kwargs, **kwargs)
 
     # ------------------------------------------------------------------ setup / save
     def _setup_model(self) -> None:
@@ -122,6 +149,11 @@ class AdversarialPPO(PPO):
         # denormal floats, which made its CPU update ~30x slower after ~1M steps (measured:
         # 159 ms vs 5 ms per batch). Flushing denormals to zero costs nothing in accuracy.
         th.set_flush_denormal(True)
+        # Checkpoints pickle the config: fill fields added since with their defaults.
+        self.adversarial = upgrade_adversarial(self.adversarial)
+        for name in ("disc_input_mask", "adaptive_lr"):
+            if not hasattr(self, name):
+                setattr(self, name, None)
         super()._setup_model()
         cfg = self.adversarial
         if self.fixed_log_std and hasattr(self.policy, "log_std"):
@@ -132,15 +164,25 @@ class AdversarialPPO(PPO):
         if self.disc_obs_dim is None:
             self.disc_obs_dim = self._infer_disc_obs_dim()
         transition_dim = (cfg.disc.history_len + 1) * int(self.disc_obs_dim)
+        if self.disc_input_mask is None and cfg.disc.mask_demo_constant and self.demo_source:
+            demo = np.asarray(self.demo_source.sample(_MASK_SAMPLES, self._adv_rng))
+            if demo.shape[1] == transition_dim:
+                self.disc_input_mask = demo_constant_mask(demo)
         self.discriminator = DiscriminatorEncoder(
             transition_dim,
             cfg.latent.dim,
             hidden=cfg.disc.hidden,
             cond_dim=cfg.disc.cond_dim,
             norm_clip=cfg.disc.norm_clip,
+            input_mask=None if self.disc_input_mask is None else th.as_tensor(self.disc_input_mask),
         ).to(self.device)
+        disc = self.discriminator
         self.disc_optimizer = th.optim.Adam(
-            self.discriminator.parameters(), lr=cfg.disc.learning_rate
+            [*disc.trunk.parameters(), *disc.disc_head.parameters()], lr=cfg.disc.learning_rate
+        )
+        self.enc_optimizer = th.optim.Adam(
+            [*disc.trunk.parameters(), *disc.enc_head.parameters()],
+            lr=cfg.disc.enc_learning_rate,
         )
         self._agent_replay = TransitionReplay(
             cfg.disc.replay_capacity, transition_dim, cfg.disc.replay_keep_prob
@@ -186,6 +228,7 @@ class AdversarialPPO(PPO):
             *super()._excluded_save_params(),
             "discriminator",
             "disc_optimizer",
+            "enc_optimizer",
             "demo_source",
             "_agent_replay",
             "_collector",
@@ -195,7 +238,22 @@ class AdversarialPPO(PPO):
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         state_dicts, other = super()._get_torch_save_params()
-        return [*state_dicts, "discriminator", "disc_optimizer"], other
+        return [*state_dicts, "discriminator", "disc_optimizer", "enc_optimizer"], other
+
+    def set_parameters(
+        self, load_path_or_dict: Any, exact_match: bool = True, device: Any = "auto"
+    ):
+        """SB3's ``set_parameters``; checkpoints from before the encoder's own optimiser load.
+
+        NOTE: such checkpoints have one optimiser over the whole discriminator; the encoder
+        optimiser then starts fresh.
+        """
+        if isinstance(load_path_or_dict, dict) and "enc_optimizer" not in load_path_or_dict:
+            exact_match = False
+            load_path_or_dict = {
+                k: v for k, v in load_path_or_dict.items() if k != "disc_optimizer"
+            }
+        return super().set_parameters(load_path_or_dict, exact_match, device)
 
     def _setup_learn(
         self,
@@ -317,23 +375,49 @@ class AdversarialPPO(PPO):
 
     # ------------------------------------------------------------------ training
     def train(self) -> None:
-        """PPO update, then discriminator/encoder steps, then diversity steps.
+        """PPO update (diversity and bounds terms inside), observation statistics, discriminator.
 
-        Wall times of each part are logged (``time/ppo_update_s``, ``time/disc_update_s``,
-        ``time/diversity_s``; the rollout's own in ``time/rollout_s``) so the split between
-        simulation and network updates can be read off the run.
+        Wall times of each part are logged (``time/ppo_update_s``, ``time/disc_update_s``;
+        the rollout's own in ``time/rollout_s``) so the split between simulation and
+        network updates can be read off the run.
         """
         t0 = time.perf_counter()
-        super().train()
+        pcfg = self.adversarial.policy
+        kl = None
+        if pcfg.kl_adaptive_target is not None:
+            kl = (pcfg.kl_adaptive_target, pcfg.lr_min, pcfg.lr_max)
+        ppo_update(self, self._policy_extra_loss, kl)
+        extractor = self.policy.features_extractor
+        if isinstance(extractor, LatentPolicyInput):
+            # NOTE: after the update, so the rollout and the update that use these
+            # statistics see the same ones (old log-probs stay consistent).
+            extractor.update_obs_stats(th.as_tensor(self.rollout_buffer.observations))
         t1 = time.perf_counter()
         self.logger.record("time/ppo_update_s", t1 - t0)
         if self.adversarial.rewards.task_reward_only or self._rollout is None:
             return
         self._train_discriminator()
-        t2 = time.perf_counter()
-        self._train_diversity()
-        self.logger.record("time/disc_update_s", t2 - t1)
-        self.logger.record("time/diversity_s", time.perf_counter() - t2)
+        self.logger.record("time/disc_update_s", time.perf_counter() - t1)
+
+    def _policy_extra_loss(self, obs: th.Tensor, dist: Any) -> tuple[th.Tensor, dict[str, float]]:
+        """ASE diversity and action-bounds terms of one PPO minibatch."""
+        pcfg, dcfg = self.adversarial.policy, self.adversarial.diversity
+        mu = dist.distribution.mean
+        loss = th.zeros((), device=mu.device)
+        stats: dict[str, float] = {}
+        if pcfg.bounds_coef > 0:
+            b = bounds_loss(mu)
+            loss = loss + pcfg.bounds_coef * b
+            stats["bounds_loss"] = float(b.detach())
+        if dcfg.weight > 0 and not self.adversarial.rewards.task_reward_only:
+            bonus = diversity_bonus(
+                self.policy, obs, mu, self.adversarial.latent.dim, self._adv_rng
+            )
+            div = (dcfg.target - bonus).square().mean()
+            loss = loss + dcfg.weight * div
+            stats["diversity_loss"] = float(div.detach())
+            stats["diversity_bonus"] = float(bonus.detach().mean())
+        return loss, stats
 
     def _sample_demo(self, n: int) -> th.Tensor:
         if self.demo_source is None:
@@ -363,7 +447,7 @@ class AdversarialPPO(PPO):
         cond_all = th.as_tensor(self._rollout["cond"], device=self.device)
         n_agent = agent_all.shape[0]
         disc.train()
-        disc.input_norm.update(th.cat([agent_all, self._sample_demo(n_agent)]))
+        disc.update_input_stats(th.cat([agent_all, self._sample_demo(n_agent)]))
         if disc.cond_norm is not None:
             disc.cond_norm.update(cond_all)
         sums: dict[str, float] = {}
@@ -380,14 +464,19 @@ class AdversarialPPO(PPO):
                 disc, agent, self._sample_demo(b), dcfg.grad_penalty, dcfg.logit_reg,
                 dcfg.weight_decay,
             )  # fmt: skip
+            self.disc_optimizer.zero_grad()
+            (dcfg.disc_coef * loss_d).backward()
+            th.nn.utils.clip_grad_norm_(disc.parameters(), dcfg.max_grad_norm)
+            self.disc_optimizer.step()
+            # The encoder has its own Adam (its moments are not dominated by the
+            # discriminator's gradients) and steps on the trunk after the discriminator.
             q = disc.encode(agent_all[idx], cond_all[idx] if dcfg.cond_dim else None)
             loss_e = encoder_loss(q, z_all[idx])
             loss_e = loss_e + dcfg.enc_weight_decay * disc.enc_head.weight.square().sum()
-            loss = dcfg.disc_coef * loss_d + dcfg.enc_coef * loss_e
-            self.disc_optimizer.zero_grad()
-            loss.backward()
+            self.enc_optimizer.zero_grad()
+            (dcfg.enc_coef * loss_e).backward()
             th.nn.utils.clip_grad_norm_(disc.parameters(), dcfg.max_grad_norm)
-            self.disc_optimizer.step()
+            self.enc_optimizer.step()
             stats["enc_loss"] = float(loss_e.detach())
             stats["enc_alignment"] = float((q.detach() * z_all[idx]).sum(-1).mean())
             for k, v in stats.items():
@@ -401,53 +490,3 @@ class AdversarialPPO(PPO):
         self.logger.record("disc/replay_size", len(self._agent_replay))
         self.logger.record("enc/loss", sums["enc_loss"] / n)
         self.logger.record("enc/alignment", sums["enc_alignment"] / n)
-
-    def diversity_loss(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        """ASE diversity loss of the policy on observations ``obs`` (latent in the last dims).
-
-        For an alternate latent ``z'`` drawn on the sphere:
-        ``bonus = mean((clip(μ(s,z)) − clip(μ(s,z')))²) / ((1 − z·z')/2 + 1e-5)`` and
-        ``loss = weight · E[(target − bonus)²]`` (ASE ``_diversity_loss``).
-
-        Returns:
-            ``(loss, mean bonus)``.
-        """
-        dcfg, dim = self.adversarial.diversity, self.adversarial.latent.dim
-        z = obs[:, -dim:]
-        z_new = th.as_tensor(
-            sample_latents(obs.shape[0], dim, self._adv_rng), device=obs.device, dtype=obs.dtype
-        )
-        obs_new = th.cat([obs[:, :-dim], z_new], dim=-1)
-        mu = self.policy.get_distribution(obs).distribution.mean
-        mu_new = self.policy.get_distribution(obs_new).distribution.mean
-        a_diff = (th.clamp(mu, -1.0, 1.0) - th.clamp(mu_new, -1.0, 1.0)).square().mean(-1)
-        z_diff = 0.5 - 0.5 * (z * z_new).sum(-1)
-        bonus = a_diff / (z_diff + 1e-5)
-        return dcfg.weight * (dcfg.target - bonus).square().mean(), bonus.mean()
-
-    def _train_diversity(self) -> None:
-        """ASE diversity loss as extra policy gradient steps after the PPO update.
-
-        NOTE: ASE adds this term to the PPO loss of every minibatch. Doing so in SB3 means
-        copying ``PPO.train``; a separate step on the same optimiser after
-        ``super().train()`` keeps SB3's loop intact at the cost of a few extra passes.
-        """
-        dcfg = self.adversarial.diversity
-        if dcfg.weight <= 0 or dcfg.minibatches == 0:
-            return
-        obs_all = self.rollout_buffer.observations.reshape(-1, self.observation_space.shape[0])
-        self.policy.set_training_mode(True)
-        losses, bonuses = [], []
-        for _ in range(dcfg.minibatches):
-            idx = self._adv_rng.integers(0, obs_all.shape[0], size=dcfg.batch_size)
-            obs = th.as_tensor(obs_all[idx], device=self.device)
-            loss, bonus = self.diversity_loss(obs)
-            self.policy.optimizer.zero_grad()
-            loss.backward()
-            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-            self.policy.optimizer.step()
-            losses.append(float(loss.detach()))
-            bonuses.append(float(bonus.detach()))
-        self.policy.set_training_mode(False)
-        self.logger.record("train/diversity_loss", float(np.mean(losses)))
-        self.logger.record("train/diversity_bonus", float(np.mean(bonuses)))

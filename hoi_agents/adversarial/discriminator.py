@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+import numpy as np
 import torch as th
 import torch.nn.functional as nnf
 from torch import nn
@@ -73,6 +74,10 @@ class DiscriminatorEncoder(nn.Module):
         hidden: Trunk widths (paper: 3 shared linear layers; ASE: 1024, 1024, 512).
         cond_dim: Size of the encoder's conditioning vector (0: none).
         norm_clip: Clip of the input normalisers.
+        input_mask: ``(transition_dim,)`` booleans: the transition features the networks
+            see (None: all). Raw transitions keep their full width; the mask is applied
+            first. NOTE: not in the ``state_dict`` (checkpoints from before the mask must
+            load); :class:`~hoi_agents.adversarial.amp_ppo.AdversarialPPO` saves it.
     """
 
     def __init__(
@@ -82,6 +87,7 @@ class DiscriminatorEncoder(nn.Module):
         hidden: Sequence[int] = (1024, 1024, 512),
         cond_dim: int = 0,
         norm_clip: float = 5.0,
+        input_mask: th.Tensor | None = None,
     ) -> None:
         super().__init__()
         if not hidden:
@@ -89,10 +95,21 @@ class DiscriminatorEncoder(nn.Module):
         self.transition_dim = int(transition_dim)
         self.latent_dim = int(latent_dim)
         self.cond_dim = int(cond_dim)
-        self.input_norm = RunningNorm(self.transition_dim, clip=norm_clip)
+        mask = th.ones(self.transition_dim, dtype=th.bool)
+        if input_mask is not None:
+            mask = th.as_tensor(input_mask, dtype=th.bool).reshape(-1)
+            if mask.numel() != self.transition_dim or not bool(mask.any()):
+                raise ValueError(
+                    f"input_mask needs {self.transition_dim} booleans with at least one true, "
+                    f"got {mask.numel()} with {int(mask.sum())} true"
+                )
+        self.register_buffer("input_mask", mask, persistent=False)
+        self._all_inputs = bool(mask.all())
+        self.input_dim = int(mask.sum())
+        self.input_norm = RunningNorm(self.input_dim, clip=norm_clip)
         self.cond_norm = RunningNorm(self.cond_dim, clip=norm_clip) if self.cond_dim else None
         layers: list[nn.Module] = []
-        width = self.transition_dim
+        width = self.input_dim
         for h in hidden:
             layers += [nn.Linear(width, int(h)), nn.ReLU()]
             width = int(h)
@@ -104,9 +121,17 @@ class DiscriminatorEncoder(nn.Module):
         """Weight matrices of the shared trunk (for weight decay)."""
         return [m.weight for m in self.trunk if isinstance(m, nn.Linear)]
 
+    def select(self, x: th.Tensor) -> th.Tensor:
+        """The masked-in features of raw transitions ``(n, transition_dim)``."""
+        return x if self._all_inputs else x[..., self.input_mask]
+
+    def update_input_stats(self, x: th.Tensor) -> None:
+        """Merge raw transitions into the running input statistics."""
+        self.input_norm.update(self.select(x))
+
     def normalize(self, x: th.Tensor) -> th.Tensor:
-        """Normalise raw transitions with the running input statistics."""
-        return self.input_norm(x)
+        """Select and normalise raw transitions with the running input statistics."""
+        return self.input_norm(self.select(x))
 
     def disc_logits_normalized(self, x_norm: th.Tensor) -> th.Tensor:
         """Discriminator logits ``(n,)`` of already-normalised transitions."""
@@ -197,3 +222,13 @@ def discriminator_loss(
 def encoder_loss(q: th.Tensor, z: th.Tensor) -> th.Tensor:
     """Encoder loss ``-E[z·q]`` of a von Mises-Fisher encoder (ASE ``_enc_loss``), unit inputs."""
     return -(q * z).sum(-1).mean()
+
+
+def demo_constant_mask(demo: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """``(D,)`` booleans: True for the features that vary in demo transitions ``(n, D)``.
+
+    A feature whose range over the demos is ``<= tol·(1 + max|x|)`` is constant there.
+    """
+    demo = np.asarray(demo, np.float64)
+    span = demo.max(0) - demo.min(0)
+    return span > tol * (1.0 + np.abs(demo).max(0))

@@ -54,18 +54,22 @@ CURVES = (
     ("total reward", ("reward/total",)),
     ("discriminator accuracy", ("disc/agent_acc", "disc/demo_acc")),
     ("encoder alignment E[z·q]", ("enc/alignment",)),
+    ("diversity bonus", ("train/diversity_bonus",)),
+    ("approx KL per update", ("train/approx_kl_update",)),
+    ("episode length", ("rollout/ep_len_mean",)),
 )
 
 
 def build_env(cfg: RunConfig) -> LatentVecEnvWrapper:
     """Vectorised env (Monitor per env) wrapped with the latent sampler."""
-    vec_cls = DummyVecEnv if cfg.env.vec_env == "dummy" else SubprocVecEnv
+    e = cfg.env
+    vec = e.vec_env if e.vec_env != "auto" else ("dummy" if e.n_workers == 1 else "subproc")
     venv = make_vec_env(
-        cfg.env.id,
-        n_envs=cfg.env.n_envs,
+        e.id,
+        n_envs=e.n_envs,
         seed=cfg.seed,
-        env_kwargs=dict(cfg.env.kwargs),
-        vec_env_cls=vec_cls,
+        env_kwargs=dict(e.kwargs),
+        vec_env_cls=DummyVecEnv if vec == "dummy" else SubprocVecEnv,
     )
     return LatentVecEnvWrapper(
         venv, cfg.latent.dim, cfg.latent.steps_min, cfg.latent.steps_max, seed=cfg.seed
@@ -153,7 +157,7 @@ def plot_learning_curves(run_dir: str | Path) -> Path:
     """Write ``<run_dir>/learning_curves.png`` from all log segments (atomic)."""
     run_dir = Path(run_dir)
     series = _read_progress(run_dir)
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), squeeze=False)
+    fig, axes = plt.subplots(3, 3, figsize=(13, 10), squeeze=False)
     for ax, (title, keys) in zip(axes.flat, CURVES):
         for key in keys:
             points = sorted(series.get(key, []))
@@ -191,7 +195,10 @@ def _learn(
     dump_config(cfg, seg / "config.yaml")
     model.set_logger(configure(str(seg), ["csv", "tensorboard"]))
     callback = CheckpointCallback(
-        run_dir, cfg.checkpoint_every, on_save=lambda _p: plot_learning_curves(run_dir)
+        run_dir,
+        cfg.checkpoint_every,
+        on_save=lambda _p: plot_learning_curves(run_dir),
+        best_metric=cfg.best_metric,
     )
     remaining = cfg.total_steps - model.num_timesteps
     if remaining > 0:

@@ -12,12 +12,14 @@ Layout of a run::
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from hoi_agents.adversarial.amp_ppo import AdversarialPPO
@@ -25,6 +27,10 @@ from hoi_agents.adversarial.amp_ppo import AdversarialPPO
 CHECKPOINT_SUBDIR = "checkpoints"
 #: Kept-best checkpoint of a run (see :class:`CheckpointCallback`).
 BEST_CHECKPOINT = "best.zip"
+#: Metric, value and steps of the kept-best checkpoint.
+BEST_INFO = "best.json"
+#: Best-checkpoint metrics read from the episode buffer: logger key -> Monitor field.
+_EPISODE_KEYS = {"rollout/ep_len_mean": "l", "rollout/ep_rew_mean": "r"}
 _CKPT_RE = re.compile(r"^ckpt_(\d+)\.zip$")
 
 
@@ -42,18 +48,18 @@ def new_run_dir(root: str | Path, name: str) -> Path:
     raise AssertionError("unreachable")
 
 
-def atomic_save(model: AdversarialPPO, path: str | Path) -> Path:
-    """Save ``model`` to ``path`` atomically (temp file in the same dir, fsync, os.replace).
+def _atomic_write(path: str | Path, write: Callable[[Any], None]) -> Path:
+    """Write ``path`` atomically: ``write(fh)`` into a temp file beside it, fsync, replace.
 
     A reader (or a resume after ``SIGKILL``) sees either the previous file or the complete
-    new one, never a partial zip.
+    new one, never a partial file.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         with open(tmp, "wb") as fh:
-            model.save(fh)
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -66,6 +72,16 @@ def atomic_save(model: AdversarialPPO, path: str | Path) -> Path:
     finally:
         os.close(dir_fd)
     return path
+
+
+def atomic_save(model: AdversarialPPO, path: str | Path) -> Path:
+    """Save ``model`` to ``path`` atomically (see :func:`_atomic_write`)."""
+    return _atomic_write(path, model.save)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (see :func:`_atomic_write`)."""
+    return _atomic_write(path, lambda fh: fh.write(data))
 
 
 def checkpoint_path(run_dir: str | Path, num_timesteps: int) -> Path:
@@ -102,16 +118,30 @@ def save_checkpoint(model: AdversarialPPO, run_dir: str | Path) -> Path | None:
     return atomic_save(model, path)
 
 
+def read_best(run_dir: str | Path) -> dict[str, Any] | None:
+    """``{"metric", "value", "num_timesteps"}`` of a run's kept-best checkpoint, or None."""
+    path = Path(run_dir) / CHECKPOINT_SUBDIR / BEST_INFO
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
 class CheckpointCallback(BaseCallback):
-    """Checkpoint every ``every_updates`` PPO updates and at the end of training.
+    """Checkpoint every ``every_updates`` PPO updates and at the end; keep the best one.
+
+    With ``best_metric``, the mean of that logger key over the updates since the previous
+    checkpoint is compared at each checkpoint, and the checkpoint with the highest mean is
+    copied to ``checkpoints/best.zip`` (``best.json`` beside it names metric, value and
+    steps; a resumed run continues from the recorded best).
 
     NOTE: SB3 has no hook after ``train()``; the next ``on_rollout_start`` is the first
-    point where the update is complete, so periodic checkpoints are written there.
+    point where the update is complete (its logger values are not yet dumped there), so
+    periodic checkpoints are written and metrics read there.
 
     Args:
         run_dir: Run directory.
         every_updates: Period in PPO updates (0: only at the end).
         on_save: Called with the checkpoint path after each write (e.g. plotting).
+        best_metric: Logger key to keep the best checkpoint by (None: off);
+            ``rollout/ep_len_mean`` / ``rollout/ep_rew_mean`` come from the episode buffer.
     """
 
     def __init__(
@@ -119,23 +149,55 @@ class CheckpointCallback(BaseCallback):
         run_dir: str | Path,
         every_updates: int,
         on_save: Callable[[Path], Any] | None = None,
+        best_metric: str | None = None,
     ) -> None:
         super().__init__(verbose=0)
         self.run_dir = Path(run_dir)
         self.every_updates = int(every_updates)
         self.on_save = on_save
+        self.best_metric = best_metric
         self.updates_done = -1
         self.saved: list[Path] = []
+        self._window: list[float] = []
+        best = read_best(run_dir)
+        self.best_value = float(best["value"]) if best and best["metric"] == best_metric else None
+
+    def _metric(self) -> float | None:
+        key = self.best_metric
+        if key in _EPISODE_KEYS:
+            buf = self.model.ep_info_buffer
+            return float(np.mean([ep[_EPISODE_KEYS[key]] for ep in buf])) if buf else None
+        value = self.model.logger.name_to_value.get(key)
+        return None if value is None else float(value)
 
     def _save(self) -> None:
         path = save_checkpoint(self.model, self.run_dir)  # type: ignore[arg-type]
-        if path is not None:
-            self.saved.append(path)
-            if self.on_save is not None:
-                self.on_save(path)
+        if path is None:
+            return
+        self.saved.append(path)
+        if self.best_metric and self._window:
+            value = float(np.mean(self._window))
+            self._window = []
+            if self.best_value is None or value > self.best_value:
+                self.best_value = value
+                ckpt_dir = self.run_dir / CHECKPOINT_SUBDIR
+                atomic_write_bytes(ckpt_dir / BEST_CHECKPOINT, path.read_bytes())
+                info = {
+                    "metric": self.best_metric,
+                    "value": value,
+                    "num_timesteps": int(self.model.num_timesteps),
+                    "checkpoint": path.name,
+                }
+                atomic_write_bytes(ckpt_dir / BEST_INFO, json.dumps(info, indent=2).encode())
+        if self.on_save is not None:
+            self.on_save(path)
 
     def _on_rollout_start(self) -> None:
         self.updates_done += 1
+        if self.best_metric and self.updates_done:
+            value = self._metric()
+            if value is not None and np.isfinite(value):
+                self._window.append(value)
         if self.every_updates and self.updates_done and self.updates_done % self.every_updates == 0:
             self._save()
 

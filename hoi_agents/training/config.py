@@ -1,7 +1,9 @@
 """Run configuration of the skill-prior trainer: frozen dataclasses and a YAML loader.
 
-Every constant taken from the paper or from ASE (``ase_humanoid.yaml``, Peng et al. 2022)
-names its source in the field docstring. Presets live in ``hoi_agents/training/presets/``.
+The dataclass defaults are the paper's values (Braun et al. 2024, §3 and appendix B.3) and,
+where the paper is silent, ASE's (``ase_humanoid.yaml``, Peng et al. 2022); every field
+docstring names its source. Presets in ``hoi_agents/training/presets/`` list only their
+overrides of these defaults, with the reason for each group.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import yaml
 
 PRESET_DIR = Path(__file__).with_name("presets")
 KINDS = ("hand", "body")
-VEC_ENVS = ("dummy", "subproc")
+VEC_ENVS = ("dummy", "subproc", "auto")
 
 
 @dataclass(frozen=True)
@@ -28,14 +30,19 @@ class EnvConfig:
     """Gymnasium id; the ``module:Env-id`` form imports the module that registers it."""
     kwargs: dict[str, Any] = field(default_factory=dict)
     """Keyword arguments forwarded to ``gymnasium.make``."""
-    n_envs: int = 4
+    n_envs: int = 8192
     """Parallel envs (paper B.3: 8192 for the priors)."""
-    vec_env: str = "dummy"
-    """``dummy`` (DummyVecEnv; fastest for cheap envs on 2 cores, DESIGN §9) or ``subproc``."""
+    vec_env: str = "auto"
+    """``dummy`` (all envs in this process), ``subproc`` (one process per worker) or ``auto``
+    (``dummy`` for one worker, else ``subproc``)."""
+    n_workers: int = 1
+    """Processes stepping the envs (``n_envs`` split evenly over them)."""
 
     def __post_init__(self) -> None:
-        if self.n_envs < 1:
-            raise ValueError(f"env.n_envs must be >= 1, got {self.n_envs}")
+        if self.n_envs < 1 or self.n_workers < 1:
+            raise ValueError(
+                f"env.n_envs and env.n_workers must be >= 1, got {self.n_envs}/{self.n_workers}"
+            )
         if self.vec_env not in VEC_ENVS:
             raise ValueError(f"env.vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
 
@@ -44,14 +51,14 @@ class EnvConfig:
 class PPOConfig:
     """PPO hyper-parameters (SB3 names)."""
 
-    n_steps: int = 256
+    n_steps: int = 32
     """Rollout length per env (paper B.3: 32)."""
-    batch_size: int = 512
+    batch_size: int = 16384
     """Minibatch size (ASE ``minibatch_size``: 16384 at 8192 envs)."""
-    n_epochs: int = 5
+    n_epochs: int = 6
     """Epochs per update (ASE ``mini_epochs``: 6)."""
-    learning_rate: float = 3e-5
-    """Adam learning rate (paper: 2e-5; DESIGN §9: 3e-5 learned on CPU probes)."""
+    learning_rate: float = 2e-5
+    """Adam learning rate of the policy (paper §3: 2e-5)."""
     gamma: float = 0.99
     """Discount factor (paper §3: 0.99)."""
     gae_lambda: float = 0.95
@@ -64,16 +71,16 @@ class PPOConfig:
     """Value-loss weight (SB3 default; ASE uses ``critic_coef`` 5 in its own loss scale)."""
     max_grad_norm: float = 1.0
     """Gradient-norm clip (ASE ``grad_norm``: 1.0)."""
-    log_std_init: float = -2.0
-    """Initial log σ of the Gaussian policy (DESIGN §9: −2; ASE: −2.9)."""
+    log_std_init: float = -2.9
+    """Log σ of the Gaussian policy (ASE ``sigma_init``: −2.9, σ = 0.055)."""
     fixed_log_std: bool = True
     """Keep σ constant (paper §3: "Gaussian output model with a constant variance")."""
-    pi_net_arch: tuple[int, ...] = (256, 256)
-    """Actor hidden widths (paper: 4-layer MLP; ASE: 1024, 1024, 512 + output)."""
-    vf_net_arch: tuple[int, ...] = (256, 256)
-    """Critic hidden widths."""
+    pi_net_arch: tuple[int, ...] = (1024, 1024, 512)
+    """Actor hidden widths (paper §3: 4-layer MLP; ASE widths 1024, 1024, 512 + output)."""
+    vf_net_arch: tuple[int, ...] = (1024, 1024, 512)
+    """Critic hidden widths (ASE: as the actor)."""
     target_kl: float | None = None
-    """SB3 early-stopping KL (None: off)."""
+    """SB3 early-stopping KL (None: off; ASE does not stop early)."""
 
     def __post_init__(self) -> None:
         if self.n_steps < 1 or self.batch_size < 1 or self.n_epochs < 1:
@@ -113,7 +120,14 @@ class DiscConfig:
     history_len: int = 1
     """Frames before s' in a transition (1: paper's (φ(s), φ(s')))."""
     learning_rate: float = 2e-5
-    """Adam learning rate of discriminator + encoder (ASE: shared lr 2e-5)."""
+    """Adam learning rate of the discriminator (paper §3: 2e-5 for every network)."""
+    enc_learning_rate: float = 2e-5
+    """Adam learning rate of the encoder, its own optimiser (paper §3: 2e-5)."""
+    mask_demo_constant: bool = True
+    """Drop transition features that never change in the demo data from the discriminator
+    and encoder input. Neither the paper nor ASE does this; with demos that move every
+    feature it masks nothing. Features the demos never vary (hinges a clip never moves) let
+    the discriminator tell agent from demo by any drift of them alone."""
     grad_penalty: float = 5.0
     """Gradient-penalty weight on demo samples (ASE ``disc_grad_penalty``: 5)."""
     logit_reg: float = 0.01
@@ -126,10 +140,12 @@ class DiscConfig:
     """Discriminator-loss multiplier (ASE ``disc_coef``: 5)."""
     enc_coef: float = 5.0
     """Encoder-loss multiplier (ASE ``enc_coef``: 5)."""
-    batch_size: int = 512
-    """Agent (and demo) samples per discriminator minibatch (ASE ``amp_batch_size``: 512)."""
+    batch_size: int = 4096
+    """Agent (and demo) samples per discriminator minibatch (ASE ``amp_minibatch_size``)."""
     minibatches: int = 8
-    """Discriminator/encoder gradient steps per PPO update."""
+    """Discriminator/encoder gradient steps per PPO update. The paper is silent; ASE takes
+    one per PPO minibatch. Separate steps keep SB3's PPO loop free of discriminator code;
+    8 is the value the project's earlier presets used."""
     replay_capacity: int = 200_000
     """Agent replay size (ASE ``amp_replay_buffer_size``: 200000)."""
     replay_keep_prob: float = 0.01
@@ -176,13 +192,49 @@ class DiversityConfig:
     """ASE diversity loss on the policy."""
 
     weight: float = 0.01
-    """Loss weight (ASE ``amp_diversity_bonus``: 0.01; 0 disables)."""
+    """Loss weight in every PPO minibatch (ASE ``amp_diversity_bonus``: 0.01; 0 disables)."""
     target: float = 1.0
     """Target ratio of action distance to latent distance (ASE ``amp_diversity_tar``: 1)."""
-    batch_size: int = 512
-    """Observations per diversity step."""
-    minibatches: int = 4
-    """Diversity gradient steps per PPO update."""
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """What the adversarial trainer adds to SB3's actor-critic: input handling, extra losses."""
+
+    normalize_obs: bool = True
+    """Running mean/std normalisation of the env observation (not of ``z``), stored in the
+    policy and applied by the frozen prior (ASE ``normalize_input``: true)."""
+    obs_clip: float = 5.0
+    """Clip of the normalised observation (ASE clamps normalised inputs at 5)."""
+    latent_scale: float = 1.0
+    """Factor on ``z`` at the policy input (1: the paper's plain concatenation). Unit ``z``
+    of size d has per-component std d^-½ beside unit-variance observations."""
+    latent_embed: tuple[int, ...] = ()
+    """Hidden widths of a learned ``z`` embedding (ReLU layers, then a tanh layer of the
+    last width) concatenated with the observation (empty: no embedding, the paper's
+    MLP; ASE embeds ``z`` with 512, 256 -> 64 tanh)."""
+    bounds_coef: float = 10.0
+    """Weight of the action-bounds loss ``Σ relu(|μ| − 1)²`` (ASE ``bounds_loss_coef``: 10)."""
+    kl_adaptive_target: float | None = None
+    """KL-adaptive learning rate (None: fixed, the paper's): after each epoch, lr / 1.5
+    when the epoch's approx KL > 2x this target, lr x 1.5 when < target / 2."""
+    lr_min: float = 1e-6
+    """Lower bound of the adaptive learning rate."""
+    lr_max: float = 1e-3
+    """Upper bound of the adaptive learning rate."""
+
+    def __post_init__(self) -> None:
+        if self.latent_scale <= 0 or self.obs_clip <= 0 or self.bounds_coef < 0:
+            raise ValueError(
+                f"policy needs latent_scale > 0, obs_clip > 0, bounds_coef >= 0, got "
+                f"{self.latent_scale}/{self.obs_clip}/{self.bounds_coef}"
+            )
+        if self.kl_adaptive_target is not None and self.kl_adaptive_target <= 0:
+            raise ValueError(
+                f"policy.kl_adaptive_target must be > 0 or null, got {self.kl_adaptive_target}"
+            )
+        if not 0 < self.lr_min <= self.lr_max:
+            raise ValueError(f"need 0 < lr_min <= lr_max, got {self.lr_min}/{self.lr_max}")
 
 
 @dataclass(frozen=True)
@@ -197,11 +249,13 @@ class AdversarialConfig:
     """Reward weights."""
     diversity: DiversityConfig = field(default_factory=DiversityConfig)
     """Diversity loss."""
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    """Policy input handling and extra policy losses."""
 
 
 @dataclass(frozen=True)
-class RunConfig:
-    """One training run."""
+class RunConfig(AdversarialConfig):
+    """One training run: the algorithm's :class:`AdversarialConfig` plus env, PPO and run."""
 
     name: str = "hand_cpu"
     """Run name; run directories are ``<out>/<name>-<NNN>``."""
@@ -211,18 +265,15 @@ class RunConfig:
     """Environment."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO."""
-    latent: LatentConfig = field(default_factory=LatentConfig)
-    """Latent skill space."""
-    disc: DiscConfig = field(default_factory=DiscConfig)
-    """Discriminator and encoder."""
-    rewards: RewardConfig = field(default_factory=RewardConfig)
-    """Reward weights."""
-    diversity: DiversityConfig = field(default_factory=DiversityConfig)
-    """Diversity loss."""
-    total_steps: int = 1_000_000
-    """Env steps to train (all envs together)."""
+    total_steps: int = 40_000 * 8192 * 32
+    """Env steps to train, all envs together (paper B.3: 40k epochs of 8192 x 32)."""
     checkpoint_every: int = 50
-    """Write a checkpoint every this many PPO updates (0: only at the end)."""
+    """Write a checkpoint every this many PPO updates (0: only at the end; ASE
+    ``save_frequency``: 50)."""
+    best_metric: str | None = None
+    """Logger key whose mean over the updates since the last checkpoint is compared at
+    every checkpoint; the best checkpoint is kept as ``checkpoints/best.zip`` (None: off).
+    ``rollout/ep_len_mean`` and ``rollout/ep_rew_mean`` are read from the episode buffer."""
     seed: int = 0
     """Seed of SB3, the envs and the latent sampler."""
     demo_source_factory: str = "hoi_envs.motion:demo_source"
@@ -242,7 +293,9 @@ class RunConfig:
     @property
     def adversarial(self) -> AdversarialConfig:
         """The algorithm-side part of this config."""
-        return AdversarialConfig(self.latent, self.disc, self.rewards, self.diversity)
+        return AdversarialConfig(
+            **{f.name: getattr(self, f.name) for f in dataclasses.fields(AdversarialConfig)}
+        )
 
     def replace(self, **changes: Any) -> RunConfig:
         """Copy with top-level fields replaced; nested ones as ``{"env": {"n_envs": 2}}``."""
@@ -253,6 +306,37 @@ class RunConfig:
                 value = dataclasses.replace(current, **value)
             updates[key] = value
         return dataclasses.replace(self, **updates)
+
+
+#: Values of fields added since the first checkpoints were written, for configs pickled
+#: without them, where the new default would change what the stored networks mean.
+_LEGACY_VALUES: dict[str, dict[str, Any]] = {"disc": {"mask_demo_constant": False}}
+
+
+def upgrade_adversarial(cfg: Any) -> AdversarialConfig:
+    """An :class:`AdversarialConfig` from a (possibly older, unpickled) config object.
+
+    Fields the stored object lacks take :data:`_LEGACY_VALUES` or else the defaults; fields
+    it has that no longer exist are dropped.
+    """
+    if cfg is None:
+        return AdversarialConfig()
+    groups: dict[str, Any] = {}
+    for group in dataclasses.fields(AdversarialConfig):
+        cls = typing.get_type_hints(AdversarialConfig)[group.name]
+        old = getattr(cfg, "__dict__", {}).get(group.name)
+        if old is None:
+            groups[group.name] = cls()
+            continue
+        stored = vars(old)
+        values = {
+            f.name: stored[f.name]
+            if f.name in stored
+            else _LEGACY_VALUES.get(group.name, {}).get(f.name, getattr(cls(), f.name))
+            for f in dataclasses.fields(cls)
+        }
+        groups[group.name] = cls(**values)
+    return AdversarialConfig(**groups)
 
 
 def _convert(tp: Any, value: Any, where: str, source: str) -> Any:

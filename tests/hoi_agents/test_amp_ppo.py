@@ -6,18 +6,24 @@ import numpy as np
 import pytest
 import torch as th
 import toy_adversarial_env as toy
+from stable_baselines3 import PPO
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from hoi_agents.adversarial.amp_ppo import AdversarialPPO
-from hoi_agents.adversarial.latents import LatentVecEnvWrapper
+from hoi_agents.adversarial.discriminator import demo_constant_mask
+from hoi_agents.adversarial.latents import LatentVecEnvWrapper, sample_latents
+from hoi_agents.adversarial.policy_inputs import LatentPolicyInput
+from hoi_agents.adversarial.policy_losses import bounds_loss, diversity_bonus
+from hoi_agents.adversarial.ppo_update import adapt_learning_rate, ppo_update
 from hoi_agents.adversarial.style_rewards import encoder_reward, style_reward
 from hoi_agents.training.config import (
     AdversarialConfig,
     DiscConfig,
     DiversityConfig,
     LatentConfig,
+    PolicyConfig,
     RewardConfig,
 )
 
@@ -33,13 +39,14 @@ def make_env(n_envs=2, reward="zero", max_steps=1000, seed=0):
     return LatentVecEnvWrapper(venv, dim=DIM, seed=seed)
 
 
-def make_model(env, rewards=None, demo=True, n_steps=16, diversity=0.01):
+def make_model(env, rewards=None, demo=True, n_steps=16, diversity=0.01, policy=None):
     adv = AdversarialConfig(
         latent=LatentConfig(dim=DIM),
         disc=DiscConfig(hidden=(8, 8, 8), learning_rate=1e-3, batch_size=16, minibatches=2,
                         replay_capacity=256, replay_keep_prob=1.0),
         rewards=rewards or RewardConfig(),
-        diversity=DiversityConfig(weight=diversity, batch_size=16, minibatches=1),
+        diversity=DiversityConfig(weight=diversity),
+        policy=policy or PolicyConfig(),
     )  # fmt: skip
     return AdversarialPPO(
         "MlpPolicy",
@@ -150,14 +157,154 @@ def test_task_reward_only_is_plain_ppo():
         th.testing.assert_close(v, before[k])
 
 
-def test_diversity_loss_when_policy_ignores_latent():
+def test_diversity_bonus_and_its_gradient_vanish_when_policy_ignores_latent():
     model = make_model(make_env())
     with th.no_grad():
         model.policy.mlp_extractor.policy_net[0].weight[:, -DIM:] = 0.0
-    obs = th.as_tensor(np.random.default_rng(0).normal(size=(32, 4 + DIM)), dtype=th.float32)
-    loss, bonus = model.diversity_loss(obs)
-    assert float(bonus.detach()) == pytest.approx(0.0, abs=1e-7)
-    assert float(loss.detach()) == pytest.approx(0.01 * 1.0**2)
+    rng = np.random.default_rng(0)
+    obs = np.concatenate([rng.normal(size=(32, 4)), sample_latents(32, DIM, rng)], 1)
+    obs = th.as_tensor(obs, dtype=th.float32)
+    mu = model.policy.get_distribution(obs).distribution.mean
+    bonus = diversity_bonus(model.policy, obs, mu, DIM, np.random.default_rng(0))
+    assert float(bonus.detach().abs().max()) == pytest.approx(0.0, abs=1e-7)
+    # The objective (1 - bonus)^2 is at a stationary point: its gradient is zero.
+    (1.0 - bonus).square().mean().backward()
+    grads = [p.grad for p in model.policy.parameters() if p.grad is not None]
+    assert grads and max(float(g.abs().max()) for g in grads) < 1e-6
+    # Once z moves the actions the bonus is positive and has a gradient.
+    model.policy.zero_grad()
+    with th.no_grad():
+        model.policy.mlp_extractor.policy_net[0].weight[:, -DIM:] = 1.0
+    mu = model.policy.get_distribution(obs).distribution.mean
+    bonus = diversity_bonus(model.policy, obs, mu, DIM, np.random.default_rng(0))
+    (1.0 - bonus).square().mean().backward()
+    assert float(bonus.detach().min()) >= 0 and float(bonus.detach().mean()) > 1e-5
+    assert (
+        max(float(p.grad.abs().max()) for p in model.policy.parameters() if p.grad is not None)
+        > 1e-4
+    )
+
+
+def test_bounds_loss_analytic():
+    mu = th.tensor([[0.5, -0.2], [1.5, -3.0]])
+    assert float(bounds_loss(mu)) == pytest.approx((0.0 + 0.25 + 4.0) / 2)
+
+
+def test_ppo_update_equals_sb3_when_extra_terms_are_off():
+    off = PolicyConfig(bounds_coef=0.0, normalize_obs=False)
+    model = make_model(make_env(reward="neg_dist"), diversity=0.0, policy=off)
+    model.n_epochs = 3
+    collect(model)
+    state = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    opt = model.policy.optimizer.state_dict()
+    np.random.seed(5)  # noqa: NPY002  (SB3 shuffles minibatches with np.random)
+    ppo_update(model)
+    ours = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    model.policy.load_state_dict(state)
+    model.policy.optimizer.load_state_dict(opt)
+    model._n_updates -= 3
+    np.random.seed(5)  # noqa: NPY002  (SB3 shuffles minibatches with np.random)
+    PPO.train(model)
+    _assert_same(ours, model.policy.state_dict())
+    assert any(not th.equal(state[k], ours[k]) for k in state)
+
+
+def test_extra_terms_change_the_update_and_are_logged(tmp_path):
+    model = make_model(make_env(reward="neg_dist"), diversity=0.5)
+    model.set_logger(configure(str(tmp_path / "log"), ["csv"]))
+    collect(model)
+    state = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    np.random.seed(5)  # noqa: NPY002  (SB3 shuffles minibatches with np.random)
+    model.train()
+    values = model.logger.name_to_value
+    assert values["train/diversity_bonus"] >= 0 and "train/bounds_loss" in values
+    with_terms = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    model.policy.load_state_dict(state)
+    np.random.seed(5)  # noqa: NPY002  (SB3 shuffles minibatches with np.random)
+    ppo_update(model)
+    assert any(
+        not th.equal(with_terms[k], v)
+        for k, v in model.policy.state_dict().items()
+        if "norm" not in k
+    )
+
+
+def test_kl_adaptive_learning_rate_rule():
+    assert adapt_learning_rate(1e-4, 0.05, 0.01, 1e-6, 1e-3) == pytest.approx(1e-4 / 1.5)
+    assert adapt_learning_rate(1e-4, 0.001, 0.01, 1e-6, 1e-3) == pytest.approx(1.5e-4)
+    assert adapt_learning_rate(1e-4, 0.01, 0.01, 1e-6, 1e-3) == 1e-4
+    assert adapt_learning_rate(9e-4, 0.0, 0.01, 1e-6, 1e-3) == 1e-3
+    assert adapt_learning_rate(1e-6, 1.0, 0.01, 1e-6, 1e-3) == 1e-6
+
+
+def test_kl_adaptive_lr_moves_and_persists(tmp_path):
+    cfg = PolicyConfig(kl_adaptive_target=1e-9)  # any real update overshoots: lr shrinks
+    model = make_model(make_env(reward="neg_dist"), policy=cfg)
+    model.learn(2 * model.n_steps * model.n_envs)
+    assert model.adaptive_lr < model.learning_rate
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(model.adaptive_lr)
+    model.save(tmp_path / "m.zip")
+    loaded = AdversarialPPO.load(tmp_path / "m.zip", env=make_env(), demo_source=model.demo_source)
+    assert loaded.adaptive_lr == model.adaptive_lr
+
+
+def test_observation_normalisation_learns_and_travels(tmp_path):
+    model = make_model(make_env(reward="neg_dist"))
+    ext = model.policy.features_extractor
+    assert isinstance(ext, LatentPolicyInput) and float(ext.obs_norm.count) == 0
+    model.learn(2 * model.n_steps * model.n_envs)
+    obs = model.rollout_buffer.observations.reshape(-1, 4 + DIM)
+    assert float(ext.obs_norm.count) == 2 * obs.shape[0]
+    # The latent passes through unnormalised; the observation is standardised.
+    x = th.as_tensor(obs[:5])
+    out = ext(x)
+    np.testing.assert_allclose(out[:, 4:].numpy(), obs[:5, 4:], rtol=1e-6)
+    mean, std = ext.obs_norm.mean.numpy(), np.sqrt(ext.obs_norm.var.numpy() + 1e-5)
+    np.testing.assert_allclose(
+        out[:, :4].numpy(), np.clip((obs[:5, :4] - mean) / std, -5, 5), rtol=1e-4, atol=1e-5
+    )
+    model.save(tmp_path / "m.zip")
+    loaded = AdversarialPPO.load(tmp_path / "m.zip")
+    th.testing.assert_close(loaded.policy.features_extractor.obs_norm.mean, ext.obs_norm.mean)
+
+
+def test_latent_scale_and_embedding_shape_the_input():
+    space = gym.spaces.Box(-np.inf, np.inf, (4 + DIM,), np.float32)
+    x = th.as_tensor(np.random.default_rng(0).normal(size=(3, 4 + DIM)), dtype=th.float32)
+    scaled = LatentPolicyInput(space, DIM, normalize_obs=False, latent_scale=4.0)
+    np.testing.assert_allclose(scaled(x)[:, 4:].numpy(), 4.0 * x[:, 4:].numpy(), rtol=1e-6)
+    embedded = LatentPolicyInput(space, DIM, latent_embed=(8, 3))
+    assert embedded.features_dim == 4 + 3 and embedded(x).shape == (3, 7)
+    assert float(embedded(x)[:, 4:].detach().abs().max()) <= 1.0  # tanh output
+    with pytest.raises(ValueError, match="latent_dim"):
+        LatentPolicyInput(space, 4 + DIM)
+
+
+def test_demo_constant_features_are_masked_and_saved(tmp_path):
+    class HalfConstantDemo:
+        def sample(self, n, rng):
+            x = toy.demo_source("hand", 1).sample(n, rng)
+            x[:, [2, 6]] = 0.25  # vx never changes in the demos
+            return x
+
+    model = make_model(make_env())
+    model.demo_source = HalfConstantDemo()
+    model.disc_input_mask = None
+    model._setup_model()
+    assert model.disc_input_mask.tolist() == [True, True, False, True, True, True, False, True]
+    assert model.discriminator.input_dim == 6
+    model.learn(model.n_steps * model.n_envs)
+    model.save(tmp_path / "m.zip")
+    loaded = AdversarialPPO.load(tmp_path / "m.zip")
+    np.testing.assert_array_equal(loaded.disc_input_mask, model.disc_input_mask)
+    x = th.as_tensor(np.random.default_rng(0).normal(size=(4, 8)), dtype=th.float32)
+    th.testing.assert_close(loaded.discriminator.disc_logits(x), model.discriminator.disc_logits(x))
+    y = x.clone()
+    y[:, [2, 6]] += 10.0  # masked features do not change the output
+    th.testing.assert_close(
+        loaded.discriminator.disc_logits(y), loaded.discriminator.disc_logits(x)
+    )
+    assert demo_constant_mask(np.ones((5, 3))).tolist() == [False] * 3
 
 
 def _assert_same(a, b, path="") -> None:
@@ -185,6 +332,7 @@ def test_learn_logs_and_save_load_round_trip(tmp_path):
         "reward/task", "reward/style", "reward/enc", "reward/total", "disc/agent_acc",
         "disc/demo_acc", "disc/grad_penalty", "disc/loss", "disc/agent_logit",
         "enc/alignment", "enc/loss", "train/approx_kl", "train/diversity_loss",
+        "train/diversity_bonus", "train/bounds_loss", "train/approx_kl_update",
     )  # fmt: skip
     for key in expected_keys:
         assert key in keys, key
@@ -196,6 +344,7 @@ def test_learn_logs_and_save_load_round_trip(tmp_path):
         _assert_same(getattr(model, name).state_dict(), getattr(loaded, name).state_dict(), name)
     _assert_same(model.policy.optimizer.state_dict(), loaded.policy.optimizer.state_dict())
     _assert_same(model.disc_optimizer.state_dict(), loaded.disc_optimizer.state_dict())
+    _assert_same(model.enc_optimizer.state_dict(), loaded.enc_optimizer.state_dict())
     assert loaded.disc_optimizer.state_dict()["state"], "optimiser state must not be empty"
     assert loaded.adversarial == model.adversarial and dataclasses.is_dataclass(loaded.adversarial)
     assert loaded.run_config == model.run_config and loaded.disc_obs_dim == 4

@@ -1,7 +1,21 @@
+import dataclasses
+
 import pytest
 import yaml
 
-from hoi_agents.training.config import dump_config, load_config, preset_names
+from hoi_agents.training.config import (
+    PRESET_DIR,
+    AdversarialConfig,
+    DiscConfig,
+    LatentConfig,
+    PolicyConfig,
+    RunConfig,
+    config_to_dict,
+    dump_config,
+    load_config,
+    preset_names,
+    upgrade_adversarial,
+)
 
 
 def test_all_presets_load():
@@ -13,21 +27,79 @@ def test_all_presets_load():
         assert cfg.name == name and cfg.kind == name.split("_")[0]
 
 
-def test_paper_constants_pinned():
+def test_paper_constants_are_the_defaults():
+    cfg = RunConfig()
+    assert cfg.env.n_envs == 8192 and cfg.ppo.n_steps == 32  # paper B.3
+    assert cfg.ppo.learning_rate == 2e-5 and cfg.ppo.gamma == 0.99  # paper §3
+    assert cfg.disc.learning_rate == 2e-5 == cfg.disc.enc_learning_rate  # paper §3: all nets
+    assert cfg.total_steps == 40_000 * 8192 * 32  # paper B.3: 40k epochs
+    assert cfg.ppo.fixed_log_std  # paper §3: constant variance
+    # ASE where the paper is silent
+    assert cfg.ppo.pi_net_arch == (1024, 1024, 512) and cfg.disc.hidden == (1024, 1024, 512)
+    assert (cfg.ppo.batch_size, cfg.ppo.n_epochs, cfg.ppo.gae_lambda) == (16384, 6, 0.95)
+    assert cfg.ppo.clip_range == 0.2 and cfg.ppo.log_std_init == -2.9
+    assert cfg.latent == LatentConfig(dim=64, steps_min=1, steps_max=150)
+    d = cfg.disc
+    assert (d.grad_penalty, d.logit_reg, d.weight_decay) == (5.0, 0.01, 1e-4)
+    assert (d.batch_size, d.replay_capacity, d.replay_keep_prob) == (4096, 200_000, 0.01)
+    assert (cfg.diversity.weight, cfg.diversity.target) == (0.01, 1.0)
+    r = cfg.rewards
+    assert (r.task, r.style, r.enc, r.style_scale, r.enc_scale) == (0.0, 0.5, 0.5, 2.0, 1.0)
+    p = cfg.policy
+    assert p.normalize_obs and p.bounds_coef == 10.0 and p.latent_scale == 1.0
+    assert p.kl_adaptive_target is None and p.latent_embed == ()
+    assert cfg.checkpoint_every == 50
+
+
+def test_presets_list_only_overrides():
+    defaults = config_to_dict(RunConfig())
+    for name in preset_names():
+        raw = yaml.safe_load((PRESET_DIR / f"{name}.yaml").read_text())
+        for group, value in raw.items():
+            if isinstance(value, dict):
+                for key, v in value.items():
+                    if (group, key) == ("env", "id"):  # a preset always names its env
+                        continue
+                    assert v != defaults[group][key], f"{name}: {group}.{key} repeats the default"
+            elif group not in ("name", "kind"):  # a preset always names itself
+                assert value != defaults[group], f"{name}: {group} repeats the default"
+    paper = {"hand": load_config("hand_paper"), "body": load_config("body_paper")}
+    assert paper["hand"].replace(name="x") == RunConfig(name="x")
+    assert paper["body"].disc.cond_dim == 6  # t_b, t_h
+    assert paper["body"].env.kwargs["pd_reference"] == "limits_centre"
+
+
+def test_cpu_presets():
     for kind in ("hand", "body"):
-        cfg = load_config(f"{kind}_paper")
-        assert cfg.env.n_envs == 8192 and cfg.ppo.n_steps == 32  # paper B.3
-        assert cfg.ppo.learning_rate == 2e-5 and cfg.ppo.gamma == 0.99  # paper §3
-        assert cfg.total_steps == 40_000 * 8192 * 32  # 40k epochs
-        assert cfg.ppo.pi_net_arch == (1024, 1024, 512) and cfg.disc.hidden == (1024, 1024, 512)
-        assert cfg.latent == type(cfg.latent)(dim=64, steps_min=1, steps_max=150)  # ASE
-        d = cfg.disc
-        assert (d.grad_penalty, d.logit_reg, d.weight_decay) == (5.0, 0.01, 1e-4)  # ASE
-        assert cfg.diversity.weight == 0.01 and cfg.rewards.style_scale == 2.0
-    assert load_config("body_paper").disc.cond_dim == 6  # t_b, t_h
-    cpu = load_config("hand_cpu")
-    assert cpu.ppo.log_std_init == -2.0 and cpu.ppo.pi_net_arch == (256, 256)
-    assert 2 <= cpu.env.n_envs <= 4 and cpu.env.vec_env == "dummy"
+        cpu = load_config(f"{kind}_cpu")
+        assert cpu.ppo.log_std_init == -2.9 and cpu.ppo.pi_net_arch == (256, 256)
+        assert cpu.latent == LatentConfig(dim=16, steps_min=1, steps_max=30)
+        assert cpu.disc.enc_learning_rate > cpu.disc.learning_rate
+        assert cpu.best_metric
+    assert load_config("body_cpu").env.kwargs["pd_reference"] == "standing"
+
+
+def test_run_config_does_not_repeat_the_adversarial_fields():
+    own = {f.name for f in dataclasses.fields(RunConfig)} - {
+        f.name for f in dataclasses.fields(AdversarialConfig)
+    }
+    assert issubclass(RunConfig, AdversarialConfig)
+    assert own.isdisjoint({"latent", "disc", "rewards", "diversity", "policy"})
+    cfg = load_config("body_cpu")
+    assert cfg.adversarial == AdversarialConfig(
+        cfg.latent, cfg.disc, cfg.rewards, cfg.diversity, cfg.policy
+    )
+
+
+def test_upgrade_fills_missing_fields_from_old_pickles():
+    old = AdversarialConfig()
+    object.__setattr__(old, "disc", DiscConfig())
+    del old.disc.__dict__["mask_demo_constant"]
+    del old.__dict__["policy"]
+    old.diversity.__dict__["batch_size"] = 512  # a field that no longer exists
+    new = upgrade_adversarial(old)
+    assert new.disc.mask_demo_constant is False and new.policy == PolicyConfig()
+    assert upgrade_adversarial(None) == AdversarialConfig()
 
 
 def test_unknown_key_names_key_and_file(tmp_path):
