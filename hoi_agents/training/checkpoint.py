@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -23,6 +22,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from hoi_agents.adversarial.amp_ppo import AdversarialPPO
+from hoi_envs.util.io import atomic_open, write_bytes, write_json
 
 CHECKPOINT_SUBDIR = "checkpoints"
 #: Kept-best checkpoint of a run (see :class:`CheckpointCallback`).
@@ -48,40 +48,15 @@ def new_run_dir(root: str | Path, name: str) -> Path:
     raise AssertionError("unreachable")
 
 
-def _atomic_write(path: str | Path, write: Callable[[Any], None]) -> Path:
-    """Write ``path`` atomically: ``write(fh)`` into a temp file beside it, fsync, replace.
+def atomic_save(model: AdversarialPPO, path: str | Path) -> Path:
+    """Save ``model`` to ``path`` atomically (temp file in the same dir, fsync, os.replace).
 
     A reader (or a resume after ``SIGKILL``) sees either the previous file or the complete
-    new one, never a partial file.
+    new one, never a partial zip.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
-    return path
-
-
-def atomic_save(model: AdversarialPPO, path: str | Path) -> Path:
-    """Save ``model`` to ``path`` atomically (see :func:`_atomic_write`)."""
-    return _atomic_write(path, model.save)
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (see :func:`_atomic_write`)."""
-    return _atomic_write(path, lambda fh: fh.write(data))
+    with atomic_open(path, "wb") as fh:
+        model.save(fh)
+    return Path(path)
 
 
 def checkpoint_path(run_dir: str | Path, num_timesteps: int) -> Path:
@@ -181,14 +156,14 @@ class CheckpointCallback(BaseCallback):
             if self.best_value is None or value > self.best_value:
                 self.best_value = value
                 ckpt_dir = self.run_dir / CHECKPOINT_SUBDIR
-                atomic_write_bytes(ckpt_dir / BEST_CHECKPOINT, path.read_bytes())
+                write_bytes(ckpt_dir / BEST_CHECKPOINT, path.read_bytes())
                 info = {
                     "metric": self.best_metric,
                     "value": value,
                     "num_timesteps": int(self.model.num_timesteps),
                     "checkpoint": path.name,
                 }
-                atomic_write_bytes(ckpt_dir / BEST_INFO, json.dumps(info, indent=2).encode())
+                write_json(ckpt_dir / BEST_INFO, info, indent=2)
         if self.on_save is not None:
             self.on_save(path)
 
