@@ -12,19 +12,25 @@ Layout of a run::
 from __future__ import annotations
 
 import itertools
+import json
 import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from hoi_agents.adversarial.amp_ppo import AdversarialPPO
-from hoi_envs.util.io import atomic_open
+from hoi_envs.util.io import atomic_open, write_bytes, write_json
 
 CHECKPOINT_SUBDIR = "checkpoints"
 #: Kept-best checkpoint of a run (see :class:`CheckpointCallback`).
 BEST_CHECKPOINT = "best.zip"
+#: Metric, value and steps of the kept-best checkpoint.
+BEST_INFO = "best.json"
+#: Best-checkpoint metrics read from the episode buffer: logger key -> Monitor field.
+_EPISODE_KEYS = {"rollout/ep_len_mean": "l", "rollout/ep_rew_mean": "r"}
 _CKPT_RE = re.compile(r"^ckpt_(\d+)\.zip$")
 
 
@@ -87,16 +93,30 @@ def save_checkpoint(model: AdversarialPPO, run_dir: str | Path) -> Path | None:
     return atomic_save(model, path)
 
 
+def read_best(run_dir: str | Path) -> dict[str, Any] | None:
+    """``{"metric", "value", "num_timesteps"}`` of a run's kept-best checkpoint, or None."""
+    path = Path(run_dir) / CHECKPOINT_SUBDIR / BEST_INFO
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
 class CheckpointCallback(BaseCallback):
-    """Checkpoint every ``every_updates`` PPO updates and at the end of training.
+    """Checkpoint every ``every_updates`` PPO updates and at the end; keep the best one.
+
+    With ``best_metric``, the mean of that logger key over the updates since the previous
+    checkpoint is compared at each checkpoint, and the checkpoint with the highest mean is
+    copied to ``checkpoints/best.zip`` (``best.json`` beside it names metric, value and
+    steps; a resumed run continues from the recorded best).
 
     NOTE: SB3 has no hook after ``train()``; the next ``on_rollout_start`` is the first
-    point where the update is complete, so periodic checkpoints are written there.
+    point where the update is complete (its logger values are not yet dumped there), so
+    periodic checkpoints are written and metrics read there.
 
     Args:
         run_dir: Run directory.
         every_updates: Period in PPO updates (0: only at the end).
         on_save: Called with the checkpoint path after each write (e.g. plotting).
+        best_metric: Logger key to keep the best checkpoint by (None: off);
+            ``rollout/ep_len_mean`` / ``rollout/ep_rew_mean`` come from the episode buffer.
     """
 
     def __init__(
@@ -104,23 +124,55 @@ class CheckpointCallback(BaseCallback):
         run_dir: str | Path,
         every_updates: int,
         on_save: Callable[[Path], Any] | None = None,
+        best_metric: str | None = None,
     ) -> None:
         super().__init__(verbose=0)
         self.run_dir = Path(run_dir)
         self.every_updates = int(every_updates)
         self.on_save = on_save
+        self.best_metric = best_metric
         self.updates_done = -1
         self.saved: list[Path] = []
+        self._window: list[float] = []
+        best = read_best(run_dir)
+        self.best_value = float(best["value"]) if best and best["metric"] == best_metric else None
+
+    def _metric(self) -> float | None:
+        key = self.best_metric
+        if key in _EPISODE_KEYS:
+            buf = self.model.ep_info_buffer
+            return float(np.mean([ep[_EPISODE_KEYS[key]] for ep in buf])) if buf else None
+        value = self.model.logger.name_to_value.get(key)
+        return None if value is None else float(value)
 
     def _save(self) -> None:
         path = save_checkpoint(self.model, self.run_dir)  # type: ignore[arg-type]
-        if path is not None:
-            self.saved.append(path)
-            if self.on_save is not None:
-                self.on_save(path)
+        if path is None:
+            return
+        self.saved.append(path)
+        if self.best_metric and self._window:
+            value = float(np.mean(self._window))
+            self._window = []
+            if self.best_value is None or value > self.best_value:
+                self.best_value = value
+                ckpt_dir = self.run_dir / CHECKPOINT_SUBDIR
+                write_bytes(ckpt_dir / BEST_CHECKPOINT, path.read_bytes())
+                info = {
+                    "metric": self.best_metric,
+                    "value": value,
+                    "num_timesteps": int(self.model.num_timesteps),
+                    "checkpoint": path.name,
+                }
+                write_json(ckpt_dir / BEST_INFO, info, indent=2)
+        if self.on_save is not None:
+            self.on_save(path)
 
     def _on_rollout_start(self) -> None:
         self.updates_done += 1
+        if self.best_metric and self.updates_done:
+            value = self._metric()
+            if value is not None and np.isfinite(value):
+                self._window.append(value)
         if self.every_updates and self.updates_done and self.updates_done % self.every_updates == 0:
             self._save()
 
