@@ -14,7 +14,7 @@ export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 OUT ?= out
 
-.PHONY: install sysdeps test test-slow lint format demo bench train-hand train-body report evaluate render clean-venv
+.PHONY: install sysdeps test test-slow lint format demo bench train-hand train-body train-hoi report evaluate render clean-venv
 
 install: $(STAMP)
 
@@ -49,8 +49,11 @@ format: install
 	$(VENV)/bin/ruff format .
 	$(VENV)/bin/ruff check --fix .
 
+# The shipped hand-object policy synthesises a grasp motion for DEMO_OBJECT into out/demo/
+# (mp4, SMPL-X motion .npz, contact sheet, metrics); any object: python -m hoi_agents.synthesize
+DEMO_OBJECT ?= mug
 demo: install
-	$(PY) -m hoi_agents.showcase --out $(OUT)/demo
+	$(PY) -m hoi_agents.synthesize --object $(DEMO_OBJECT) --out $(OUT)/demo
 
 # Skill priors (CPU presets: under an hour each on 2 cores). A killed run resumes with
 #   $(PY) -m hoi_agents.train hand --resume runs/hand_cpu-000
@@ -61,6 +64,10 @@ train-hand: install
 
 train-body: install
 	$(PY) -m hoi_agents.train body --config $(PRESET) --out $(RUNS)
+
+# Hand-object policy over the shipped priors; resume: python -m hoi_agents.train hoi --resume RUN
+train-hoi: install
+	$(PY) -m hoi_agents.train hoi --config $(PRESET) --out $(RUNS)
 
 # Figures of a trained prior: make report RUN=runs/hand_cpu-000
 report: install

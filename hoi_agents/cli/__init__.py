@@ -1,4 +1,4 @@
 """Command-line programs, run as ``python -m hoi_agents.<name>``.
 
-train, evaluate, render, report, plots, showcase.
+train, evaluate, render, report, plots, synthesize.
 """

@@ -32,6 +32,7 @@ residuals (same reward, same decision rate), the baseline that shows what the pr
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -183,6 +184,8 @@ class LatentGraspEnv(gym.Wrapper):
         self._hist_body: list[np.ndarray] = []
         self._hist_hand: list[np.ndarray] = []
         self._episode: dict[str, Any] = {}
+        self.substep_hook: Callable[[dict[str, Any]], None] | None = None
+        """Called with the info of every simulation step (e.g. to record a rollout at 30 Hz)."""
 
     # ------------------------------------------------------------------ decoding
     def prior_observations(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -272,6 +275,8 @@ class LatentGraspEnv(gym.Wrapper):
         """Reset the env; the info carries the grasp status of the first state."""
         obs, info = self.env.reset(seed=seed, options=options)
         self._obs = obs
+        if self.substep_hook is not None:
+            self.substep_hook(info)
         self._reset_history(info)
         self._episode = {"object_z0": self._object_z(), "held_frames": 0,
                          "grasp_reached": False, "grasp_success": False}  # fmt: skip
@@ -296,6 +301,8 @@ class LatentGraspEnv(gym.Wrapper):
             low = self.decode(obs, a) if cfg.action_mode == "latent" else np.clip(a, -1.0, 1.0)
             obs, r, terminated, truncated, info = self.env.step(low)
             sb, sh = self._style(info)
+            if self.substep_hook is not None:
+                self.substep_hook(info)
             task, style_b, style_h, n = task + float(r), style_b + sb, style_h + sh, n + 1
             for key, value in info.items():
                 if key.startswith("reward_"):

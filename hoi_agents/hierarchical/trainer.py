@@ -77,7 +77,10 @@ def _env_fns(cfg: HOIRunConfig, n_envs: int, seed: int) -> list[Callable[[], gym
         def thunk() -> gym.Env:
             if "priors" not in shared:  # one copy of the frozen nets per process
                 shared["priors"] = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
-            env = Monitor(make_hoi_env(cfg, shared["priors"]), info_keywords=EPISODE_KEYS)
+            objects = cfg.objects
+            overrides = {"object_name": objects[rank % len(objects)]} if objects else {}
+            env = make_hoi_env(cfg, shared["priors"], **overrides)
+            env = Monitor(env, info_keywords=EPISODE_KEYS)
             env.reset(seed=seed + rank)
             env.action_space.seed(seed + rank)
             return env

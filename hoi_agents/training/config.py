@@ -446,6 +446,9 @@ class HOIRunConfig:
     task_reward: dict[str, Any] = field(default_factory=dict)
     """Overrides of :class:`hoi_envs.task.rewards.HOIRewardConfig` fields (its defaults are
     the paper's)."""
+    objects: tuple[str, ...] = ()
+    """Objects to train on, assigned to the envs in turn (env ``k`` gets
+    ``objects[k % len(objects)]``); empty: ``env.kwargs["object_name"]`` (the env's default)."""
     body_prior: str = "body"
     """Body prior: ``body`` (shipped) or a checkpoint / run folder."""
     hand_prior: str = "hand"

@@ -113,18 +113,6 @@ def test_cli_info_and_bad_input(capsys):
     assert "height" in capsys.readouterr().err
 
 
-def test_scripted_targets_within_limits():
-    from hoi_agents.cli.showcase import KEYFRAMES, scripted_targets
-    from smplx_assets.humanoid.mjcf import actuator_names, build_humanoid
-
-    m = build_humanoid(variant="full")
-    names = actuator_names("full")
-    for t in np.linspace(0, KEYFRAMES[-1][0] + 1, 20):
-        u = scripted_targets(t, names, m.actuator_ctrlrange)
-        assert np.all(u >= m.actuator_ctrlrange[:, 0]) and np.all(u <= m.actuator_ctrlrange[:, 1])
-    np.testing.assert_allclose(scripted_targets(0.0, names, m.actuator_ctrlrange), 0.0)
-
-
 def test_video_writer_round_trip(tmp_path):
     import cv2
 
@@ -142,13 +130,3 @@ def test_video_writer_round_trip(tmp_path):
     assert cv2.imread(str(tmp_path / "f.png")).shape == (48, 64, 3)
     with pytest.raises(ValueError, match="no frames"):
         write_video([], tmp_path / "e.mp4", fps=30)
-
-
-def test_demo_writes_video_and_png(tmp_path):
-    """The `make demo` path end to end, shortened (software rendering is ~10-40 fps)."""
-    from hoi_agents.cli.showcase import run_demo
-
-    summary = run_demo(tmp_path, "box", seconds=0.5, width=160, height=120)
-    assert (tmp_path / "demo.mp4").stat().st_size > 0
-    assert (tmp_path / "demo.png").stat().st_size > 0
-    assert summary["frames"] == 15 and summary["mujoco_warnings"] == 0

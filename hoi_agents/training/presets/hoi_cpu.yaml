@@ -1,10 +1,11 @@
-# Fits a 2-core CPU machine in about an hour (~210 high-level steps/s per process with both
-# priors in the loop): small nets, a larger learning rate than the paper's 2e-5 so that
-# ~1M samples can move the policy, two simulation steps per latent (the priors run
-# closed-loop in between), and stage 2 after 600k steps at the latest.
+# Fits a 2-core CPU machine (~210 high-level steps/s per process with both priors in the
+# loop, alone; ~60 beside other jobs): small nets, two simulation steps per latent (the
+# priors run closed-loop in between), the paper's learning rate (1e-4 clipped 62 % of the
+# PPO ratios, measured), stage 2 after 600k steps at the latest, the four default objects.
 name: hoi_cpu
 kind: hoi
 env: {n_envs: 8}
+objects: [box, cylinder, sphere, mug_procedural]
 # The wrist-jerk cost (ours, 1e-5) reaches -15 per step while the humanoid stumbles (-1.5
 # at 1e-6, measured), so the mixed reward is negative and ending the episode early pays;
 # at 1e-7 it stays a regulariser below the style reward.
@@ -15,7 +16,6 @@ ppo:
   n_steps: 128
   batch_size: 256
   n_epochs: 5
-  learning_rate: 1.0e-4
   pi_net_arch: [256, 256]
   vf_net_arch: [256, 256]
 total_steps: 2000000

@@ -1,0 +1,316 @@
+"""Synthesise a full-body grasp motion for any object with the trained hand-object policy.
+
+Usage::
+
+    python -m hoi_agents.synthesize --object NAME|MESH_PATH [--trajectory KIND|PATH]
+        [--seed N] [--policy DIR] --out DIR [--seconds S] [--width W] [--height H]
+
+The policy (default: the shipped ``cpu`` policy, ``hoi_agents/training/pretrained/hoi_cpu``)
+approaches the table, grasps the object with the right hand and carries it along a target
+trajectory in ``FullBodyGrasp-v0``, driving the frozen body and hand priors. ``--object``
+is a library name (``python -m smplx_assets objects list`` shows them: box, cylinder,
+sphere, mug_procedural, mug, ...) or a mesh file (.obj/.stl/.ply); grasp references for it are
+synthesised on first use and cached. ``--trajectory`` is a procedural kind (``lift``,
+``lift_line``, ``lift_arc``, ``lift_line_place``, ``lift_arc_place``) or a trajectory
+``.npz`` (:meth:`hoi_envs.task.trajectories.Trajectory.to_npz`, world frame); default: the
+env's own draw for the seed.
+
+Writes into ``DIR`` (a new ``DIR/synth-NNN`` when ``DIR`` exists: nothing is overwritten;
+the folder appears only once everything is written, and not at all on an error):
+
+* ``synthesis.mp4`` -- headless render of the rollout (30 fps);
+* ``motion.npz`` -- per-frame SMPL-X parameters and object poses (the project's export
+  format, :mod:`hoi_envs.motion.export`);
+* ``contact_sheet.png`` -- twelve frames of the rollout;
+* ``metrics.json`` -- the rollout's task figures (stage-1 grasp, grasp success, TTR) and
+  the paper's metrics of the motion (:mod:`hoi_envs.metrics.protocol`), also printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hoi_envs.util.rendering import ensure_headless_gl
+
+ensure_headless_gl()
+
+CONTACT_SHEET_GRID: tuple[int, int] = (3, 4)
+"""Rows and columns of the contact sheet."""
+DEFAULT_SECONDS: float = 10.0
+"""Default length of a synthesis (s): the env's episode (approach, grasp, trajectory)."""
+
+
+class SynthesisError(ValueError):
+    """A bad input of the synthesis (the message names it and what would be valid)."""
+
+
+def resolve_trajectory(spec: str | None) -> tuple[str | None, Any]:
+    """``(kind, None)`` for a procedural kind, ``(None, Trajectory)`` for a file, or neither.
+
+    Raises:
+        SynthesisError: Neither a known kind nor a readable trajectory file.
+    """
+    from hoi_envs.task.trajectories import KINDS, Trajectory
+
+    if spec is None:
+        return None, None
+    if spec in KINDS:
+        return spec, None
+    path = Path(spec)
+    if not path.is_file():
+        raise SynthesisError(
+            f"--trajectory {spec!r} is neither a procedural kind ({', '.join(KINDS)}) nor an "
+            "existing trajectory .npz file"
+        )
+    try:
+        return None, Trajectory.from_npz(path)
+    except ValueError as exc:
+        raise SynthesisError(f"--trajectory: {exc}") from exc
+
+
+def trajectory_of_kind(kind: str) -> Any:
+    """An ``after_reset`` hook replacing the episode's trajectory by one of ``kind``.
+
+    The new trajectory starts where the env's own draw starts (the grasp's wrist and root
+    targets). NOTE: the reset observation still shows the first target of the env's draw,
+    which is the same point up to the env's target noise.
+    """
+    from hoi_envs.task.trajectories import procedural_trajectory
+    from smplx_assets.scene import TABLE_HEIGHT
+
+    def apply(env: Any, rng: np.random.Generator) -> None:
+        base = env.unwrapped
+        old = base.trajectory
+        base.trajectory = procedural_trajectory(
+            old.wrist_targets[0], old.root_targets[0], TABLE_HEIGHT, rng, kind=kind
+        )
+
+    return apply
+
+
+def contact_sheet(frames: Sequence[np.ndarray], fps: float,
+                  grid: tuple[int, int] = CONTACT_SHEET_GRID) -> np.ndarray:  # fmt: skip
+    """Evenly spaced frames tiled into one image, each labelled with its time."""
+    import cv2
+
+    rows, cols = grid
+    n = rows * cols
+    idx = np.linspace(0, len(frames) - 1, n).round().astype(int)
+    h, w = frames[0].shape[:2]
+    th, tw = h // 2, w // 2
+    sheet = np.full((rows * th, cols * tw, 3), 255, dtype=np.uint8)
+    for k, i in enumerate(idx):
+        tile = cv2.resize(frames[i], (tw, th), interpolation=cv2.INTER_AREA)
+        cv2.putText(tile, f"t={i / fps:.1f}s", (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                    (0, 0, 0), 2, cv2.LINE_AA)  # fmt: skip
+        cv2.putText(tile, f"t={i / fps:.1f}s", (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                    (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
+        r, c = divmod(k, cols)
+        sheet[r * th : (r + 1) * th, c * tw : (c + 1) * tw] = tile
+    return sheet
+
+
+def _final_dir(out: Path) -> Path:
+    """``out`` if it does not exist yet, else a new ``out/synth-NNN`` (never reused)."""
+    from hoi_agents.training.checkpoint import new_run_dir
+
+    return out if not out.exists() else new_run_dir(out, "synth")
+
+
+def _json_safe(value: Any) -> Any:
+    from hoi_agents.cli.evaluate import _json_safe as safe
+
+    return safe(value)
+
+
+def synthesize(
+    object_spec: str,
+    out: str | Path,
+    *,
+    trajectory: str | None = None,
+    seed: int = 0,
+    policy: str | Path | None = None,
+    seconds: float = DEFAULT_SECONDS,
+    width: int = 640,
+    height: int = 480,
+    render: bool = True,
+    paper_metrics: bool = True,
+    progress_bar: bool = True,
+) -> tuple[Path, dict[str, Any]]:
+    """Synthesise, render, export and evaluate one rollout (module docstring).
+
+    Returns:
+        The output folder and the metrics written to ``metrics.json``.
+
+    Raises:
+        SynthesisError: A bad object, trajectory or policy (nothing is written).
+    """
+    from hoi_agents.hierarchical.rollout import SHIPPED_POLICY, HOIPolicy
+    from smplx_assets.objects.library import load_object
+
+    t0 = time.perf_counter()
+    if seconds <= 0 or width < 16 or height < 16:
+        raise SynthesisError(f"need seconds > 0 and a frame of at least 16x16, got {seconds} s, "
+                             f"{width}x{height}")  # fmt: skip
+    try:
+        asset = load_object(object_spec)
+    except ValueError as exc:
+        raise SynthesisError(f"--object: {exc}") from exc
+    kind, traj = resolve_trajectory(trajectory)
+    folder = Path(policy) if policy is not None else SHIPPED_POLICY
+    try:
+        pol = HOIPolicy(folder)
+    except (ValueError, FileNotFoundError) as exc:
+        raise SynthesisError(f"--policy: {exc}") from exc
+    overrides: dict[str, Any] = {"object_name": str(object_spec), "stage": 2}
+    if traj is not None:
+        overrides["trajectory"] = traj
+    print(f"object {asset.name}: preparing the scene (grasp references are synthesised on "
+          "first use)", flush=True)  # fmt: skip
+    try:
+        env = pol.make_env(**overrides)
+    except ValueError as exc:  # e.g. no grasp reference holds the object
+        raise SynthesisError(f"--object {object_spec!r}: {exc}") from exc
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        metrics = _run(env, pol, asset, tmp, kind, seed, seconds, width, height, render,
+                       paper_metrics, progress_bar)  # fmt: skip
+        metrics.update(object=asset.name, object_spec=str(object_spec), seed=seed,
+                       policy=str(folder), trajectory=trajectory or "env",
+                       wall_s=time.perf_counter() - t0)  # fmt: skip
+        (tmp / "metrics.json").write_text(json.dumps(_json_safe(metrics), indent=2))
+        final = _final_dir(out)
+        os.replace(tmp, final)
+    finally:
+        env.close()
+        if tmp.exists():
+            shutil.rmtree(tmp)
+    return final, metrics
+
+
+def _run(env: Any, pol: Any, asset: Any, tmp: Path, kind: str | None, seed: int,
+         seconds: float, width: int, height: int, render: bool, paper_metrics: bool,
+         progress_bar: bool) -> dict[str, Any]:  # fmt: skip
+    from tqdm import tqdm
+
+    from hoi_agents.hierarchical.rollout import rollout
+    from hoi_envs.motion.export import record_from_qpos, save_smplx_npz
+    from hoi_envs.util.rendering import (
+        FollowCamera,
+        make_renderer,
+        render_frame,
+        write_png,
+        write_video,
+    )
+    from smplx_assets.humanoid.body import neutral_body
+
+    base = env.unwrapped
+    fps = float(base.metadata.get("render_fps", 30))
+    max_frames = round(seconds * fps) + 1
+    renderer = make_renderer(base.model, width, height) if render else None
+    camera = FollowCamera()
+    bar = tqdm(total=max_frames, desc="synthesising", unit="frame", disable=not progress_bar)
+    try:
+        run = rollout(
+            env, pol, seed, max_frames=max_frames,
+            on_frame=(lambda e: render_frame(renderer, e.unwrapped.data, camera))
+            if renderer is not None else None,
+            after_reset=trajectory_of_kind(kind) if kind is not None else None,
+            progress=bar.update,
+        )  # fmt: skip
+    finally:
+        bar.close()
+        if renderer is not None:
+            renderer.close()
+    starts = run.target_frames()
+    seen = starts >= 0
+    record = record_from_qpos(
+        run.qpos, base.model, neutral_body().smplx_pelvis, fps, object_name=asset.name,
+        phase=run.phase, wrist_targets=run.wrist_targets[seen],
+        wrist_target_frames=starts[seen], table_pos=run.table_pos,
+    )  # fmt: skip
+    save_smplx_npz(tmp / "motion.npz", record)
+    metrics: dict[str, Any] = {"rollout": run.summary(), "fps": fps}
+    if run.frames:
+        metrics["video_codec"] = write_video(run.frames, tmp / "synthesis.mp4", fps=fps)
+        write_png(contact_sheet(run.frames, fps), tmp / "contact_sheet.png")
+    if paper_metrics:
+        from hoi_envs.metrics.protocol import MotionEvaluator
+
+        metrics["paper_metrics"] = MotionEvaluator(asset).evaluate(record)
+    return metrics
+
+
+def format_metrics(metrics: dict[str, Any]) -> str:
+    """A short human-readable table of ``metrics``."""
+    r = metrics["rollout"]
+    ended = "by a fall/drop" if r["terminated"] else "at the time limit"
+    lines = [f"object {metrics['object']}  seed {metrics['seed']}  {r['seconds']:.1f} s "
+             f"({r['frames']} frames)",
+             f"  stage-1 grasp      {r['stage1_grasp']} (frame {r['stage1_grasp_frame']})",
+             f"  grasp success      {r['grasp_success']}",
+             f"  TTR                {r['ttr']}  ({r['targets_reached']}/{r['targets']} targets)",
+             f"  episode ended      {ended}"]  # fmt: skip
+    for phase, values in metrics.get("paper_metrics", {}).items():
+        if phase == "info" or not isinstance(values, dict):
+            continue
+        shown = ", ".join(f"{k}={v:.4g}" for k, v in values.items() if isinstance(v, float))
+        lines.append(f"  {phase:<18} {shown}")
+    return "\n".join(lines)
+
+
+def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m hoi_agents.synthesize", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("--object", required=True, help="library object name or mesh file path")
+    p.add_argument("--trajectory", default=None, help="procedural kind or trajectory .npz")
+    p.add_argument("--seed", type=int, default=0, help="scene and episode seed (default 0)")
+    p.add_argument("--policy", type=Path, default=None,
+                   help="HOI policy folder (default: the shipped cpu policy)")  # fmt: skip
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--seconds", type=float, default=DEFAULT_SECONDS)
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--no-video", action="store_true", help="skip rendering (mp4, contact sheet)")
+    p.add_argument("--no-paper-metrics", action="store_true",
+                   help="skip the paper's motion metrics (GD, FS, IV, ID, CR)")  # fmt: skip
+    p.add_argument("--no-progress-bar", action="store_true")
+    return p.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI entry point; returns the exit code (2 on bad input, nothing written)."""
+    import torch as th
+
+    args = _parse(argv)
+    th.set_num_threads(1)
+    try:
+        final, metrics = synthesize(
+            args.object, args.out, trajectory=args.trajectory, seed=args.seed,
+            policy=args.policy, seconds=args.seconds, width=args.width, height=args.height,
+            render=not args.no_video, paper_metrics=not args.no_paper_metrics,
+            progress_bar=not args.no_progress_bar,
+        )  # fmt: skip
+    except SynthesisError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(format_metrics(metrics))
+    print(f"\nwrote {final}/ ({', '.join(sorted(p.name for p in final.iterdir()))})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,100 @@
+"""Package a HOI run as a self-contained policy folder (what ``pretrained/hoi_cpu`` is).
+
+Usage::
+
+    python -m hoi_agents.hierarchical.export RUN_DIR DEST
+
+``DEST`` (created; must not exist) receives the run's newest checkpoint as
+``checkpoint.zip``, the frozen priors it was trained on as ``priors/body.zip`` and
+``priors/hand.zip`` (a policy only works with the exact priors it was trained with, so it
+carries them), ``config.yaml`` pointing at those copies, ``priors.json`` (where they came
+from, sha256), and the run's ``learning_curves.png`` and ``stages.json`` when present.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from hoi_agents.hierarchical.trainer import load_hoi_run_config
+from hoi_agents.training.checkpoint import latest_checkpoint
+from hoi_agents.training.config import dump_config
+
+PRIORS_SUBDIR = "priors"
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def prior_checkpoint(spec: str, run_dir: Path) -> Path:
+    """The checkpoint file a prior spec of a run's config names."""
+    from hoi_agents.hierarchical.priors import shipped_prior
+    from hoi_agents.hierarchical.rollout import resolve_prior_spec
+
+    resolved = resolve_prior_spec(spec, run_dir)
+    path = shipped_prior(resolved) if resolved in ("body", "hand") else Path(resolved)
+    if path.is_dir():
+        shipped = path / "checkpoint.zip"
+        path = shipped if shipped.is_file() else latest_checkpoint(path)
+    return path
+
+
+def export_policy(run_dir: str | Path, dest: str | Path) -> dict[str, Any]:
+    """Write the policy folder ``dest`` from ``run_dir`` (module docstring).
+
+    Raises:
+        FileExistsError: ``dest`` exists (an earlier export is never overwritten).
+        ValueError: ``run_dir`` is not a HOI run.
+    """
+    run_dir, dest = Path(run_dir), Path(dest)
+    cfg = load_hoi_run_config(run_dir)
+    ckpt = latest_checkpoint(run_dir)
+    tmp = dest.with_name(f".{dest.name}.tmp")
+    if dest.exists():
+        raise FileExistsError(f"{dest} exists; export into a new folder")
+    shutil.rmtree(tmp, ignore_errors=True)
+    (tmp / PRIORS_SUBDIR).mkdir(parents=True)
+    shutil.copy2(ckpt, tmp / "checkpoint.zip")
+    info: dict[str, Any] = {"run": str(run_dir), "checkpoint": ckpt.name}
+    for kind, spec in (("body", cfg.body_prior), ("hand", cfg.hand_prior)):
+        src = prior_checkpoint(spec, run_dir)
+        shutil.copy2(src, tmp / PRIORS_SUBDIR / f"{kind}.zip")
+        info[f"{kind}_prior"] = {"source": str(src), "sha256": _sha256(src)}
+    shipped = cfg.replace(body_prior=f"{PRIORS_SUBDIR}/body.zip",
+                          hand_prior=f"{PRIORS_SUBDIR}/hand.zip")  # fmt: skip
+    dump_config(shipped, tmp / "config.yaml")
+    for name in ("learning_curves.png", "stages.json"):
+        if (run_dir / name).is_file():
+            shutil.copy2(run_dir / name, tmp / name)
+    (tmp / "priors.json").write_text(json.dumps(info, indent=2))
+    tmp.rename(dest)
+    return info
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI entry point."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m hoi_agents.hierarchical.export",
+                                description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("run", type=Path)
+    p.add_argument("dest", type=Path)
+    args = p.parse_args(argv)
+    try:
+        info = export_policy(args.run, args.dest)
+    except (ValueError, FileNotFoundError, FileExistsError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(info, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,169 @@
+"""Figures of a trained hand-object policy per object, against no-policy baselines.
+
+Usage::
+
+    python -m hoi_agents.hierarchical.report POLICY_DIR [--objects box cylinder sphere
+        mug_procedural] [--episodes 10] [--seed 10000] [--out POLICY_DIR/report.json]
+
+For every object, on held-out reset seeds (``seed``, ``seed + 1``, ...; training resets use
+``config.seed + env rank``) and for the policy, the zero action and uniform random actions
+of the env's joint space (the baselines without any policy, under the same env settings):
+
+* ``stage1_grasp_rate`` -- stage-1 episodes (object fixed) in which the hand reached the
+  reference (wrist within 5 cm, at least half of the target contacts);
+* ``grasp_success_rate`` -- stage-2 episodes (free object) in which the object was held off
+  the table for 0.5 s;
+* ``ttr`` -- trajectory targets reached (paper C.1) in stage 2, mean over the episodes where a
+  manipulation target became active (None when none did);
+* ``episode_s`` -- mean episode length (s) in stage 2 (falls and drops end an episode);
+* ``samples_per_s`` -- high-level env steps per second of the evaluation rollouts (the
+  training throughput is ``train_samples_per_s``, from the run's logs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+
+from hoi_agents.hierarchical.latent_env import LatentEnvConfig
+from hoi_agents.hierarchical.rollout import HOIPolicy, random_policy, rollout, zero_policy
+
+DEFAULT_OBJECTS: Final[tuple[str, ...]] = ("box", "cylinder", "sphere", "mug_procedural")
+"""The default objects of the report."""
+DEFAULT_EVAL_SEED: Final[int] = 10_000
+"""First held-out reset seed (far from the training seeds ``config.seed + rank``)."""
+POLICIES: Final[tuple[str, ...]] = ("policy", "zero", "random")
+
+
+def _mean(values: Sequence[float]) -> float | None:
+    v = [x for x in values if x is not None and np.isfinite(x)]
+    return float(np.mean(v)) if v else None
+
+
+def _policy_for(name: str, pol: HOIPolicy, env: Any, seed: int) -> Any:
+    if name == "policy":
+        return pol
+    return zero_policy(env) if name == "zero" else random_policy(env, seed)
+
+
+def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) -> dict[str, Any]:
+    """The report's figures for one object (module docstring)."""
+    import dataclasses
+
+    out: dict[str, Any] = {}
+    joint = dataclasses.replace(pol.config.policy, action_mode="joint")
+    for name in POLICIES:
+        row: dict[str, list[Any]] = {"stage1": [], "success": [], "ttr": [], "len": []}
+        steps = wall = 0.0
+        for stage in (1, 2):
+            env = pol.make_env(None if name == "policy" else joint, object_name=object_name,
+                               stage=stage)  # fmt: skip
+            try:
+                for k in range(episodes):
+                    act = _policy_for(name, pol, env, seed + k)
+                    run = rollout(env, act, seed + k)
+                    steps, wall = steps + run.policy_steps, wall + run.wall_s
+                    if stage == 1:
+                        row["stage1"].append(run.grasp_reached)
+                    else:
+                        row["success"].append(run.grasp_success)
+                        row["ttr"].append(run.ttr())
+                        row["len"].append(run.n_frames / run.fps)
+            finally:
+                env.close()
+        out[name] = {"stage1_grasp_rate": _mean(row["stage1"]),
+                     "grasp_success_rate": _mean(row["success"]), "ttr": _mean(row["ttr"]),
+                     "episode_s": _mean(row["len"]), "episodes": episodes,
+                     "samples_per_s": steps / wall if wall else None}  # fmt: skip
+    return out
+
+
+def train_samples_per_s(run_dir: Path) -> float | None:
+    """Mean SB3 ``time/fps`` over the log segments of a run (None without logs)."""
+    values = []
+    for path in sorted(run_dir.glob("logs/seg-*/progress.csv")):
+        with open(path, newline="", encoding="utf-8") as fh:
+            values += [float(r["time/fps"]) for r in csv.DictReader(fh) if r.get("time/fps")]
+    return float(np.mean(values)) if values else None
+
+
+def build_report(folder: str | Path, objects: Sequence[str] = DEFAULT_OBJECTS,
+                 episodes: int = 10, seed: int = DEFAULT_EVAL_SEED) -> dict[str, Any]:  # fmt: skip
+    """The report of a policy folder over ``objects``."""
+    pol = HOIPolicy(folder)
+    cfg = pol.config
+    assert isinstance(cfg.policy, LatentEnvConfig)
+    per_object = {name: evaluate_object(pol, name, episodes, seed) for name in objects}
+    overall = {
+        p: {key: _mean([per_object[o][p][key] for o in objects])
+            for key in ("stage1_grasp_rate", "grasp_success_rate", "ttr", "episode_s",
+                        "samples_per_s")}
+        for p in POLICIES
+    }  # fmt: skip
+    return {"policy": str(folder), "num_timesteps": int(pol.model.num_timesteps),
+            "action_mode": cfg.policy.action_mode, "target_guidance": cfg.policy.target_guidance,
+            "two_stage": cfg.stages.two_stage, "eval_seeds": [seed, seed + episodes - 1],
+            "train_samples_per_s": train_samples_per_s(Path(folder)),
+            "per_object": per_object, "overall": overall}  # fmt: skip
+
+
+def report_markdown(report: dict[str, Any]) -> str:
+    """The per-object table of a report (markdown)."""
+
+    def f(v: Any) -> str:
+        return "-" if v is None else f"{v:.2f}"
+
+    lines = ["| object | policy | stage-1 grasp | grasp success | TTR | episode (s) | samples/s |",
+             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    rows = {**report["per_object"], "all": report["overall"]}
+    for obj, by_policy in rows.items():
+        for name, r in by_policy.items():
+            lines.append(f"| {obj} | {name} | {f(r['stage1_grasp_rate'])} | "
+                         f"{f(r['grasp_success_rate'])} | {f(r['ttr'])} | {f(r['episode_s'])} | "
+                         f"{f(r['samples_per_s'])} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI entry point."""
+    import torch as th
+
+    from hoi_agents.cli.evaluate import _json_safe
+
+    p = argparse.ArgumentParser(prog="python -m hoi_agents.hierarchical.report",
+                                description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("policy", type=Path, help="HOI run or policy folder")
+    p.add_argument("--objects", nargs="+", default=list(DEFAULT_OBJECTS))
+    p.add_argument("--episodes", type=int, default=10)
+    p.add_argument("--seed", type=int, default=DEFAULT_EVAL_SEED)
+    p.add_argument("--out", type=Path, default=None, help="JSON path (default POLICY/report.json)")
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        print(f"error: --episodes must be >= 1, got {args.episodes}", file=sys.stderr)
+        return 2
+    th.set_num_threads(1)
+    try:
+        report = build_report(args.policy, args.objects, args.episodes, args.seed)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    out = args.out or args.policy / "report.json"
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(_json_safe(report), indent=2))
+    os.replace(tmp, out)
+    print(report_markdown(report))
+    print(f"\nwrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,239 @@
+"""Rolling out a trained hand-object policy (or a baseline) and what one rollout measured.
+
+:class:`HOIPolicy` loads a policy folder (a run folder or the shipped
+``hoi_agents/training/pretrained/hoi_cpu``): the PPO checkpoint with its observation
+normaliser, the run config, and the frozen priors it was trained on (paths in the config are
+resolved relative to the folder first, so a shipped policy carries its own priors).
+:func:`rollout` runs one episode and records every 30 Hz simulation frame;
+:class:`Rollout` holds the states and the task figures (stage-1 grasp, grasp success, TTR).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+
+from hoi_agents.hierarchical.latent_env import LatentEnvConfig, LatentGraspEnv
+from hoi_agents.hierarchical.priors import load_prior
+from hoi_agents.hierarchical.trainer import load_hoi_model, load_hoi_run_config, make_hoi_env
+from hoi_agents.training.pretrained import PRETRAINED_DIR
+from hoi_envs.metrics import targets_reached
+
+SHIPPED_POLICY: Final[Path] = PRETRAINED_DIR / "hoi_cpu"
+"""Folder of the shipped ``cpu`` hand-object policy."""
+
+Policy = Callable[[np.ndarray], np.ndarray]
+"""``obs -> action`` of a :class:`LatentGraspEnv`."""
+
+
+def resolve_prior_spec(spec: str, folder: Path) -> str:
+    """A prior spec of a config, relative to the policy ``folder`` when that path exists."""
+    local = folder / spec
+    return str(local) if spec not in ("body", "hand") and local.exists() else spec
+
+
+class HOIPolicy:
+    """A trained hand-object policy folder, ready to act.
+
+    Args:
+        folder: Run folder (newest checkpoint) or shipped policy folder (``checkpoint.zip``).
+
+    Raises:
+        ValueError: Not a HOI policy folder (no ``config.yaml`` of kind ``hoi``).
+        FileNotFoundError: No checkpoint in it.
+    """
+
+    def __init__(self, folder: str | Path = SHIPPED_POLICY) -> None:
+        self.folder = Path(folder)
+        if not self.folder.is_dir():
+            raise ValueError(f"policy {self.folder} is not a folder (a HOI run or policy folder)")
+        self.config = load_hoi_run_config(self.folder)
+        self.model = load_hoi_model(self.folder)
+        cfg = self.config
+        self.priors = (load_prior(resolve_prior_spec(cfg.body_prior, self.folder)),
+                       load_prior(resolve_prior_spec(cfg.hand_prior, self.folder)))  # fmt: skip
+        rms = getattr(self.model, "obs_rms", None)
+        self._mean = None if rms is None else np.asarray(rms.mean)
+        self._std = None if rms is None else np.sqrt(np.asarray(rms.var) + 1e-8)
+
+    def make_env(self, policy_config: LatentEnvConfig | None = None,
+                 **overrides: Any) -> LatentGraspEnv:  # fmt: skip
+        """The latent env the policy was trained in.
+
+        Args:
+            policy_config: Another action mode / reward mixing (e.g. joint mode for baselines).
+            **overrides: ``FullBodyGrasp-v0`` kwargs replacing the run's.
+        """
+        cfg = self.config if policy_config is None else self.config.replace(policy=policy_config)
+        return make_hoi_env(cfg, self.priors, **overrides)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Deterministic action for one observation (normalised as in training)."""
+        x = np.asarray(obs, dtype=np.float64)
+        if self._mean is not None:
+            # NOTE: the same transform as SB3's VecNormalize.normalize_obs (epsilon 1e-8).
+            x = np.clip((x - self._mean) / self._std, -self.config.obs_clip, self.config.obs_clip)
+        action, _ = self.model.predict(x.astype(np.float32), deterministic=True)
+        return action
+
+
+def zero_policy(env: LatentGraspEnv) -> Policy:
+    """The zero action of ``env`` (in joint mode: hold the PD reference pose)."""
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    return lambda _obs: zero
+
+
+def random_policy(env: LatentGraspEnv, seed: int) -> Policy:
+    """Uniform random actions of ``env``'s action space (seeded)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = env.action_space.low, env.action_space.high
+    return lambda _obs: rng.uniform(lo, hi).astype(np.float32)
+
+
+@dataclass
+class Rollout:
+    """One episode, recorded at the simulation's policy rate.
+
+    Attributes:
+        qpos: ``(T, nq)`` states, the reset state first.
+        phase: ``(T,)`` task phase eta.
+        wrist: ``(T, 3)`` right-wrist positions.
+        target_index: ``(T,)`` active trajectory target.
+        wrist_targets: ``(n, 3)`` the episode's wrist targets.
+        table_pos: ``(3,)`` table body position.
+        fps: Frame rate (Hz).
+        grasp_reached: The stage-1 grasp (hand at the reference, half its contacts) happened.
+        grasp_frame: First frame of the stage-1 grasp (-1: never).
+        grasp_success: The object was held off the table for the hold time.
+        terminated: The episode ended by the env's rules (fall, drop, divergence).
+        policy_steps: High-level decisions taken.
+        wall_s: Wall time of the rollout (s).
+        frames: Rendered RGB frames (when a frame hook rendered them).
+    """
+
+    qpos: np.ndarray
+    phase: np.ndarray
+    wrist: np.ndarray
+    target_index: np.ndarray
+    wrist_targets: np.ndarray
+    table_pos: np.ndarray
+    fps: float
+    grasp_reached: bool
+    grasp_frame: int
+    grasp_success: bool
+    terminated: bool
+    policy_steps: int
+    wall_s: float
+    frames: list[np.ndarray] = field(default_factory=list)
+
+    @property
+    def n_frames(self) -> int:
+        """Recorded frames."""
+        return len(self.qpos)
+
+    def target_frames(self) -> np.ndarray:
+        """``(n,)`` frame each trajectory target became active (-1: never)."""
+        out = np.full(len(self.wrist_targets), -1, dtype=np.int64)
+        for k in range(len(out)):
+            hit = np.flatnonzero(self.target_index >= k)
+            if hit.size:
+                out[k] = int(hit[0])
+        return out
+
+    def ttr(self) -> float:
+        """Trajectory targets reached (paper C.1) over the targets after the grasp target.
+
+        Targets are taken in the env's activation order (a target becomes active once the
+        previous one is reached); NaN when no manipulation target became active.
+        """
+        starts = self.target_frames()[1:]
+        active = starts >= 0
+        if not np.any(active):
+            return float("nan")
+        res = targets_reached(self.wrist, self.wrist_targets[1:][active], self.fps,
+                              start_frames=starts[active])  # fmt: skip
+        return res.ttr
+
+    def summary(self) -> dict[str, Any]:
+        """The rollout's task figures (JSON-ready)."""
+        ttr = self.ttr()
+        return {"frames": self.n_frames, "seconds": self.n_frames / self.fps,
+                "policy_steps": self.policy_steps, "stage1_grasp": self.grasp_reached,
+                "stage1_grasp_frame": self.grasp_frame, "grasp_success": self.grasp_success,
+                "ttr": None if np.isnan(ttr) else ttr,
+                "targets_reached": int(self.target_index[-1]), "targets": len(self.wrist_targets),
+                "terminated": self.terminated, "wall_s": self.wall_s}  # fmt: skip
+
+
+def rollout(
+    env: LatentGraspEnv,
+    policy: Policy,
+    seed: int,
+    *,
+    max_frames: int | None = None,
+    on_frame: Callable[[LatentGraspEnv], Any] | None = None,
+    after_reset: Callable[[LatentGraspEnv, np.random.Generator], np.ndarray | None] | None = None,
+    progress: Callable[[int], Any] | None = None,
+) -> Rollout:
+    """Run one episode of ``policy`` in ``env`` from ``env.reset(seed=seed)``.
+
+    Args:
+        env: The latent env.
+        policy: ``obs -> action``.
+        seed: Reset seed.
+        max_frames: Stop after this many recorded frames (default: the env's time limit).
+        on_frame: Called after every simulation frame; a returned array (an RGB frame) is kept.
+        after_reset: Called once after the reset with a generator seeded from ``seed``; may
+            change the episode (e.g. its trajectory) and return a new observation.
+        progress: Called with the number of new frames after every decision.
+    """
+    base = env.unwrapped
+    qpos, phase, wrist, target, frames = [], [], [], [], []
+    wrist_id = base.model.body("right_wrist").id
+
+    def record(info: dict[str, Any]) -> None:
+        qpos.append(base.data.qpos.copy())
+        phase.append(float(info.get("phase", 0.0)))
+        wrist.append(base.data.xpos[wrist_id].copy())
+        target.append(int(info.get("target_index", 0)))
+        if on_frame is not None:
+            frame = on_frame(env)
+            if frame is not None:
+                frames.append(frame)
+
+    t0 = time.perf_counter()
+    env.substep_hook = record
+    try:
+        obs, info = env.reset(seed=seed)
+        if after_reset is not None:
+            new_obs = after_reset(env, np.random.default_rng([seed, 1]))
+            obs = obs if new_obs is None else new_obs
+        grasp_frame = 0 if info["stage1_grasp"] else -1
+        steps, terminated = 0, False
+        while True:
+            before = len(qpos)
+            obs, _r, terminated, truncated, info = env.step(policy(obs))
+            steps += 1
+            if grasp_frame < 0 and info["stage1_grasp"]:
+                grasp_frame = len(qpos) - 1
+            if progress is not None:
+                progress(len(qpos) - before)
+            if terminated or truncated or (max_frames is not None and len(qpos) >= max_frames):
+                break
+    finally:
+        env.substep_hook = None
+    mocap = base.model.body("table").mocapid[0]
+    table = base.data.mocap_pos[mocap].copy() if mocap >= 0 else base.model.body("table").pos
+    return Rollout(
+        qpos=np.array(qpos), phase=np.array(phase), wrist=np.array(wrist),
+        target_index=np.array(target), wrist_targets=np.asarray(base.trajectory.wrist_targets),
+        table_pos=np.asarray(table, dtype=float), fps=float(base.metadata.get("render_fps", 30)),
+        grasp_reached=bool(info["grasp_reached"]), grasp_frame=grasp_frame,
+        grasp_success=bool(info["grasp_success"]), terminated=bool(terminated),
+        policy_steps=steps, wall_s=time.perf_counter() - t0, frames=frames,
+    )  # fmt: skip

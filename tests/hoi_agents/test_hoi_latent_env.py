@@ -1,0 +1,209 @@
+"""The latent-action env over the frozen priors: spaces, decoding, reward mixing, stages."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hoi_agents.adversarial.latents import normalize_latents
+from hoi_agents.hierarchical.grasp_status import obs_block
+from hoi_agents.hierarchical.latent_env import (
+    BODY_GOAL_SIZE,
+    LatentEnvConfig,
+    LatentGraspEnv,
+    pd_offset,
+)
+from hoi_agents.hierarchical.priors import load_prior
+from smplx_assets.humanoid.skeleton import HAND_JOINTS
+
+
+@pytest.fixture(scope="module")
+def priors():
+    return load_prior("body"), load_prior("hand")
+
+
+def make(priors, **cfg):
+    return LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0"), *priors, LatentEnvConfig(**cfg))
+
+
+@pytest.fixture(scope="module")
+def env(priors):
+    e = make(priors)
+    yield e
+    e.close()
+
+
+def test_spaces(env, priors):
+    body, hand = priors
+    assert env.action_space.shape == (body.latent_dim + hand.latent_dim,)
+    assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
+    assert env.observation_space == env.unwrapped.observation_space
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+
+
+def test_each_actuator_driven_exactly_once_by_the_right_prior(env):
+    names = env.unwrapped.actuator_names
+    body, hand = set(env.body_index.tolist()), set(env.hand_index.tolist())
+    assert not body & hand and body | hand == set(range(len(names))) and len(names) == 105
+    assert len(body) == 57 and len(hand) == 48
+    hand_joints = {names[i][:-2] for i in hand}
+    assert hand_joints == set(HAND_JOINTS)  # the right wrist and the 15 finger joints
+    assert not {names[i][:-2] for i in body} & set(HAND_JOINTS)
+
+
+def test_decoding_equals_the_priors_on_the_sliced_observations(env, priors, rng):
+    body, hand = priors
+    obs, _ = env.reset(seed=1)
+    s = env.unwrapped.observation_structure
+    action = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+    low = env.decode(obs, action)
+    z_b = normalize_latents(action[: body.latent_dim])
+    z_h = normalize_latents(action[body.latent_dim :])
+    body_obs = np.concatenate([obs_block(obs, s, "body"), obs_block(obs, s, "goal_trajectory")])
+    np.testing.assert_allclose(low[env.body_index], body(body_obs, z_b), atol=1e-6)
+    np.testing.assert_allclose(low[env.hand_index], hand(obs_block(obs, s, "hand"), z_h), atol=1e-6)
+    # An unnormalised latent decodes like its projection onto the sphere.
+    np.testing.assert_allclose(env.decode(obs, 3.0 * action), low, atol=1e-5)
+
+
+def test_pd_targets_are_the_prior_envs_targets(env, priors, rng):
+    """The env's PD targets of the decoded action equal the prior envs' own targets."""
+    body, _ = priors
+    obs, _ = env.reset(seed=2)
+    action = rng.uniform(-1, 1, env.action_space.shape)
+    low = env.decode(obs, action)
+    body_env = gym.make(body.env_id).unwrapped
+    try:
+        base = env.unwrapped
+        b_obs = env.prior_observations(obs)[0]
+        z_b = env.split_latents(action)[0]
+        expected = body_env.pd_targets(body(b_obs, z_b))
+        np.testing.assert_allclose(base.pd_targets(low)[env.body_index], expected, atol=1e-9)
+    finally:
+        body_env.close()
+
+
+def test_pd_reference_conversion_keeps_the_target(env, rng):
+    """A residual around another reference maps onto the same PD target."""
+    a = rng.uniform(-1, 1, 105)
+    half = env._half
+    other = env._lo + rng.uniform(0.2, 0.8, 105) * (env._hi - env._lo)
+    saved = env._prior_offset.copy()
+    try:
+        env._prior_offset = other
+        out = env.to_env_actions(a)
+    finally:
+        env._prior_offset = saved
+    target = np.clip(other + half * a, env._lo, env._hi)
+    got = np.clip(pd_offset(env.unwrapped) + half * out, env._lo, env._hi)
+    body = ~env._is_finger
+    np.testing.assert_allclose(got[body], target[body], atol=1e-12)
+    np.testing.assert_allclose(out[env._is_finger], a[env._is_finger])
+
+
+def test_target_guidance_off_zeroes_the_body_goal(priors):
+    e = make(priors, target_guidance=False)
+    try:
+        obs, _ = e.reset(seed=0)
+        body_obs, _ = e.prior_observations(obs)
+        assert np.all(body_obs[-BODY_GOAL_SIZE:] == 0)
+        assert np.any(obs_block(obs, e.structure, "goal_trajectory") != 0)
+    finally:
+        e.close()
+
+
+def test_reward_is_the_weighted_sum_of_task_and_style(priors, rng):
+    e = make(priors, llc_steps=2, task_weight=0.7, style_weight=0.3, style_body_weight=0.25,
+             style_hand_weight=0.75)  # fmt: skip
+    calls = []
+    e.substep_hook = calls.append
+    try:
+        e.reset(seed=0)
+        calls.clear()
+        done_steps = 0
+        for _ in range(3):
+            _, r, term, trunc, info = e.step(rng.uniform(-1, 1, e.action_space.shape))
+            done_steps += info["llc_steps_done"]
+            assert r == pytest.approx(0.7 * info["reward_task"] + 0.3 * info["reward_style"])
+            style = 0.25 * info["reward_style_body"] + 0.75 * info["reward_style_hand"]
+            assert info["reward_style"] == pytest.approx(style)
+            terms = [v for k, v in info.items() if k.startswith("reward_")
+                     and not k.startswith(("reward_task", "reward_style"))]  # fmt: skip
+            assert info["reward_task"] == pytest.approx(sum(terms), abs=1e-9)
+            assert info["reward_style_body"] > 0 and info["reward_style_hand"] > 0
+            if term or trunc:
+                break
+        assert len(calls) == done_steps and done_steps >= 2  # the hook sees every sim step
+    finally:
+        e.close()
+
+
+def test_style_reward_is_the_discriminators_on_the_transition(priors, rng):
+    body, hand = priors
+    e = make(priors)
+    try:
+        _, info0 = e.reset(seed=3)
+        _, _, _, _, info1 = e.step(rng.uniform(-1, 1, e.action_space.shape))
+        for prior, key, got in ((body, "disc_obs_body", info1["reward_style_body"]),
+                                (hand, "disc_obs_hand", info1["reward_style_hand"])):  # fmt: skip
+            pair = np.concatenate([info0[key], info1[key]])[None].astype(np.float32)
+            assert got == pytest.approx(float(prior.style_reward(pair)[0]), rel=1e-5)
+    finally:
+        e.close()
+
+
+def test_joint_mode_passes_the_residuals_through(priors, rng):
+    e = make(priors, action_mode="joint")
+    try:
+        assert e.action_space.shape == (105,)
+        obs, _ = e.reset(seed=0)
+        a = rng.uniform(-1, 1, 105)
+        expected = e.unwrapped.pd_targets(a)
+        e.step(a)
+        np.testing.assert_allclose(e.unwrapped.data.ctrl, expected, atol=1e-9)
+    finally:
+        e.close()
+
+
+def test_stage_switch_applies_at_reset(env):
+    with pytest.raises(ValueError, match="stage must be 1"):
+        env.set_stage(3)
+    env.set_stage(1)
+    env.reset(seed=0)
+    base = env.unwrapped
+    assert env.stage == 1 and base.data.eq_active[base.model.equality("object_fix").id] == 1
+    env.set_stage(2)
+    env.reset(seed=0)
+    assert base.data.eq_active[base.model.equality("object_fix").id] == 0
+
+
+def test_bad_inputs(priors, env):
+    body, hand = priors
+    small = dataclasses.make_dataclass("P", [])()
+    for attr in ("latent_dim", "env_id", "env_kwargs", "disc_obs_dim", "history_len"):
+        setattr(small, attr, getattr(body, attr))
+    small.obs_dim = 10
+    with pytest.raises(ValueError, match="body prior expects obs of size 10"):
+        LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0"), small, hand)
+    with pytest.raises(ValueError, match="body and hand priors must drive"):
+        LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0"), body, body_as_hand(body, hand))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite array of shape"):
+        env.step(np.full(env.action_space.shape, np.nan))
+    with pytest.raises(ValueError, match="llc_steps"):
+        LatentEnvConfig(llc_steps=0)
+    with pytest.raises(ValueError, match="action_mode"):
+        LatentEnvConfig(action_mode="joints")
+
+
+def body_as_hand(body, hand):
+    """A 'hand' prior that claims the body prior's env (its actuators overlap the body's)."""
+    fake = dataclasses.make_dataclass("H", [])()
+    for attr in ("latent_dim", "obs_dim", "env_kwargs", "disc_obs_dim", "history_len"):
+        setattr(fake, attr, getattr(hand, attr))
+    fake.env_id = body.env_id
+    return fake

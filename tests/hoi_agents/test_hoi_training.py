@@ -1,0 +1,98 @@
+"""Smoke training of the hand-object policy: runs, checkpoints, resume, logs, CLI."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from hoi_agents.cli.train import main as train_main
+from hoi_agents.hierarchical.callbacks import read_stage
+from hoi_agents.hierarchical.trainer import (
+    is_hoi_run,
+    load_hoi_model,
+    load_hoi_run_config,
+    resume_hoi_training,
+    run_hoi_training,
+)
+from hoi_agents.training.checkpoint import list_checkpoints
+from hoi_agents.training.config import HOIRunConfig, load_config
+
+pytestmark = pytest.mark.xdist_group("hoi_training")
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    cfg = load_config("hoi_smoke")
+    model, run_dir = run_hoi_training(cfg, tmp_path_factory.mktemp("runs"), progress_bar=False)
+    return model, run_dir
+
+
+def _progress(run_dir):
+    rows = []
+    for path in sorted(run_dir.glob("logs/seg-*/progress.csv")):
+        with open(path, newline="") as fh:
+            rows += list(csv.DictReader(fh))
+    return rows
+
+
+def test_smoke_run_trains_checkpoints_and_logs(smoke_run):
+    model, run_dir = smoke_run
+    assert model.num_timesteps == 64
+    assert [p.name for p in list_checkpoints(run_dir)] == [
+        "ckpt_000000000032.zip", "ckpt_000000000064.zip"]  # fmt: skip
+    assert (run_dir / "learning_curves.png").is_file() and is_hoi_run(run_dir)
+    rows = _progress(run_dir)
+    for key in ("task/total", "style/body", "style/hand", "task/position", "reward/total",
+                "train/stage"):  # fmt: skip
+        assert any(r.get(key) for r in rows), key
+    # smoke: stage 2 after 32 steps, recorded with the run
+    rec = read_stage(run_dir)
+    assert rec["stage"] == 2 and rec["reason"] == "steps" and rec["switched_at_step"] == 32
+
+
+def test_checkpoint_carries_the_observation_normaliser(smoke_run):
+    model, run_dir = smoke_run
+    loaded = load_hoi_model(list_checkpoints(run_dir)[-1])
+    np.testing.assert_allclose(loaded.obs_rms.mean, model.obs_rms.mean)
+    assert loaded.obs_rms.count == pytest.approx(model.obs_rms.count)
+    assert not loaded.policy.log_std.requires_grad  # constant variance survives loading
+
+
+def test_resume_continues_the_run(smoke_run):
+    _, run_dir = smoke_run
+    model = resume_hoi_training(run_dir, total_steps=96)
+    assert model.num_timesteps == 96
+    assert list_checkpoints(run_dir)[-1].name == "ckpt_000000000096.zip"
+    assert len(list(run_dir.glob("logs/seg-*"))) == 2
+
+
+def test_cli_trains_hoi(tmp_path, capsys):
+    assert train_main(["hoi", "--config", "smoke", "--out", str(tmp_path), "--total-steps", "32",
+                       "--no-progress-bar"]) == 0  # fmt: skip
+    assert "hoi_smoke-000: 32 steps" in capsys.readouterr().out
+    assert train_main(["hoi", "--config", "hand_smoke", "--out", str(tmp_path)]) == 2
+
+
+def test_hoi_presets_and_paper_constants():
+    paper = load_config("hoi_paper")
+    assert isinstance(paper, HOIRunConfig)
+    assert paper.env.id == "hoi_envs:FullBodyGrasp-v0" and paper.env.n_envs == 2048  # B.3
+    assert paper.ppo.n_steps == 32 and paper.ppo.learning_rate == 2e-5  # B.3, 3.3
+    assert paper.ppo.gamma == 0.99 and paper.policy.llc_steps == 1  # 3.3: policies at 30 Hz
+    assert paper.stages.two_stage and paper.policy.target_guidance
+    cpu = load_config("hoi_cpu")
+    assert cpu.env.id == paper.env.id and cpu.policy.action_mode == "latent"
+
+
+def test_bad_hoi_configs(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("kind: hoi\npolicy: {llc_steps: 0}\n")
+    with pytest.raises(ValueError, match="llc_steps"):
+        load_config(bad)
+    bad.write_text("kind: hoi\nstages: {switch_step: 3}\n")
+    with pytest.raises(ValueError, match=r"unknown key 'stages\.switch_step'"):
+        load_config(bad)
+    with pytest.raises(ValueError, match=r"no config\.yaml"):
+        load_hoi_run_config(tmp_path)

@@ -1,0 +1,149 @@
+"""The synthesize CLI on a tiny run, its outputs, and bad inputs that must write nothing."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hoi_agents.cli.synthesize import contact_sheet, main, trajectory_of_kind
+from hoi_agents.hierarchical.report import build_report, report_markdown
+from hoi_agents.hierarchical.rollout import HOIPolicy, rollout, zero_policy
+from hoi_agents.hierarchical.trainer import run_hoi_training
+from hoi_agents.training.config import load_config
+from hoi_envs.motion.export import load_smplx_npz
+from hoi_envs.task.trajectories import Trajectory
+
+pytestmark = pytest.mark.xdist_group("hoi_synthesize")
+
+TINY = ["--seconds", "0.3", "--width", "64", "--height", "48", "--no-progress-bar"]
+
+
+@pytest.fixture(scope="module")
+def policy(tmp_path_factory):
+    _, run_dir = run_hoi_training(load_config("hoi_smoke"), tmp_path_factory.mktemp("runs"),
+                                  progress_bar=False)  # fmt: skip
+    return run_dir
+
+
+def test_synthesize_writes_video_motion_sheet_and_metrics(policy, tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert main(["--object", "mug", "--policy", str(policy), "--out", str(out), *TINY]) == 0
+    printed = capsys.readouterr().out
+    assert "stage-1 grasp" in printed and "approach" in printed
+    assert {p.name for p in out.iterdir()} == {"synthesis.mp4", "motion.npz",
+                                               "contact_sheet.png", "metrics.json"}  # fmt: skip
+    metrics = json.loads((out / "metrics.json").read_text())
+    frames = metrics["rollout"]["frames"]
+    assert 2 <= frames <= 10 and metrics["object"] == "mug" and metrics["seed"] == 0
+    assert set(metrics["paper_metrics"]["approach"]) >= {"gd", "fs", "iv", "id", "cr"}
+    record = load_smplx_npz(out / "motion.npz")
+    assert record.n_frames == frames and record.has_object and record.object_name == "mug"
+    assert (out / "synthesis.mp4").stat().st_size > 0
+    # a second run never overwrites the first
+    assert main(["--object", "mug", "--policy", str(policy), "--out", str(out), "--no-video",
+                 "--no-paper-metrics", *TINY]) == 0  # fmt: skip
+    assert (out / "synth-000" / "motion.npz").is_file() and (out / "synthesis.mp4").is_file()
+
+
+def test_rollout_is_deterministic_for_a_seed(policy):
+    pol = HOIPolicy(policy)
+    env = pol.make_env(object_name="mug")
+    try:
+        a = rollout(env, pol, 5, max_frames=6)
+        b = rollout(env, pol, 5, max_frames=6)
+        np.testing.assert_array_equal(a.qpos, b.qpos)
+        z = rollout(env, zero_policy(env), 5, max_frames=6)
+        assert not np.array_equal(a.qpos[-1], z.qpos[-1])
+    finally:
+        env.close()
+
+
+def test_trajectory_kind_replaces_the_episode_trajectory(policy):
+    pol = HOIPolicy(policy)
+    env = pol.make_env(object_name="mug")
+    try:
+        env.reset(seed=0)
+        old = env.unwrapped.trajectory
+        trajectory_of_kind("lift_arc")(env, np.random.default_rng(0))
+        new = env.unwrapped.trajectory
+        assert new.kind.startswith("lift_arc")
+        np.testing.assert_allclose(new.wrist_targets[0], old.wrist_targets[0], atol=0.01)
+    finally:
+        env.close()
+
+
+def test_contact_sheet_tiles_frames():
+    frames = [np.full((48, 64, 3), k, np.uint8) for k in range(30)]
+    sheet = contact_sheet(frames, 30.0, grid=(2, 3))
+    assert sheet.shape == (48, 96, 3)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--object", "no/such/mesh.obj"], "--object"),
+        (["--object", "mug", "--trajectory", "spiral"], "neither a procedural kind"),
+        (["--object", "mug", "--policy", "no/such/policy"], "--policy"),
+    ],
+)
+def test_bad_inputs_write_nothing(policy, tmp_path, capsys, args, message):
+    out = tmp_path / "out"
+    if "--policy" not in args:
+        args = [*args, "--policy", str(policy)]
+    assert main([*args, "--out", str(out), *TINY]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_unreadable_mesh_and_malformed_trajectory_write_nothing(policy, tmp_path, capsys):
+    mesh = tmp_path / "broken.obj"
+    mesh.write_text("this is not a mesh\n")
+    traj = tmp_path / "traj.npz"
+    np.savez(traj, wrist_targets=np.zeros((3, 2)))
+    out = tmp_path / "out"
+    assert main(["--object", str(mesh), "--policy", str(policy), "--out", str(out), *TINY]) == 2
+    assert "broken.obj" in capsys.readouterr().err
+    assert main(["--object", "mug", "--trajectory", str(traj), "--policy", str(policy),
+                 "--out", str(out), *TINY]) == 2  # fmt: skip
+    assert "traj.npz" in capsys.readouterr().err and not out.exists()
+
+
+def test_trajectory_file_is_used(policy, tmp_path):
+    pol = HOIPolicy(policy)
+    targets = np.tile([0.1, -0.8, 0.95], (4, 1))
+    path = tmp_path / "t.npz"
+    Trajectory(targets - [0, -0.4, 0], targets).to_npz(path)
+    out = tmp_path / "o"
+    assert main(["--object", "mug", "--trajectory", str(path), "--policy", str(pol.folder),
+                 "--out", str(out), "--no-video", "--no-paper-metrics", *TINY]) == 0  # fmt: skip
+    assert json.loads((out / "metrics.json").read_text())["rollout"]["targets"] == 4
+
+
+def test_report_has_policy_and_baselines(policy):
+    report = build_report(policy, objects=["mug"], episodes=1)
+    row = report["per_object"]["mug"]
+    assert set(row) == {"policy", "zero", "random"}
+    for r in row.values():
+        assert 0.0 <= r["stage1_grasp_rate"] <= 1.0 and r["samples_per_s"] > 0
+    assert "| mug | zero |" in report_markdown(report)
+
+
+def test_export_makes_a_self_contained_policy_folder(policy, tmp_path):
+    from hoi_agents.hierarchical.export import export_policy
+
+    dest = tmp_path / "hoi_policy"
+    info = export_policy(policy, dest)
+    assert {p.name for p in dest.iterdir()} >= {"checkpoint.zip", "config.yaml", "priors",
+                                                "priors.json", "stages.json"}  # fmt: skip
+    assert len(info["body_prior"]["sha256"]) == 64
+    pol = HOIPolicy(dest)
+    assert pol.config.body_prior == "priors/body.zip"
+    env = pol.make_env(object_name="mug")
+    try:
+        assert rollout(env, pol, 0, max_frames=3).n_frames >= 3
+    finally:
+        env.close()
+    with pytest.raises(FileExistsError):
+        export_policy(policy, dest)
