@@ -186,8 +186,11 @@ def synthesize(
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        metrics = _run(env, pol, asset, tmp, kind, seed, seconds, width, height, render,
-                       paper_metrics, progress_bar)  # fmt: skip
+        try:
+            metrics = _run(env, pol, asset, tmp, kind, seed, seconds, width, height, render,
+                           paper_metrics, progress_bar)  # fmt: skip
+        except ValueError as exc:  # e.g. the env cannot start this episode
+            raise SynthesisError(f"--object {object_spec!r} seed {seed}: {exc}") from exc
         metrics.update(object=asset.name, object_spec=str(object_spec), seed=seed,
                        policy=str(folder), trajectory=trajectory or "env",
                        wall_s=time.perf_counter() - t0)  # fmt: skip
@@ -221,6 +224,11 @@ def _run(env: Any, pol: Any, asset: Any, tmp: Path, kind: str | None, seed: int,
     fps = float(base.metadata.get("render_fps", 30))
     max_frames = round(seconds * fps) + 1
     renderer = make_renderer(base.model, width, height) if render else None
+    if renderer is not None:
+        import mujoco
+
+        # NOTE: shadows cost 1.6-2.6x per frame in software rendering (measured, 640x480).
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
     camera = FollowCamera()
     bar = tqdm(total=max_frames, desc="synthesising", unit="frame", disable=not progress_bar)
     try:

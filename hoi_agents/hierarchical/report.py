@@ -17,7 +17,9 @@ of the env's joint space (the baselines without any policy, under the same env s
   manipulation target became active (None when none did);
 * ``episode_s`` -- mean episode length (s) in stage 2 (falls and drops end an episode);
 * ``samples_per_s`` -- high-level env steps per second of the evaluation rollouts (the
-  training throughput is ``train_samples_per_s``, from the run's logs).
+  training throughput is ``train_samples_per_s``, from the run's logs);
+* ``failed_resets`` -- episodes the env could not start (e.g. a grasp reference below the
+  table top), left out of the rates.
 """
 
 from __future__ import annotations
@@ -63,13 +65,18 @@ def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) 
     for name in POLICIES:
         row: dict[str, list[Any]] = {"stage1": [], "success": [], "ttr": [], "len": []}
         steps = wall = 0.0
+        failed: list[str] = []
         for stage in (1, 2):
             env = pol.make_env(None if name == "policy" else joint, object_name=object_name,
                                stage=stage)  # fmt: skip
             try:
                 for k in range(episodes):
                     act = _policy_for(name, pol, env, seed + k)
-                    run = rollout(env, act, seed + k)
+                    try:
+                        run = rollout(env, act, seed + k)
+                    except ValueError as exc:  # an episode the env cannot start
+                        failed.append(f"stage {stage} seed {seed + k}: {exc}")
+                        continue
                     steps, wall = steps + run.policy_steps, wall + run.wall_s
                     if stage == 1:
                         row["stage1"].append(run.grasp_reached)
@@ -82,6 +89,7 @@ def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) 
         out[name] = {"stage1_grasp_rate": _mean(row["stage1"]),
                      "grasp_success_rate": _mean(row["success"]), "ttr": _mean(row["ttr"]),
                      "episode_s": _mean(row["len"]), "episodes": episodes,
+                     "failed_resets": failed,
                      "samples_per_s": steps / wall if wall else None}  # fmt: skip
     return out
 

@@ -87,22 +87,30 @@ def test_pd_targets_are_the_prior_envs_targets(env, priors, rng):
         body_env.close()
 
 
-def test_pd_reference_conversion_keeps_the_target(env, rng):
-    """A residual around another reference maps onto the same PD target."""
-    a = rng.uniform(-1, 1, 105)
-    half = env._half
-    other = env._lo + rng.uniform(0.2, 0.8, 105) * (env._hi - env._lo)
-    saved = env._prior_offset.copy()
+def test_pd_reference_conversion_keeps_the_target(priors, rng):
+    """Priors trained around the limits' centre drive an env whose reference is standing."""
+    body, hand = priors
+    e = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", pd_reference="standing"), body, hand)
+    body_env, hand_env = gym.make(body.env_id).unwrapped, gym.make(hand.env_id).unwrapped
     try:
-        env._prior_offset = other
-        out = env.to_env_actions(a)
+        base = e.unwrapped
+        assert base.pd_reference == "standing" and body_env.pd_reference == "limits_centre"
+        obs, _ = e.reset(seed=4)
+        action = rng.uniform(-1, 1, e.action_space.shape)
+        low = e.decode(obs, action)
+        (b_obs, h_obs), (z_b, z_h) = e.prior_observations(obs), e.split_latents(action)
+        target = base.pd_targets(low)
+        np.testing.assert_allclose(target[e.body_index], body_env.pd_targets(body(b_obs, z_b)),
+                                   atol=1e-9)  # fmt: skip
+        wrist = [k for k, i in enumerate(e.hand_index) if not e._is_finger[i]]
+        assert len(wrist) == 3
+        expected = hand_env.pd_targets(hand(h_obs, z_h))[wrist]
+        np.testing.assert_allclose(target[e.hand_index[wrist]], expected, atol=1e-9)
+        assert not np.allclose(pd_offset(base), e._prior_offset)  # the conversion is exercised
     finally:
-        env._prior_offset = saved
-    target = np.clip(other + half * a, env._lo, env._hi)
-    got = np.clip(pd_offset(env.unwrapped) + half * out, env._lo, env._hi)
-    body = ~env._is_finger
-    np.testing.assert_allclose(got[body], target[body], atol=1e-12)
-    np.testing.assert_allclose(out[env._is_finger], a[env._is_finger])
+        e.close()
+        body_env.close()
+        hand_env.close()
 
 
 def test_target_guidance_off_zeroes_the_body_goal(priors):

@@ -1,11 +1,13 @@
 # Fits a 2-core CPU machine (~210 high-level steps/s per process with both priors in the
 # loop, alone; ~60 beside other jobs): small nets, two simulation steps per latent (the
 # priors run closed-loop in between), the paper's learning rate (1e-4 clipped 62 % of the
-# PPO ratios, measured), stage 2 after 600k steps at the latest, the four default objects.
+# PPO ratios, measured), stage 2 after 600k steps at the latest. Objects: those whose grasp
+# references start above the table (box and cylinder references start with the wrist below
+# the table top, which FullBodyGrasp-v0 cannot reset to yet).
 name: hoi_cpu
 kind: hoi
 env: {n_envs: 8}
-objects: [box, cylinder, sphere, mug_procedural]
+objects: [sphere, mug_procedural, mug]
 # The wrist-jerk cost (ours, 1e-5) reaches -15 per step while the humanoid stumbles (-1.5
 # at 1e-6, measured), so the mixed reward is negative and ending the episode early pays;
 # at 1e-7 it stays a regulariser below the style reward.
