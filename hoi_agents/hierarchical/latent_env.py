@@ -1,33 +1,6 @@
 """The hand-object policy's environment: FullBodyGrasp-v0 driven through the frozen priors.
 
-:class:`LatentGraspEnv` wraps ``FullBodyGrasp-v0`` (paper section 4.2). An action is a pair
-of unnormalised latents ``(z_b, z_h)``; each is projected onto its prior's unit sphere and
-decoded by the frozen body and hand priors into PD residuals for ``llc_steps`` simulation
-policy steps (ASE's low-level-controller steps; the latents stay fixed, the priors run
-closed-loop on each new state). The body prior drives the 57 body hinges and the hand prior
-the right wrist and the 45 finger hinges: together the 105 actuators, each exactly once
-(matched by actuator name and checked at construction).
-
-Each prior receives exactly the observation it was trained on, sliced from the named blocks
-of ``FullBodyGrasp-v0`` (``observation_structure``), which the env computes with the same
-feature functions as the prior envs (:mod:`hoi_envs.task.features`):
-
-* body prior: ``body`` (φ_b, 319) followed by ``goal_trajectory`` (6: next root and wrist
-  target relative to the root, the body prior's goal ``t_b``, ``t_h``) — *target guidance*:
-  with ``target_guidance=False`` the goal is zeros (targets at the current root and wrist);
-* hand prior: ``hand`` (φ_h, 192).
-
-Reward (paper Eq. 7): ``r = w_T r_T + w_S r_S`` with ``r_T`` the env's task reward (appendix
-A.4) and ``r_S = w_b r_S^b + w_h r_S^h`` the AMP style rewards of the frozen body and hand
-discriminators on the transitions of this step, each averaged over the ``llc_steps``
-simulation steps. ``info`` carries ``reward_task``, ``reward_style``, ``reward_style_body``,
-``reward_style_hand`` (so that ``reward = w_T reward_task + w_S reward_style`` exactly) and
-the env's task terms ``reward_<term>`` (averaged likewise), plus the grasp status of
-:mod:`hoi_agents.hierarchical.grasp_status` (``stage1_grasp``, ``grasp_reached``,
-``held_frames``, ``grasp_success``).
-
-``action_mode="joint"`` is the ablation without priors: the action is the env's own 105 PD
-residuals (same reward, same decision rate), the baseline that shows what the priors buy.
+:class:`LatentGraspEnv` carries the manual; :class:`LatentEnvConfig` its switches.
 """
 
 from __future__ import annotations
@@ -115,7 +88,36 @@ def _prior_env(prior: Prior) -> Any:
 
 
 class LatentGraspEnv(gym.Wrapper):
-    """``FullBodyGrasp-v0`` acted on through the frozen priors (module docstring).
+    """``FullBodyGrasp-v0`` acted on through the frozen priors.
+
+    A wrapper of ``FullBodyGrasp-v0`` (paper section 4.2). An action is a pair
+    of unnormalised latents ``(z_b, z_h)``; each is projected onto its prior's unit sphere and
+    decoded by the frozen body and hand priors into PD residuals for ``llc_steps`` simulation
+    policy steps (ASE's low-level-controller steps; the latents stay fixed, the priors run
+    closed-loop on each new state). The body prior drives the 57 body hinges and the hand prior
+    the right wrist and the 45 finger hinges: together the 105 actuators, each exactly once
+    (matched by actuator name and checked at construction).
+
+    Each prior receives exactly the observation it was trained on, sliced from the named blocks
+    of ``FullBodyGrasp-v0`` (``observation_structure``), which the env computes with the same
+    feature functions as the prior envs (:mod:`hoi_envs.task.features`):
+
+    * body prior: ``body`` (φ_b, 319) followed by ``goal_trajectory`` (6: next root and wrist
+      target relative to the root, the body prior's goal ``t_b``, ``t_h``) — *target guidance*:
+      with ``target_guidance=False`` the goal is zeros (targets at the current root and wrist);
+    * hand prior: ``hand`` (φ_h, 192).
+
+    Reward (paper Eq. 7): ``r = w_T r_T + w_S r_S`` with ``r_T`` the env's task reward (appendix
+    A.4) and ``r_S = w_b r_S^b + w_h r_S^h`` the AMP style rewards of the frozen body and hand
+    discriminators on the transitions of this step, each averaged over the ``llc_steps``
+    simulation steps. ``info`` carries ``reward_task``, ``reward_style``, ``reward_style_body``,
+    ``reward_style_hand`` (so that ``reward = w_T reward_task + w_S reward_style`` exactly) and
+    the env's task terms ``reward_<term>`` (averaged likewise), plus the grasp status of
+    :mod:`hoi_agents.hierarchical.grasp_status` (``stage1_grasp``, ``grasp_reached``,
+    ``held_frames``, ``grasp_success``).
+
+    ``action_mode="joint"`` is the ablation without priors: the action is the env's own 105 PD
+    residuals (same reward, same decision rate), the baseline that shows what the priors buy.
 
     Args:
         env: A ``FullBodyGrasp-v0`` env (as from ``gym.make``, time limit included).
@@ -283,7 +285,7 @@ class LatentGraspEnv(gym.Wrapper):
         return obs, {**info, **self._grasp_status(obs)}
 
     def step(self, action: np.ndarray):
-        """Decode ``action`` and run ``llc_steps`` env steps (module docstring)."""
+        """Decode ``action`` and run ``llc_steps`` env steps (class docstring)."""
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
         a = np.asarray(action, dtype=np.float64)
