@@ -80,7 +80,8 @@ from gymnasium import spaces
 
 from hoi_envs.envs.base import POLICY_HZ, HumanoidEnv
 from hoi_envs.envs.body_prior import STANDING_POSE, humanoid_fallen
-from hoi_envs.grasp.synthesis import GraspReference, load_grasps, load_references
+from hoi_envs.grasp.cache import load_grasps
+from hoi_envs.grasp.reference import GraspReference, load_references
 from hoi_envs.task.features import (
     BODY_DISC_FEATURES_SIZE,
     BODY_FEATURES_SIZE,

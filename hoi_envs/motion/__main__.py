@@ -103,7 +103,7 @@ def _cmd_stats(args: argparse.Namespace) -> int:
 
 
 def _cmd_import(args: argparse.Namespace) -> int:
-    from hoi_envs.grasp.synthesis import save_references
+    from hoi_envs.grasp.reference import save_references
     from hoi_envs.motion.clip import save_npz
     from hoi_envs.motion.importers.common import default_output_dir, unique_path
 

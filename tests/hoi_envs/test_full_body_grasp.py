@@ -101,7 +101,8 @@ def test_tpose_init_and_observation_blocks():
 
 
 def test_references_and_trajectory_from_files(tmp_path):
-    from hoi_envs.grasp.synthesis import load_grasps, save_references
+    from hoi_envs.grasp.cache import load_grasps
+    from hoi_envs.grasp.reference import save_references
 
     refs = load_grasps("mug")
     save_references(tmp_path / "refs.npz", refs)

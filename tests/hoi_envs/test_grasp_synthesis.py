@@ -9,6 +9,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from hoi_envs.grasp import cache as gc
+from hoi_envs.grasp import reference as gr
 from hoi_envs.grasp import synthesis as gs
 from smplx_assets.humanoid.body import neutral_body
 from smplx_assets.humanoid.mjcf import compile_model
@@ -28,7 +30,7 @@ def cache_dir(tmp_path_factory):
 @pytest.fixture(scope="module")
 def grasps(cache_dir):
     return {
-        name: gs.load_grasps(name, n_directions=N_DIRECTIONS, n_keep=2, cache_dir=cache_dir)
+        name: gc.load_grasps(name, n_directions=N_DIRECTIONS, n_keep=2, cache_dir=cache_dir)
         for name in OBJECTS
     }
 
@@ -39,7 +41,7 @@ def _quat(R: np.ndarray) -> np.ndarray:
     return q
 
 
-def replay_drop(ref: gs.GraspReference, seconds: float = 0.5) -> float:
+def replay_drop(ref: gr.GraspReference, seconds: float = 0.5) -> float:
     """Re-create ``ref`` in the standard hand scene (its own code, not the synthesiser's):
     the object upright at its spawn pose, the fixed hand mount moved so that the wrist has
     the reference pose relative to the object, PD targets = hand_qpos, gravity on, no table.
@@ -115,39 +117,39 @@ def test_cache_hit_does_not_simulate(grasps, cache_dir, monkeypatch):
         raise AssertionError("simulated although cached")
 
     monkeypatch.setattr(gs, "_simulate", boom)
-    again = gs.load_grasps("box", n_directions=N_DIRECTIONS, n_keep=2, cache_dir=cache_dir)
+    again = gc.load_grasps("box", n_directions=N_DIRECTIONS, n_keep=2, cache_dir=cache_dir)
     assert len(again) == len(grasps["box"])
     for a, b in zip(again, grasps["box"]):
         np.testing.assert_array_equal(a.hand_qpos, b.hand_qpos)
         assert a.approach == b.approach and a.table_clear == b.table_clear
     # A different parameter is a different key: it would simulate.
     with pytest.raises(AssertionError, match="simulated"):
-        gs.load_grasps("box", n_directions=N_DIRECTIONS, n_keep=2, seed=1, cache_dir=cache_dir)
+        gc.load_grasps("box", n_directions=N_DIRECTIONS, n_keep=2, seed=1, cache_dir=cache_dir)
     assert not list(cache_dir.glob("*.tmp*"))
 
 
 def test_cache_key_depends_on_object_and_params():
     box, sphere = load_object("box"), load_object("sphere")
     body = neutral_body()
-    k = gs.cache_key(box, body, 4, 12, 0, 0.5)
-    assert k == gs.cache_key(box, body, 4, 12, 0, 0.5)
-    assert k != gs.cache_key(sphere, body, 4, 12, 0, 0.5)
-    assert k != gs.cache_key(box, body, 4, 12, 0, 0.6)
-    assert k != gs.cache_key(box, neutral_body(1.8), 4, 12, 0, 0.5)
+    k = gc.cache_key(box, body, 4, 12, 0, 0.5)
+    assert k == gc.cache_key(box, body, 4, 12, 0, 0.5)
+    assert k != gc.cache_key(sphere, body, 4, 12, 0, 0.5)
+    assert k != gc.cache_key(box, body, 4, 12, 0, 0.6)
+    assert k != gc.cache_key(box, neutral_body(1.8), 4, 12, 0, 0.5)
 
 
 def test_npz_round_trip(grasps, tmp_path):
     ref = grasps["mug"][0]
     path = tmp_path / "ref.npz"
     ref.to_npz(path)
-    back = gs.GraspReference.from_npz(path)
-    for name in gs._ARRAY_FIELDS:
+    back = gr.GraspReference.from_npz(path)
+    for name in gr._ARRAY_FIELDS:
         np.testing.assert_array_equal(getattr(back, name), getattr(ref, name))
     assert (back.object_name, back.score, back.approach, back.table_clear) == (
         ref.object_name, ref.score, ref.approach, ref.table_clear)  # fmt: skip
     both = tmp_path / "both.npz"
-    gs.save_references(both, grasps["box"])
-    assert len(gs.load_references(both)) == len(grasps["box"])
+    gr.save_references(both, grasps["box"])
+    assert len(gr.load_references(both)) == len(grasps["box"])
 
 
 def test_malformed_files(grasps, tmp_path):
@@ -165,20 +167,20 @@ def test_malformed_files(grasps, tmp_path):
 
     p = write("missing.npz", hand_qpos=None)
     with pytest.raises(ValueError, match=r"missing\.npz.*'hand_qpos'"):
-        gs.GraspReference.from_npz(p)
+        gr.GraspReference.from_npz(p)
     p = write("shape.npz", wrist_rot_obj=np.zeros((1, 3, 4)))
     with pytest.raises(ValueError, match=r"shape\.npz.*'wrist_rot_obj'"):
-        gs.GraspReference.from_npz(p)
+        gr.GraspReference.from_npz(p)
     p = write("version.npz", format_version=np.array(99))
     with pytest.raises(ValueError, match=r"version\.npz.*'format_version'"):
-        gs.GraspReference.from_npz(p)
+        gr.GraspReference.from_npz(p)
     p = write("nan.npz", wrist_pos_obj=np.full((1, 3), np.nan))
     with pytest.raises(ValueError, match=r"nan\.npz.*wrist_pos_obj"):
-        gs.GraspReference.from_npz(p)
+        gr.GraspReference.from_npz(p)
     junk = tmp_path / "junk.npz"
     junk.write_bytes(b"not a zip file")
     with pytest.raises(ValueError, match=r"junk\.npz"):
-        gs.GraspReference.from_npz(junk)
+        gr.GraspReference.from_npz(junk)
 
 
 def test_bad_arguments():
@@ -191,7 +193,7 @@ def test_bad_arguments():
 
 
 def test_failure_names_object_and_count(monkeypatch):
-    monkeypatch.setattr(gs, "_run_candidate", lambda *a, **k: "dropped (closing targets)")
+    monkeypatch.setattr(gs, "run_candidate", lambda *a, **k: "dropped (closing targets)")
     with pytest.raises(gs.GraspSynthesisError, match=r"'sphere'.*\d+ candidates tried"):
         gs.synthesize_grasps("sphere", n_directions=2)
 

@@ -353,7 +353,7 @@ def test_subject_thumb_alignment_keeps_hand_object_offset(tmp_path):
 
 
 def test_cli_writes_clip_references_trajectories_without_overwriting(tmp_path, capsys):
-    from hoi_envs.grasp.synthesis import load_references
+    from hoi_envs.grasp.reference import load_references
     from hoi_envs.motion.__main__ import main
     from hoi_envs.task.trajectories import Trajectory
 

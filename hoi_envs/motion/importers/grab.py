@@ -52,7 +52,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from hoi_envs.grasp.synthesis import GraspReference
+from hoi_envs.grasp.reference import GraspReference
 from hoi_envs.motion.clip import DEFAULT_FPS, MotionClip, resample
 from hoi_envs.motion.importers.common import ImportFormatError, get_array, load_archive
 from hoi_envs.motion.importers.grab_refs import (

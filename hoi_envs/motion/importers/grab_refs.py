@@ -19,7 +19,7 @@ from typing import Final
 
 import numpy as np
 
-from hoi_envs.grasp.synthesis import GraspReference
+from hoi_envs.grasp.reference import GraspReference
 from hoi_envs.motion.clip import MotionClip
 from hoi_envs.motion.importers.kinematics import HandTrack
 from hoi_envs.task.trajectories import (

@@ -1,0 +1,104 @@
+"""The per-object cache of synthesised grasp references.
+
+:func:`load_grasps` returns an object's references, simulating them
+(:func:`~hoi_envs.grasp.synthesis.synthesize_grasps`) on the first call only; the file is
+``<cache_dir>/<object name>-<key>.npz`` with the key from :func:`cache_key`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from hoi_envs.grasp.reference import GraspReference, load_references, save_references
+from hoi_envs.grasp.synthesis import (
+    GRASP_HOLD_S,
+    SYNTHESIZER_VERSION,
+    check_arguments,
+    resolve_object,
+    synthesize_grasps,
+)
+from smplx_assets.humanoid.body import BodySpec, neutral_body
+from smplx_assets.objects.library import ObjectAsset
+
+__all__ = ["cache_key", "default_cache_dir", "load_grasps"]
+
+
+def _body_key(body: BodySpec) -> str:
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(body.joint_positions, dtype=float).tobytes())
+    h.update(repr(sorted((k, repr(v)) for k, v in body.geoms.items())).encode())
+    h.update(repr(sorted((k, np.asarray(v).tolist()) for k, v in body.fingertips.items())).encode())
+    return h.hexdigest()[:16]
+
+
+def default_cache_dir() -> Path:
+    """``$HOI_CACHE_DIR/grasps`` if set, else ``~/.cache/hoi/grasps``."""
+    root = os.environ.get("HOI_CACHE_DIR")
+    return (Path(root) if root else Path.home() / ".cache" / "hoi") / "grasps"
+
+
+def cache_key(
+    obj: ObjectAsset, body: BodySpec, n_keep: int, n_directions: int, seed: int, hold_s: float
+) -> str:
+    """Cache key: object content hash, body, synthesiser version and every parameter."""
+    params = {
+        "object": obj.content_hash,
+        "body": _body_key(body),
+        "version": SYNTHESIZER_VERSION,
+        "n_keep": int(n_keep),
+        "n_directions": int(n_directions),
+        "seed": int(seed),
+        "hold_s": float(hold_s),
+    }
+    return hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def load_grasps(
+    obj: ObjectAsset | str,
+    *,
+    n_keep: int = 4,
+    n_directions: int = 12,
+    seed: int = 0,
+    body: BodySpec | None = None,
+    hold_s: float = GRASP_HOLD_S,
+    cache: bool = True,
+    cache_dir: os.PathLike | str | None = None,
+) -> list[GraspReference]:
+    """Grasp references of an object, synthesised on the first call and cached.
+
+    The cache file is ``<cache_dir>/<object name>-<key>.npz`` with the key from
+    :func:`cache_key` (object content hash, body, :data:`SYNTHESIZER_VERSION` and the
+    parameters), written atomically. ``cache_dir`` defaults to :func:`default_cache_dir`.
+
+    Args:
+        obj: The object, or its library name.
+        n_keep: See :func:`synthesize_grasps`.
+        n_directions: See :func:`synthesize_grasps`.
+        seed: See :func:`synthesize_grasps`.
+        body: See :func:`synthesize_grasps`.
+        hold_s: See :func:`synthesize_grasps`.
+        cache: Read and write the cache (``False``: always simulate, write nothing).
+        cache_dir: Cache directory.
+
+    Raises:
+        GraspSynthesisError: No candidate held the object (failures are not cached).
+        ValueError: A cache file exists but is malformed (the message names it).
+    """
+    check_arguments(n_keep, n_directions, hold_s)
+    asset = resolve_object(obj)
+    body = body or neutral_body()
+    kwargs = {"n_keep": n_keep, "n_directions": n_directions, "seed": seed, "body": body}
+    if not cache:
+        return synthesize_grasps(asset, hold_s=hold_s, **kwargs)
+    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    path = root / f"{asset.name}-{cache_key(asset, body, n_keep, n_directions, seed, hold_s)}.npz"
+    if path.exists():
+        return load_references(path)
+    refs = synthesize_grasps(asset, hold_s=hold_s, **kwargs)
+    save_references(path, refs)
+    return refs
