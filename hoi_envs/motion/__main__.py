@@ -5,12 +5,24 @@ Usage::
     python -m hoi_envs.motion list [--category hand|body]
     python -m hoi_envs.motion info CLIP
     python -m hoi_envs.motion render CLIP OUT.mp4 [--width W --height H --every N]
+    python -m hoi_envs.motion export CLIP OUT.npz
     python -m hoi_envs.motion stats [--json]
     python -m hoi_envs.motion import grab|amass|bvh PATH [--out DIR] [--smplx-model PATH]
         [--fps 30] [--subject-mesh PLY] [--object-rotation-as-given] [--scale S]
+        [--joint-map MAP.yaml|MAP.json]
 
+``CLIP`` is a library name (``list``) or a clip ``.npz`` file (what ``import`` writes).
 ``render`` plays the clip on the environment model of its category (BodyPrior-v0's
 humanoid on the floor, or HandPrior-v0's detached hand) with a follow camera, headless.
+``export`` writes the clip's SMPL-X parameters (``transl``, ``global_orient``,
+``body_pose``, ``right_hand_pose``, ...; :mod:`hoi_envs.motion.export`) as it plays on the
+neutral humanoid.
+
+``import bvh`` maps the file's joints to SMPL-X by their names and the tree (cgspeed /
+Mixamo, 3ds-Max / CMU, ASF, Blender / Rigify, Unreal and Rokoko namings), or by
+``--joint-map`` (a YAML/JSON mapping ``BVH name: SMPL-X name``); it refuses a file whose
+core joints it cannot map, and prints the quality figures (floor offset removed, hinge
+values clipped to the joint limits, per-bone direction error).
 
 ``import`` converts one of the user's own (licensed) files into a clip ``.npz`` in
 ``--out`` (default ``~/.cache/hoi/motion/user``; nothing is added to the shipped library);
@@ -25,11 +37,14 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from hoi_envs.util.rendering import ensure_headless_gl
+
+if TYPE_CHECKING:
+    from hoi_envs.motion.clip import MotionClip
 
 ensure_headless_gl()  # before anything imports mujoco (the backend is chosen at import)
 
@@ -52,11 +67,33 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_info(args: argparse.Namespace) -> int:
-    from hoi_envs.motion.library import clip_info, load_clip
+def _is_file_spec(spec: str) -> bool:
+    return spec.endswith(".npz") or "/" in spec or Path(spec).exists()
 
-    info = clip_info(args.clip)
-    clip = load_clip(args.clip)
+
+def _load(spec: str) -> MotionClip:
+    """A library clip by name, or a clip ``.npz`` file."""
+    from hoi_envs.motion.clip import load_npz
+    from hoi_envs.motion.library import load_clip
+
+    if not _is_file_spec(spec):
+        return load_clip(spec)
+    path = Path(spec)
+    if path.is_dir():
+        raise ValueError(f"clip {spec!r} is a directory; give a clip .npz file or a library name")
+    return load_npz(path)
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from hoi_envs.motion.library import clip_info
+
+    clip = _load(args.clip)
+    if _is_file_spec(args.clip):
+        info = {"name": clip.name, "file": str(Path(args.clip).resolve()),
+                "category": clip.category, "fps": clip.fps, "frames": clip.n_frames,
+                "seconds": clip.duration, "source": clip.source}  # fmt: skip
+    else:
+        info = clip_info(args.clip)
     info["joints"] = sorted(clip.joint_rot)
     info["root_start"] = clip.root_pos[0].round(3).tolist()
     info["root_end"] = clip.root_pos[-1].round(3).tolist()
@@ -65,11 +102,10 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from hoi_envs.motion.library import load_clip
     from hoi_envs.motion.playback import clip_states, playback_env
     from hoi_envs.util.rendering import FollowCamera, make_renderer, render_frame, write_video
 
-    clip = load_clip(args.clip)
+    clip = _load(args.clip)
     env = playback_env(clip.category)
     qpos, qvel, _ = clip_states(clip, clip.category)
     camera = FollowCamera(**HAND_CAMERA) if clip.category == "hand" else FollowCamera()
@@ -83,6 +119,20 @@ def _cmd_render(args: argparse.Namespace) -> int:
         renderer.close()
     codec = write_video(frames, args.out, clip.fps / args.every)
     print(f"wrote {args.out}: {len(frames)} frames, {codec}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from hoi_envs.motion.export import clip_record, save_smplx_npz
+
+    clip = _load(args.clip)
+    out = Path(args.out)
+    if out.suffix != ".npz":
+        raise ValueError(f"output {args.out!r} must be a .npz file")
+    if out.exists():
+        raise ValueError(f"output {args.out!r} exists; give a new file name (nothing overwritten)")
+    path = save_smplx_npz(out, clip_record(clip))
+    print(f"wrote {path}: {clip.n_frames} frames at {clip.fps:g} Hz, SMPL-X parameters")
     return 0
 
 
@@ -133,9 +183,14 @@ def _cmd_import(args: argparse.Namespace) -> int:
 
         clip, res = import_amass(args.path, smplx_model=args.smplx_model, fps=args.fps), None
     else:
-        from hoi_envs.motion.importers.bvh import import_bvh
+        from hoi_envs.motion.importers.bvh_names import load_joint_map
+        from hoi_envs.motion.importers.bvh_retarget import import_bvh
 
-        clip, res = import_bvh(args.path, scale=args.scale, fps=args.fps), None
+        jmap = load_joint_map(args.joint_map) if args.joint_map else None
+        imported = import_bvh(args.path, joint_map=jmap, scale=args.scale, fps=args.fps)
+        clip, res = imported.clip, None
+        for line in imported.quality.summary():
+            print(line)
     written.append(str(save_npz(clip, unique_path(out, clip.name))))
     if res is not None and res.references:
         path = unique_path(out, f"{clip.name}-grasps")
@@ -162,16 +217,20 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("list", help="list the default clips")
     p.add_argument("--category", choices=("hand", "body"), default=None)
     p.set_defaults(func=_cmd_list)
-    p = sub.add_parser("info", help="show one clip's index entry")
-    p.add_argument("clip")
+    p = sub.add_parser("info", help="show one clip's index entry (or a clip file's figures)")
+    p.add_argument("clip", help="library name or clip .npz file")
     p.set_defaults(func=_cmd_info)
     p = sub.add_parser("render", help="render a clip to mp4 (headless)")
-    p.add_argument("clip")
+    p.add_argument("clip", help="library name or clip .npz file")
     p.add_argument("out")
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--every", type=int, default=1, help="render every N-th frame")
     p.set_defaults(func=_cmd_render)
+    p = sub.add_parser("export", help="write a clip's SMPL-X parameters (.npz)")
+    p.add_argument("clip", help="library name or clip .npz file")
+    p.add_argument("out", help="output .npz (must not exist)")
+    p.set_defaults(func=_cmd_export)
     p = sub.add_parser("stats", help="clip counts, seconds and quality figures")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_stats)
@@ -188,6 +247,11 @@ def main(argv: list[str] | None = None) -> int:
         help="GRAB: object rotation R(global_orient), not GRAB's R^T",
     )
     p.add_argument("--scale", type=float, default=None, help="BVH: metres per unit (auto)")
+    p.add_argument(
+        "--joint-map",
+        default=None,
+        help="BVH: YAML/JSON file mapping BVH joint names to SMPL-X names (default: detected)",
+    )
     p.set_defaults(func=_cmd_import)
     args = parser.parse_args(argv)
     try:

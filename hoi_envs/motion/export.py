@@ -42,13 +42,16 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
 import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from smplx_assets.humanoid.pose import PoseConverter
+
+if TYPE_CHECKING:
+    from hoi_envs.motion.clip import MotionClip
 
 FORMAT_VERSION: Final[int] = 1
 """Version of the file layout above (bump when keys change meaning)."""
@@ -452,3 +455,20 @@ def qpos_from_record(
         q[:, adr : adr + 3] = record.object_transl
         q[:, adr + 3 : adr + 7] = _rotvec_to_quat_wxyz(record.object_orient)
     return q
+
+
+def clip_record(clip: MotionClip) -> MotionRecord:
+    """The SMPL-X parameters of a motion clip (a library clip or an imported one).
+
+    The clip is posed on the neutral ``full`` humanoid (:func:`~hoi_envs.motion.clip.to_qpos`;
+    hinge values outside the joint limits are clipped, as the simulator would) and read
+    back with :func:`record_from_qpos`, so the record is what the simulator plays.
+    """
+    from hoi_envs.motion.clip import to_qpos
+    from smplx_assets.humanoid.body import neutral_body
+    from smplx_assets.humanoid.mjcf import build_humanoid
+
+    body = neutral_body()
+    model = build_humanoid(body, "full")
+    qpos = to_qpos(clip, model, PoseConverter(model, body.smplx_pelvis)).qpos
+    return record_from_qpos(qpos, model, body.smplx_pelvis, clip.fps)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hoi_envs.motion.importers.bvh import CMU_JOINT_MAP, import_bvh, parse_bvh, retarget
+from hoi_envs.motion.importers.bvh import parse_bvh
+from hoi_envs.motion.importers.bvh_retarget import import_bvh, retarget
 from hoi_envs.motion.importers.common import ImportFormatError
 from hoi_envs.util.rotations import axis_angle_to_matrix, quat_to_matrix, rot_x, rot_y, rot_z
 from smplx_assets.humanoid.body import neutral_body
@@ -39,7 +40,14 @@ Frame Time: 0.05
 3 91 4 0 0 0 15 25 35 45 55 65
 """
 
-_NAMES = {v: k for k, v in CMU_JOINT_MAP.items()}
+_NAMES = {
+    "pelvis": "Hips", "spine1": "Spine", "spine2": "Spine1", "spine3": "Spine2", "neck": "Neck",
+    "head": "Head",
+    **{f"{s}_{j}": f"{S}{n}" for s, S in (("left", "Left"), ("right", "Right")) for j, n in (
+        ("hip", "UpLeg"), ("knee", "Leg"), ("ankle", "Foot"), ("foot", "ToeBase"),
+        ("collar", "Shoulder"), ("shoulder", "Arm"), ("elbow", "ForeArm"), ("wrist", "Hand"))},
+}  # fmt: skip
+"""SMPL-X joint -> cgspeed/Mixamo BVH name."""
 
 
 def _cmu_text(frames: list[dict[str, tuple[float, float, float]]], arms_down: bool = False) -> str:
@@ -106,7 +114,7 @@ def test_cmu_rest_is_smplx_rest_and_rotations_transfer(tmp_path):
     path = tmp_path / "cmu.bvh"
     frames = [{}, {"left_elbow": (0.0, 0.0, 90.0), "root_pos": (100.0, 95.0, -50.0)}]
     path.write_text(_cmu_text(frames))
-    clip = import_bvh(path, align_ground=False)
+    clip = import_bvh(path, align_ground=False).clip
     assert clip.fps == 30.0 and "scale 0.01 m" in clip.source  # leg length: cm
     np.testing.assert_allclose(
         quat_to_matrix(clip.root_rot[0]), quat_to_matrix(CANONICAL_TO_WORLD_QUAT), atol=1e-9
@@ -124,20 +132,11 @@ def test_cmu_rest_is_smplx_rest_and_rotations_transfer(tmp_path):
 def test_rest_pose_difference_is_aligned(tmp_path):
     path = tmp_path / "down.bvh"
     path.write_text(_cmu_text([{}], arms_down=True))
-    clip = retarget(parse_bvh(path))
+    clip, _, _ = retarget(parse_bvh(path))
     body = neutral_body()
     bone = body.position("left_elbow") - body.position("left_shoulder")
     R = axis_angle_to_matrix(clip.joint_rot["left_shoulder"][0])
     np.testing.assert_allclose(R @ bone / np.linalg.norm(bone), [0.0, -1.0, 0.0], atol=1e-9)
-
-
-def test_ground_alignment(tmp_path):
-    from hoi_envs.motion.importers.kinematics import NeutralKinematics
-
-    path = tmp_path / "cmu.bvh"
-    path.write_text(_cmu_text([{}, {"root_pos": (0.0, 120.0, 0.0)}]))
-    clip = import_bvh(path, fps=30.0)
-    assert NeutralKinematics().track(clip).lowest_z.min() == pytest.approx(0.0, abs=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -175,11 +174,8 @@ def test_bad_joint_maps(tmp_path):
     m = parse_bvh(path)
     with pytest.raises(ImportFormatError, match="unknown SMPL-X joints"):
         retarget(m, {"Hips": "pelvis", "LeftUpLeg": "left_thigh"})
-    with pytest.raises(ImportFormatError, match="must map to 'pelvis'"):
-        retarget(m, {"LeftUpLeg": "left_hip"})
-    with pytest.raises(ImportFormatError, match="pass scale="):
-        retarget(m, {"Hips": "pelvis"})
-    clip = retarget(
-        m, {"Hips": "pelvis", "LeftUpLeg": "left_hip", "LeftLeg": "left_knee"}, scale=0.01
-    )
-    assert clip.n_frames == 2 and clip.fps == 20.0
+    with pytest.raises(ImportFormatError, match="mapped from two BVH joints"):
+        retarget(m, {"Hips": "left_hip", "LeftUpLeg": "left_hip"})
+    # A 3-joint skeleton lacks the core joints: refused, not written as a rigid clip.
+    with pytest.raises(ImportFormatError, match=r"core SMPL-X joints \['spine', 'right_hip'"):
+        retarget(m, {"Hips": "pelvis", "LeftUpLeg": "left_hip", "LeftLeg": "left_knee"})

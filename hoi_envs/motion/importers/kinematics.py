@@ -99,11 +99,13 @@ class NeutralKinematics:
         """``(T, nq)`` of the clip on the ``full`` model (hinges clipped into their limits)."""
         return to_qpos(clip, self.model, self.converter).qpos
 
-    def _lowest_z(self) -> float:
+    def _lowest_z(self, geoms: np.ndarray | None = None) -> float:
+        """Lowest point of the collision geoms (all, or the ``geoms`` ids) at ``self.data``."""
         m, d = self.model, self.data
-        R = d.geom_xmat.reshape(-1, 3, 3)
-        z = d.geom_xpos[:, 2].copy()
-        size, t = m.geom_size, m.geom_type
+        sel = np.arange(m.ngeom) if geoms is None else np.asarray(geoms)
+        R = d.geom_xmat[sel].reshape(-1, 3, 3)
+        z = d.geom_xpos[sel, 2].copy()
+        size, t = m.geom_size[sel], m.geom_type[sel]
         box = t == mujoco.mjtGeom.mjGEOM_BOX
         cap = (t == mujoco.mjtGeom.mjGEOM_CAPSULE) | (t == mujoco.mjtGeom.mjGEOM_CYLINDER)
         sph = t == mujoco.mjtGeom.mjGEOM_SPHERE
@@ -111,6 +113,30 @@ class NeutralKinematics:
         z[cap] -= np.abs(R[cap, 2, 2]) * size[cap, 1] + size[cap, 0]
         z[sph] -= size[sph, 0]
         return float(z.min())
+
+    def body_track(
+        self, qpos: np.ndarray, joints: tuple[str, ...], low_bodies: tuple[str, ...]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint positions and the lowest point of some bodies, per frame of ``qpos``.
+
+        Args:
+            qpos: ``(T, nq)`` of the ``full`` model (e.g. :meth:`qpos`).
+            joints: Bodies (SMPL-X joint names) whose positions are returned.
+            low_bodies: Bodies whose collision geoms give the lowest point.
+
+        Returns:
+            ``(T, len(joints), 3)`` positions and ``(T,)`` lowest heights (m).
+        """
+        m = self.model
+        ids = np.array([m.body(j).id for j in joints], dtype=int)
+        geoms = np.flatnonzero(np.isin(m.geom_bodyid, [m.body(b).id for b in low_bodies]))
+        pos, low = np.zeros((len(qpos), len(joints), 3)), np.zeros(len(qpos))
+        for t in range(len(qpos)):
+            self.data.qpos[:] = qpos[t]
+            mujoco.mj_kinematics(m, self.data)
+            pos[t] = self.data.xpos[ids]
+            low[t] = self._lowest_z(geoms)
+        return pos, low
 
     def track(self, clip: MotionClip) -> HandTrack:
         """Hand kinematics and lowest point of every frame of ``clip``."""
