@@ -22,10 +22,11 @@ from hoi_envs.grasp.synthesis import (
     resolve_object,
     synthesize_grasps,
 )
+from hoi_envs.util.io import cache_dir as io_cache_dir
 from smplx_assets.humanoid.body import BodySpec, neutral_body
 from smplx_assets.objects.library import ObjectAsset
 
-__all__ = ["cache_key", "default_cache_dir", "load_grasps"]
+__all__ = ["cache_key", "load_grasps"]
 
 
 def _body_key(body: BodySpec) -> str:
@@ -34,12 +35,6 @@ def _body_key(body: BodySpec) -> str:
     h.update(repr(sorted((k, repr(v)) for k, v in body.geoms.items())).encode())
     h.update(repr(sorted((k, np.asarray(v).tolist()) for k, v in body.fingertips.items())).encode())
     return h.hexdigest()[:16]
-
-
-def default_cache_dir() -> Path:
-    """``$HOI_CACHE_DIR/grasps`` if set, else ``~/.cache/hoi/grasps``."""
-    root = os.environ.get("HOI_CACHE_DIR")
-    return (Path(root) if root else Path.home() / ".cache" / "hoi") / "grasps"
 
 
 def cache_key(
@@ -73,7 +68,8 @@ def load_grasps(
 
     The cache file is ``<cache_dir>/<object name>-<key>.npz`` with the key from
     :func:`cache_key` (object content hash, body, :data:`SYNTHESIZER_VERSION` and the
-    parameters), written atomically. ``cache_dir`` defaults to :func:`default_cache_dir`.
+    parameters), written atomically. ``cache_dir`` defaults to ``cache_dir("grasps")``
+    (:func:`hoi_envs.util.io.cache_dir`).
 
     Args:
         obj: The object, or its library name.
@@ -95,7 +91,7 @@ def load_grasps(
     kwargs = {"n_keep": n_keep, "n_directions": n_directions, "seed": seed, "body": body}
     if not cache:
         return synthesize_grasps(asset, hold_s=hold_s, **kwargs)
-    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    root = Path(cache_dir) if cache_dir is not None else io_cache_dir("grasps")
     path = root / f"{asset.name}-{cache_key(asset, body, n_keep, n_directions, seed, hold_s)}.npz"
     if path.exists():
         return load_references(path)

@@ -10,13 +10,13 @@ episode can start from with the object upright on a table.
 from __future__ import annotations
 
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Final
 
 import numpy as np
+
+from hoi_envs.util.io import write_npz
 
 __all__ = [
     "FILE_FORMAT_VERSION",
@@ -123,16 +123,7 @@ def save_references(path: os.PathLike | str, refs: list[GraspReference]) -> None
     }
     for name in _ARRAY_FIELDS:
         data[name] = np.stack([getattr(r, name) for r in refs])
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp.npz")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_npz(path, **data)
 
 
 def load_references(path: os.PathLike | str) -> list[GraspReference]:

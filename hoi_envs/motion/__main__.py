@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hoi_envs.util.rendering import ensure_headless_gl
+from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE, ensure_headless_gl
 
 if TYPE_CHECKING:
     from hoi_envs.motion.clip import MotionClip
@@ -155,9 +155,10 @@ def _cmd_stats(args: argparse.Namespace) -> int:
 def _cmd_import(args: argparse.Namespace) -> int:
     from hoi_envs.grasp.reference import save_references
     from hoi_envs.motion.clip import save_npz
-    from hoi_envs.motion.importers.common import default_output_dir, unique_path
+    from hoi_envs.motion.importers.common import unique_path
+    from hoi_envs.util.io import cache_dir
 
-    out = Path(args.out) if args.out else default_output_dir()
+    out = Path(args.out) if args.out else cache_dir("motion/user")
     written: list[str] = []
     if args.format == "grab":
         from hoi_envs.motion.importers.grab import import_grab
@@ -223,8 +224,8 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("render", help="render a clip to mp4 (headless)")
     p.add_argument("clip", help="library name or clip .npz file")
     p.add_argument("out")
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--width", type=int, default=DEFAULT_RENDER_SIZE[0])
+    p.add_argument("--height", type=int, default=DEFAULT_RENDER_SIZE[1])
     p.add_argument("--every", type=int, default=1, help="render every N-th frame")
     p.set_defaults(func=_cmd_render)
     p = sub.add_parser("export", help="write a clip's SMPL-X parameters (.npz)")
