@@ -1,6 +1,6 @@
 """Play clips through MuJoCo forward kinematics on the environments' own models.
 
-DESIGN §2: demo features and policy features come from the same function. A clip is
+Demo features and policy features come from the same function. A clip is
 converted to ``qpos`` (:func:`~hoi_envs.motion.clip.to_qpos`), velocities come from finite
 differences of ``qpos`` (``mj_differentiatePos``, so the free joint's rotation is handled on
 SO(3)), and every frame is written into an environment instance with

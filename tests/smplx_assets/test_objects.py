@@ -12,8 +12,13 @@ import pytest
 import trimesh
 
 from hoi_envs.util.io import cache_dir
+from smplx_assets.objects import cache as oc
+from smplx_assets.objects import decomposition as dc
 from smplx_assets.objects import library as obj
+from smplx_assets.objects import mass as ms
 from smplx_assets.objects import mesh as mp
+from smplx_assets.objects import pipeline as pl
+from smplx_assets.objects import sources as srcs
 from smplx_assets.objects.library import ObjectError, load_object
 
 BOX = (0.08, 0.06, 0.05)
@@ -51,20 +56,20 @@ def test_list_objects_has_primitives_named_and_1000_random() -> None:
     assert names[: len(obj.PRIMITIVES)] == list(obj.PRIMITIVES)
     for name in ("mug", "duck", "teddy", "bunny", "torus", "random_000", "random_999"):
         assert name in names
-    assert sum(n.startswith("random_") for n in names) == 1000 - len(obj.BROKEN_RANDOM)
+    assert sum(n.startswith("random_") for n in names) == 1000 - len(srcs.BROKEN_RANDOM)
     assert set(obj.DEFAULT_OBJECTS) <= set(names)
     assert len(set(names)) == len(names)
 
 
 def test_urdf_scales_are_read() -> None:
-    root = obj._pybullet_root()
+    root = srcs._pybullet_root()
     assert root is not None
-    assert mp_close(obj.urdf_mesh_scale(root / "duck_vhacd.urdf", "duck.obj"), 0.05)
-    assert mp_close(obj.urdf_mesh_scale(root / "teddy_vhacd.urdf", "teddy2_VHACD_CHs.obj"), 0.1)
+    assert mp_close(srcs.urdf_mesh_scale(root / "duck_vhacd.urdf", "duck.obj"), 0.05)
+    assert mp_close(srcs.urdf_mesh_scale(root / "teddy_vhacd.urdf", "teddy2_VHACD_CHs.obj"), 0.1)
     assert mp_close(
-        obj.urdf_mesh_scale(root / "random_urdfs/012/012.urdf", "random_urdfs/012/012.obj"), 0.015
+        srcs.urdf_mesh_scale(root / "random_urdfs/012/012.urdf", "random_urdfs/012/012.obj"), 0.015
     )
-    assert obj.urdf_mesh_scale(root / "objects/mug.urdf", "mug.obj") is None
+    assert srcs.urdf_mesh_scale(root / "objects/mug.urdf", "mug.obj") is None
 
 
 def test_box_volume_mass_inertia_are_analytic(cache: Path) -> None:
@@ -91,7 +96,7 @@ def test_default_objects_are_graspable_and_consistent(name: str, cache: Path) ->
     assert np.all(asset.bounds[0] < 0) and np.all(asset.bounds[1] > 0)  # COM inside the box
     assert len(asset.load_mesh().faces) <= 2000
     pieces = asset.load_collision_meshes()
-    assert 1 <= len(pieces) <= mp.DecompositionParams().max_pieces
+    assert 1 <= len(pieces) <= dc.DecompositionParams().max_pieces
     for piece in pieces:
         assert len(piece.vertices) <= 40
         assert piece.volume > 0
@@ -194,7 +199,7 @@ def _bad_file(kind: str, tmp_path: Path) -> Path:
         ("empty", "empty"),
         ("nan", "non-finite"),
         ("flat", "zero volume"),
-        ("garbage", "could not be read|empty"),
+        ("garbage", "is not an STL mesh: neither binary"),
     ],
 )
 def test_bad_files_raise_object_error_naming_the_file(
@@ -248,13 +253,13 @@ def test_folder_with_several_meshes_is_rejected(tmp_path: Path, cache: Path) -> 
 def test_decimation_respects_budget_and_shape() -> None:
     sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.05)
     assert len(sphere.faces) == 5120
-    quadric = mp.decimate(sphere, 500)
+    quadric = dc.decimate(sphere, 500)
     assert 100 < len(quadric.faces) <= 500
     assert quadric.volume == pytest.approx(sphere.volume, rel=0.05)
-    cluster = mp.vertex_cluster_decimate(sphere, 500)
+    cluster = dc.vertex_cluster_decimate(sphere, 500)
     assert 50 < len(cluster.faces) <= 500
     np.testing.assert_allclose(cluster.extents, sphere.extents, rtol=0.15)
-    assert len(mp.decimate(sphere, 10_000).faces) == 5120
+    assert len(dc.decimate(sphere, 10_000).faces) == 5120
 
 
 def test_decimation_falls_back_without_fast_simplification(
@@ -265,25 +270,25 @@ def test_decimation_falls_back_without_fast_simplification(
 
     monkeypatch.setattr(trimesh.Trimesh, "simplify_quadric_decimation", missing)
     sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.05)
-    out = mp.decimate(sphere, 300)
+    out = dc.decimate(sphere, 300)
     assert 30 < len(out.faces) <= 300
 
 
 def test_convexity_test() -> None:
-    assert mp.is_convex(trimesh.creation.box(extents=BOX))
-    assert mp.is_convex(trimesh.creation.icosphere(subdivisions=2))
+    assert dc.is_convex(trimesh.creation.box(extents=BOX))
+    assert dc.is_convex(trimesh.creation.icosphere(subdivisions=2))
     ring = trimesh.creation.annulus(r_min=0.03, r_max=0.04, height=0.05)
-    assert not mp.is_convex(ring)
+    assert not dc.is_convex(ring)
     open_box = trimesh.creation.box(extents=BOX)
     open_box.update_faces(np.arange(len(open_box.faces)) > 1)
-    assert not mp.is_convex(open_box)
+    assert not dc.is_convex(open_box)
 
 
 def test_grid_mass_properties_of_overlapping_boxes() -> None:
     a = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
     b = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
     b.apply_translation((0.05, 0, 0))  # overlaps a by half
-    props = mp.grid_mass_properties([a, b], density=1000.0, resolution=60)
+    props = ms.grid_mass_properties([a, b], density=1000.0, resolution=60)
     assert props.volume == pytest.approx(0.15 * 0.1 * 0.1, rel=0.02)
     assert props.mass == pytest.approx(props.volume * 1000.0)
     np.testing.assert_allclose(props.com, [0.025, 0, 0], atol=1e-3)
@@ -293,8 +298,8 @@ def test_grid_mass_properties_of_overlapping_boxes() -> None:
     assert props.method == "grid"
     # Overlapping bodies are not summed: mass_properties takes the grid route.
     both = trimesh.util.concatenate([a, b])
-    assert mp.mass_properties(both, [a, b], 1000.0).method == "grid"
-    assert mp.mass_properties(a, [a], 1000.0).method == "exact"
+    assert ms.mass_properties(both, [a, b], 1000.0).method == "grid"
+    assert ms.mass_properties(a, [a], 1000.0).method == "exact"
 
 
 def test_hull_pieces_and_merge_cap() -> None:
@@ -304,8 +309,8 @@ def test_hull_pieces_and_merge_cap() -> None:
         box.apply_translation((0.03 * k, 0, 0))
         boxes.append(box)
     soup = trimesh.util.concatenate(boxes)
-    assert len(mp.hull_pieces(soup)) == 5
-    merged = mp.hull_pieces(soup, mp.DecompositionParams(max_pieces=3))
+    assert len(dc.hull_pieces(soup)) == 5
+    merged = dc.hull_pieces(soup, dc.DecompositionParams(max_pieces=3))
     assert len(merged) == 3
     covered = trimesh.util.concatenate(merged).bounds
     np.testing.assert_allclose(covered, soup.bounds)
@@ -314,13 +319,13 @@ def test_hull_pieces_and_merge_cap() -> None:
 @pytest.mark.parametrize("quadric", [True, False])
 def test_simplify_hull_caps_vertices(quadric: bool, monkeypatch: pytest.MonkeyPatch) -> None:
     if not quadric:
-        monkeypatch.setattr(mp, "decimator", lambda: "vertex_cluster")
-    elif mp.decimator() == "vertex_cluster":
+        monkeypatch.setattr(dc, "decimator", lambda: "vertex_cluster")
+    elif dc.decimator() == "vertex_cluster":
         pytest.skip("fast_simplification is not installed")
     sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
-    hull = mp.simplify_hull(sphere, 24)
+    hull = dc.simplify_hull(sphere, 24)
     assert len(hull.vertices) <= 30
-    assert hull.is_watertight and mp.is_convex(hull)
+    assert hull.is_watertight and dc.is_convex(hull)
     # A sphere is the worst case; farthest-point sampling loses more than quadric decimation.
     assert hull.volume == pytest.approx(sphere.volume, rel=0.15 if quadric else 0.3)
     assert hull.volume <= sphere.volume
@@ -328,20 +333,20 @@ def test_simplify_hull_caps_vertices(quadric: bool, monkeypatch: pytest.MonkeyPa
 
 def test_farthest_points_spread_out() -> None:
     line = np.linspace(0, 1, 101)[:, None] * np.array([[1.0, 0, 0]])
-    idx = mp.farthest_points(line, 3)
+    idx = dc.farthest_points(line, 3)
     np.testing.assert_allclose(sorted(line[idx, 0]), [0.0, 0.5, 1.0])
 
 
 def test_content_hash_changes_with_every_part() -> None:
-    base = mp.content_hash(b"mesh", 1.0, 700.0, 2000)
-    assert base == mp.content_hash(b"mesh", 1.0, 700.0, 2000)
+    base = oc.content_hash(b"mesh", 1.0, 700.0, 2000)
+    assert base == oc.content_hash(b"mesh", 1.0, 700.0, 2000)
     for other in [
         (b"mesh!", 1.0, 700.0, 2000),
         (b"mesh", 1.1, 700.0, 2000),
         (b"mesh", 1.0, 701.0, 2000),
         (b"mesh", 1.0, 700.0, 1999),
     ]:
-        assert mp.content_hash(*other) != base
+        assert oc.content_hash(*other) != base
 
 
 # --------------------------------------------------------------------------- cache
@@ -354,7 +359,7 @@ def test_second_load_hits_the_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     def forbidden(*args, **kwargs):
         raise AssertionError("processing ran on a cache hit")
 
-    monkeypatch.setattr(mp, "process_mesh", forbidden)
+    monkeypatch.setattr(pl, "process_mesh", forbidden)
     second = load_object("mug_procedural", cache_dir=tmp_path)
     assert second == first and second.visual_mesh == first.visual_mesh
     assert second.visual_mesh.stat().st_mtime_ns == mtime
@@ -364,7 +369,7 @@ def test_second_load_hits_the_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPa
 
 
 def test_failure_mid_write_leaves_no_entry(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    real_export = mp.export_mesh
+    real_export = oc.export_mesh
     calls = []
 
     def fail_second(mesh: trimesh.Trimesh, path: Path) -> None:
@@ -373,22 +378,22 @@ def test_failure_mid_write_leaves_no_entry(tmp_path: Path, monkeypatch: pytest.M
             raise OSError("disk full")
         real_export(mesh, path)
 
-    monkeypatch.setattr(mp, "export_mesh", fail_second)
+    monkeypatch.setattr(oc, "export_mesh", fail_second)
     with pytest.raises(OSError, match="disk full"):
         load_object("box", cache_dir=tmp_path)
     assert len(calls) == 2
     assert list(tmp_path.iterdir()) == []  # neither an entry nor a temp dir
-    monkeypatch.setattr(mp, "export_mesh", real_export)
+    monkeypatch.setattr(oc, "export_mesh", real_export)
     asset = load_object("box", cache_dir=tmp_path)
     assert asset.visual_mesh.is_file()
 
 
 def test_lost_race_keeps_the_first_entry(tmp_path: Path) -> None:
-    entry = mp.CacheEntry(tmp_path, "k" * 64)
+    entry = oc.CacheEntry(tmp_path, "k" * 64)
     with entry.writing() as tmp:
-        (tmp / mp.CacheEntry.META).write_text('{"who": 1}')
+        (tmp / oc.CacheEntry.META).write_text('{"who": 1}')
     with entry.writing() as tmp:
-        (tmp / mp.CacheEntry.META).write_text('{"who": 2}')
+        (tmp / oc.CacheEntry.META).write_text('{"who": 2}')
     assert entry.read_meta() == {"who": 1}
     assert [p.name for p in tmp_path.iterdir()] == ["k" * 64]
 
