@@ -14,7 +14,8 @@ import numpy as np
 from gymnasium import spaces
 
 from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, Kinematics
-from hoi_envs.grasp.synthesis import GraspReference, load_grasps, load_references
+from hoi_envs.grasp.cache import load_grasps
+from hoi_envs.grasp.reference import GraspReference, load_references
 from hoi_envs.task.features import (
     BODY_DISC_FEATURES_SIZE,
     BODY_FEATURES_SIZE,
