@@ -140,7 +140,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     The full humanoid (105 actuated hinges), a floating table (mocap box) and one object (paper
     section 3, 4.2, appendix A.3/A.4). The episode has two phases: walk to the table and reach a
     stable grasp given by a hand pose reference Ψ
-    (:class:`~hoi_envs.grasp.synthesis.GraspReference`), then move the object along a target
+    (:class:`~hoi_envs.grasp.reference.GraspReference`), then move the object along a target
     trajectory ξ of root and wrist targets 1/15 s apart. A target counts as reached when the wrist
     is within 12 cm of it; then the next one becomes active. Two-stage option (paper 5.1):
     ``stage=1`` fixes the object to the table (weld ``object_fix``), ``stage=2`` leaves it free.
