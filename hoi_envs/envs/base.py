@@ -55,7 +55,7 @@ paper sets the finger reference to the current pose and does not give the residu
 scale; a quarter of the half range lets a finger cross its range in ~8 steps = 0.27 s)."""
 
 QVEL_LIMIT: float = 1e4
-"""A step whose ``|qvel|`` exceeds this counts as diverged (ends the episode)."""
+"""A step whose velocity norm ``|qvel|`` exceeds this counts as diverged (ends the episode)."""
 _YZX = np.array([1, 2, 0])
 _ZXY = np.array([2, 0, 1])
 
@@ -182,7 +182,7 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         self._finger_act = fingers if len(fingers) else None
         self._finger_qpos = self._act_qpos[fingers]
         self._finger_step = FINGER_RESIDUAL_SCALE * self._half[fingers]
-        self._warnings_seen = 0
+        self._warnings_seen = np.zeros_like(self.data.warning.number).tobytes()
 
     # ------------------------------------------------------------------ model indexing
     def _index_model(self) -> None:
@@ -211,7 +211,14 @@ class HumanoidEnv(MujocoEnv, EzPickle):
             bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, joint)
             if bid >= 0:
                 self._geom_hand[m.geom_bodyid == bid] = k
-        self._geom_is_object = m.geom_bodyid == obj if obj >= 0 else np.zeros(m.ngeom, bool)
+        is_object = m.geom_bodyid == obj if obj >= 0 else np.zeros(m.ngeom, bool)
+        # Geom pair -> the hand index of a hand-object pair (either order), -1 for the others.
+        pair = np.full((m.ngeom, m.ngeom), -1, dtype=np.int16)
+        hand = np.flatnonzero(self._geom_hand >= 0)
+        obj_geoms = np.flatnonzero(is_object)
+        pair[np.ix_(hand, obj_geoms)] = self._geom_hand[hand, None]
+        pair[np.ix_(obj_geoms, hand)] = self._geom_hand[None, hand]
+        self._hand_object_pair = pair
 
     def standing_qpos(self) -> np.ndarray:
         """``qpos`` of the standing pose: ``qpos0`` with :attr:`standing_hinges`."""
@@ -256,14 +263,15 @@ class HumanoidEnv(MujocoEnv, EzPickle):
     """Whether the task reads :meth:`contact_forces` (then each step computes ``cfrc_ext``)."""
 
     def _unstable(self) -> bool:
-        # NOTE: iterating data.warning costs ~150 us per step; the .number view is ~2 us.
+        # NOTE: iterating data.warning costs ~150 us per step and summing its counters ~2 us;
+        # comparing their bytes with the last step's is ~0.5 us (counters only grow).
         d = self.data
-        total = int(d.warning.number.sum())
-        new = total > self._warnings_seen
-        self._warnings_seen = total
-        # NaN fails every comparison: "not (max <= limit)" also catches non-finite values.
-        return bool(new or not (np.abs(d.qvel).max() <= QVEL_LIMIT) or not
-                    math.isfinite(d.qpos.sum()))  # fmt: skip
+        counts = d.warning.number.tobytes()
+        new = counts != self._warnings_seen
+        self._warnings_seen = counts
+        # NaN and inf fail every comparison, so "not (|qvel|^2 <= limit^2)" catches them too.
+        v, q = d.qvel, d.qpos
+        return new or not float(v @ v) <= QVEL_LIMIT * QVEL_LIMIT or not math.isfinite(q @ q)
 
     # ------------------------------------------------------------------ state extraction
     def kinematics(self) -> Kinematics:
@@ -309,6 +317,10 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         n = self.data.ncon
         if n == 0 or self._object_body < 0:
             return out
+        geom = self.data.contact.geom[:n]
+        hand = self._hand_object_pair[geom[:, 0], geom[:, 1]]
+        out[hand[hand >= 0]] = True
+        return out
         geom = self.data.contact.geom[:n]
         g1, g2 = geom[:, 0], geom[:, 1]
         h1, h2 = self._geom_hand[g1], self._geom_hand[g2]
@@ -367,7 +379,7 @@ class HumanoidEnv(MujocoEnv, EzPickle):
 
     def reset_model(self):
         """Reset the task (called by ``MujocoEnv.reset`` after ``mj_resetData``)."""
-        self._warnings_seen = 0
+        self._warnings_seen = np.zeros_like(self.data.warning.number).tobytes()
         self._reset_task()
         mujoco.mj_forward(self.model, self.data)
         self._reset_snapshot = self._snapshot(self._compute_kinematics())

@@ -5,6 +5,7 @@ The manual is the class docstring: ``help(gym.make("hoi_envs:FullBodyGrasp-v0").
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from typing import Any
@@ -455,8 +456,9 @@ class FullBodyGraspEnv(HumanoidEnv):
         wrist = hand_pos[0]
         q = np.abs((wrist - d.geom_xpos[self._table_geom]) @ d.geom_xmat[self._table_geom]
                    .reshape(3, 3)) - self._table_half  # fmt: skip
-        out = np.maximum(q, 0.0)
-        wrist_table = float(np.sqrt(out @ out)) + min(float(q.max()), 0.0)
+        qx, qy, qz = q.tolist()  # wrist_table_distance(), in plain floats
+        ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+        wrist_table = math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, qy, qz), 0.0)
         in_contact = bool((contacts & target_contacts).any())
         phase = phase_value(wrist, obj_pos, self._obj_init, in_contact, self.n_success)
         hoi = hoi_step_features(

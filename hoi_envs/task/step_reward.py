@@ -38,13 +38,14 @@ def body_prior_step_reward(
 ) -> tuple[float, dict[str, float]]:
     """:func:`~hoi_envs.task.rewards.body_prior_task_reward` of one state (``(3,)`` arrays)."""
     c = config
-    d = root_target - root_pos
-    d_root2 = float(d[:2] @ d[:2]) if c.root_xy_only else float(d @ d)
-    d = wrist_target - wrist_pos
+    x, y, z = (root_target - root_pos).tolist()  # NOTE: plain floats beat 0-d numpy calls
+    d_root2 = x * x + y * y + (0.0 if c.root_xy_only else z * z)
+    x, y, z = (wrist_target - wrist_pos).tolist()
+    vx, vy, vz = wrist_linvel.tolist()
     values = (
         c.alpha_b * math.exp(-d_root2 / c.beta_b),
-        c.alpha_h * math.exp(-float(d @ d) / c.beta_h),
-        -c.w_wrist_vel * float(wrist_linvel @ wrist_linvel),
+        c.alpha_h * math.exp(-(x * x + y * y + z * z) / c.beta_h),
+        -c.w_wrist_vel * (vx * vx + vy * vy + vz * vz),
     )
     return sum(values), dict(zip(BODY_PRIOR_REWARD_KEYS, values, strict=True))
 
@@ -109,10 +110,11 @@ def hoi_step_reward(
     force = float(hand_forces[target_contacts].sum()) / (c.contact_force_scale * object_weight)
     force = min(max(force, 0.0), 1.0)
     table = 1.0 - min(max(table_force / object_weight, 0.0), 1.0) if contacts.any() else 0.0
-    d_root = root_target - root_pos
-    d_root2 = float(d_root[:2] @ d_root[:2]) if c.root_xy_only else float(d_root @ d_root)
+    x, y, z = (root_target - root_pos).tolist()
+    d_root2 = x * x + y * y + (0.0 if c.root_xy_only else z * z)
     d_wrist = (wrist_target - root_target) - (wrist_pos - root_pos)
-    jerk = _JERK_STENCIL @ wrist_history / dt**3  # wrist_jerk()
+    jx, jy, jz = (_JERK_STENCIL @ wrist_history / dt**3).tolist()  # wrist_jerk()
+    vx, vy, vz = object_linvel.tolist()
     values = (
         c.w_x * r_x,
         c.w_theta * r_theta,
@@ -122,7 +124,7 @@ def hoi_step_reward(
         c.w_xi * c.alpha_b * math.exp(-d_root2 / c.beta_b),
         c.w_xi * c.alpha_h * math.exp(-float(d_wrist @ d_wrist) / c.beta_h),
         c.w_xi * c.alpha_s * float(n_success),
-        -c.w_reg * c.w_obj_vel * float(object_linvel @ object_linvel),
-        -c.w_reg * c.w_jerk * float(jerk @ jerk),
+        -c.w_reg * c.w_obj_vel * (vx * vx + vy * vy + vz * vz),
+        -c.w_reg * c.w_jerk * (jx * jx + jy * jy + jz * jz),
     )
     return sum(values), dict(zip(HOI_REWARD_KEYS, values, strict=True))

@@ -147,3 +147,16 @@ def test_references_under_the_table_are_refused_or_dropped():
         assert e.trajectory.wrist_targets[0][2] > TABLE_HEIGHT - 0.05
     # Without reference noise the margin is zero.
     assert len(FullBodyGraspEnv(grasp_references=low, noise=False).references) == len(low)
+
+
+def test_hand_object_pair_table(env):
+    m = env.model
+    obj = m.geom_bodyid == env._object_body
+    hand = env._geom_hand
+    table = env._hand_object_pair
+    for g1 in range(m.ngeom):
+        for g2 in range(m.ngeom):
+            want = hand[g1] if hand[g1] >= 0 and obj[g2] else -1
+            want = hand[g2] if hand[g2] >= 0 and obj[g1] else want
+            assert table[g1, g2] == want
+    assert (table >= 0).sum() == 2 * (hand >= 0).sum() * obj.sum()
