@@ -4,9 +4,11 @@ import pytest
 import yaml
 
 from hoi_agents.training.config import (
+    HOI_KIND,
     PRESET_DIR,
     AdversarialConfig,
     DiscConfig,
+    HOIRunConfig,
     LatentConfig,
     PolicyConfig,
     RunConfig,
@@ -52,13 +54,17 @@ def test_paper_constants_are_the_defaults():
 
 
 def test_presets_list_only_overrides():
-    defaults = config_to_dict(RunConfig())
     for name in preset_names():
         raw = yaml.safe_load((PRESET_DIR / f"{name}.yaml").read_text())
+        is_hoi = raw.get("kind") == HOI_KIND
+        defaults = config_to_dict(HOIRunConfig() if is_hoi else RunConfig())
         for group, value in raw.items():
             if isinstance(value, dict):
                 for key, v in value.items():
                     if (group, key) == ("env", "id"):  # a preset always names its env
+                        continue
+                    if key not in defaults[group]:  # a free-form overrides dict (task_reward)
+                        assert isinstance(defaults[group], dict) and not defaults[group], name
                         continue
                     assert v != defaults[group][key], f"{name}: {group}.{key} repeats the default"
             elif group not in ("name", "kind"):  # a preset always names itself

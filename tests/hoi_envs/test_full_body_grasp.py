@@ -130,7 +130,7 @@ def _lowered(ref, dz):
 
 def test_references_under_the_table_are_refused_or_dropped():
     from hoi_envs.envs.full_body_grasp import REFERENCE_NOISE, wrist_table_clearance
-    from hoi_envs.grasp.synthesis import load_grasps
+    from hoi_envs.grasp.cache import load_grasps
     from smplx_assets.objects.library import load_object
 
     refs = load_grasps("mug")
