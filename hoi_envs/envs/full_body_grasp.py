@@ -82,7 +82,7 @@ from gymnasium import spaces
 
 from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, humanoid_fallen
 from hoi_envs.grasp.cache import load_grasps
-from hoi_envs.grasp.reference import GraspReference, load_references
+from hoi_envs.grasp.reference import GraspReference, load_references, usable_references
 from hoi_envs.task.features import (
     BODY_DISC_FEATURES_SIZE,
     BODY_FEATURES_SIZE,
@@ -185,10 +185,10 @@ class FullBodyGraspEnv(HumanoidEnv):
         if isinstance(trajectory, (str, os.PathLike)):
             trajectory = Trajectory.from_npz(trajectory)
         refs = list(grasp_references) if grasp_references else load_grasps(obj)
-        # Prefer references whose hand stays above the table (the synthesiser marks the rest).
-        self.references = [r for r in refs if getattr(r, "table_clear", True)] or refs
-        if not self.references:
-            raise ValueError(f"no grasp references for object {object_name!r}")
+        # Only references whose wrist starts above the table (table-clear ones preferred);
+        # none: NoUsableReferenceError (a ValueError) here rather than a failing reset.
+        self.references = usable_references(refs, float(obj.bounds[0][2]), name=str(object_name),
+                                            noise=REFERENCE_NOISE if noise else 0.0)  # fmt: skip
         self._ref_rot_obj = [_reference_rotations_obj(r) for r in self.references]
         self.fixed_trajectory = trajectory
         self.stage, self.init, self.noise = stage, init, bool(noise)

@@ -20,10 +20,18 @@ from hoi_envs.util.io import write_npz
 
 __all__ = [
     "FILE_FORMAT_VERSION",
+    "WRIST_TABLE_MARGIN_M",
     "GraspReference",
+    "NoUsableReferenceError",
     "load_references",
     "save_references",
+    "usable_references",
+    "wrist_height_above_support",
 ]
+
+WRIST_TABLE_MARGIN_M: Final[float] = 0.005
+"""Least height (m) of a reference's wrist above the table top, beyond the reference noise,
+for an episode to start from it (ours: a wrist target on the table top is unreachable)."""
 
 FILE_FORMAT_VERSION: Final[int] = 1
 """Version of the ``.npz`` layout written by :meth:`GraspReference.to_npz`."""
@@ -192,3 +200,58 @@ def load_references(path: os.PathLike | str) -> list[GraspReference]:
         except ValueError as e:
             raise ValueError(f"grasp file {path}: reference {i}: {e}") from e
     return refs
+
+
+class NoUsableReferenceError(ValueError):
+    """No reference of an object can start an episode with the object on a table."""
+
+
+def wrist_height_above_support(ref: GraspReference, object_bottom_z: float) -> float:
+    """Height (m) of the reference's wrist above the surface the object stands on.
+
+    With the object upright on a table (rotated about the vertical only), the wrist sits at
+    ``wrist_pos_obj[2] - object_bottom_z`` above the table top, where ``object_bottom_z`` is
+    the object's lowest point in its own frame (``ObjectAsset.bounds[0, 2]``).
+    """
+    return float(ref.wrist_pos_obj[2]) - float(object_bottom_z)
+
+
+def usable_references(
+    refs: list[GraspReference],
+    object_bottom_z: float,
+    *,
+    noise: float = 0.0,
+    margin: float = WRIST_TABLE_MARGIN_M,
+    name: str = "object",
+) -> list[GraspReference]:
+    """The references an episode can start from with the object upright on a table.
+
+    A reference is usable when its wrist stays above the table top by more than
+    ``noise + margin`` (:func:`wrist_height_above_support`; ``noise`` is the largest
+    per-axis noise the episode adds to the reference positions). Among the usable ones,
+    those marked ``table_clear`` are returned if there are any, else all usable ones.
+
+    Args:
+        refs: Candidate references of one object.
+        object_bottom_z: The object's lowest point in its frame (``bounds[0, 2]``).
+        noise: Reference position noise (m).
+        margin: Extra clearance (m).
+        name: The object's name, for the error message.
+
+    Raises:
+        NoUsableReferenceError: No reference is usable; the message gives each
+            reference's wrist height and the height needed.
+    """
+    need = noise + margin
+    ok = [r for r in refs if wrist_height_above_support(r, object_bottom_z) > need]
+    if not ok:
+        heights = ", ".join(
+            f"{r.approach}: {wrist_height_above_support(r, object_bottom_z):+.3f} m" for r in refs
+        )
+        raise NoUsableReferenceError(
+            f"no usable grasp reference for {name!r}: every wrist starts less than "
+            f"{need:.3f} m above the table top ({heights or 'no references'}); give references "
+            "whose wrist is above the object's support (grasp_references=...)"
+        )
+    clear = [r for r in ok if r.table_clear]
+    return clear or ok

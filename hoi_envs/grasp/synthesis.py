@@ -34,7 +34,9 @@ Procedure (one MuJoCo model: the detached ``hand`` variant with finger self-coll
    :data:`REPLAY_OFFSETS_M`), then a shake of the mount
    (:data:`SHAKE_AMPLITUDE_M`, :data:`SHAKE_ANGLE_RAD`, :data:`SHAKE_FREQ_HZ`, :data:`SHAKE_S`).
 6. **Keep.** Holding grasps with at least two contact bodies, one of them the thumb or the
-   palm, are ranked by :func:`grasp_score`; the best ``n_keep`` distinct ones are returned.
+   palm, are ranked: those whose wrist starts :data:`START_CLEARANCE_M` above the object's
+   lowest point first, then by :func:`grasp_score`; the first ``n_keep`` distinct ones are
+   returned.
 
 Two tiers: the search above keeps the hand above the table (``table_clear``). Only if no
 candidate of it holds is it repeated without the virtual table, over the whole sphere of
@@ -70,8 +72,15 @@ __all__ = [
     "synthesize_grasps",
 ]
 
-SYNTHESIZER_VERSION: Final[int] = 1
-"""Bump when the procedure changes: it is part of the cache key."""
+SYNTHESIZER_VERSION: Final[int] = 2
+"""Bump when the procedure changes: it is part of the cache key (2: references whose wrist
+starts above the support kept first)."""
+
+START_CLEARANCE_M: Final[float] = 0.02
+"""References whose wrist lies at least this far above the object's lowest point are kept
+before the others (then by score): an episode starts from a reference only when its wrist
+is above the table top by more than the reference noise (1 cm) and a margin
+(:func:`~hoi_envs.grasp.reference.usable_references`)."""
 
 GRASP_HOLD_S: Final[float] = 0.5
 """Grasp success window (s): the object is held for 0.5 s without dropping (paper section
@@ -191,7 +200,13 @@ def _simulate(
             failures[k] = failures.get(k, 0) + v
         if results:
             break
-    results.sort(key=lambda t: (-t[0], t[1]))
+    bottom = float(obj.bounds[0][2])
+
+    def rank(item: tuple[float, str, Outcome]) -> tuple[bool, float, str]:
+        low = item[2].wrist_pos_obj[2] - bottom < START_CLEARANCE_M
+        return (low, -item[0], item[1])
+
+    results.sort(key=rank)
     kept: list[tuple[float, str, Outcome]] = []
     for item in results:
         if len(kept) == n_keep:

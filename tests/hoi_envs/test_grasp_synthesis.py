@@ -85,7 +85,10 @@ def test_paper_constant():
 def test_holding_grasp_found_and_replays(grasps, name):
     refs = grasps[name]
     assert 1 <= len(refs) <= 2
-    assert [r.score for r in refs] == sorted((r.score for r in refs), reverse=True)
+    # Wrists that start above the support first, then by score.
+    bottom = load_object(name).bounds[0][2]
+    key = [(r.wrist_pos_obj[2] - bottom < gs.START_CLEARANCE_M, -r.score) for r in refs]
+    assert key == sorted(key)
     thumb = [HAND_JOINTS.index(f"right_thumb{k}") for k in (1, 2, 3)]
     for ref in refs:
         assert ref.object_name == name
