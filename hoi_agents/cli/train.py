@@ -24,6 +24,7 @@ import torch as th
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
@@ -55,18 +56,22 @@ CURVES = (
     ("total reward", ("reward/total",)),
     ("discriminator accuracy", ("disc/agent_acc", "disc/demo_acc")),
     ("encoder alignment E[z·q]", ("enc/alignment",)),
+    ("diversity bonus", ("train/diversity_bonus",)),
+    ("approx KL per update", ("train/approx_kl_update",)),
+    ("episode length", ("rollout/ep_len_mean",)),
 )
 
 
 def build_env(cfg: RunConfig) -> LatentVecEnvWrapper:
     """Vectorised env (Monitor per env) wrapped with the latent sampler."""
-    vec_cls = DummyVecEnv if cfg.env.vec_env == "dummy" else SubprocVecEnv
+    e = cfg.env
+    vec = e.vec_env if e.vec_env != "auto" else ("dummy" if e.n_workers == 1 else "subproc")
     venv = make_vec_env(
-        cfg.env.id,
-        n_envs=cfg.env.n_envs,
+        e.id,
+        n_envs=e.n_envs,
         seed=cfg.seed,
-        env_kwargs=dict(cfg.env.kwargs),
-        vec_env_cls=vec_cls,
+        env_kwargs=dict(e.kwargs),
+        vec_env_cls=DummyVecEnv if vec == "dummy" else SubprocVecEnv,
     )
     return LatentVecEnvWrapper(
         venv, cfg.latent.dim, cfg.latent.steps_min, cfg.latent.steps_max, seed=cfg.seed
@@ -150,12 +155,15 @@ def _read_progress(run_dir: Path) -> dict[str, list[tuple[float, float]]]:
     return series
 
 
-def plot_learning_curves(run_dir: str | Path) -> Path:
+def plot_learning_curves(
+    run_dir: str | Path, curves: Sequence[tuple[str, tuple[str, ...]]] = CURVES
+) -> Path:
     """Write ``<run_dir>/learning_curves.png`` from all log segments (atomic)."""
     run_dir = Path(run_dir)
     series = _read_progress(run_dir)
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), squeeze=False)
-    for ax, (title, keys) in zip(axes.flat, CURVES):
+    rows = max(1, -(-len(curves) // 3))
+    fig, axes = plt.subplots(rows, 3, figsize=(13, 3.4 * rows), squeeze=False)
+    for ax, (title, keys) in zip(axes.flat, curves):
         for key in keys:
             points = sorted(series.get(key, []))
             if points:
@@ -185,13 +193,27 @@ def _new_log_segment(run_dir: Path) -> Path:
 
 
 def _learn(
-    model: AdversarialPPO, cfg: RunConfig, run_dir: Path, resumed: bool, progress_bar: bool
+    model: AdversarialPPO,
+    cfg: RunConfig,
+    run_dir: Path,
+    resumed: bool,
+    progress_bar: bool,
+    extra_callbacks: Sequence[BaseCallback] = (),
+    curves: Sequence[tuple[str, tuple[str, ...]]] = CURVES,
 ) -> AdversarialPPO:
     seg = _new_log_segment(run_dir)
     dump_config(cfg, seg / "config.yaml")
     model.set_logger(configure(str(seg), ["csv", "tensorboard"]))
-    callback = CheckpointCallback(
-        run_dir, cfg.checkpoint_every, on_save=lambda _p: plot_learning_curves(run_dir)
+    callback = CallbackList(
+        [
+            CheckpointCallback(
+                run_dir,
+                cfg.checkpoint_every,
+                on_save=lambda _p: plot_learning_curves(run_dir, curves),
+                best_metric=getattr(cfg, "best_metric", None),
+            ),
+            *extra_callbacks,
+        ]
     )
     remaining = cfg.total_steps - model.num_timesteps
     if remaining > 0:
@@ -202,7 +224,7 @@ def _learn(
             reset_num_timesteps=not resumed,
             progress_bar=progress_bar,
         )
-    plot_learning_curves(run_dir)
+    plot_learning_curves(run_dir, curves)
     return model
 
 
@@ -251,7 +273,9 @@ def resume_training(
 
 def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m hoi_agents.train", description=__doc__)
-    parser.add_argument("kind", choices=KINDS, help="which skill prior")
+    parser.add_argument(
+        "kind", choices=(*KINDS, "hoi"), help="skill prior, or the hand-object policy"
+    )
     parser.add_argument("--config", default="cpu", help="YAML path, preset, or smoke/cpu/paper")
     parser.add_argument("--resume", type=Path, default=None, help="run directory to continue")
     parser.add_argument("--total-steps", type=int, default=None)
@@ -278,6 +302,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # that oversubscribes them (PPO updates measured 10x slower with two runs side by side).
     th.set_num_threads(args.threads)
     progress = not args.no_progress_bar
+    if args.kind == "hoi":
+        return _main_hoi(args, progress)
     if args.resume is not None:
         model: Any = resume_training(args.resume, args.total_steps, args.n_envs, progress)
         print(f"resumed {args.resume} to {model.num_timesteps} steps")
@@ -290,6 +316,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 2
     model, run_dir = run_training(cfg, args.out, progress)
+    print(f"run {run_dir}: {model.num_timesteps} steps")
+    return 0
+
+
+def _main_hoi(args: argparse.Namespace, progress: bool) -> int:
+    """``train hoi``: the hand-object policy over the frozen priors."""
+    from hoi_agents.hierarchical.trainer import resume_hoi_training, run_hoi_training
+
+    if args.resume is not None:
+        model: Any = resume_hoi_training(args.resume, args.total_steps, args.n_envs, progress)
+        print(f"resumed {args.resume} to {model.num_timesteps} steps")
+        return 0
+    name = f"hoi_{args.config}" if args.config in PRESET_LEVELS else args.config
+    cfg = _apply_overrides(load_config(name), args.total_steps, args.n_envs)
+    if cfg.kind != "hoi":
+        print(f"error: config {name!r} is for kind {cfg.kind!r}, not 'hoi'", file=sys.stderr)
+        return 2
+    model, run_dir = run_hoi_training(cfg, args.out, progress)
     print(f"run {run_dir}: {model.num_timesteps} steps")
     return 0
 

@@ -79,8 +79,8 @@ starts above the support kept first)."""
 START_CLEARANCE_M: Final[float] = 0.02
 """References whose wrist lies at least this far above the object's lowest point are kept
 before the others (then by score): an episode starts from a reference only when its wrist
-is above the table top by more than the reference noise (1 cm) and a margin
-(:func:`~hoi_envs.grasp.reference.usable_references`)."""
+is above the table top by more than the reference noise (1 cm; ``FullBodyGrasp-v0`` checks
+it with ``wrist_table_clearance``)."""
 
 GRASP_HOLD_S: Final[float] = 0.5
 """Grasp success window (s): the object is held for 0.5 s without dropping (paper section
