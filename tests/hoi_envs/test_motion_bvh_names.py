@@ -103,6 +103,20 @@ FAMILIES = {
                  "{Side}Arm", "{Side}ForeArm", "{Side}Hand")),
         {}, {"{Side}ToeEnd": "side_foot"},
     ),
+    "biovision": (
+        _family({"pelvis": "Hips", "spine1": "Waist", "spine2": "Chest", "spine3": "UpperChest",
+                 "neck": "Neck", "head": "Head"},
+                ("{Side}UpLeg", "{Side}LowLeg", "{Side}Foot", "{Side}Toe", "{Side}Collar",
+                 "{Side}UpArm", "{Side}LowArm", "{Side}Hand")),
+        {}, {},
+    ),
+    "daz": (
+        _family({"pelvis": "hip", "spine1": "abdomen", "spine2": "abdomen2", "spine3": "chest",
+                 "neck": "neck", "head": "head"},
+                ("{s}thigh", "{s}shin", "{s}foot", "{s}toe", "{s}collar", "{s}shoulder",
+                 "{s}elbow", "{s}hand")),
+        {"{s}buttock": "side_hip"}, {},
+    ),
     # Elbow and wrist with names no family uses: found as the upper arm's (elbow's) child.
     "structural": (
         _family({"pelvis": "Hips", "spine1": "Spine", "spine2": "Chest", "spine3": "UpperChest",

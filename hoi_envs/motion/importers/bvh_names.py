@@ -12,6 +12,9 @@ cgspeed / Mixamo              ``LeftUpLeg LeftLeg LeftFoot LeftToeBase LeftShoul
                               ``Bip01_L_Thigh Bip01_L_Calf Bip01_L_Clavicle Bip01_L_UpperArm``
 ASF-derived (CMU AMC)         ``lhipjoint lfemur ltibia lfoot ltoes lclavicle lhumerus lradius
                               lwrist lhand lowerback upperback thorax lowerneck``
+Biovision / DAZ               ``Chest LeftCollar LeftUpArm LeftLowArm LeftUpLeg LeftLowLeg``;
+                              ``hip abdomen chest lcollar lshoulder lelbow lhand lbuttock
+                              lthigh lshin lfoot``
 Blender / Rigify              ``thigh.L shin.L foot.L toe.L shoulder.L upper_arm.L forearm.L
                               hand.L`` (optional ``DEF-`` / ``ORG-`` prefix)
 Unreal                        ``pelvis spine_01 thigh_l calf_l foot_l ball_l clavicle_l
@@ -95,18 +98,28 @@ LIMB_WORDS: Final[Mapping[str, str]] = {
     **dict.fromkeys(("foot", "ankle"), "ankle"),
     **dict.fromkeys(("toebase", "toe", "toes", "ball"), "foot"),
     **dict.fromkeys(("collar", "clavicle"), "collar"),
-    **dict.fromkeys(("arm", "upperarm", "humerus"), "shoulder"),
+    **dict.fromkeys(("arm", "upperarm", "uparm", "humerus"), "shoulder"),
     "shoulder": "collar_or_shoulder",
-    **dict.fromkeys(("forearm", "lowerarm", "elbow", "radius"), "elbow"),
+    **dict.fromkeys(("forearm", "lowerarm", "lowarm", "elbow", "radius"), "elbow"),
     **dict.fromkeys(("hand", "wrist"), "wrist"),
 }
 """Side-less limb words (joined, without digits) -> SMPL-X joint (without ``left_``)."""
 
 _SPINE_WORDS: Final = frozenset(
-    ("spine", "chest", "upperchest", "lowerback", "upperback", "thorax", "abdomen", "torso")
+    (
+        "spine",
+        "chest",
+        "upperchest",
+        "lowerback",
+        "upperback",
+        "thorax",
+        "abdomen",
+        "torso",
+        "waist",
+    )
 )
 _NECK_WORDS: Final = frozenset(("neck", "lowerneck", "upperneck"))
-_PELVIS_NAMES: Final = frozenset((("", "hips"), ("", "pelvis")))
+_PELVIS_NAMES: Final = frozenset((("", "hips"), ("", "pelvis"), ("", "hip"), ("", "centerhip")))
 _HELPER_WORDS: Final = frozenset(
     ("twist", "roll", "end", "nub", "site", "ik", "pole", "target", "helper", "top", "jnt",
      "joint", "share", "mch", "tweak", "bend")
@@ -114,8 +127,12 @@ _HELPER_WORDS: Final = frozenset(
 _PREFIX_WORDS: Final = frozenset(("def", "org", "bip", "bip01", "bip001", "mixamorig", "b"))
 _ASF_LIMBS: Final = frozenset(
     ("hipjoint", "femur", "tibia", "foot", "toes", "clavicle", "humerus", "radius", "wrist",
-     "hand", "fingers", "thumb")
+     "hand", "fingers", "thumb", "collar", "shoulder", "elbow", "thigh", "shin", "buttock",
+     "forearm", "uparm", "lowarm", "upleg", "lowleg", "toe")
 )  # fmt: skip
+"""Words that follow a bare ``l``/``r`` side prefix (ASF ``lfemur``, DAZ ``rshoulder``)."""
+_CONNECTORS: Final = frozenset(("hipjoint", "buttock"))
+"""Pelvis-to-hip connector bones (never the hip itself)."""
 _CHAIN: Final = ("hip", "knee", "ankle"), ("collar", "shoulder", "elbow", "wrist")
 
 
@@ -151,7 +168,7 @@ def split_name(name: str) -> tuple[str, str, tuple[str, ...]]:
 def _role(name: str) -> tuple[str, str] | None:
     """``(side, role)`` of a limb joint by name alone (``None``: not a limb joint)."""
     side, core, words = split_name(name)
-    if not side or _HELPER_WORDS.intersection(words) or core == "hipjoint":
+    if not side or _HELPER_WORDS.intersection(words) or core in _CONNECTORS:
         return None
     role = LIMB_WORDS.get(core)
     return (side, role) if role else None
