@@ -1,10 +1,9 @@
-"""The grasp reference Ψ: its data type, its ``.npz`` file format, and which are usable.
+"""The grasp reference Ψ: its data type and its ``.npz`` file format.
 
 A :class:`GraspReference` is one hand-object pose reference (paper section 3: θ̄_h, t̄_h,
 T̄_o and the target contacts) in the object frame. :func:`save_references` /
 :func:`load_references` read and write a version-:data:`FILE_FORMAT_VERSION` ``.npz`` of
-several (arrays stacked on a leading axis). :func:`usable_references` says which of them an
-episode can start from with the object upright on a table.
+several (arrays stacked on a leading axis).
 """
 
 from __future__ import annotations
