@@ -143,6 +143,9 @@ class BodyPriorEnv(HumanoidEnv):
 
     ## Version history
     * v0: initial version.
+    * v0, revised before the priors were retrained (same id): ``pd_reference`` option;
+      targets resampled after the step's reward (the step that ends a target window is
+      rewarded against that window's targets); divergence on the velocity norm.
     """
 
     variant = "body"

@@ -227,6 +227,9 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     ## Version history
     * v0: initial version.
+    * v0, revised before the HOI policy was trained (same id): ``pd_reference`` option;
+      references whose wrist would start below the table are dropped at construction;
+      ``info["wrist_target"]``; divergence on the velocity norm.
     """
 
     variant = "full"

@@ -89,6 +89,7 @@ class HandPriorEnv(HumanoidEnv):
 
     ## Version history
     * v0: initial version.
+    * v0, revised (same id, same dynamics and features): divergence on the velocity norm.
     """
 
     variant = "hand"
