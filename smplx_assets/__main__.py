@@ -28,6 +28,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from hoi_envs.util.cli import add_command, make_parser
 from hoi_envs.util.io import write_text
 from smplx_assets.humanoid.body import DEFAULT_HEIGHT, BodySpec, neutral_body
 from smplx_assets.humanoid.mjcf import VARIANTS, humanoid_mjcf, to_xml
@@ -94,29 +95,42 @@ def describe_model(body: BodySpec, variant: str) -> dict:
     }
 
 
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m smplx_assets``."""
+    p = make_parser("python -m smplx_assets", __doc__)
+    sub = p.add_subparsers(dest="cmd", required=True, help="command")
+    w = add_command(sub, "write", "write MJCF model and scene files")
+    w.add_argument("out_dir", type=Path, help="folder for the model and scene files")
+    w.add_argument("--variant", default="all", choices=(*VARIANTS, "all"), help="model variant(s)")
+    w.add_argument("--object", default=None, help="object for the full scene (name or mesh)")
+    info = add_command(sub, "info", "counts and masses")
+    for sp in (w, info):
+        sp.add_argument("--height", type=float, default=DEFAULT_HEIGHT, help="body height (m)")
+        sp.add_argument(
+            "--smplx-model",
+            type=Path,
+            default=None,
+            help="your own SMPL-X .npz model file (licensed; keep the output private)",
+        )
+        sp.add_argument(
+            "--betas",
+            type=float,
+            nargs="*",
+            default=None,
+            help="SMPL-X shape coefficients (with --smplx-model)",
+        )
+    info.add_argument("--variant", default="full", choices=VARIANTS, help="model variant")
+    o = add_command(sub, "objects", "the object library")
+    osub = o.add_subparsers(dest="ocmd", required=True, help="objects command")
+    add_command(osub, "list", "names of the library objects")
+    oi = add_command(osub, "info", "size, mass and pieces of one object")
+    oi.add_argument("name", help="library name or mesh path (.obj/.stl/.ply)")
+    return p
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
-    p = argparse.ArgumentParser(
-        prog="python -m smplx_assets",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    sub = p.add_subparsers(dest="cmd", required=True)
-    w = sub.add_parser("write", help="write MJCF model and scene files")
-    w.add_argument("out_dir", type=Path)
-    w.add_argument("--variant", default="all", choices=(*VARIANTS, "all"))
-    w.add_argument("--object", default=None, help="object for the full scene (name or mesh)")
-    for sp in (w, sub.add_parser("info", help="counts and masses")):
-        sp.add_argument("--height", type=float, default=DEFAULT_HEIGHT)
-        sp.add_argument("--smplx-model", type=Path, default=None)
-        sp.add_argument("--betas", type=float, nargs="*", default=None)
-    sub.choices["info"].add_argument("--variant", default="full", choices=VARIANTS)
-    o = sub.add_parser("objects", help="the object library")
-    osub = o.add_subparsers(dest="ocmd", required=True)
-    osub.add_parser("list")
-    oi = osub.add_parser("info")
-    oi.add_argument("name")
-    args = p.parse_args(argv)
+    args = build_parser().parse_args(argv)
 
     try:
         if args.cmd == "write":

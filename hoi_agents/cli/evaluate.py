@@ -3,7 +3,7 @@
 Usage::
 
     python -m hoi_agents.evaluate (--policy RUN_DIR | --motion FILE.npz [FILE ...]
-        | --reference-clips PATH [PATH ...]) --object NAME --split NAME --out DIR
+        | --reference-clips PATH [PATH ...]) --object NAME --out DIR [--split NAME]
         [--episodes N] [--episode-steps N] [--smooth SIGMA | --with-and-without-smoothing]
         [--seed S] [--label NAME] [--env ENV_ID] [--smplx-model SMPLX_NEUTRAL.npz]
 
@@ -32,7 +32,8 @@ Usage::
 Outputs in ``DIR`` (a new ``DIR/eval-NNN`` subfolder when ``DIR`` exists, so an earlier
 evaluation is never overwritten): ``metrics.json`` (table in display units, per-object and
 per-motion results in SI units, the arguments), ``metrics.md`` (the table) and
-``metrics.png`` (bar charts). ``--split`` names the evaluation split in the outputs.
+``metrics.png`` (bar charts). ``--split`` names the evaluation split in the outputs
+(default ``test``). A run that fails leaves no output folder behind.
 Everything is deterministic for a seed.
 """
 
@@ -41,6 +42,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shutil
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -53,11 +55,16 @@ from hoi_envs.metrics import DEFAULT_SIGMA_FRAMES, metrics_table_json, write_met
 from hoi_envs.metrics.aggregation import aggregate, table_row
 from hoi_envs.metrics.protocol import EvaluationConfig, MotionEvaluator
 from hoi_envs.motion.export import MotionRecord, load_smplx_npz, record_from_qpos, save_smplx_npz
+from hoi_envs.util.cli import make_parser
+from hoi_envs.util.io import write_text
 
 DEFAULT_POLICY_ENV = "hoi_envs:BodyPrior-v0"
 """Env of ``--policy`` when the run directory has no ``config.yaml``."""
 
 GT_LABEL = "GT"
+
+DEFAULT_SPLIT = "test"
+"""``--split`` when none is given: the name recorded in the outputs."""
 
 
 @dataclass
@@ -254,18 +261,15 @@ def _row_label(label: str, sigma: float, both: bool) -> str:
     return f"{label} w/o smoothing" if sigma == 0 else label
 
 
-def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(
-        prog="python -m hoi_agents.evaluate",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m hoi_agents.evaluate``."""
+    p = make_parser("python -m hoi_agents.evaluate", __doc__)
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--policy", type=Path, help="run directory (or checkpoint) of a policy")
     src.add_argument("--motion", type=Path, nargs="+", help="motion .npz files / folders")
     src.add_argument("--reference-clips", type=Path, nargs="+", help="reference motions (GT)")
     p.add_argument("--object", required=True, help="object library name or mesh path")
-    p.add_argument("--split", required=True, help="name of the evaluation split (recorded)")
+    p.add_argument("--split", default=DEFAULT_SPLIT, help="name of the evaluation split (recorded)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument(
         "--episodes",
@@ -288,9 +292,14 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
                              "frames, or --sigma)")  # fmt: skip
     p.add_argument("--sigma", type=float, default=DEFAULT_SIGMA_FRAMES,
                    help="sigma of --with-and-without-smoothing")  # fmt: skip
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the policy rollouts")
     p.add_argument("--label", default=None, help="row label (default Ours, GT for references)")
-    p.add_argument("--sdf-resolution", type=int, default=EvaluationConfig.sdf_resolution)
+    p.add_argument(
+        "--sdf-resolution",
+        type=int,
+        default=EvaluationConfig.sdf_resolution,
+        help="nodes per axis of the object's signed-distance grid",
+    )
     p.add_argument(
         "--smplx-model",
         type=Path,
@@ -298,7 +307,19 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
         help="your own licensed SMPL-X .npz model file (never shipped): evaluate on the "
         "posed SMPL-X mesh instead of the simulated humanoid's geoms",
     )
+    return p
+
+
+def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
+    p = build_parser()
     args = p.parse_args(argv)
+    if args.smplx_model is not None and not args.smplx_model.is_file():
+        what = "a directory" if args.smplx_model.is_dir() else "missing"
+        p.error(f"--smplx-model {args.smplx_model} is {what}; expected an SMPL-X .npz file")
+    if args.policy is not None and not args.policy.exists():
+        p.error(f"--policy {args.policy} does not exist; expected a run directory or checkpoint")
+    if args.out.exists() and not args.out.is_dir():
+        p.error(f"--out {args.out} is a file; expected a folder")
     if args.episodes is not None and args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.smooth < 0 or args.sigma <= 0:
@@ -317,7 +338,6 @@ def run(args: argparse.Namespace) -> Path:
         config=EvaluationConfig(sdf_resolution=args.sdf_resolution),
         smplx_model=args.smplx_model,
     )
-    out = output_dir(args.out)
     if args.policy is not None:
         episodes = rollout_policy(
             args.policy,
@@ -330,14 +350,14 @@ def run(args: argparse.Namespace) -> Path:
         )
         records = [e.record for e in episodes]
         names = [f"episode_{k:03d}" for k in range(len(records))]
-        for name, rec in zip(names, records):
-            save_smplx_npz(out / "motions" / f"{name}.npz", rec)
+        motion_files = dict(zip(names, records))
         source = {"policy": str(args.policy), "returns": [e.returns for e in episodes]}
     else:
         files = collect_motion_files(args.motion or args.reference_clips)
         files = files[: args.episodes] if args.episodes else files
         records = [load_smplx_npz(f) for f in files]
         names = [str(f) for f in files]
+        motion_files = {}
         source = {"motion_files": names}
     label = args.label or (GT_LABEL if args.reference_clips else "Ours")
     both = args.with_and_without_smoothing
@@ -356,9 +376,18 @@ def run(args: argparse.Namespace) -> Path:
         "args": vars(args),
     }
     text = json.dumps(_json_safe(doc), indent=2, ensure_ascii=False)
-    (out / "metrics.json").write_text(text + "\n", encoding="utf-8")
-    write_metrics_table(rows, out / "metrics.md")
-    plot_metrics(out / "metrics.json", out / "metrics.png")
+    # NOTE: the folder is created only now, once everything is computed, and removed if
+    # writing fails: a failed run must not leave a folder that pushes the next to eval-NNN.
+    out = output_dir(args.out)
+    try:
+        for name, rec in motion_files.items():
+            save_smplx_npz(out / "motions" / f"{name}.npz", rec)
+        write_text(out / "metrics.json", text + "\n")
+        write_metrics_table(rows, out / "metrics.md")
+        plot_metrics(out / "metrics.json", out / "metrics.png")
+    except BaseException:
+        shutil.rmtree(out, ignore_errors=True)
+        raise
     return out
 
 
@@ -367,7 +396,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parse(argv)
     try:
         out = run(args)
-    except (FileNotFoundError, ValueError) as exc:
+    except (OSError, ValueError) as exc:
+        # ObjectError / MotionFormatError are ValueErrors naming the file; an OSError
+        # (a folder where a file was expected, no permission) names its path too.
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print((out / "metrics.md").read_text(encoding="utf-8"))

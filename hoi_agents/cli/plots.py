@@ -7,13 +7,14 @@ Usage::
 
 The bar charts show one panel per metric column of the paper's Table 2 (approach phase,
 then manipulation phase), one bar per table row (method), in the table's display units;
-undefined values (``-`` in the table) are left out. Learning curves are drawn by
-:func:`hoi_agents.cli.train.plot_learning_curves` (the training loop writes them too).
+undefined values (``-`` in the table) are left out. The learning curves
+(:func:`plot_learning_curves`) are also written by the training loop at every checkpoint.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import sys
 from collections.abc import Sequence
@@ -25,7 +26,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from hoi_envs.metrics.table import COLUMNS
+from hoi_envs.util.cli import add_command, make_parser
 from hoi_envs.util.io import atomic_path
+
+#: Curves plotted into ``learning_curves.png``: (title, logger keys).
+CURVES = (
+    ("task reward", ("reward/task",)),
+    ("style reward", ("reward/style",)),
+    ("encoder reward", ("reward/enc",)),
+    ("total reward", ("reward/total",)),
+    ("discriminator accuracy", ("disc/agent_acc", "disc/demo_acc")),
+    ("encoder alignment E[z·q]", ("enc/alignment",)),
+)
 
 
 def plot_metrics(metrics_json: str | Path, out: str | Path) -> Path:
@@ -73,22 +85,66 @@ def plot_metrics(metrics_json: str | Path, out: str | Path) -> Path:
     return out
 
 
+def _read_progress(run_dir: Path) -> dict[str, list[tuple[float, float]]]:
+    series: dict[str, list[tuple[float, float]]] = {}
+    for csv_path in sorted((run_dir / "logs").glob("seg-*/progress.csv")):
+        with open(csv_path, newline="", encoding="utf-8") as fh:
+            for row in csv.DictReader(fh):
+                x = row.get("time/total_timesteps") or ""
+                if not x:
+                    continue
+                for key, value in row.items():
+                    if key and value not in ("", None):
+                        try:
+                            series.setdefault(key, []).append((float(x), float(value)))
+                        except ValueError:
+                            continue
+    return series
+
+
+def plot_learning_curves(
+    run_dir: str | Path, curves: Sequence[tuple[str, tuple[str, ...]]] = CURVES
+) -> Path:
+    """Write ``<run_dir>/learning_curves.png`` from all log segments (atomic)."""
+    run_dir = Path(run_dir)
+    series = _read_progress(run_dir)
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7), squeeze=False)
+    for ax, (title, keys) in zip(axes.flat, curves):
+        for key in keys:
+            points = sorted(series.get(key, []))
+            if points:
+                xs, ys = zip(*points)
+                ax.plot(xs, ys, label=key)
+        ax.set_title(title)
+        ax.set_xlabel("env steps")
+        if len(keys) > 1 and ax.get_lines():
+            ax.legend(fontsize=8)
+    fig.tight_layout()
+    out = run_dir / "learning_curves.png"
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=80)
+    plt.close(fig)
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m hoi_agents.plots``."""
+    p = make_parser("python -m hoi_agents.plots", __doc__)
+    sub = p.add_subparsers(dest="what", required=True, help="what to plot")
+    pm = add_command(sub, "metrics", "bar charts from metrics.json")
+    pm.add_argument("metrics_json", type=Path, help="metrics.json of an evaluation")
+    pm.add_argument("--out", type=Path, default=None, help="PNG (default: metrics.png beside it)")
+    pc = add_command(sub, "curves", "learning curves of a training run")
+    pc.add_argument("run_dir", type=Path, help="run directory (writes RUN_DIR/learning_curves.png)")
+    return p
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point; returns the exit code."""
-    p = argparse.ArgumentParser(prog="python -m hoi_agents.plots", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    sub = p.add_subparsers(dest="what", required=True)
-    pm = sub.add_parser("metrics", help="bar charts from metrics.json")
-    pm.add_argument("metrics_json", type=Path)
-    pm.add_argument("--out", type=Path, default=None, help="default: metrics.png beside it")
-    pc = sub.add_parser("curves", help="learning curves of a training run")
-    pc.add_argument("run_dir", type=Path)
-    args = p.parse_args(argv)
+    args = build_parser().parse_args(argv)
     if args.what == "metrics":
         out = plot_metrics(args.metrics_json, args.out or args.metrics_json.with_suffix(".png"))
     else:
-        from hoi_agents.cli.train import plot_learning_curves
-
         out = plot_learning_curves(args.run_dir)
     print(f"wrote {out}")
     return 0

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from hoi_envs.util.cli import make_parser
 from hoi_envs.util.rendering import (
     DEFAULT_HEIGHT,
     DEFAULT_WIDTH,
@@ -215,21 +216,26 @@ def render_motion(
                          record=record, overlay=overlay)  # fmt: skip
 
 
-def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m hoi_agents.render", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m hoi_agents.render``."""
+    p = make_parser("python -m hoi_agents.render", __doc__)
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--motion", type=Path, help="motion .npz (our SMPL-X export format)")
     src.add_argument("--policy", type=Path, help="run directory (or checkpoint) of a policy")
     p.add_argument("--env", default=None, help="env id of --policy (default: the run's)")
     p.add_argument("--out", type=Path, required=True, help="mp4 path")
-    p.add_argument("--width", type=int, default=DEFAULT_WIDTH)
-    p.add_argument("--height", type=int, default=DEFAULT_HEIGHT)
+    p.add_argument("--width", type=int, default=DEFAULT_WIDTH, help="frame width (px)")
+    p.add_argument("--height", type=int, default=DEFAULT_HEIGHT, help="frame height (px)")
     p.add_argument("--fps", default="auto", help="'auto' (the motion's / sim's) or a number")
     p.add_argument("--overlay", action="store_true", help="phase text and target markers")
     p.add_argument("--object", default=None, help="object to show (default the motion's)")
     p.add_argument("--episode-steps", type=int, default=150, help="policy steps to film")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the policy rollout")
+    return p
+
+
+def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
+    p = build_parser()
     args = p.parse_args(argv)
     if args.fps != "auto":
         try:

@@ -42,6 +42,7 @@ from hoi_agents.adversarial.style_rewards import style_reward
 from hoi_agents.training.checkpoint import latest_checkpoint, load_checkpoint
 from hoi_agents.training.prior import FrozenPrior
 from hoi_envs.task.features import HAND_DISC_FEATURES_STRUCTURE
+from hoi_envs.util.cli import make_parser
 
 HAND_EPISODE_STEPS: int = 150
 """Steps (5 s) per latent in the hand report: one latent per episode, as ASE evaluates."""
@@ -234,14 +235,19 @@ def body_report(run_dir: Path, episodes: int = 20, steps: int = BODY_EPISODE_STE
     return res
 
 
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m hoi_agents.report``."""
+    p = make_parser("python -m hoi_agents.report", __doc__)
+    p.add_argument("run_dir", type=Path, help="run directory of a hand or body prior")
+    p.add_argument("--latents", type=int, default=64, help="hand prior: latents rolled out")
+    p.add_argument("--episodes", type=int, default=20, help="body prior: episodes rolled out")
+    p.add_argument("--out", type=Path, default=None, help="JSON file (default RUN_DIR/report.json)")
+    return p
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("run_dir", type=Path)
-    p.add_argument("--latents", type=int, default=64)
-    p.add_argument("--episodes", type=int, default=20)
-    p.add_argument("--out", type=Path, default=None, help="JSON file (default RUN_DIR/report.json)")
-    args = p.parse_args(argv)
+    args = build_parser().parse_args(argv)
     import yaml
 
     cfg = yaml.safe_load((args.run_dir / "config.yaml").read_text())

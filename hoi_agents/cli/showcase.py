@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hoi_envs.util.cli import make_parser
 from hoi_envs.util.rendering import (
     DEFAULT_RENDER_SIZE,
     FollowCamera,
@@ -129,15 +130,20 @@ def run_demo(
     return summary
 
 
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m hoi_agents.showcase``."""
+    p = make_parser("python -m hoi_agents.showcase", __doc__)
+    p.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    p.add_argument("--object", default="mug", help="object library name or mesh path")
+    p.add_argument("--seconds", type=float, default=4.0, help="length of the video (s)")
+    p.add_argument("--width", type=int, default=DEFAULT_RENDER_SIZE[0], help="frame width (px)")
+    p.add_argument("--height", type=int, default=DEFAULT_RENDER_SIZE[1], help="frame height (px)")
+    return p
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--out", type=Path, default=Path("out/demo"))
-    p.add_argument("--object", default="mug", help="object library name or mesh path")
-    p.add_argument("--seconds", type=float, default=4.0)
-    p.add_argument("--width", type=int, default=DEFAULT_RENDER_SIZE[0])
-    p.add_argument("--height", type=int, default=DEFAULT_RENDER_SIZE[1])
-    args = p.parse_args(argv)
+    args = build_parser().parse_args(argv)
     summary = run_demo(args.out, args.object, args.seconds, args.width, args.height)
     print(json.dumps(summary, indent=2))
     print(f"\nwrote {summary['video']} and {summary['image']}")

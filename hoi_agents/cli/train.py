@@ -1,9 +1,10 @@
-"""Train a hand or body skill prior.
+"""Train a skill prior (hand, body) or the hand-object policy (hoi); resume a run.
 
 Usage::
 
-    python -m hoi_agents.train {hand,body} --config PRESET_OR_YAML [--resume DIR]
-        [--total-steps N] [--n-envs N] [--out runs/]
+    python -m hoi_agents.train {hand,body,hoi} [--config PRESET_OR_YAML] [--total-steps N]
+        [--n-envs N] [--out runs/]
+    python -m hoi_agents.train --resume RUN_DIR [--total-steps N]
 
 ``--config`` takes a YAML path, a preset name (``hand_cpu``) or a preset level (``smoke``,
 ``cpu``, ``paper``: prefixed with the kind).
@@ -12,7 +13,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import csv
 import importlib
 import sys
 from collections.abc import Callable, Sequence
@@ -23,7 +23,6 @@ import matplotlib
 import torch as th
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
@@ -32,6 +31,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from hoi_agents.adversarial.amp_ppo import AdversarialPPO
 from hoi_agents.adversarial.demo import DemoSource
 from hoi_agents.adversarial.latents import LatentVecEnvWrapper
+from hoi_agents.cli.plots import CURVES, plot_learning_curves
 from hoi_agents.training.checkpoint import (
     CheckpointCallback,
     latest_checkpoint,
@@ -45,18 +45,9 @@ from hoi_agents.training.config import (
     dump_config,
     load_config,
 )
-from hoi_envs.util.io import atomic_path
+from hoi_envs.util.cli import make_parser
 
 PRESET_LEVELS = ("smoke", "cpu", "paper")
-#: Curves plotted into ``learning_curves.png``: (title, logger keys).
-CURVES = (
-    ("task reward", ("reward/task",)),
-    ("style reward", ("reward/style",)),
-    ("encoder reward", ("reward/enc",)),
-    ("total reward", ("reward/total",)),
-    ("discriminator accuracy", ("disc/agent_acc", "disc/demo_acc")),
-    ("encoder alignment E[z·q]", ("enc/alignment",)),
-)
 
 
 def build_env(cfg: RunConfig) -> LatentVecEnvWrapper:
@@ -132,48 +123,6 @@ def build_model(
         device=cfg.device,
         verbose=0,
     )
-
-
-def _read_progress(run_dir: Path) -> dict[str, list[tuple[float, float]]]:
-    series: dict[str, list[tuple[float, float]]] = {}
-    for csv_path in sorted((run_dir / "logs").glob("seg-*/progress.csv")):
-        with open(csv_path, newline="", encoding="utf-8") as fh:
-            for row in csv.DictReader(fh):
-                x = row.get("time/total_timesteps") or ""
-                if not x:
-                    continue
-                for key, value in row.items():
-                    if key and value not in ("", None):
-                        try:
-                            series.setdefault(key, []).append((float(x), float(value)))
-                        except ValueError:
-                            continue
-    return series
-
-
-def plot_learning_curves(
-    run_dir: str | Path, curves: Sequence[tuple[str, tuple[str, ...]]] = CURVES
-) -> Path:
-    """Write ``<run_dir>/learning_curves.png`` from all log segments (atomic)."""
-    run_dir = Path(run_dir)
-    series = _read_progress(run_dir)
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), squeeze=False)
-    for ax, (title, keys) in zip(axes.flat, curves):
-        for key in keys:
-            points = sorted(series.get(key, []))
-            if points:
-                xs, ys = zip(*points)
-                ax.plot(xs, ys, label=key)
-        ax.set_title(title)
-        ax.set_xlabel("env steps")
-        if len(keys) > 1 and ax.get_lines():
-            ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = run_dir / "learning_curves.png"
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, dpi=80)
-    plt.close(fig)
-    return out
 
 
 def _new_log_segment(run_dir: Path) -> Path:
@@ -265,17 +214,33 @@ def resume_training(
     return model
 
 
-def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="python -m hoi_agents.train", description=__doc__)
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``python -m hoi_agents.train``."""
+    parser = make_parser("python -m hoi_agents.train", __doc__)
     parser.add_argument(
-        "kind", choices=(*KINDS, "hoi"), help="skill prior, or the hand-object policy"
+        "kind",
+        nargs="?",
+        choices=(*KINDS, "hoi"),
+        help="skill prior (hand, body) or the hand-object policy (hoi); optional with "
+        "--resume, which reads it from the run",
     )
-    parser.add_argument("--config", default="cpu", help="YAML path, preset, or smoke/cpu/paper")
-    parser.add_argument("--resume", type=Path, default=None, help="run directory to continue")
-    parser.add_argument("--total-steps", type=int, default=None)
-    parser.add_argument("--n-envs", type=int, default=None)
-    parser.add_argument("--out", type=Path, default=Path("runs"))
-    parser.add_argument("--no-progress-bar", action="store_true")
+    parser.add_argument(
+        "--config",
+        default="cpu",
+        help="YAML path, preset name (hand_cpu) or level (smoke, cpu, paper); ignored with "
+        "--resume (the run's own config is used)",
+    )
+    parser.add_argument(
+        "--resume", type=Path, default=None, metavar="RUN", help="run directory to continue"
+    )
+    parser.add_argument(
+        "--total-steps", type=int, default=None, help="env steps in total (overrides the config)"
+    )
+    parser.add_argument(
+        "--n-envs", type=int, default=None, help="parallel envs (overrides the config)"
+    )
+    parser.add_argument("--out", type=Path, default=Path("runs"), help="folder of new run folders")
+    parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     parser.add_argument(
         "--threads",
         type=int,
@@ -283,7 +248,36 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
         help="torch CPU threads (default 1: the nets are small, and more threads "
         "oversubscribe the cores the simulation needs)",
     )
-    return parser.parse_args(argv)
+    return parser
+
+
+def run_kind(run_dir: Path) -> str:
+    """The kind (``hand``, ``body``, ``hoi``) a run directory was trained for.
+
+    Raises:
+        ValueError: ``run_dir`` is not a run directory (no readable ``config.yaml``).
+    """
+    cfg_path = Path(run_dir) / "config.yaml"
+    if not cfg_path.is_file():
+        raise ValueError(f"{run_dir} is not a run directory: no config.yaml in it")
+    return load_config(cfg_path).kind
+
+
+def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.resume is None:
+        if args.kind is None:
+            parser.error("kind (hand, body or hoi) is required unless --resume RUN is given")
+        return args
+    try:
+        kind = run_kind(args.resume)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.kind is not None and args.kind != kind:
+        parser.error(f"--resume {args.resume} is a {kind} run, not {args.kind}")
+    args.kind = kind
+    return args
 
 
 def main(argv: Sequence[str] | None = None) -> int:

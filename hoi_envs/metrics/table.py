@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
+from hoi_envs.util.io import write_text
+
 PHASES: Final[tuple[str, ...]] = ("approach", "manipulation")
 
 
@@ -128,8 +130,8 @@ def write_metrics_table(
     markdown_path: str | Path,
     json_path: str | Path | None = None,
 ) -> None:
-    """Writes the markdown table and, if ``json_path`` is given, its JSON twin."""
-    Path(markdown_path).write_text(metrics_table_markdown(results), encoding="utf-8")
+    """Writes the markdown table and, if ``json_path`` is given, its JSON twin (atomically)."""
+    write_text(markdown_path, metrics_table_markdown(results))
     if json_path is not None:
         text = json.dumps(metrics_table_json(results), indent=2, ensure_ascii=False)
-        Path(json_path).write_text(text + "\n", encoding="utf-8")
+        write_text(json_path, text + "\n")

@@ -12,11 +12,6 @@ from smplx_assets.scene import SceneConfig, build_scene
 N = 10
 
 
-@pytest.fixture
-def cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("HOI_CACHE_DIR", str(tmp_path / "cache"))
-
-
 def _motion(path, lift=0.0):
     body = neutral_body()
     m = build_scene(SceneConfig(variant="full", body=body, object=load_object("box")))
@@ -26,10 +21,10 @@ def _motion(path, lift=0.0):
 
 
 def _args(out, *src):
-    return [*src, "--object", "box", "--split", "test", "--out", str(out), "--sdf-resolution", "16"]
+    return [*src, "--object", "box", "--out", str(out), "--sdf-resolution", "16"]
 
 
-def test_motion_files_end_to_end_and_no_overwrite(tmp_path, cache, capsys):
+def test_motion_files_end_to_end_and_no_overwrite(tmp_path, capsys):
     a, b = _motion(tmp_path / "a.npz"), _motion(tmp_path / "b.npz", lift=0.03)
     out = tmp_path / "eval"
     assert main(_args(out, "--motion", str(a), str(b))) == 0
@@ -53,7 +48,7 @@ def test_motion_files_end_to_end_and_no_overwrite(tmp_path, cache, capsys):
     assert json.loads(second.read_text())["results"]["Ours"]["per_motion"][0]["name"] == str(a)
 
 
-def test_reference_clips_gt_row_with_and_without_smoothing(tmp_path, cache):
+def test_reference_clips_gt_row_with_and_without_smoothing(tmp_path):
     clips = tmp_path / "clips"
     clips.mkdir()
     _motion(clips / "c0.npz")
@@ -66,13 +61,51 @@ def test_reference_clips_gt_row_with_and_without_smoothing(tmp_path, cache):
     assert "| GT w/o smoothing |" in md and "| GT |" in md
 
 
-def test_bad_inputs_exit_2(tmp_path, cache, capsys):
+def test_bad_inputs_exit_2(tmp_path, capsys):
     assert main(_args(tmp_path / "o", "--motion", str(tmp_path / "missing.npz"))) == 2
     assert "does not exist" in capsys.readouterr().err
     bad = tmp_path / "bad.npz"
     np.savez(bad, transl=np.zeros((3, 3)))
     assert main(_args(tmp_path / "o2", "--motion", str(bad))) == 2
     assert "missing key" in capsys.readouterr().err
+
+
+def test_failed_run_leaves_no_output_folder(tmp_path, capsys):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not an npz")
+    out = tmp_path / "eval"
+    assert main(_args(out, "--motion", str(bad))) == 2
+    assert "bad.npz" in capsys.readouterr().err
+    assert not out.exists()
+    # The next (good) run therefore lands in the folder itself, not in eval-000.
+    assert main([*_args(out, "--motion", str(_motion(tmp_path / "a.npz"))), "--split", "val"]) == 0
+    assert json.loads((out / "metrics.json").read_text())["split"] == "val"
+    assert not (out / "eval-000").exists()
+
+
+def test_directories_given_as_files_are_named(tmp_path, capsys):
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    motion = str(_motion(tmp_path / "a.npz"))
+    with pytest.raises(SystemExit) as exc:
+        main([*_args(tmp_path / "o", "--motion", motion), "--smplx-model", str(folder)])
+    assert exc.value.code == 2
+    assert f"--smplx-model {folder} is a directory" in capsys.readouterr().err
+    assert main(["--motion", motion, "--object", str(folder), "--out", str(tmp_path / "o")]) == 2
+    assert str(folder) in capsys.readouterr().err
+    assert main(_args(tmp_path / "o", "--motion", str(folder))) == 2
+    assert f"no .npz motion files in {folder}" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_unreadable_mesh_is_named(tmp_path, capsys):
+    mesh = tmp_path / "garbage.stl"
+    mesh.write_bytes(bytes(range(256)) * 4)
+    motion = str(_motion(tmp_path / "a.npz"))
+    argv = ["--motion", motion, "--object", str(mesh), "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    assert "garbage.stl" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
 
 
 def test_output_dir_never_reused(tmp_path):
@@ -101,7 +134,7 @@ def body_prior_run(tmp_path_factory):
     return run_dir
 
 
-def test_policy_rollout_deterministic(tmp_path, cache, body_prior_run):
+def test_policy_rollout_deterministic(tmp_path, body_prior_run):
     args = ["--policy", str(body_prior_run), "--episodes", "2", "--episode-steps", "8",
             "--seed", "3"]  # fmt: skip
     assert main(_args(tmp_path / "p1", *args)) == 0
