@@ -37,6 +37,9 @@ CURVES = (
     ("total reward", ("reward/total",)),
     ("discriminator accuracy", ("disc/agent_acc", "disc/demo_acc")),
     ("encoder alignment E[z·q]", ("enc/alignment",)),
+    ("diversity bonus", ("train/diversity_bonus",)),
+    ("approx KL per update", ("train/approx_kl_update",)),
+    ("episode length", ("rollout/ep_len_mean",)),
 )
 
 
@@ -108,7 +111,8 @@ def plot_learning_curves(
     """Write ``<run_dir>/learning_curves.png`` from all log segments (atomic)."""
     run_dir = Path(run_dir)
     series = _read_progress(run_dir)
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), squeeze=False)
+    rows = max(1, -(-len(curves) // 3))
+    fig, axes = plt.subplots(rows, 3, figsize=(13, 3.4 * rows), squeeze=False)
     for ax, (title, keys) in zip(axes.flat, curves):
         for key in keys:
             points = sorted(series.get(key, []))

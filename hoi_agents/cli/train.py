@@ -19,10 +19,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
 import torch as th
-
-matplotlib.use("Agg")
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
@@ -52,13 +49,14 @@ PRESET_LEVELS = ("smoke", "cpu", "paper")
 
 def build_env(cfg: RunConfig) -> LatentVecEnvWrapper:
     """Vectorised env (Monitor per env) wrapped with the latent sampler."""
-    vec_cls = DummyVecEnv if cfg.env.vec_env == "dummy" else SubprocVecEnv
+    e = cfg.env
+    vec = e.vec_env if e.vec_env != "auto" else ("dummy" if e.n_workers == 1 else "subproc")
     venv = make_vec_env(
-        cfg.env.id,
-        n_envs=cfg.env.n_envs,
+        e.id,
+        n_envs=e.n_envs,
         seed=cfg.seed,
-        env_kwargs=dict(cfg.env.kwargs),
-        vec_env_cls=vec_cls,
+        env_kwargs=dict(e.kwargs),
+        vec_env_cls=DummyVecEnv if vec == "dummy" else SubprocVecEnv,
     )
     return LatentVecEnvWrapper(
         venv, cfg.latent.dim, cfg.latent.steps_min, cfg.latent.steps_max, seed=cfg.seed
@@ -154,6 +152,7 @@ def _learn(
                 run_dir,
                 cfg.checkpoint_every,
                 on_save=lambda _p: plot_learning_curves(run_dir, curves),
+                best_metric=getattr(cfg, "best_metric", None),
             ),
             *extra_callbacks,
         ]

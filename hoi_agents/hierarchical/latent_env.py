@@ -1,37 +1,11 @@
 """The hand-object policy's environment: FullBodyGrasp-v0 driven through the frozen priors.
 
-:class:`LatentGraspEnv` wraps ``FullBodyGrasp-v0`` (paper section 4.2). An action is a pair
-of unnormalised latents ``(z_b, z_h)``; each is projected onto its prior's unit sphere and
-decoded by the frozen body and hand priors into PD residuals for ``llc_steps`` simulation
-policy steps (ASE's low-level-controller steps; the latents stay fixed, the priors run
-closed-loop on each new state). The body prior drives the 57 body hinges and the hand prior
-the right wrist and the 45 finger hinges: together the 105 actuators, each exactly once
-(matched by actuator name and checked at construction).
-
-Each prior receives exactly the observation it was trained on, sliced from the named blocks
-of ``FullBodyGrasp-v0`` (``observation_structure``), which the env computes with the same
-feature functions as the prior envs (:mod:`hoi_envs.task.features`):
-
-* body prior: ``body`` (φ_b, 319) followed by ``goal_trajectory`` (6: next root and wrist
-  target relative to the root, the body prior's goal ``t_b``, ``t_h``) — *target guidance*:
-  with ``target_guidance=False`` the goal is zeros (targets at the current root and wrist);
-* hand prior: ``hand`` (φ_h, 192).
-
-Reward (paper Eq. 7): ``r = w_T r_T + w_S r_S`` with ``r_T`` the env's task reward (appendix
-A.4) and ``r_S = w_b r_S^b + w_h r_S^h`` the AMP style rewards of the frozen body and hand
-discriminators on the transitions of this step, each averaged over the ``llc_steps``
-simulation steps. ``info`` carries ``reward_task``, ``reward_style``, ``reward_style_body``,
-``reward_style_hand`` (so that ``reward = w_T reward_task + w_S reward_style`` exactly) and
-the env's task terms ``reward_<term>`` (averaged likewise), plus the grasp status of
-:mod:`hoi_agents.hierarchical.grasp_status` (``stage1_grasp``, ``grasp_reached``,
-``held_frames``, ``grasp_success``).
-
-``action_mode="joint"`` is the ablation without priors: the action is the env's own 105 PD
-residuals (same reward, same decision rate), the baseline that shows what the priors buy.
+:class:`LatentGraspEnv` carries the manual; :class:`LatentEnvConfig` its switches.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -114,7 +88,36 @@ def _prior_env(prior: Prior) -> Any:
 
 
 class LatentGraspEnv(gym.Wrapper):
-    """``FullBodyGrasp-v0`` acted on through the frozen priors (module docstring).
+    """``FullBodyGrasp-v0`` acted on through the frozen priors.
+
+    A wrapper of ``FullBodyGrasp-v0`` (paper section 4.2). An action is a pair
+    of unnormalised latents ``(z_b, z_h)``; each is projected onto its prior's unit sphere and
+    decoded by the frozen body and hand priors into PD residuals for ``llc_steps`` simulation
+    policy steps (ASE's low-level-controller steps; the latents stay fixed, the priors run
+    closed-loop on each new state). The body prior drives the 57 body hinges and the hand prior
+    the right wrist and the 45 finger hinges: together the 105 actuators, each exactly once
+    (matched by actuator name and checked at construction).
+
+    Each prior receives exactly the observation it was trained on, sliced from the named blocks
+    of ``FullBodyGrasp-v0`` (``observation_structure``), which the env computes with the same
+    feature functions as the prior envs (:mod:`hoi_envs.task.features`):
+
+    * body prior: ``body`` (φ_b, 319) followed by ``goal_trajectory`` (6: next root and wrist
+      target relative to the root, the body prior's goal ``t_b``, ``t_h``) — *target guidance*:
+      with ``target_guidance=False`` the goal is zeros (targets at the current root and wrist);
+    * hand prior: ``hand`` (φ_h, 192).
+
+    Reward (paper Eq. 7): ``r = w_T r_T + w_S r_S`` with ``r_T`` the env's task reward (appendix
+    A.4) and ``r_S = w_b r_S^b + w_h r_S^h`` the AMP style rewards of the frozen body and hand
+    discriminators on the transitions of this step, each averaged over the ``llc_steps``
+    simulation steps. ``info`` carries ``reward_task``, ``reward_style``, ``reward_style_body``,
+    ``reward_style_hand`` (so that ``reward = w_T reward_task + w_S reward_style`` exactly) and
+    the env's task terms ``reward_<term>`` (averaged likewise), plus the grasp status of
+    :mod:`hoi_agents.hierarchical.grasp_status` (``stage1_grasp``, ``grasp_reached``,
+    ``held_frames``, ``grasp_success``).
+
+    ``action_mode="joint"`` is the ablation without priors: the action is the env's own 105 PD
+    residuals (same reward, same decision rate), the baseline that shows what the priors buy.
 
     Args:
         env: A ``FullBodyGrasp-v0`` env (as from ``gym.make``, time limit included).
@@ -183,6 +186,8 @@ class LatentGraspEnv(gym.Wrapper):
         self._hist_body: list[np.ndarray] = []
         self._hist_hand: list[np.ndarray] = []
         self._episode: dict[str, Any] = {}
+        self.substep_hook: Callable[[dict[str, Any]], None] | None = None
+        """Called with the info of every simulation step (e.g. to record a rollout at 30 Hz)."""
 
     # ------------------------------------------------------------------ decoding
     def prior_observations(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -272,13 +277,15 @@ class LatentGraspEnv(gym.Wrapper):
         """Reset the env; the info carries the grasp status of the first state."""
         obs, info = self.env.reset(seed=seed, options=options)
         self._obs = obs
+        if self.substep_hook is not None:
+            self.substep_hook(info)
         self._reset_history(info)
         self._episode = {"object_z0": self._object_z(), "held_frames": 0,
                          "grasp_reached": False, "grasp_success": False}  # fmt: skip
         return obs, {**info, **self._grasp_status(obs)}
 
     def step(self, action: np.ndarray):
-        """Decode ``action`` and run ``llc_steps`` env steps (module docstring)."""
+        """Decode ``action`` and run ``llc_steps`` env steps (class docstring)."""
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
         a = np.asarray(action, dtype=np.float64)
@@ -296,6 +303,8 @@ class LatentGraspEnv(gym.Wrapper):
             low = self.decode(obs, a) if cfg.action_mode == "latent" else np.clip(a, -1.0, 1.0)
             obs, r, terminated, truncated, info = self.env.step(low)
             sb, sh = self._style(info)
+            if self.substep_hook is not None:
+                self.substep_hook(info)
             task, style_b, style_h, n = task + float(r), style_b + sb, style_h + sh, n + 1
             for key, value in info.items():
                 if key.startswith("reward_"):
