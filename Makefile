@@ -39,7 +39,7 @@ test: install
 	$(PY) -m pytest -q -n 2 tests
 
 test-slow: install
-	$(PY) -m pytest -q -m slow tests
+	$(PY) -m pytest -q -n 2 --dist loadfile -m slow tests
 
 lint: install
 	$(VENV)/bin/ruff check .
@@ -52,8 +52,9 @@ format: install
 # The shipped hand-object policy synthesises a grasp motion for DEMO_OBJECT into out/demo/
 # (mp4, SMPL-X motion .npz, contact sheet, metrics); any object: python -m hoi_agents.synthesize
 DEMO_OBJECT ?= mug
+DEMO_ARGS ?=
 demo: install
-	$(PY) -m hoi_agents.synthesize --object $(DEMO_OBJECT) --out $(OUT)/demo
+	$(PY) -m hoi_agents.synthesize --object $(DEMO_OBJECT) --out $(OUT)/demo $(DEMO_ARGS)
 
 # Skill priors (CPU presets: under an hour each on 2 cores). A killed run resumes with
 #   $(PY) -m hoi_agents.train hand --resume runs/hand_cpu-000
@@ -69,18 +70,20 @@ train-body: install
 train-hoi: install
 	$(PY) -m hoi_agents.train hoi --config $(PRESET) --out $(RUNS)
 
-# Figures of a trained prior: make report RUN=runs/hand_cpu-000
+# Figures of a trained prior: make report RUN=runs/hand_cpu-000 [REPORT_ARGS="--latents 8"]
+REPORT_ARGS ?=
 report: install
 	@test -n "$(RUN)" || { echo "usage: make report RUN=runs/<run-dir>"; exit 2; }
-	$(PY) -m hoi_agents.report $(RUN)
+	$(PY) -m hoi_agents.report $(RUN) $(REPORT_ARGS)
 
 # Paper metrics (Table 2 layout) of motion files or a policy run:
 #   make evaluate MOTIONS="a.npz b.npz" OBJECT=mug   |   make evaluate POLICY=runs/body_cpu-000
 OBJECT ?= mug
+EPISODES ?= 10
 evaluate: install
 	@if [ -n "$(POLICY)" ]; then \
 		$(PY) -m hoi_agents.evaluate --policy $(POLICY) --object $(OBJECT) --split test \
-			--episodes 10 --out $(OUT)/eval --seed 0; \
+			--episodes $(EPISODES) --out $(OUT)/eval --seed 0; \
 	elif [ -n "$(MOTIONS)" ]; then \
 		$(PY) -m hoi_agents.evaluate --motion $(MOTIONS) --object $(OBJECT) --split test \
 			--out $(OUT)/eval --with-and-without-smoothing --seed 0; \

@@ -47,7 +47,7 @@ from hoi_envs.util.cli import make_parser
 HAND_EPISODE_STEPS: int = 150
 """Steps (5 s) per latent in the hand report: one latent per episode, as ASE evaluates."""
 BODY_EPISODE_STEPS: int = 300
-"""Steps (10 s) per body episode (the issue's 10 s evaluation episodes)."""
+"""Steps (10 s) per body episode: long enough for 2-4 target windows of 2-4 s each."""
 
 
 def _fingertip_slice() -> slice:

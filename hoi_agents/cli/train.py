@@ -289,10 +289,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     # that oversubscribes them (PPO updates measured 10x slower with two runs side by side).
     th.set_num_threads(args.threads)
     progress = not args.no_progress_bar
-    if args.kind == "hoi":
-        return _main_hoi(args, progress)
+    if args.kind == "hoi":  # the hand-object policy over the frozen priors
+        from hoi_agents.hierarchical.trainer import resume_hoi_training as resume
+        from hoi_agents.hierarchical.trainer import run_hoi_training as run
+    else:
+        resume, run = resume_training, run_training
     if args.resume is not None:
-        model: Any = resume_training(args.resume, args.total_steps, args.n_envs, progress)
+        model: Any = resume(args.resume, args.total_steps, args.n_envs, progress)
         print(f"resumed {args.resume} to {model.num_timesteps} steps")
         return 0
     name = f"{args.kind}_{args.config}" if args.config in PRESET_LEVELS else args.config
@@ -302,25 +305,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"error: config {name!r} is for kind {cfg.kind!r}, not {args.kind!r}", file=sys.stderr
         )
         return 2
-    model, run_dir = run_training(cfg, args.out, progress)
-    print(f"run {run_dir}: {model.num_timesteps} steps")
-    return 0
-
-
-def _main_hoi(args: argparse.Namespace, progress: bool) -> int:
-    """``train hoi``: the hand-object policy over the frozen priors."""
-    from hoi_agents.hierarchical.trainer import resume_hoi_training, run_hoi_training
-
-    if args.resume is not None:
-        model: Any = resume_hoi_training(args.resume, args.total_steps, args.n_envs, progress)
-        print(f"resumed {args.resume} to {model.num_timesteps} steps")
-        return 0
-    name = f"hoi_{args.config}" if args.config in PRESET_LEVELS else args.config
-    cfg = _apply_overrides(load_config(name), args.total_steps, args.n_envs)
-    if cfg.kind != "hoi":
-        print(f"error: config {name!r} is for kind {cfg.kind!r}, not 'hoi'", file=sys.stderr)
-        return 2
-    model, run_dir = run_hoi_training(cfg, args.out, progress)
+    model, run_dir = run(cfg, args.out, progress)
     print(f"run {run_dir}: {model.num_timesteps} steps")
     return 0
 

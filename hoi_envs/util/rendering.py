@@ -80,7 +80,8 @@ def make_renderer(model, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGH
 
     width = min(width, int(model.vis.global_.offwidth))
     height = min(height, int(model.vis.global_.offheight))
-    # Reflections cost ~4x in software rendering (DESIGN §9).
+    # NOTE: with software rendering (llvmpipe) the floor reflection costs ~4x: ~11 fps at
+    # 640x480 with it, ~45 fps without (benchmarks/render_fps.py measures both).
     model.mat_reflectance[:] = 0.0
     return mujoco.Renderer(model, height=height, width=width)
 

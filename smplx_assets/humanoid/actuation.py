@@ -23,8 +23,8 @@ not clipped by ``forcerange``; once a light segment (fingers, hand twist) satura
 damping turns explicit and the step diverges at 1/120 s. Joint damping has no such cliff and
 gives the same torque ``-kd * qdot`` (PD with zero target velocity).
 Values follow public SMPL-based humanoids (PHC/ASE-style: legs and trunk stiffest, fingers
-softest) and were raised for the body so that a passive standing pose holds (DESIGN §9:
-kp 500 falls within 3 s, 1,000-2,000 stands).
+softest) and were raised for the body so that a passive standing pose holds (measured: with
+body kp 500 it falls within 3 s, with kp 1,000-2,000 it stands most of 10 s).
 """
 
 from __future__ import annotations

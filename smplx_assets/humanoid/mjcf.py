@@ -80,8 +80,9 @@ BITS: Final = CollisionBits()
 class SolverOptions:
     """MuJoCo ``<option>`` settings.
 
-    The tuned defaults keep the Newton solver (fastest for this size, DESIGN §9) with a
-    looser tolerance and fewer iterations; the lever that matters is fewer constraint rows,
+    The tuned defaults keep the Newton solver (measured faster than CG and PGS for this
+    model) with a looser tolerance and fewer iterations; the lever that matters is fewer
+    constraint rows,
     which the collision filtering provides. ``naive()`` is MuJoCo's default options, used by
     the benchmark as its baseline (with ``implicitfast`` kept: Euler with actuator ``kv`` is
     unstable for the light finger segments at 1/120 s).

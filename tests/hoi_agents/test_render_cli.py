@@ -74,20 +74,8 @@ def test_bad_arguments(tmp_path, motion, capsys):
     assert "not a readable" in capsys.readouterr().err
 
 
-def test_render_policy_rollout(tmp_path, capsys):
-    from hoi_agents.cli.train import build_env, build_model
-    from hoi_agents.training.checkpoint import new_run_dir, save_checkpoint
-    from hoi_agents.training.config import dump_config, load_config
-
-    cfg = load_config("body_smoke").replace(rewards={"task_reward_only": True},
-                                            env={"n_envs": 1})  # fmt: skip
-    run_dir = new_run_dir(tmp_path / "runs", cfg.name)
-    dump_config(cfg, run_dir / "config.yaml")
-    env = build_env(cfg)
-    try:
-        save_checkpoint(build_model(cfg, env, None), run_dir)
-    finally:
-        env.close()
+def test_render_policy_rollout(tmp_path, capsys, body_prior_run):
+    run_dir = body_prior_run
     out = tmp_path / "p.mp4"
     argv = ["--policy", str(run_dir), "--out", str(out), "--width", "96", "--height", "72",
             "--episode-steps", "4", "--overlay"]  # fmt: skip
