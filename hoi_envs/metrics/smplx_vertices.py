@@ -16,7 +16,7 @@ import numpy as np
 
 from hoi_envs.motion.export import MotionRecord
 from smplx_assets.smplx.lbs import SMPLXPoser
-from smplx_assets.smplx.model_file import load_smplx_arrays
+from smplx_assets.smplx.model_file import SMPLXModelError, load_smplx_arrays
 
 SMPLX_CHUNK_FRAMES: Final[int] = 32
 """Frames posed at once (bounds the memory of the full ``(frames, V, 3)`` vertices; only the
@@ -36,7 +36,7 @@ class SMPLXVertices:
             vertices in ``hand_mask`` order (the open right-hand submesh).
 
     Raises:
-        SMPLXModelError: If the file is not a valid SMPL-X model.
+        SMPLXModelError: If the file is not a valid SMPL-X model (for skinning, too).
         ValueError: If no vertex is skinned mostly to the right hand or to the feet.
     """
 
@@ -44,7 +44,10 @@ class SMPLXVertices:
         self.model_path = Path(model_path)
         self._arrays = load_smplx_arrays(self.model_path)
         self._posers: dict[bytes, SMPLXPoser] = {}
-        poser = self.poser(np.zeros(0))
+        try:
+            poser = self.poser(np.zeros(0))
+        except ValueError as exc:  # the poser's checks name the array, not the file
+            raise SMPLXModelError(f"SMPL-X model {self.model_path}: {exc}") from exc
         self.hand_mask = poser.hand_vertex_mask()
         self.foot_mask = poser.foot_vertex_mask()
         self.hand_faces = poser.submesh_faces(self.hand_mask)

@@ -321,3 +321,15 @@ def test_evaluator_on_smplx_mesh_hand_inside_object(mesh_eval):
     depth = np.min(np.array([0.04, 0.03, 0.025]) - np.abs(rel), axis=1).max()
     assert app["id"] == pytest.approx(-ev.sdf(rel).min(), abs=1e-9)  # these very vertices
     assert app["id"] == pytest.approx(depth, abs=3e-3)  # up to the coarse (24^3) SDF grid
+
+
+def test_model_without_skinnable_posedirs_is_refused_naming_the_file(tmp_path):
+    from hoi_envs.metrics.smplx_vertices import SMPLXVertices
+    from smplx_assets.smplx.model_file import SMPLXModelError
+
+    a = _arrays()
+    a["posedirs"] = a["posedirs"][:, :, :18]  # loads (any P) but cannot be skinned
+    path = tmp_path / "short_posedirs.npz"
+    np.savez(path, **a)
+    with pytest.raises(SMPLXModelError, match=r"short_posedirs\.npz.*posedirs.*486"):
+        SMPLXVertices(path)
