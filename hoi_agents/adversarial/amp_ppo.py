@@ -46,6 +46,8 @@ from hoi_agents.training.config import AdversarialConfig, upgrade_adversarial
 
 #: Rows per discriminator forward pass when relabelling (bounds memory at paper scale).
 _EVAL_CHUNK = 65536
+#: Orthogonal-init gain SB3 gives the action-mean layer.
+SB3_ACTION_GAIN = 0.01
 #: Demo transitions sampled to find the features constant in the demo data.
 _MASK_SAMPLES = 20_000
 
@@ -156,6 +158,12 @@ class AdversarialPPO(PPO):
                 setattr(self, name, None)
         super()._setup_model()
         cfg = self.adversarial
+        gain = cfg.policy.action_head_gain
+        if gain != SB3_ACTION_GAIN and hasattr(self.policy, "action_net"):
+            # Fresh weights only matter for a new model: a load overwrites them.
+            with th.no_grad():
+                th.nn.init.orthogonal_(self.policy.action_net.weight, gain=gain)
+                self.policy.action_net.bias.zero_()
         if self.fixed_log_std and hasattr(self.policy, "log_std"):
             # Adam skips parameters whose grad stays None.
             self.policy.log_std.requires_grad_(False)

@@ -13,7 +13,7 @@ Usage::
   format); their row is labelled ``GT`` as in the paper's Table 2.
 * ``--policy``: rolls out a trained policy. A skill-prior run directory
   (:mod:`hoi_agents.training.checkpoint`) is loaded with
-  :func:`~hoi_agents.training.prior.load_frozen_prior` and driven with one latent ``z`` per
+  :func:`~hoi_agents.training.prior.load_prior` and driven with one latent ``z`` per
   episode, drawn uniformly on the sphere from the seed. The env is the run's own
   (``config.yaml``) or ``--env``. Every episode's states become a
   :class:`~hoi_envs.motion.export.MotionRecord` (exported to ``DIR/motions``) and are
@@ -52,9 +52,6 @@ import numpy as np
 from hoi_envs.metrics import DEFAULT_SIGMA_FRAMES, metrics_table_json, write_metrics_table
 from hoi_envs.metrics.protocol import EvaluationConfig, MotionEvaluator, aggregate, table_row
 from hoi_envs.motion.export import MotionRecord, load_smplx_npz, record_from_qpos, save_smplx_npz
-
-DEFAULT_POLICY_ENV = "hoi_envs:BodyPrior-v0"
-"""Env of ``--policy`` when the run directory has no ``config.yaml``."""
 
 GT_LABEL = "GT"
 
@@ -109,17 +106,6 @@ def collect_motion_files(paths: Sequence[str | Path]) -> list[Path]:
     return files
 
 
-def _env_id_of_run(run_dir: Path, default: str | None) -> str:
-    if default is not None:
-        return default
-    cfg = run_dir / "config.yaml"
-    if cfg.is_file():
-        from hoi_agents.training.config import load_config
-
-        return load_config(cfg).env.id
-    return DEFAULT_POLICY_ENV
-
-
 def rollout_policy(
     run_dir: str | Path,
     *,
@@ -133,11 +119,11 @@ def rollout_policy(
     """Roll out a trained prior deterministically, one latent per episode.
 
     Args:
-        run_dir: Run directory or checkpoint file.
+        run_dir: Run directory, shipped prior folder, checkpoint file, or ``hand``/``body``.
         episodes: Number of episodes.
         seed: Episode ``k`` resets the env with ``seed + k`` and draws its latent from
             ``default_rng([seed, k])``.
-        env_id: Env id (default: the run's config, else :data:`DEFAULT_POLICY_ENV`).
+        env_id: Env id (default: the one stored in the checkpoint, with its kwargs).
         max_steps: Cap on the policy steps per episode (default: the env's time limit).
         object_name: Object name stored in the records.
         object_rest: ``(7,)`` object pose (position, quaternion ``w, x, y, z``) recorded
@@ -150,13 +136,16 @@ def rollout_policy(
     import gymnasium as gym
 
     from hoi_agents.adversarial.latents import sample_latents
-    from hoi_agents.training.prior import load_frozen_prior
+    from hoi_agents.training.prior import load_prior
     from hoi_envs.motion.export import OBJECT_JOINT
     from smplx_assets.humanoid.body import neutral_body
 
-    run_dir = Path(run_dir)
-    prior = load_frozen_prior(run_dir)
-    env = gym.make(_env_id_of_run(run_dir if run_dir.is_dir() else run_dir.parent.parent, env_id))
+    prior = load_prior(run_dir)
+    # The env the prior was trained in (id and kwargs from its checkpoint) unless overridden.
+    if env_id is None or env_id == prior.env_id:
+        env = prior.make_env()
+    else:
+        env = gym.make(env_id)
     try:
         base = env.unwrapped
         model = base.model

@@ -10,7 +10,8 @@ A motion (our SMPL-X export format, :mod:`hoi_envs.motion.export`) is replayed k
 in the full scene with its object (``--object`` overrides the record's ``object_name``;
 the table stands at the record's ``table_pos``, else under the object's first pose). A
 policy is rolled out deterministically as in :func:`hoi_agents.cli.evaluate.rollout_policy` and
-its states are replayed in the env's own model. A camera follows the pelvis; frames go to
+its states are replayed in the env's own model. A camera follows the pelvis (the wrist for
+the detached hand); frames go to
 mp4 via :func:`hoi_envs.util.rendering.write_video` (H.264 when available, else mp4v) at the
 motion's frame rate (``--fps auto``; the sim's 30 Hz for rollouts).
 
@@ -215,12 +216,26 @@ def render_motion(
                          record=record, overlay=overlay)  # fmt: skip
 
 
+#: Follow camera of a model without a pelvis (the detached hand): close on the wrist.
+HAND_CAMERA = FollowCamera(body="right_wrist", distance=0.45, azimuth=150.0, elevation=-25.0,
+                           lookat_offset=(-0.06, 0.0, 0.0))  # fmt: skip
+
+
+def camera_for(model) -> FollowCamera:
+    """The pelvis camera for the humanoid; :data:`HAND_CAMERA` for a model without a pelvis."""
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "pelvis") >= 0:
+        return FollowCamera()
+    return HAND_CAMERA
+
+
 def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m hoi_agents.render", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--motion", type=Path, help="motion .npz (our SMPL-X export format)")
-    src.add_argument("--policy", type=Path, help="run directory (or checkpoint) of a policy")
+    src.add_argument(
+        "--policy", type=Path, help="run directory, shipped prior folder or checkpoint of a policy"
+    )
     p.add_argument("--env", default=None, help="env id of --policy (default: the run's)")
     p.add_argument("--out", type=Path, required=True, help="mp4 path")
     p.add_argument("--width", type=int, default=DEFAULT_WIDTH)
@@ -261,7 +276,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                         max_steps=args.episode_steps)  # fmt: skip
             summary = render_states(episode.model, episode.qpos, args.fps or episode.record.fps,
                                     args.out, width=args.width, height=args.height,
-                                    record=episode.record, overlay=args.overlay)  # fmt: skip
+                                    record=episode.record, overlay=args.overlay,
+                                    camera=camera_for(episode.model))  # fmt: skip
     except (FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

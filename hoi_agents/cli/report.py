@@ -1,26 +1,40 @@
-"""Measure what a trained skill prior learned: the figures the prior issue asks for.
+"""Measure what a trained skill prior learned, beside baselines that do nothing.
 
-Hand prior (``HandPrior-v0``):
+Every figure is computed for the trained prior and, under the same env settings (the env
+and kwargs stored in the checkpoint, same seeds), for a *zero-action* and a
+*random-action* (uniform in the action box) baseline, so a figure a do-nothing policy also
+reaches is visible as such.
 
-* encoder alignment ``E[z . q(s, s')]`` of the trained policy on fresh latents, against an
-  untrained policy (same config, fresh weights) scored by the same trained encoder;
-* discriminator accuracy on agent transitions (``D < 0.5``) and demo transitions (``D > 0.5``);
-* coverage: for each default finger synergy pose, the closest fingertip configuration the
-  prior reaches over ``n_latents`` random latents (RMS over the 5 fingertips, cm).
+Hand prior (``HandPrior-v0``), one latent per 5 s episode:
 
-Body prior (``BodyPrior-v0``):
+* ``alignment``: encoder alignment ``E[z·q(s, s')]`` on fresh latents (baselines: the
+  trained encoder on their transitions, scored against the latents they were handed);
+* ``z_sensitivity_sigma``: mean ``|μ(s, z₁) − μ(s, z₂)|`` over action dims for two fresh
+  latents at the same observation, in units of the policy's σ;
+* ``fingertip_spread_cm``: final fingertip configurations of 16 latents from one start:
+  mean distance of each fingertip to its mean over the 16 (zero action gets 16 different
+  starts instead, since from one start it has no spread);
+* ``demo_pose_distance_cm``: RMS fingertip distance from each final pose to the closest
+  demo pose (lower: reached poses look like the demos);
+* discriminator accuracy on agent and demo transitions.
 
-* share of 10 s episodes in which the humanoid stays up;
-* mean root-to-target (horizontal) and wrist-to-target distance at the start and at the end
-  of every target window;
-* mean style reward per episode, and the style-reward trend over training from the logs.
+Body prior (``BodyPrior-v0``), 20 ten-second episodes from the env's starts (library
+states with ``init_qpos: library``):
 
-Both: end-to-end training samples/s and the time split between rollouts (simulation) and
-network updates, from the run's logs.
+* ``upright_share``: episodes that last the full 10 s without falling;
+* ``mean_episode_steps``;
+* ``root_/wrist_target_reduction``: mean relative reduction of the horizontal root-target
+  and the wrist-target distance from the start to the end of each target window;
+* ``alignment`` (encoder conditioned on the targets), ``z_sensitivity_sigma``, style reward.
+
+Both: samples/s, time split and first/last trends of the logged curves (rewards,
+alignment, diversity bonus, approx KL) from the run's logs when a run folder is given.
 
 Usage::
 
-    python -m hoi_agents.report RUN_DIR [--latents 64] [--episodes 20] [--out FILE]
+    python -m hoi_agents.report PRIOR [--latents 32] [--episodes 20] [--out FILE]
+
+``PRIOR`` is a run directory, a shipped prior folder, a checkpoint or ``hand``/``body``.
 """
 
 from __future__ import annotations
@@ -29,24 +43,27 @@ import argparse
 import csv
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 
 import hoi_envs  # noqa: F401  (registers the envs)
 from hoi_agents.adversarial.latents import sample_latents
-from hoi_agents.adversarial.style_rewards import style_reward
-from hoi_agents.training.checkpoint import latest_checkpoint, load_checkpoint
-from hoi_agents.training.prior import FrozenPrior
+from hoi_agents.training.prior import FrozenPrior, load_prior
 from hoi_envs.task.features import HAND_DISC_FEATURES_STRUCTURE
+from hoi_envs.util.io import write_json
 
 HAND_EPISODE_STEPS: int = 150
 """Steps (5 s) per latent in the hand report: one latent per episode, as ASE evaluates."""
 BODY_EPISODE_STEPS: int = 300
-"""Steps (10 s) per body episode (the issue's 10 s evaluation episodes)."""
+"""Steps (10 s) per body episode."""
+SPREAD_LATENTS: int = 16
+"""Latents rolled out from one start for the fingertip spread."""
+#: ``(obs (B, obs_dim), z (B, dim)) -> actions (B, act_dim)``.
+Actor = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def _fingertip_slice() -> slice:
@@ -58,52 +75,185 @@ def _fingertip_slice() -> slice:
     raise KeyError("fingertip_pos")  # pragma: no cover
 
 
-def _scores(model, prev: np.ndarray, nxt: np.ndarray, z: np.ndarray, cond=None):
-    """Discriminator probability and encoder alignment z . q for transitions."""
-    disc = model.discriminator
-    x = th.as_tensor(np.concatenate([prev, nxt], axis=1), dtype=th.float32)
-    c = None if cond is None else th.as_tensor(cond, dtype=th.float32)
-    with th.no_grad():
-        logits, q = disc(x, c) if c is not None else disc(x)
-    prob = th.sigmoid(logits.reshape(-1)).numpy()
-    align = np.sum(q.numpy() * z, axis=1)
-    return prob, align, logits.reshape(-1).numpy()
+def baseline_actors(prior: FrozenPrior, seed: int = 0) -> dict[str, Actor]:
+    """The trained prior and the zero- and random-action baselines, by name."""
+    rng = np.random.default_rng(seed)
+    low, high = prior.action_low, prior.action_high
+
+    def zero(obs: np.ndarray, z: np.ndarray) -> np.ndarray:
+        return np.zeros((len(obs), prior.act_dim), np.float32)
+
+    def random(obs: np.ndarray, z: np.ndarray) -> np.ndarray:
+        return rng.uniform(low, high, size=(len(obs), prior.act_dim)).astype(np.float32)
+
+    return {"prior": prior, "zero_action": zero, "random_action": random}
 
 
-def _rollout(env, act, z: np.ndarray, steps: int, seed: int) -> dict[str, Any]:
-    """Roll out one latent: (s, s') disc transitions, encoder conditions, infos, termination."""
+def rollout(env, act: Actor, z: np.ndarray, steps: int, seed: int) -> dict[str, Any]:
+    """One episode with a fixed latent: observations, disc transitions, conditions, infos."""
     obs, info = env.reset(seed=seed)
-    prev, nxt, cond, infos = [], [], [], []
+    obs_l, prev, nxt, cond, infos = [], [], [], [], []
     terminated = False
     for _ in range(steps):
         last = info["disc_obs"]
-        obs, _, terminated, truncated, info = env.step(act(obs, z))
+        obs_l.append(obs)
+        obs, _, terminated, truncated, info = env.step(act(obs[None], z[None])[0])
         prev.append(last)
         nxt.append(info["disc_obs"])
         cond.append(info.get("enc_cond", np.zeros(0)))
         infos.append(info)
         if terminated or truncated:
             break
-    return {"prev": np.array(prev), "next": np.array(nxt), "cond": np.array(cond),
-            "infos": infos, "terminated": bool(terminated)}  # fmt: skip
+    return {"obs": np.array(obs_l), "transitions": np.concatenate([prev, nxt], axis=1),
+            "cond": np.array(cond), "infos": infos, "terminated": bool(terminated)}  # fmt: skip
 
 
-def _untrained_actor(run_dir: Path) -> FrozenPrior:
-    """A fresh (untrained) policy of the same configuration, as ``(obs, z) -> action``."""
-    from hoi_agents.cli.train import build_env, build_model
-    from hoi_agents.training.config import config_from_dict
+def alignment(prior: FrozenPrior, runs: list[dict[str, Any]], zs: np.ndarray) -> float:
+    """Mean ``z·q`` of the frozen encoder over the transitions of each latent's rollout."""
+    vals = []
+    for r, z in zip(runs, zs):
+        q = prior.encode(r["transitions"], r["cond"] if prior.cond_dim else None)
+        vals.append(q @ z)
+    return float(np.mean(np.concatenate(vals)))
 
-    cfg_path = run_dir / "config.yaml"
-    import yaml
 
-    cfg = config_from_dict(yaml.safe_load(cfg_path.read_text()), source=str(cfg_path))
-    venv = build_env(cfg)
-    model = build_model(cfg, venv, demo_source=None)
-    return FrozenPrior(model)
+def z_sensitivity(prior: FrozenPrior, obs: np.ndarray, seed: int = 0) -> float:
+    """Mean ``|μ(s, z₁) − μ(s, z₂)|`` (over action dims and ``obs`` rows) in units of σ."""
+    rng = np.random.default_rng(seed)
+    z1, z2 = (sample_latents(len(obs), prior.latent_dim, rng) for _ in range(2))
+    diff = np.abs(prior(obs, z1) - prior(obs, z2)).mean()
+    log_std = getattr(prior.policy, "log_std", None)
+    sigma = float(th.exp(log_std).mean()) if log_std is not None else 1.0
+    return float(diff / sigma)
+
+
+def disc_accuracy(prior: FrozenPrior, agent: np.ndarray, demo: np.ndarray | None) -> dict:
+    """Share of agent transitions scored ``D < 0.5`` and of demo transitions ``D > 0.5``."""
+    out = {"disc_agent_accuracy": float(np.mean(prior.disc_logits(agent) < 0))}
+    if demo is not None:
+        out["disc_demo_accuracy"] = float(np.mean(prior.disc_logits(demo) > 0))
+    return out
+
+
+def _demo(prior: FrozenPrior, n: int, seed: int) -> np.ndarray | None:
+    from hoi_envs.motion import demo_source
+
+    if prior.kind is None:
+        return None
+    return demo_source(prior.kind, prior.history_len).sample(n, np.random.default_rng(seed))
+
+
+def _spread_cm(tips: np.ndarray) -> float:
+    """Mean distance (cm) of each fingertip to its mean over rollouts; ``tips`` ``(n, 5, 3)``."""
+    return float(100.0 * np.linalg.norm(tips - tips.mean(0), axis=-1).mean())
+
+
+def _demo_distance_cm(tips: np.ndarray, demo_tips: np.ndarray) -> float:
+    """Mean over ``tips`` ``(n, 5, 3)`` of the RMS fingertip distance to the closest demo pose."""
+    d = np.sqrt(((tips[:, None] - demo_tips[None]) ** 2).sum(-1).mean(-1))  # (n, m)
+    return float(100.0 * d.min(1).mean())
+
+
+def hand_report(prior: FrozenPrior, n_latents: int = 32, steps: int = HAND_EPISODE_STEPS,
+                seed: int = 0) -> dict[str, Any]:  # fmt: skip
+    """Hand figures for the prior and both baselines."""
+    env = prior.make_env()
+    tips = _fingertip_slice()
+    frame = slice(prior.transition_dim - prior.disc_obs_dim, prior.transition_dim)
+    demo = _demo(prior, 4096, seed)
+    demo_tips = None if demo is None else demo[:, frame][:, tips].reshape(-1, 5, 3)
+    zs = sample_latents(n_latents, prior.latent_dim, np.random.default_rng(seed))
+    spread_z = sample_latents(SPREAD_LATENTS, prior.latent_dim, np.random.default_rng(seed + 1))
+    out: dict[str, Any] = {"kind": "hand", "latents": n_latents, "steps_per_latent": steps}
+    for name, act in baseline_actors(prior, seed).items():
+        runs = [rollout(env, act, z, steps, seed + i) for i, z in enumerate(zs)]
+        agent = np.concatenate([r["transitions"] for r in runs])
+        res = {"alignment": alignment(prior, runs, zs)}
+        res.update(disc_accuracy(prior, agent, demo if name == "prior" else None))
+        if name == "prior":
+            res["z_sensitivity_sigma"] = z_sensitivity(
+                prior, np.concatenate([r["obs"] for r in runs])
+            )
+        # One start for all 16 latents; zero action has no spread from one start, so it
+        # gets 16 starts (the spread the start distribution alone gives).
+        starts = [seed + 1000 + (i if name == "zero_action" else 0) for i in range(SPREAD_LATENTS)]
+        finals = np.stack([
+            rollout(env, act, z, steps, s)["transitions"][-1, frame][tips].reshape(5, 3)
+            for z, s in zip(spread_z, starts)
+        ])  # fmt: skip
+        res["fingertip_spread_cm"] = _spread_cm(finals)
+        res["spread_from"] = "16 starts" if name == "zero_action" else "one start"
+        if demo_tips is not None:
+            reached = np.stack([r["transitions"][-1, frame][tips].reshape(5, 3) for r in runs])
+            res["demo_pose_distance_cm"] = _demo_distance_cm(reached, demo_tips)
+        out[name] = res
+    env.close()
+    return out
+
+
+def _windows(infos: list[dict[str, Any]]) -> tuple[list[float], list[float]]:
+    """Relative reductions of the root (horizontal) and wrist target distance per window."""
+    root, wrist = [], []
+    start = 0
+    for t in range(1, len(infos) + 1):
+        if t == len(infos) or not np.allclose(infos[t]["root_target"], infos[start]["root_target"]):
+            c0, c1 = infos[start]["enc_cond"], infos[t - 1]["enc_cond"]
+            if t - 1 > start:
+                r0, w0 = np.linalg.norm(c0[:2]), np.linalg.norm(c0[3:])
+                if r0 > 1e-6:
+                    root.append(1.0 - np.linalg.norm(c1[:2]) / r0)
+                if w0 > 1e-6:
+                    wrist.append(1.0 - np.linalg.norm(c1[3:]) / w0)
+            start = t
+    return root, wrist
+
+
+def body_report(prior: FrozenPrior, episodes: int = 20, steps: int = BODY_EPISODE_STEPS,
+                seed: int = 0) -> dict[str, Any]:  # fmt: skip
+    """Body figures for the prior and both baselines."""
+    env = prior.make_env(max_episode_steps=steps)
+    zs = sample_latents(episodes, prior.latent_dim, np.random.default_rng(seed))
+    demo = _demo(prior, 4096, seed)
+    out: dict[str, Any] = {"kind": "body", "episodes": episodes, "episode_s": steps / 30.0,
+                           "env_kwargs": prior.env_kwargs}  # fmt: skip
+    for name, act in baseline_actors(prior, seed).items():
+        runs = [rollout(env, act, z, steps, seed + i) for i, z in enumerate(zs)]
+        lengths = [len(r["infos"]) for r in runs]
+        root, wrist = [], []
+        for r in runs:
+            a, b = _windows(r["infos"])
+            root += a
+            wrist += b
+        agent = np.concatenate([r["transitions"] for r in runs])
+        res = {
+            "upright_share": float(
+                np.mean([not r["terminated"] and len(r["infos"]) == steps for r in runs])
+            ),
+            "mean_episode_steps": float(np.mean(lengths)),
+            "root_target_reduction": float(np.mean(root)) if root else None,
+            "wrist_target_reduction": float(np.mean(wrist)) if wrist else None,
+            "target_windows": len(wrist),
+            "alignment": alignment(prior, runs, zs),
+            "style_reward_mean": float(np.mean(prior.style_reward(agent))),
+        }
+        res.update(disc_accuracy(prior, agent, demo if name == "prior" else None))
+        if name == "prior":
+            res["z_sensitivity_sigma"] = z_sensitivity(
+                prior, np.concatenate([r["obs"] for r in runs])
+            )
+        out[name] = res
+    env.close()
+    return out
+
+
+#: Logged curves summarised by their first and last 10 % of updates.
+TREND_KEYS = ("reward/style", "reward/enc", "reward/task", "enc/alignment", "disc/agent_acc",
+              "disc/demo_acc", "train/diversity_bonus", "train/approx_kl_update",
+              "train/learning_rate", "rollout/ep_len_mean")  # fmt: skip
 
 
 def training_log_figures(run_dir: Path) -> dict[str, Any]:
-    """samples/s, time split and reward trends from the run's progress.csv files."""
+    """samples/s, time split and first/last trends from a run's progress.csv files."""
     rows: list[dict[str, str]] = []
     for path in sorted((run_dir / "logs").glob("seg-*/progress.csv")):
         with open(path, newline="", encoding="utf-8") as fh:
@@ -117,145 +267,62 @@ def training_log_figures(run_dir: Path) -> dict[str, Any]:
         return out
     fps = col("time/fps")
     out["samples_per_s"] = float(fps[-1]) if fps.size else None
+    steps = col("time/total_timesteps")
+    out["steps"] = int(steps[-1]) if steps.size else None
     parts = {k: col(f"time/{k}") for k in ("rollout_s", "ppo_update_s", "disc_update_s",
-                                             "diversity_s", "relabel_s")}  # fmt: skip
+                                             "relabel_s")}  # fmt: skip
     total = sum(float(v.sum()) for v in parts.values() if v.size)
     if total > 0:
         out["time_split"] = {k: float(v.sum()) / total for k, v in parts.items() if v.size}
-    for key in ("reward/style", "reward/enc", "reward/task", "enc/alignment", "disc/agent_acc",
-                "disc/demo_acc"):  # fmt: skip
+    for key in TREND_KEYS:
         v = col(key)
         if v.size >= 2:
             k = max(1, v.size // 10)
             out[f"{key}_first10pct"] = float(v[:k].mean())
             out[f"{key}_last10pct"] = float(v[-k:].mean())
+            out[f"{key}_max"] = float(v.max())
     return out
 
 
-def hand_report(run_dir: Path, n_latents: int = 64, steps: int = HAND_EPISODE_STEPS,
-                seed: int = 0) -> dict[str, Any]:  # fmt: skip
-    """Alignment, discriminator accuracy and synergy coverage of a hand prior."""
-    from hoi_envs.grasp.hand_poses import SYNERGY_POSES, synergy_matrix
-
-    model = load_checkpoint(latest_checkpoint(run_dir))
-    trained = FrozenPrior(model)
-    untrained = _untrained_actor(run_dir)
-    env = gym.make("hoi_envs:HandPrior-v0")
-    rng = np.random.default_rng(seed)
-    zs = sample_latents(n_latents, trained.latent_dim, rng)
-    tips = _fingertip_slice()
-    res: dict[str, Any] = {"kind": "hand", "latents": n_latents, "steps_per_latent": steps}
-    for label, actor in (("trained", trained), ("untrained", untrained)):
-        aligns, probs, reached = [], [], []
-        for i, z in enumerate(zs):
-            r = _rollout(env, actor, z, steps, seed + i)
-            prob, align, _ = _scores(model, r["prev"], r["next"], np.tile(z, (len(r["prev"]), 1)))
-            aligns.append(align)
-            probs.append(prob)
-            reached.append(r["next"][:, tips].reshape(-1, 5, 3))
-        res[f"alignment_{label}"] = float(np.mean(np.concatenate(aligns)))
-        res[f"disc_agent_accuracy_{label}"] = float(np.mean(np.concatenate(probs) < 0.5))
-        if label == "trained":
-            all_tips = np.concatenate(reached)
-    # Demo accuracy on the demo source the run trained with.
-    import yaml
-
-    from hoi_agents.cli.train import make_demo_source
-    from hoi_agents.training.config import config_from_dict
-
-    cfg = config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
-    demo = make_demo_source(cfg)
-    if demo is not None:
-        x = demo.sample(4096, rng)
-        half = x.shape[1] // 2
-        prob, _, _ = _scores(
-            model, x[:, :half], x[:, half:], np.zeros((len(x), trained.latent_dim))
-        )
-        res["disc_demo_accuracy"] = float(np.mean(prob > 0.5))
-    # Coverage of each synergy pose's fingertip configuration.
-    u = env.unwrapped
-    targets = synergy_matrix(u.actuator_names)
-    coverage = {}
-    for name, pose in zip(SYNERGY_POSES, targets):
-        u.reset(seed=0)
-        q = u.data.qpos.copy()
-        q[u._act_qpos] = np.clip(pose, u._ctrl_lo, u._ctrl_hi)
-        u.set_state(q, np.zeros(u.model.nv))
-        goal = u._disc_obs()[tips].reshape(5, 3)
-        rms = np.sqrt(np.mean(np.sum((all_tips - goal) ** 2, axis=2), axis=1))
-        coverage[name] = float(100.0 * rms.min())
-    res["synergy_coverage_rms_cm"] = coverage
-    res["synergy_coverage_max_cm"] = max(coverage.values())
-    res.update(training_log_figures(run_dir))
-    return res
-
-
-def body_report(run_dir: Path, episodes: int = 20, steps: int = BODY_EPISODE_STEPS,
-                seed: int = 0) -> dict[str, Any]:  # fmt: skip
-    """Staying up, target distances per window and style reward of a body prior."""
-    model = load_checkpoint(latest_checkpoint(run_dir))
-    prior = FrozenPrior(model)
-    env = gym.make("hoi_envs:BodyPrior-v0", max_episode_steps=steps)
-    rng = np.random.default_rng(seed)
-    up, style, root_start, root_end, wrist_start, wrist_end, lengths = [], [], [], [], [], [], []
-    for ep in range(episodes):
-        z = sample_latents(1, prior.latent_dim, rng)[0]
-        r = _rollout(env, prior, z, steps, seed + ep)
-        n = len(r["prev"])
-        lengths.append(n)
-        up.append(not r["terminated"] and n == steps)
-        cond = r["cond"] if model.adversarial.disc.cond_dim else None
-        _, _, logits = _scores(model, r["prev"], r["next"], np.tile(z, (n, 1)), cond)
-        style.append(float(np.mean(style_reward(logits))))
-        # Windows: consecutive steps with the same targets.
-        infos = r["infos"]
-        start = 0
-        for t in range(1, n + 1):
-            if t == n or not np.allclose(infos[t]["root_target"], infos[start]["root_target"]):
-                c0, c1 = infos[start]["enc_cond"], infos[t - 1]["enc_cond"]
-                root_start.append(np.linalg.norm(c0[:2]))
-                root_end.append(np.linalg.norm(c1[:2]))
-                wrist_start.append(np.linalg.norm(c0[3:]))
-                wrist_end.append(np.linalg.norm(c1[3:]))
-                start = t
-    res = {
-        "kind": "body",
-        "episodes": episodes,
-        "episode_s": steps / 30.0,
-        "stay_up_share": float(np.mean(up)),
-        "mean_episode_steps": float(np.mean(lengths)),
-        "root_target_dist_start_m": float(np.mean(root_start)),
-        "root_target_dist_end_m": float(np.mean(root_end)),
-        "wrist_target_dist_start_m": float(np.mean(wrist_start)),
-        "wrist_target_dist_end_m": float(np.mean(wrist_end)),
-        "style_reward_mean": float(np.mean(style)),
-    }
-    res.update(training_log_figures(run_dir))
+def report(spec: str | Path, latents: int = 32, episodes: int = 20) -> dict[str, Any]:
+    """The report of a prior (see the module docstring); raises ValueError on an unknown kind."""
+    prior = load_prior(spec)
+    if prior.kind == "hand":
+        res = hand_report(prior, n_latents=latents)
+    elif prior.kind == "body":
+        res = body_report(prior, episodes=episodes)
+    else:
+        raise ValueError(f"{prior.source}: config kind {prior.kind!r}; expected hand or body")
+    res["checkpoint"] = str(prior.source)
+    res["num_timesteps"] = int(prior.model.num_timesteps)
+    run_dir = Path(spec)
+    if run_dir.is_dir() and (run_dir / "logs").is_dir():
+        res["training"] = training_log_figures(run_dir)
     return res
 
 
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("run_dir", type=Path)
-    p.add_argument("--latents", type=int, default=64)
-    p.add_argument("--episodes", type=int, default=20)
-    p.add_argument("--out", type=Path, default=None, help="JSON file (default RUN_DIR/report.json)")
+    p = argparse.ArgumentParser(
+        prog="python -m hoi_agents.report",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("prior", help="run directory, shipped prior folder, checkpoint, hand or body")
+    p.add_argument("--latents", type=int, default=32, help="hand: fresh latents (episodes)")
+    p.add_argument("--episodes", type=int, default=20, help="body: 10 s episodes")
+    p.add_argument("--out", type=Path, default=None, help="JSON file (default PRIOR/report.json)")
     args = p.parse_args(argv)
-    import yaml
-
-    cfg = yaml.safe_load((args.run_dir / "config.yaml").read_text())
-    kind = cfg.get("kind")
-    if kind == "hand":
-        res = hand_report(args.run_dir, n_latents=args.latents)
-    elif kind == "body":
-        res = body_report(args.run_dir, episodes=args.episodes)
-    else:
-        print(f"error: {args.run_dir}/config.yaml has kind {kind!r}; expected hand or body",
-              file=sys.stderr)  # fmt: skip
+    try:
+        res = report(args.prior, args.latents, args.episodes)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
-    out = args.out or args.run_dir / "report.json"
-    out.write_text(json.dumps(res, indent=2))
+    out = args.out
+    if out is None:
+        folder = Path(args.prior)
+        out = (folder if folder.is_dir() else Path(".")) / "report.json"
+    write_json(out, res, indent=2)
     print(json.dumps(res, indent=2))
     return 0
 

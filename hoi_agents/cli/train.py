@@ -26,7 +26,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from hoi_agents.adversarial.amp_ppo import AdversarialPPO
 from hoi_agents.adversarial.demo import DemoSource
@@ -61,20 +61,34 @@ CURVES = (
 )
 
 
-def build_env(cfg: RunConfig) -> LatentVecEnvWrapper:
-    """Vectorised env (Monitor per env) wrapped with the latent sampler."""
+def build_vec_env(cfg: RunConfig) -> VecEnv:
+    """The configured vectorised env (Monitor per env), without the latent wrapper.
+
+    Uses ``hoi_envs.make_vec_env`` (``auto``/``multi``: ``n_workers`` processes with several
+    envs each) when the installed ``hoi_envs`` has it, else SB3's ``make_vec_env``
+    (``subproc``, ``multi``: one process per env).
+    """
     e = cfg.env
+    hoi_make = getattr(importlib.import_module("hoi_envs"), "make_vec_env", None)
+    if hoi_make is not None:
+        return hoi_make(e.id, e.n_envs, n_workers=e.n_workers, seed=cfg.seed,
+                        env_kwargs=dict(e.kwargs), vec_env_cls=e.vec_env)  # fmt: skip
     vec = e.vec_env if e.vec_env != "auto" else ("dummy" if e.n_workers == 1 else "subproc")
-    venv = make_vec_env(
+    return make_vec_env(
         e.id,
         n_envs=e.n_envs,
         seed=cfg.seed,
         env_kwargs=dict(e.kwargs),
         vec_env_cls=DummyVecEnv if vec == "dummy" else SubprocVecEnv,
     )
+
+
+def build_env(cfg: RunConfig) -> LatentVecEnvWrapper:
+    """:func:`build_vec_env` wrapped with the latent sampler."""
     return LatentVecEnvWrapper(
-        venv, cfg.latent.dim, cfg.latent.steps_min, cfg.latent.steps_max, seed=cfg.seed
-    )
+        build_vec_env(cfg), cfg.latent.dim, cfg.latent.steps_min, cfg.latent.steps_max,
+        seed=cfg.seed,
+    )  # fmt: skip
 
 
 def load_factory(dotted: str) -> Callable[..., DemoSource]:

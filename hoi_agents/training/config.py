@@ -20,7 +20,7 @@ import yaml
 PRESET_DIR = Path(__file__).with_name("presets")
 KINDS = ("hand", "body")
 """The skill priors: the hand prior and the body prior."""
-VEC_ENVS = ("dummy", "subproc", "auto")
+VEC_ENVS = ("dummy", "subproc", "multi", "auto")
 
 
 @dataclass(frozen=True)
@@ -34,8 +34,9 @@ class EnvConfig:
     n_envs: int = 8192
     """Parallel envs (paper B.3: 8192 for the priors)."""
     vec_env: str = "auto"
-    """``dummy`` (all envs in this process), ``subproc`` (one process per worker) or ``auto``
-    (``dummy`` for one worker, else ``subproc``)."""
+    """``dummy`` (all envs in this process), ``subproc`` (one process per env), ``multi``
+    (``n_workers`` processes, several envs each) or ``auto`` (``dummy`` for one worker, else
+    ``multi``)."""
     n_workers: int = 1
     """Processes stepping the envs (``n_envs`` split evenly over them)."""
 
@@ -214,6 +215,11 @@ class PolicyConfig:
     """Hidden widths of a learned ``z`` embedding (ReLU layers, then a tanh layer of the
     last width) concatenated with the observation (empty: no embedding, the paper's
     MLP; ASE embeds ``z`` with 512, 256 -> 64 tanh)."""
+    action_head_gain: float = 0.01
+    """Orthogonal-init gain of the action-mean layer (SB3's 0.01; the paper is silent, ASE
+    keeps torch's default init, about gain 0.6). At 0.01 the initial means hardly depend on
+    ``z`` (0.05 σ at ``latent_scale`` 4 on the hand), and the diversity gradient, which is
+    proportional to that dependence, starts near zero."""
     bounds_coef: float = 10.0
     """Weight of the action-bounds loss ``Σ relu(|μ| − 1)²`` (ASE ``bounds_loss_coef``: 10)."""
     kl_adaptive_target: float | None = None
@@ -225,10 +231,16 @@ class PolicyConfig:
     """Upper bound of the adaptive learning rate."""
 
     def __post_init__(self) -> None:
-        if self.latent_scale <= 0 or self.obs_clip <= 0 or self.bounds_coef < 0:
+        if (
+            self.latent_scale <= 0
+            or self.obs_clip <= 0
+            or self.bounds_coef < 0
+            or self.action_head_gain <= 0
+        ):
             raise ValueError(
-                f"policy needs latent_scale > 0, obs_clip > 0, bounds_coef >= 0, got "
-                f"{self.latent_scale}/{self.obs_clip}/{self.bounds_coef}"
+                f"policy needs latent_scale, obs_clip, action_head_gain > 0 and bounds_coef "
+                f">= 0, got {self.latent_scale}/{self.obs_clip}/{self.action_head_gain}/"
+                f"{self.bounds_coef}"
             )
         if self.kl_adaptive_target is not None and self.kl_adaptive_target <= 0:
             raise ValueError(

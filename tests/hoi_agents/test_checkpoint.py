@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import toy_adversarial_env as toy
 
 from hoi_agents.cli.train import main, run_training
@@ -17,10 +18,11 @@ from hoi_agents.training.checkpoint import (
     list_checkpoints,
     load_checkpoint,
     new_run_dir,
+    read_best,
     resume,
 )
 from hoi_agents.training.config import dump_config
-from hoi_agents.training.prior import load_frozen_prior
+from hoi_agents.training.prior import load_frozen_prior, resolve_checkpoint
 
 TOY_DIR = Path(toy.__file__).parent
 
@@ -111,3 +113,30 @@ def test_resume_after_kill(tmp_path):
     assert int(float(first["time/total_timesteps"])) == t_ckpt + per_update
     assert {p: _sha(p) for p in before} == before  # earlier checkpoints untouched
     assert latest_checkpoint(run_dir).name == f"ckpt_{t_ckpt + 2 * per_update:012d}.zip"
+
+
+def test_keep_best_checkpoint(tmp_path):
+    cfg = toy.toy_config(total_steps=64 * 2 * 4, checkpoint_every=1, best_metric="enc/alignment")
+    _, run_dir = run_training(cfg, tmp_path, progress_bar=False)
+    best = read_best(run_dir)
+    assert best["metric"] == "enc/alignment"
+    with open(run_dir / "logs" / "seg-000" / "progress.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    # Each checkpoint's window is the update just before it (checkpoint_every=1); the logs
+    # hold the same updates (SB3 dumps an update's values after the next rollout).
+    logged = [float(r["enc/alignment"]) for r in rows if r.get("enc/alignment")]
+    assert best["value"] == pytest.approx(max(logged), abs=1e-6)
+    ckpt = run_dir / "checkpoints" / best["checkpoint"]
+    assert (run_dir / "checkpoints" / "best.zip").read_bytes() == ckpt.read_bytes()
+    assert resolve_checkpoint(run_dir).name == "best.zip"  # load_prior prefers the best
+    # Off by default: no best.zip.
+    _, plain = run_training(cfg.replace(best_metric=None), tmp_path, progress_bar=False)
+    assert read_best(plain) is None and resolve_checkpoint(plain) == latest_checkpoint(plain)
+
+
+def test_keep_best_by_episode_length(tmp_path):
+    cfg = toy.toy_config(
+        total_steps=64 * 2 * 4, checkpoint_every=2, best_metric="rollout/ep_len_mean"
+    )
+    _, run_dir = run_training(cfg, tmp_path, progress_bar=False)
+    assert read_best(run_dir)["value"] == pytest.approx(20.0)  # toy episodes last 20 steps

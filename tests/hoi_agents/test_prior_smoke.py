@@ -21,12 +21,17 @@ def test_smoke_training_and_report(kind, tmp_path):
     out = tmp_path / "report.json"
     assert report_main([str(run_dir), "--latents", "2", "--episodes", "2", "--out", str(out)]) == 0
     report = json.loads(out.read_text())
+    assert set(report) >= {"prior", "zero_action", "random_action", "training"}
+    prior, zero = report["prior"], report["zero_action"]
+    assert prior["z_sensitivity_sigma"] > 0  # different z, different actions
     if kind == "hand":
-        assert -1.0 <= report["alignment_trained"] <= 1.0
-        assert set(report["synergy_coverage_rms_cm"]) >= {"open", "power", "pinch"}
-        assert 0.0 <= report["disc_demo_accuracy"] <= 1.0
+        assert zero["fingertip_spread_cm"] > 0 and zero["spread_from"] == "16 starts"
+        assert report["random_action"]["spread_from"] == "one start"
+        assert prior["demo_pose_distance_cm"] >= 0 and "disc_demo_accuracy" in prior
     else:
-        assert 0.0 <= report["stay_up_share"] <= 1.0
-        assert report["root_target_dist_start_m"] >= 0.0
-    assert report["samples_per_s"] > 0
-    assert 0.99 < sum(report["time_split"].values()) < 1.01
+        # Zero action from the same starts lasts as long as it lasts: same seeds, same envs.
+        assert 1 <= zero["mean_episode_steps"] <= 300
+        assert report["env_kwargs"]["init_qpos"] == "library"
+    training = report["training"]
+    assert training["samples_per_s"] > 0 and training["steps"] >= cfg.total_steps
+    assert 0.99 < sum(training["time_split"].values()) < 1.01

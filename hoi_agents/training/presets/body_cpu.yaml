@@ -4,9 +4,9 @@ kind: body
 # PD targets around the standing pose: zero action then stands (62 % of 10 s episodes vs a
 # deep crouch that falls in 0.6 s around the limit centres), so the little exploration a CPU
 # budget affords starts from balance. Library reference-state initialisation as the paper.
+# 16 envs in this process: with two runs sharing two cores, worker processes only add IPC.
 env: {id: "hoi_envs:BodyPrior-v0", kwargs: {init_qpos: library, pd_reference: standing}, n_envs: 16, vec_env: dummy}
-# Small nets and 1k-sample updates fit the CPU; lr 1e-4 with the KL-adaptive rate (fixed 1e-4
-# collapsed at approx KL 2.4 per update).
+# Small nets and 1k-sample updates fit the CPU; lr 1e-4 learns to balance within ~1M steps.
 ppo:
   n_steps: 64
   batch_size: 512
@@ -14,7 +14,10 @@ ppo:
   learning_rate: 1.0e-4
   pi_net_arch: [256, 256]
   vf_net_arch: [256, 256]
-policy: {latent_scale: 4.0, kl_adaptive_target: 0.01}
+# z scaled by 4 and a 10x action-head init gain so z moves the actions from the start. At a
+# fixed lr of 1e-4 the approx KL climbed from 0.4 to 2.4 per update and the policy collapsed:
+# the adaptive rate cuts the lr once an epoch's KL passes 0.4.
+policy: {latent_scale: 4.0, action_head_gain: 0.1, kl_adaptive_target: 0.2}
 # A small latent held 1-30 steps: what an encoder can learn from 1k-sample updates.
 latent: {dim: 16, steps_max: 30}
 # Small discriminator; lrs so it does not outrun the policy; encoder on its own, faster;

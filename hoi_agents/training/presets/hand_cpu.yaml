@@ -1,10 +1,10 @@
 # A 2-core CPU machine, ~1 h: overrides of the paper defaults, with the reason per group.
 name: hand_cpu
 kind: hand
-# 16 envs in this process: enough samples per update for a stable discriminator.
+# 16 envs in this process: with two runs sharing two cores, worker processes only add IPC.
 env: {id: "hoi_envs:HandPrior-v0", n_envs: 16, vec_env: dummy}
-# Small nets and 1k-sample updates fit the CPU; lr 1e-4 moves in ~1 h where the paper's 2e-5
-# (tuned for 262k-sample batches) barely does; the KL-adaptive rate keeps updates near 0.01.
+# Small nets and 1k-sample updates fit the CPU; lr 1e-4 moves within an hour where the
+# paper's 2e-5 (tuned for 262k-sample batches) barely does.
 ppo:
   n_steps: 64
   batch_size: 512
@@ -12,7 +12,11 @@ ppo:
   learning_rate: 1.0e-4
   pi_net_arch: [256, 256]
   vf_net_arch: [256, 256]
-policy: {latent_scale: 4.0, kl_adaptive_target: 0.01}
+# z must move the actions from the start: unit z (std 0.25 per component beside ~200
+# unit-variance observation values) scaled by 4, and an action head 10x SB3's init gain
+# (initial z-sensitivity 0.05 -> 0.47 sigma). With fixed sigma = 0.055 the per-epoch KL of a
+# 1e-4 step is ~0.1 on the hand: the adaptive rate holds it there.
+policy: {latent_scale: 4.0, action_head_gain: 0.1, kl_adaptive_target: 0.1}
 # A few distinct z per rollout: a small latent held 1-30 steps is what an encoder can learn
 # from 1k samples (held-out alignment 0.80 at dim 16 / hold 1-30 vs 0.29 at 64 / 1-150).
 latent: {dim: 16, steps_max: 30}

@@ -1,0 +1,96 @@
+"""Trainer throughput of the cpu presets vs their vectorised envs alone, hand and body.
+
+In one run, per prior: env-only steps/s of the preset's vectorised env (zero actions, the
+preset's ``n_envs``) with 1 and 2 worker processes (``speedup_2`` = 2 workers / 1), then
+end-to-end training samples/s of the preset as configured (``e2e_samples_per_s``) and its
+ratio to the env-only rate of the same worker count (``e2e_over_env``), with the trainer's
+time split (rollout, relabel, PPO update, discriminator update). Wall-clock; the machine's
+other load hits all figures alike. Prints JSON::
+
+    python benchmarks/train_throughput.py [--updates 6] [--kinds hand body]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.logger import configure
+
+from hoi_agents.cli.train import build_env, build_model, build_vec_env, make_demo_source
+from hoi_agents.training.config import RunConfig, load_config
+
+
+def env_only(cfg: RunConfig, n_workers: int, steps_per_env: int) -> float:
+    """Env steps/s (all envs together) of the preset's vectorised env with ``n_workers``."""
+    venv = build_vec_env(cfg.replace(env={"n_workers": n_workers, "vec_env": "auto"}))
+    try:
+        venv.reset()
+        actions = np.zeros((venv.num_envs, *venv.action_space.shape), np.float32)
+        for _ in range(5):
+            venv.step(actions)
+        t0 = time.perf_counter()
+        for _ in range(steps_per_env):
+            venv.step(actions)
+        return venv.num_envs * steps_per_env / (time.perf_counter() - t0)
+    finally:
+        venv.close()
+
+
+def end_to_end(cfg: RunConfig, updates: int) -> dict[str, float]:
+    """Training samples/s of the preset over ``updates`` PPO updates (after one warm-up)."""
+    env = build_env(cfg)
+    try:
+        model = build_model(cfg, env, make_demo_source(cfg))
+        model.set_logger(configure(None, []))
+        per_update = cfg.ppo.n_steps * cfg.env.n_envs
+        model.learn(per_update)
+        split = {"rollout_s": 0.0, "relabel_s": 0.0, "ppo_update_s": 0.0, "disc_update_s": 0.0}
+        t0 = time.perf_counter()
+        for _ in range(updates):
+            model.learn(per_update, reset_num_timesteps=False)
+            for k in split:
+                split[k] += float(model.logger.name_to_value.get(f"time/{k}", 0.0))
+        elapsed = time.perf_counter() - t0
+    finally:
+        env.close()
+    total = sum(split.values()) or 1.0
+    return {"e2e_samples_per_s": updates * per_update / elapsed,
+            **{f"share_{k[:-2]}": v / total for k, v in split.items()}}  # fmt: skip
+
+
+def main() -> None:
+    """Print the JSON figures."""
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--updates", type=int, default=6, help="timed PPO updates per prior")
+    p.add_argument("--kinds", nargs="+", default=["hand", "body"], choices=["hand", "body"])
+    p.add_argument("--threads", type=int, default=1, help="torch threads of the trainer")
+    args = p.parse_args()
+    th.set_num_threads(args.threads)
+    out: dict[str, object] = {"torch_threads": args.threads}
+    for kind in args.kinds:
+        cfg = load_config(f"{kind}_cpu")
+        steps = max(50, 4 * cfg.ppo.n_steps // 4)
+        one, two = env_only(cfg, 1, steps), env_only(cfg, 2, steps)
+        res = {
+            "n_envs": cfg.env.n_envs,
+            "preset_workers": cfg.env.n_workers,
+            "env_steps_per_s_1_worker": one,
+            "env_steps_per_s_2_workers": two,
+            "env_speedup_2_workers": two / one,
+        }
+        res.update(end_to_end(cfg, args.updates))
+        env_rate = one if cfg.env.n_workers == 1 else two
+        res["e2e_over_env"] = res["e2e_samples_per_s"] / env_rate
+        out[kind] = res
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
