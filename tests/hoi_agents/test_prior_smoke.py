@@ -10,7 +10,17 @@ from hoi_agents.cli.report import main as report_main
 from hoi_agents.cli.train import run_training
 from hoi_agents.training.config import load_config
 
+# Figures measured from the training logs and the clock, not from the rollouts.
+_TIMING_KEYS = {"training"}
 
+
+def _report(run_dir, out):
+    argv = [str(run_dir), "--latents", "2", "--episodes", "2", "--out", str(out)]
+    assert report_main(argv) == 0
+    return json.loads(out.read_text())
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["hand", "body"])
 def test_smoke_training_and_report(kind, tmp_path):
     cfg = load_config(f"{kind}_smoke")
@@ -18,20 +28,30 @@ def test_smoke_training_and_report(kind, tmp_path):
     assert model.num_timesteps >= cfg.total_steps
     assert list((run_dir / "checkpoints").glob("*.zip"))
     assert (run_dir / "learning_curves.png").exists()
-    out = tmp_path / "report.json"
-    assert report_main([str(run_dir), "--latents", "2", "--episodes", "2", "--out", str(out)]) == 0
-    report = json.loads(out.read_text())
+    report = _report(run_dir, tmp_path / "report.json")
+    again = _report(run_dir, tmp_path / "again.json")
+    # The rollouts are seeded: a second report reproduces every rollout figure exactly.
+    assert {k: v for k, v in report.items() if k not in _TIMING_KEYS} == {
+        k: v for k, v in again.items() if k not in _TIMING_KEYS
+    }
     assert set(report) >= {"prior", "zero_action", "random_action", "training"}
     prior, zero = report["prior"], report["zero_action"]
     assert prior["z_sensitivity_sigma"] > 0  # different z, different actions
     if kind == "hand":
+        assert report["latents"] == 2
         assert zero["fingertip_spread_cm"] > 0 and zero["spread_from"] == "16 starts"
         assert report["random_action"]["spread_from"] == "one start"
-        assert prior["demo_pose_distance_cm"] >= 0 and "disc_demo_accuracy" in prior
+        # Fingertips stay within a hand's reach of some demo pose (cm).
+        assert 0.0 <= prior["demo_pose_distance_cm"] < 15.0 and "disc_demo_accuracy" in prior
     else:
-        # Zero action from the same starts lasts as long as it lasts: same seeds, same envs.
-        assert 1 <= zero["mean_episode_steps"] <= 300
-        assert report["env_kwargs"]["init_qpos"] == "library"
+        assert report["episodes"] == 2 and report["env_kwargs"]["init_qpos"] == "library"
+        steps = report["episode_s"] * 30
+        for res in (prior, zero, report["random_action"]):
+            assert 1 <= res["mean_episode_steps"] <= steps
+            if res["upright_share"] == 1.0:
+                assert res["mean_episode_steps"] == steps
     training = report["training"]
     assert training["samples_per_s"] > 0 and training["steps"] >= cfg.total_steps
+    # One progress row per PPO iteration.
+    assert training["log_rows"] == model.num_timesteps // (cfg.ppo.n_steps * cfg.env.n_envs)
     assert 0.99 < sum(training["time_split"].values()) < 1.01
