@@ -217,8 +217,8 @@ def render_motion(
 
 
 #: Follow camera of a model without a pelvis (the detached hand): close on the wrist.
-HAND_CAMERA = FollowCamera(body="right_wrist", distance=0.45, azimuth=150.0, elevation=-25.0,
-                           lookat_offset=(-0.06, 0.0, 0.0))  # fmt: skip
+HAND_CAMERA = FollowCamera(body="right_wrist", distance=0.35, azimuth=60.0, elevation=-20.0,
+                           lookat_offset=(-0.07, 0.0, -0.02))  # fmt: skip
 
 
 def camera_for(model) -> FollowCamera:

@@ -94,3 +94,32 @@ def test_render_policy_rollout(tmp_path, capsys):
     assert main(argv) == 0
     assert json.loads(capsys.readouterr().out)["frames"] == 5  # reset state + 4 steps
     assert _frames(out)[0] == 5
+
+
+def test_render_shipped_hand_prior_folder_frames_the_hand(tmp_path, capsys):
+    from hoi_agents.cli.render import HAND_CAMERA, camera_for
+    from hoi_agents.training.pretrained import PRETRAINED_DIR
+    from hoi_envs.util.rendering import FollowCamera, make_renderer, render_frame
+
+    out = tmp_path / "hand.mp4"
+    argv = ["--policy", str(PRETRAINED_DIR / "hand_cpu"), "--out", str(out), "--width", "96",
+            "--height", "72", "--episode-steps", "2"]  # fmt: skip
+    assert main(argv) == 0  # the env comes from the checkpoint: the detached hand
+    assert json.loads(capsys.readouterr().out)["frames"] == 3
+    import gymnasium as gym
+
+    env = gym.make("hoi_envs:HandPrior-v0")
+    env.reset(seed=0)
+    model, data = env.unwrapped.model, env.unwrapped.data
+    assert camera_for(model) is HAND_CAMERA
+    renderer = make_renderer(model, 96, 72)
+    background = render_frame(renderer, data, FollowCamera(body="hand_mount", distance=20.0))
+
+    def hand_share(frame):
+        return float(np.mean(np.abs(frame.astype(int) - background.astype(int)).sum(-1) > 30))
+
+    # The wrist camera fills a large part of the frame with the hand; the pelvis camera's
+    # default distance leaves a few pixels.
+    close = hand_share(render_frame(renderer, data, HAND_CAMERA))
+    far = hand_share(render_frame(renderer, data, FollowCamera(body="right_wrist")))
+    assert close > 0.05 and close > 5 * far
