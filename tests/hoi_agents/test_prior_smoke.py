@@ -9,10 +9,9 @@ import pytest
 from hoi_agents.cli.report import main as report_main
 from hoi_agents.cli.train import run_training
 from hoi_agents.training.config import load_config
-from hoi_envs.envs.body_prior import TARGET_ROOT_RANGE
 
 # Figures measured from the training logs and the clock, not from the rollouts.
-_TIMING_KEYS = {"samples_per_s", "time_split", "wall_s"}
+_TIMING_KEYS = {"training"}
 
 
 def _report(run_dir, out):
@@ -35,21 +34,24 @@ def test_smoke_training_and_report(kind, tmp_path):
     assert {k: v for k, v in report.items() if k not in _TIMING_KEYS} == {
         k: v for k, v in again.items() if k not in _TIMING_KEYS
     }
+    assert set(report) >= {"prior", "zero_action", "random_action", "training"}
+    prior, zero = report["prior"], report["zero_action"]
+    assert prior["z_sensitivity_sigma"] > 0  # different z, different actions
     if kind == "hand":
         assert report["latents"] == 2
-        assert set(report["synergy_coverage_rms_cm"]) >= {"open", "power", "pinch"}
-        assert report["synergy_coverage_max_cm"] == max(report["synergy_coverage_rms_cm"].values())
-        # Fingertips move within a hand's reach of every synergy pose (cm).
-        assert 0.0 < report["synergy_coverage_max_cm"] < 15.0
+        assert zero["fingertip_spread_cm"] > 0 and zero["spread_from"] == "16 starts"
+        assert report["random_action"]["spread_from"] == "one start"
+        # Fingertips stay within a hand's reach of some demo pose (cm).
+        assert 0.0 <= prior["demo_pose_distance_cm"] < 15.0 and "disc_demo_accuracy" in prior
     else:
-        assert report["episodes"] == 2
+        assert report["episodes"] == 2 and report["env_kwargs"]["init_qpos"] == "library"
         steps = report["episode_s"] * 30
-        assert report["mean_episode_steps"] <= steps
-        if report["stay_up_share"] == 1.0:
-            assert report["mean_episode_steps"] == steps
-        # Root targets are drawn within TARGET_ROOT_RANGE of the root; one step moves little.
-        assert report["root_target_dist_start_m"] <= TARGET_ROOT_RANGE[1] + 0.05
-    assert report["samples_per_s"] > 0
+        for res in (prior, zero, report["random_action"]):
+            assert 1 <= res["mean_episode_steps"] <= steps
+            if res["upright_share"] == 1.0:
+                assert res["mean_episode_steps"] == steps
+    training = report["training"]
+    assert training["samples_per_s"] > 0 and training["steps"] >= cfg.total_steps
     # One progress row per PPO iteration.
-    assert report["log_rows"] == model.num_timesteps // (cfg.ppo.n_steps * cfg.env.n_envs)
-    assert set(report["time_split"]) >= {"rollout_s", "ppo_update_s", "disc_update_s"}
+    assert training["log_rows"] == model.num_timesteps // (cfg.ppo.n_steps * cfg.env.n_envs)
+    assert 0.99 < sum(training["time_split"].values()) < 1.01
