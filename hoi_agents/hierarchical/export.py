@@ -5,7 +5,8 @@ Usage::
     python -m hoi_agents.hierarchical.export RUN_DIR DEST
 
 ``DEST`` (created; must not exist) receives the run's newest checkpoint as
-``checkpoint.zip``, the frozen priors it was trained on as ``priors/body.zip`` and
+``checkpoint.zip`` (without the optimiser state: a policy folder is for acting; a run is
+resumed from its own folder), the frozen priors it was trained on as ``priors/body.zip`` and
 ``priors/hand.zip`` (a policy only works with the exact priors it was trained with, so it
 carries them), ``config.yaml`` pointing at those copies, ``priors.json`` (where they came
 from, sha256), and the run's ``learning_curves.png`` and ``stages.json`` when present.
@@ -28,6 +29,14 @@ from hoi_agents.training.config import dump_config
 PRIORS_SUBDIR = "priors"
 
 
+def _relative(path: Path) -> str:
+    """``path`` relative to the working directory when inside it (no absolute paths)."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -45,6 +54,16 @@ def prior_checkpoint(spec: str, run_dir: Path) -> Path:
     return path
 
 
+def _save_for_inference(ckpt: Path, dest: Path) -> None:
+    """Copy of a checkpoint with a fresh optimiser (its state is 2/3 of the file)."""
+    from hoi_agents.hierarchical.trainer import load_hoi_model
+
+    model = load_hoi_model(ckpt)
+    opt = model.policy.optimizer
+    model.policy.optimizer = type(opt)(model.policy.parameters(), **opt.defaults)
+    model.save(dest)
+
+
 def export_policy(run_dir: str | Path, dest: str | Path) -> dict[str, Any]:
     """Write the policy folder ``dest`` from ``run_dir`` (module docstring).
 
@@ -60,18 +79,18 @@ def export_policy(run_dir: str | Path, dest: str | Path) -> dict[str, Any]:
         raise FileExistsError(f"{dest} exists; export into a new folder")
     shutil.rmtree(tmp, ignore_errors=True)
     (tmp / PRIORS_SUBDIR).mkdir(parents=True)
-    shutil.copy2(ckpt, tmp / "checkpoint.zip")
-    info: dict[str, Any] = {"run": str(run_dir), "checkpoint": ckpt.name}
+    _save_for_inference(ckpt, tmp / "checkpoint.zip")
+    info: dict[str, Any] = {"run": _relative(run_dir), "checkpoint": ckpt.name}
     for kind, spec in (("body", cfg.body_prior), ("hand", cfg.hand_prior)):
         src = prior_checkpoint(spec, run_dir)
-        shutil.copy2(src, tmp / PRIORS_SUBDIR / f"{kind}.zip")
-        info[f"{kind}_prior"] = {"source": str(src), "sha256": _sha256(src)}
+        shutil.copyfile(src, tmp / PRIORS_SUBDIR / f"{kind}.zip")
+        info[f"{kind}_prior"] = {"source": _relative(src), "sha256": _sha256(src)}
     shipped = cfg.replace(body_prior=f"{PRIORS_SUBDIR}/body.zip",
                           hand_prior=f"{PRIORS_SUBDIR}/hand.zip")  # fmt: skip
     dump_config(shipped, tmp / "config.yaml")
     for name in ("learning_curves.png", "stages.json"):
         if (run_dir / name).is_file():
-            shutil.copy2(run_dir / name, tmp / name)
+            shutil.copyfile(run_dir / name, tmp / name)
     (tmp / "priors.json").write_text(json.dumps(info, indent=2))
     tmp.rename(dest)
     return info

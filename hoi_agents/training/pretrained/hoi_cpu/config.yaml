@@ -1,0 +1,54 @@
+name: hoi_cpu
+kind: hoi
+env:
+  id: hoi_envs:FullBodyGrasp-v0
+  kwargs: {}
+  n_envs: 8
+  vec_env: dummy
+task_reward:
+  w_jerk: 1.0e-07
+objects:
+- sphere
+- mug_procedural
+- mug
+body_prior: priors/body.zip
+hand_prior: priors/hand.zip
+policy:
+  action_mode: latent
+  llc_steps: 2
+  target_guidance: true
+  task_weight: 1.0
+  style_weight: 0.2
+  style_body_weight: 0.5
+  style_hand_weight: 0.5
+stages:
+  two_stage: true
+  switch_steps: 600000
+  switch_grasp_rate: 0.5
+  window: 100
+ppo:
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 5
+  learning_rate: 2.0e-05
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 1.0
+  log_std_init: -1.6
+  fixed_log_std: true
+  pi_net_arch:
+  - 256
+  - 256
+  vf_net_arch:
+  - 256
+  - 256
+  target_kl: null
+normalize_obs: true
+obs_clip: 10.0
+total_steps: 2000000
+checkpoint_every: 20
+seed: 0
+device: cpu
