@@ -52,7 +52,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from hoi_envs.grasp.synthesis import GraspReference
+from hoi_envs.grasp.reference import GraspReference
 from hoi_envs.motion.clip import DEFAULT_FPS, MotionClip, resample
 from hoi_envs.motion.importers.common import ImportFormatError, get_array, load_archive
 from hoi_envs.motion.importers.grab_refs import (
@@ -69,8 +69,8 @@ from smplx_assets.humanoid.skeleton import (
     SMPLX_INDEX,
     SMPLX_RIGHT_HAND_POSE_JOINTS,
 )
-from smplx_assets.smplx.importer import load_smplx_arrays
 from smplx_assets.smplx.lbs import SMPLXPoser
+from smplx_assets.smplx.model_file import load_smplx_arrays
 
 __all__ = [
     "GOAL_TEST_OBJECTS",
