@@ -18,6 +18,8 @@ of the env's joint space (the baselines without any policy, under the same env s
 * ``episode_s`` -- mean episode length (s) in stage 2 (falls and drops end an episode);
 * ``samples_per_s`` -- high-level env steps per second of the evaluation rollouts (the
   training throughput is ``train_samples_per_s``, from the run's logs);
+* ``error`` (instead of the figures) -- the env cannot be built for the object (e.g. no
+  usable grasp reference);
 * ``failed_resets`` -- episodes the env could not start (e.g. a grasp reference below the
   table top), left out of the rates.
 """
@@ -67,8 +69,11 @@ def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) 
         steps = wall = 0.0
         failed: list[str] = []
         for stage in (1, 2):
-            env = pol.make_env(None if name == "policy" else joint, object_name=object_name,
-                               stage=stage)  # fmt: skip
+            try:
+                env = pol.make_env(None if name == "policy" else joint, object_name=object_name,
+                                   stage=stage)  # fmt: skip
+            except ValueError as exc:  # e.g. no grasp reference the env can start from
+                return {"error": str(exc)}
             try:
                 for k in range(episodes):
                     act = _policy_for(name, pol, env, seed + k)
@@ -110,8 +115,9 @@ def build_report(folder: str | Path, objects: Sequence[str] = DEFAULT_OBJECTS,
     cfg = pol.config
     assert isinstance(cfg.policy, LatentEnvConfig)
     per_object = {name: evaluate_object(pol, name, episodes, seed) for name in objects}
+    usable = [o for o in objects if "error" not in per_object[o]]
     overall = {
-        p: {key: _mean([per_object[o][p][key] for o in objects])
+        p: {key: _mean([per_object[o][p][key] for o in usable])
             for key in ("stage1_grasp_rate", "grasp_success_rate", "ttr", "episode_s",
                         "samples_per_s")}
         for p in POLICIES
@@ -133,6 +139,9 @@ def report_markdown(report: dict[str, Any]) -> str:
              "|---|---|---|---|---|---|---|"]  # fmt: skip
     rows = {**report["per_object"], "all": report["overall"]}
     for obj, by_policy in rows.items():
+        if "error" in by_policy:
+            lines.append(f"| {obj} | (not evaluated: {by_policy['error']}) | | | | | |")
+            continue
         for name, r in by_policy.items():
             lines.append(f"| {obj} | {name} | {f(r['stage1_grasp_rate'])} | "
                          f"{f(r['grasp_success_rate'])} | {f(r['ttr'])} | {f(r['episode_s'])} | "

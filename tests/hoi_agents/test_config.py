@@ -7,6 +7,7 @@ from hoi_agents.training.config import (
     PRESET_DIR,
     AdversarialConfig,
     DiscConfig,
+    HOIRunConfig,
     LatentConfig,
     PolicyConfig,
     RunConfig,
@@ -52,13 +53,15 @@ def test_paper_constants_are_the_defaults():
 
 
 def test_presets_list_only_overrides():
-    defaults = config_to_dict(RunConfig())
     for name in preset_names():
+        defaults = config_to_dict(HOIRunConfig() if name.startswith("hoi_") else RunConfig())
         raw = yaml.safe_load((PRESET_DIR / f"{name}.yaml").read_text())
         for group, value in raw.items():
             if isinstance(value, dict):
                 for key, v in value.items():
                     if (group, key) == ("env", "id"):  # a preset always names its env
+                        continue
+                    if key not in defaults[group]:  # a free mapping (hoi task_reward)
                         continue
                     assert v != defaults[group][key], f"{name}: {group}.{key} repeats the default"
             elif group not in ("name", "kind"):  # a preset always names itself

@@ -26,7 +26,9 @@ def priors():
 
 
 def make(priors, **cfg):
-    return LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0"), *priors, LatentEnvConfig(**cfg))
+    return LatentGraspEnv(
+        gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere"), *priors, LatentEnvConfig(**cfg)
+    )
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +92,11 @@ def test_pd_targets_are_the_prior_envs_targets(env, priors, rng):
 def test_pd_reference_conversion_keeps_the_target(priors, rng):
     """Priors trained around the limits' centre drive an env whose reference is standing."""
     body, hand = priors
-    e = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", pd_reference="standing"), body, hand)
+    e = LatentGraspEnv(
+        gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere", pd_reference="standing"),
+        body,
+        hand,
+    )
     body_env, hand_env = gym.make(body.env_id).unwrapped, gym.make(hand.env_id).unwrapped
     try:
         base = e.unwrapped
@@ -196,9 +202,13 @@ def test_bad_inputs(priors, env):
         setattr(small, attr, getattr(body, attr))
     small.obs_dim = 10
     with pytest.raises(ValueError, match="body prior expects obs of size 10"):
-        LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0"), small, hand)
+        LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere"), small, hand)
     with pytest.raises(ValueError, match="body and hand priors must drive"):
-        LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0"), body, body_as_hand(body, hand))
+        LatentGraspEnv(
+            gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere"),
+            body,
+            body_as_hand(body, hand),
+        )
     env.reset(seed=0)
     with pytest.raises(ValueError, match="finite array of shape"):
         env.step(np.full(env.action_space.shape, np.nan))

@@ -18,7 +18,7 @@ def test_shipped_policy_carries_its_priors():
 def test_shipped_policy_acts():
     pol = HOIPolicy()
     assert pol.config.kind == "hoi" and pol.config.body_prior == "priors/body.zip"
-    env = pol.make_env(object_name="mug")
+    env = pol.make_env(object_name="sphere")
     try:
         assert pol.model.action_space.shape == env.action_space.shape
         run = rollout(env, pol, 0, max_frames=4)

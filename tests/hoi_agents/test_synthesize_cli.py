@@ -29,27 +29,27 @@ def policy(tmp_path_factory):
 
 def test_synthesize_writes_video_motion_sheet_and_metrics(policy, tmp_path, capsys):
     out = tmp_path / "demo"
-    assert main(["--object", "mug", "--policy", str(policy), "--out", str(out), *TINY]) == 0
+    assert main(["--object", "sphere", "--policy", str(policy), "--out", str(out), *TINY]) == 0
     printed = capsys.readouterr().out
     assert "stage-1 grasp" in printed and "approach" in printed
     assert {p.name for p in out.iterdir()} == {"synthesis.mp4", "motion.npz",
                                                "contact_sheet.png", "metrics.json"}  # fmt: skip
     metrics = json.loads((out / "metrics.json").read_text())
     frames = metrics["rollout"]["frames"]
-    assert 2 <= frames <= 10 and metrics["object"] == "mug" and metrics["seed"] == 0
+    assert 2 <= frames <= 10 and metrics["object"] == "sphere" and metrics["seed"] == 0
     assert set(metrics["paper_metrics"]["approach"]) >= {"gd", "fs", "iv", "id", "cr"}
     record = load_smplx_npz(out / "motion.npz")
-    assert record.n_frames == frames and record.has_object and record.object_name == "mug"
+    assert record.n_frames == frames and record.has_object and record.object_name == "sphere"
     assert (out / "synthesis.mp4").stat().st_size > 0
     # a second run never overwrites the first
-    assert main(["--object", "mug", "--policy", str(policy), "--out", str(out), "--no-video",
+    assert main(["--object", "sphere", "--policy", str(policy), "--out", str(out), "--no-video",
                  "--no-paper-metrics", *TINY]) == 0  # fmt: skip
     assert (out / "synth-000" / "motion.npz").is_file() and (out / "synthesis.mp4").is_file()
 
 
 def test_rollout_is_deterministic_for_a_seed(policy):
     pol = HOIPolicy(policy)
-    env = pol.make_env(object_name="mug")
+    env = pol.make_env(object_name="sphere")
     try:
         a = rollout(env, pol, 5, max_frames=6)
         b = rollout(env, pol, 5, max_frames=6)
@@ -62,7 +62,7 @@ def test_rollout_is_deterministic_for_a_seed(policy):
 
 def test_trajectory_kind_replaces_the_episode_trajectory(policy):
     pol = HOIPolicy(policy)
-    env = pol.make_env(object_name="mug")
+    env = pol.make_env(object_name="sphere")
     try:
         env.reset(seed=0)
         old = env.unwrapped.trajectory
@@ -84,8 +84,8 @@ def test_contact_sheet_tiles_frames():
     ("args", "message"),
     [
         (["--object", "no/such/mesh.obj"], "--object"),
-        (["--object", "mug", "--trajectory", "spiral"], "neither a procedural kind"),
-        (["--object", "mug", "--policy", "no/such/policy"], "--policy"),
+        (["--object", "sphere", "--trajectory", "spiral"], "neither a procedural kind"),
+        (["--object", "sphere", "--policy", "no/such/policy"], "--policy"),
     ],
 )
 def test_bad_inputs_write_nothing(policy, tmp_path, capsys, args, message):
@@ -105,7 +105,7 @@ def test_unreadable_mesh_and_malformed_trajectory_write_nothing(policy, tmp_path
     out = tmp_path / "out"
     assert main(["--object", str(mesh), "--policy", str(policy), "--out", str(out), *TINY]) == 2
     assert "broken.obj" in capsys.readouterr().err
-    assert main(["--object", "mug", "--trajectory", str(traj), "--policy", str(policy),
+    assert main(["--object", "sphere", "--trajectory", str(traj), "--policy", str(policy),
                  "--out", str(out), *TINY]) == 2  # fmt: skip
     assert "traj.npz" in capsys.readouterr().err and not out.exists()
 
@@ -116,18 +116,18 @@ def test_trajectory_file_is_used(policy, tmp_path):
     path = tmp_path / "t.npz"
     Trajectory(targets - [0, -0.4, 0], targets).to_npz(path)
     out = tmp_path / "o"
-    assert main(["--object", "mug", "--trajectory", str(path), "--policy", str(pol.folder),
+    assert main(["--object", "sphere", "--trajectory", str(path), "--policy", str(pol.folder),
                  "--out", str(out), "--no-video", "--no-paper-metrics", *TINY]) == 0  # fmt: skip
     assert json.loads((out / "metrics.json").read_text())["rollout"]["targets"] == 4
 
 
 def test_report_has_policy_and_baselines(policy):
-    report = build_report(policy, objects=["mug"], episodes=1)
-    row = report["per_object"]["mug"]
+    report = build_report(policy, objects=["sphere"], episodes=1)
+    row = report["per_object"]["sphere"]
     assert set(row) == {"policy", "zero", "random"}
     for r in row.values():
         assert 0.0 <= r["stage1_grasp_rate"] <= 1.0 and r["samples_per_s"] > 0
-    assert "| mug | zero |" in report_markdown(report)
+    assert "| sphere | zero |" in report_markdown(report)
 
 
 def test_export_makes_a_self_contained_policy_folder(policy, tmp_path):
@@ -140,7 +140,7 @@ def test_export_makes_a_self_contained_policy_folder(policy, tmp_path):
     assert len(info["body_prior"]["sha256"]) == 64
     pol = HOIPolicy(dest)
     assert pol.config.body_prior == "priors/body.zip"
-    env = pol.make_env(object_name="mug")
+    env = pol.make_env(object_name="sphere")
     try:
         assert rollout(env, pol, 0, max_frames=3).n_frames >= 3
     finally:

@@ -13,7 +13,7 @@ objects: [sphere, mug_procedural, mug]
 # at 1e-7 it stays a regulariser below the style reward.
 task_reward: {w_jerk: 1.0e-7}
 policy: {llc_steps: 2}
-stages: {switch_steps: 600000, switch_grasp_rate: 0.5, window: 100}
+stages: {switch_steps: 600000}
 ppo:
   n_steps: 128
   batch_size: 256
