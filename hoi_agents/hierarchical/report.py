@@ -7,7 +7,8 @@ Usage::
 
 For every object, on held-out reset seeds (``seed``, ``seed + 1``, ...; training resets use
 ``config.seed + env rank``) and for the policy, the zero action and uniform random actions
-of the env's joint space (the baselines without any policy, under the same env settings):
+of the env's joint space (the baselines without any policy, under the same env settings),
+and uniform random actions of the policy's own action space (:data:`POLICIES`):
 
 * ``stage1_grasp_rate`` -- stage-1 episodes (object fixed) in which the hand reached the
   reference (wrist within 5 cm, at least half of the target contacts);
@@ -44,7 +45,10 @@ DEFAULT_OBJECTS: Final[tuple[str, ...]] = ("box", "cylinder", "sphere", "mug_pro
 """The default objects of the report."""
 DEFAULT_EVAL_SEED: Final[int] = 10_000
 """First held-out reset seed (far from the training seeds ``config.seed + rank``)."""
-POLICIES: Final[tuple[str, ...]] = ("policy", "zero", "random")
+POLICIES: Final[tuple[str, ...]] = ("policy", "zero", "random", "random_policy_actions")
+"""The trained policy; zero and random joint-space actions (no policy, no priors); random
+actions in the policy's own action space (for a latent policy: the priors driven by random
+skills, i.e. what the high-level policy adds over its priors)."""
 
 
 def _mean(values: Sequence[float]) -> float | None:
@@ -58,20 +62,25 @@ def _policy_for(name: str, pol: HOIPolicy, env: Any, seed: int) -> Any:
     return zero_policy(env) if name == "zero" else random_policy(env, seed)
 
 
-def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) -> dict[str, Any]:
-    """The report's figures for one object (module docstring)."""
+def _env_config(name: str, pol: HOIPolicy) -> Any:
+    """The latent-env config of a row: the policy's own, or joint mode for the baselines."""
     import dataclasses
 
+    if name in ("policy", "random_policy_actions"):
+        return None
+    return dataclasses.replace(pol.config.policy, action_mode="joint")
+
+
+def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) -> dict[str, Any]:
+    """The report's figures for one object (module docstring)."""
     out: dict[str, Any] = {}
-    joint = dataclasses.replace(pol.config.policy, action_mode="joint")
     for name in POLICIES:
         row: dict[str, list[Any]] = {"stage1": [], "success": [], "ttr": [], "len": []}
         steps = wall = 0.0
         failed: list[str] = []
         for stage in (1, 2):
             try:
-                env = pol.make_env(None if name == "policy" else joint, object_name=object_name,
-                                   stage=stage)  # fmt: skip
+                env = pol.make_env(_env_config(name, pol), object_name=object_name, stage=stage)
             except ValueError as exc:  # e.g. no grasp reference the env can start from
                 return {"error": str(exc)}
             try:

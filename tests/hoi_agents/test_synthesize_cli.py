@@ -124,7 +124,7 @@ def test_trajectory_file_is_used(policy, tmp_path):
 def test_report_has_policy_and_baselines(policy):
     report = build_report(policy, objects=["sphere"], episodes=1)
     row = report["per_object"]["sphere"]
-    assert set(row) == {"policy", "zero", "random"}
+    assert set(row) == {"policy", "zero", "random", "random_policy_actions"}
     for r in row.values():
         assert 0.0 <= r["stage1_grasp_rate"] <= 1.0 and r["samples_per_s"] > 0
     assert "| sphere | zero |" in report_markdown(report)
