@@ -33,7 +33,7 @@ HOI_CURVES = (
     ("total reward", ("reward/total",)),
     ("grasp outcomes", ("grasp/reached_rate", "grasp/success_rate")),
     ("hand-reference rewards", ("task/position", "task/orientation", "task/contact_mask")),
-    ("stage", ("train/stage",)),
+    ("episode length (high-level steps)", ("rollout/ep_len_mean",)),
 )
 #: Episode outcomes Monitor copies into ``info["episode"]``.
 EPISODE_KEYS = ("grasp_reached", "grasp_success")
