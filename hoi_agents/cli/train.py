@@ -1,8 +1,8 @@
-"""Train a hand or body skill prior.
+"""Train a hand or body skill prior, or the hand-object policy over both (``hoi``).
 
 Usage::
 
-    python -m hoi_agents.train {hand,body} --config PRESET_OR_YAML [--resume DIR]
+    python -m hoi_agents.train {hand,body,hoi} --config PRESET_OR_YAML [--resume DIR]
         [--total-steps N] [--n-envs N] [--out runs/]
 
 ``--config`` takes a YAML path, a preset name (``hand_cpu``) or a preset level (``smoke``,

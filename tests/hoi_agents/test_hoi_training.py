@@ -81,6 +81,7 @@ def test_hoi_presets_and_paper_constants():
     assert paper.env.id == "hoi_envs:FullBodyGrasp-v0" and paper.env.n_envs == 2048  # B.3
     assert paper.ppo.n_steps == 32 and paper.ppo.learning_rate == 2e-5  # B.3, 3.3
     assert paper.ppo.gamma == 0.99 and paper.policy.llc_steps == 1  # 3.3: policies at 30 Hz
+    assert paper.total_steps == 190_000 * 2048 * 32  # B.3: 190k epochs of 2048 envs x 32
     assert paper.stages.two_stage and paper.policy.target_guidance
     cpu = load_config("hoi_cpu")
     assert cpu.env.id == paper.env.id and cpu.policy.action_mode == "latent"
