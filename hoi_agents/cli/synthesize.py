@@ -178,9 +178,11 @@ def synthesize(
         overrides["trajectory"] = traj
     print(f"object {asset.name}: preparing the scene (grasp references are synthesised on "
           "first use)", flush=True)  # fmt: skip
+    from hoi_envs.grasp.synthesis import GraspSynthesisError
+
     try:
         env = pol.make_env(**overrides)
-    except ValueError as exc:  # e.g. no grasp reference holds the object
+    except (ValueError, GraspSynthesisError) as exc:  # e.g. no grasp holds the object
         raise SynthesisError(f"--object {object_spec!r}: {exc}") from exc
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
