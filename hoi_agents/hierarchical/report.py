@@ -7,7 +7,8 @@ Usage::
 
 For every object, on held-out reset seeds (``seed``, ``seed + 1``, ...; training resets use
 ``config.seed + env rank``) and for the policy, the zero action and uniform random actions
-of the env's joint space (the baselines without any policy, under the same env settings):
+of the env's joint space (the baselines without any policy, under the same env settings),
+and uniform random actions of the policy's own action space (:data:`POLICIES`):
 
 * ``stage1_grasp_rate`` -- stage-1 episodes (object fixed) in which the hand reached the
   reference (wrist within 5 cm, at least half of the target contacts);
@@ -18,6 +19,8 @@ of the env's joint space (the baselines without any policy, under the same env s
 * ``episode_s`` -- mean episode length (s) in stage 2 (falls and drops end an episode);
 * ``samples_per_s`` -- high-level env steps per second of the evaluation rollouts (the
   training throughput is ``train_samples_per_s``, from the run's logs);
+* ``error`` (instead of the figures) -- the env cannot be built for the object (e.g. no
+  usable grasp reference);
 * ``failed_resets`` -- episodes the env could not start (e.g. a grasp reference below the
   table top), left out of the rates.
 """
@@ -42,7 +45,10 @@ DEFAULT_OBJECTS: Final[tuple[str, ...]] = ("box", "cylinder", "sphere", "mug_pro
 """The default objects of the report."""
 DEFAULT_EVAL_SEED: Final[int] = 10_000
 """First held-out reset seed (far from the training seeds ``config.seed + rank``)."""
-POLICIES: Final[tuple[str, ...]] = ("policy", "zero", "random")
+POLICIES: Final[tuple[str, ...]] = ("policy", "zero", "random", "random_policy_actions")
+"""The trained policy; zero and random joint-space actions (no policy, no priors); random
+actions in the policy's own action space (for a latent policy: the priors driven by random
+skills, i.e. what the high-level policy adds over its priors)."""
 
 
 def _mean(values: Sequence[float]) -> float | None:
@@ -56,19 +62,27 @@ def _policy_for(name: str, pol: HOIPolicy, env: Any, seed: int) -> Any:
     return zero_policy(env) if name == "zero" else random_policy(env, seed)
 
 
-def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) -> dict[str, Any]:
-    """The report's figures for one object (module docstring)."""
+def _env_config(name: str, pol: HOIPolicy) -> Any:
+    """The latent-env config of a row: the policy's own, or joint mode for the baselines."""
     import dataclasses
 
+    if name in ("policy", "random_policy_actions"):
+        return None
+    return dataclasses.replace(pol.config.policy, action_mode="joint")
+
+
+def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) -> dict[str, Any]:
+    """The report's figures for one object (module docstring)."""
     out: dict[str, Any] = {}
-    joint = dataclasses.replace(pol.config.policy, action_mode="joint")
     for name in POLICIES:
         row: dict[str, list[Any]] = {"stage1": [], "success": [], "ttr": [], "len": []}
         steps = wall = 0.0
         failed: list[str] = []
         for stage in (1, 2):
-            env = pol.make_env(None if name == "policy" else joint, object_name=object_name,
-                               stage=stage)  # fmt: skip
+            try:
+                env = pol.make_env(_env_config(name, pol), object_name=object_name, stage=stage)
+            except ValueError as exc:  # e.g. no grasp reference the env can start from
+                return {"error": str(exc)}
             try:
                 for k in range(episodes):
                     act = _policy_for(name, pol, env, seed + k)
@@ -110,8 +124,9 @@ def build_report(folder: str | Path, objects: Sequence[str] = DEFAULT_OBJECTS,
     cfg = pol.config
     assert isinstance(cfg.policy, LatentEnvConfig)
     per_object = {name: evaluate_object(pol, name, episodes, seed) for name in objects}
+    usable = [o for o in objects if "error" not in per_object[o]]
     overall = {
-        p: {key: _mean([per_object[o][p][key] for o in objects])
+        p: {key: _mean([per_object[o][p][key] for o in usable])
             for key in ("stage1_grasp_rate", "grasp_success_rate", "ttr", "episode_s",
                         "samples_per_s")}
         for p in POLICIES
@@ -133,6 +148,9 @@ def report_markdown(report: dict[str, Any]) -> str:
              "|---|---|---|---|---|---|---|"]  # fmt: skip
     rows = {**report["per_object"], "all": report["overall"]}
     for obj, by_policy in rows.items():
+        if "error" in by_policy:
+            lines.append(f"| {obj} | (not evaluated: {by_policy['error']}) | | | | | |")
+            continue
         for name, r in by_policy.items():
             lines.append(f"| {obj} | {name} | {f(r['stage1_grasp_rate'])} | "
                          f"{f(r['grasp_success_rate'])} | {f(r['ttr'])} | {f(r['episode_s'])} | "
