@@ -5,6 +5,7 @@ env:
   kwargs: {}
   n_envs: 8
   vec_env: dummy
+  n_workers: 1
 task_reward:
   w_jerk: 1.0e-07
 objects:
