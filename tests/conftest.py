@@ -24,11 +24,15 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 
 @pytest.fixture(scope="session", autouse=True)
-def _temporary_cache_root(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+def _temporary_cache_root(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[Path]:
     base = tmp_path_factory.getbasetemp()
     # NOTE: under xdist each worker has its own basetemp (``popen-gwN``) below one shared
-    # run folder; the cache goes there so the workers share it.
-    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "hoi_cache"
+    # run folder; the cache goes there so the workers share it. ``workerinput`` marks a
+    # worker (an environment variable would leak into pytest runs the tests start).
+    worker = hasattr(request.config, "workerinput")
+    root = (base.parent if worker else base) / "hoi_cache"
     root.mkdir(parents=True, exist_ok=True)
     previous = os.environ.get(CACHE_ENV_VAR)
     os.environ[CACHE_ENV_VAR] = str(root)

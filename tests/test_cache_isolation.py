@@ -16,7 +16,9 @@ REPO = Path(__file__).resolve().parents[1]
 def test_suite_with_fresh_home_leaves_no_user_cache(tmp_path: Path) -> None:
     home = tmp_path / "home"
     home.mkdir()
-    env = {k: v for k, v in os.environ.items() if k != "HOI_CACHE_DIR"}
+    env = {
+        k: v for k, v in os.environ.items() if k != "HOI_CACHE_DIR" and not k.startswith("PYTEST_")
+    }
     env["HOME"] = str(home)
     # A module that fills the object, model and grasp caches.
     cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",

@@ -40,7 +40,7 @@ VARIANTS: dict[str, str] = dict(
     [
         ("make demo", f"{MAKE} demo OUT={{T}}/out DEMO_ARGS='{SYNTH_FAST}'"),
         # The suite itself: check the recipe.
-        ("make test", f"{MAKE} -n test | grep -q 'pytest -q -n 2 tests'"),
+        ("make test", f"{MAKE} -n test | grep 'pytest -q -n 2 tests'"),
         (
             f"{PY} -m smplx_assets write models/ --object mug",
             f"{PY} -m smplx_assets write {{T}}/models --object mug",
@@ -116,8 +116,8 @@ VARIANTS: dict[str, str] = dict(
             f"{PY} -m hoi_agents.hierarchical.export {{T}}/runs/hoi_smoke-000 {{T}}/my_policy",
         ),
         # lint/format rewrite files and bench runs for minutes: check the recipes instead.
-        ("make lint format", f"{MAKE} -n lint format | grep -q 'ruff format --check'"),
-        ("make bench", f"{MAKE} -n bench | grep -q 'benchmarks/\\*.py'"),
+        ("make lint format", f"{MAKE} -n lint format | grep 'ruff format --check'"),
+        ("make bench", f"{MAKE} -n bench | grep 'benchmarks/\\*.py'"),
     ]
 )
 
@@ -188,6 +188,8 @@ def test_readme_commands_run(tmp_path):
     for command in commands:
         variant = VARIANTS[command].replace("{T}", str(tmp_path))
         proc = subprocess.run(
+            # NOTE: a plain grep reads all of make's output (grep -q would exit early and
+            # make die of SIGPIPE, failing the pipeline).
             ["bash", "-c", f"set -o pipefail; {variant}"],
             cwd=REPO,
             env=env,
