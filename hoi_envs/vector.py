@@ -6,9 +6,10 @@
 
     venv = make_vec_env("hoi_envs:BodyPrior-v0", n_envs=16, n_workers=2, seed=0)
 
-``n_workers`` processes each step ``n_envs / n_workers`` environments in turn
-(:class:`MultiEnvSubprocVecEnv`), so a step costs one round trip per worker instead of one
-per environment, and with as many workers as free cores every core steps physics. Inside
+``n_workers`` workers each step ``n_envs / n_workers`` environments in turn
+(:class:`MultiEnvSubprocVecEnv`): the first in this process, the others in worker
+processes, so a step costs one round trip per extra worker instead of one per environment,
+and with as many workers as free cores every core steps physics. Inside
 a worker the environments run in an SB3 :class:`~stable_baselines3.common.vec_env.DummyVecEnv`,
 so episode ends behave exactly as SB3's: the finished episode's last observation is in
 ``infos[i]["terminal_observation"]``, the env is reset at once and the reset's info goes to
@@ -48,6 +49,36 @@ VEC_ENV_CLASSES: tuple[str, ...] = ("auto", "dummy", "multi", "subproc")
 """
 
 
+def _handle(venv: DummyVecEnv, cmd: str, data: Any) -> Any:
+    """Execute one worker command on the worker's envs and return the reply."""
+    if cmd == "step":
+        venv.step_async(data)
+        obs, rewards, dones, infos = venv.step_wait()
+        return obs, rewards, dones, infos, list(venv.reset_infos)
+    if cmd == "reset":
+        venv._seeds, venv._options = list(data[0]), list(data[1])
+        obs = venv.reset()
+        return obs, list(venv.reset_infos)
+    if cmd == "get_spaces":
+        return venv.observation_space, venv.action_space
+    if cmd == "get_attr":
+        return venv.get_attr(data[0], data[1])
+    if cmd == "has_attr":
+        return venv.has_attr(data)
+    if cmd == "set_attr":
+        return venv.set_attr(data[0], data[1], data[2])
+    if cmd == "env_method":
+        name, args, kwargs, indices = data
+        return venv.env_method(name, *args, indices=indices, **kwargs)
+    if cmd == "is_wrapped":
+        return venv.env_is_wrapped(data[0], data[1])
+    if cmd == "render":
+        return [env.render() for env in venv.envs]
+    if cmd == "close":
+        return None
+    raise NotImplementedError(f"worker command {cmd!r} is not implemented")
+
+
 def _worker(remote: Any, parent_remote: Any, env_fns: CloudpickleWrapper) -> None:
     """Serve one worker's envs (a ``DummyVecEnv``) over ``remote`` until ``close``."""
     parent_remote.close()
@@ -58,37 +89,32 @@ def _worker(remote: Any, parent_remote: Any, env_fns: CloudpickleWrapper) -> Non
                 cmd, data = remote.recv()
             except (EOFError, KeyboardInterrupt):
                 break
-            if cmd == "step":
-                venv.step_async(data)
-                obs, rewards, dones, infos = venv.step_wait()
-                remote.send((obs, rewards, dones, infos, list(venv.reset_infos)))
-            elif cmd == "reset":
-                venv._seeds, venv._options = list(data[0]), list(data[1])
-                obs = venv.reset()
-                remote.send((obs, list(venv.reset_infos)))
-            elif cmd == "get_spaces":
-                remote.send((venv.observation_space, venv.action_space))
-            elif cmd == "get_attr":
-                remote.send(venv.get_attr(data[0], data[1]))
-            elif cmd == "has_attr":
-                remote.send(venv.has_attr(data))
-            elif cmd == "set_attr":
-                remote.send(venv.set_attr(data[0], data[1], data[2]))
-            elif cmd == "env_method":
-                name, args, kwargs, indices = data
-                remote.send(venv.env_method(name, *args, indices=indices, **kwargs))
-            elif cmd == "is_wrapped":
-                remote.send(venv.env_is_wrapped(data[0], data[1]))
-            elif cmd == "render":
-                remote.send([env.render() for env in venv.envs])
-            elif cmd == "close":
-                remote.send(None)
+            remote.send(_handle(venv, cmd, data))
+            if cmd == "close":
                 break
-            else:
-                raise NotImplementedError(f"worker command {cmd!r} is not implemented")
     finally:
         venv.close()
         remote.close()
+
+
+class _LocalWorker:
+    """The in-process worker: the pipe interface of a remote, executed on ``send``."""
+
+    def __init__(self, env_fns: list[Callable[[], gym.Env]]) -> None:
+        self.venv = DummyVecEnv(env_fns)
+        self._reply: Any = None
+
+    def send(self, msg: tuple[str, Any]) -> None:
+        self._reply = _handle(self.venv, *msg)
+        if msg[0] == "close":
+            self.venv.close()
+
+    def recv(self) -> Any:
+        reply, self._reply = self._reply, None
+        return reply
+
+    def close(self) -> None:
+        """Nothing to close (the envs close with the ``close`` command)."""
 
 
 def _split(n: int, parts: int) -> list[range]:
@@ -106,15 +132,18 @@ class MultiEnvSubprocVecEnv(VecEnv):
     """A ``VecEnv`` of ``n_workers`` processes, each stepping several environments.
 
     Env ``i`` lives in the worker whose contiguous chunk holds ``i`` (chunks differ in size
-    by at most one). Every ``VecEnv`` method (``get_attr``, ``env_method``, seeds and
-    options of ``reset`` ...) addresses envs by their global index, as in SB3's
-    ``SubprocVecEnv``.
+    by at most one). With ``local_worker`` the first worker's envs run in this process: it
+    steps them while the other workers step theirs, instead of waiting on the pipes, so
+    ``n_workers`` processes in all keep ``n_workers`` cores busy. Every ``VecEnv`` method
+    (``get_attr``, ``env_method``, seeds and options of ``reset`` ...) addresses envs by
+    their global index, as in SB3's ``SubprocVecEnv``.
 
     Args:
         env_fns: One constructor per environment.
         n_workers: Worker processes (``1 <= n_workers <= len(env_fns)``).
         start_method: ``multiprocessing`` start method; ``"forkserver"`` where available,
             else ``"spawn"`` (as SB3).
+        local_worker: Run the first worker in this process (default).
 
     Raises:
         ValueError: ``n_workers`` out of range.
@@ -125,6 +154,7 @@ class MultiEnvSubprocVecEnv(VecEnv):
         env_fns: list[Callable[[], gym.Env]],
         n_workers: int = 2,
         start_method: str | None = None,
+        local_worker: bool = True,
     ) -> None:
         n_envs = len(env_fns)
         if not 1 <= n_workers <= n_envs:
@@ -137,15 +167,22 @@ class MultiEnvSubprocVecEnv(VecEnv):
         self.closed = False
         self.chunks = _split(n_envs, n_workers)
         self._where = [(w, i - c.start) for w, c in enumerate(self.chunks) for i in c]
-        pipes = [ctx.Pipe() for _ in range(n_workers)]
-        self.remotes = [p[0] for p in pipes]
+        self.remotes: list[Any] = []
         self.processes = []
-        for (remote, work_remote), chunk in zip(pipes, self.chunks, strict=True):
-            fns = CloudpickleWrapper([env_fns[i] for i in chunk])
-            proc = ctx.Process(target=_worker, args=(work_remote, remote, fns), daemon=True)
+        for w, chunk in enumerate(self.chunks):
+            fns = [env_fns[i] for i in chunk]
+            if w == 0 and local_worker:
+                self.remotes.append(_LocalWorker(fns))
+                continue
+            remote, work_remote = ctx.Pipe()
+            args = (work_remote, remote, CloudpickleWrapper(fns))
+            proc = ctx.Process(target=_worker, args=args, daemon=True)
             proc.start()
             self.processes.append(proc)
             work_remote.close()
+            self.remotes.append(remote)
+        # NOTE: the local worker (index 0) computes on send: message it last when stepping.
+        self._order = [*range(1, n_workers), 0]
         self.remotes[0].send(("get_spaces", None))
         observation_space, action_space = self.remotes[0].recv()
         super().__init__(n_envs, observation_space, action_space)
@@ -157,10 +194,11 @@ class MultiEnvSubprocVecEnv(VecEnv):
 
     # ------------------------------------------------------------------ stepping
     def step_async(self, actions: np.ndarray) -> None:
-        """Send each worker its envs' actions."""
+        """Send each worker its envs' actions (the local worker steps them now, last)."""
         actions = np.asarray(actions)
-        for remote, chunk in zip(self.remotes, self.chunks, strict=True):
-            remote.send(("step", actions[chunk.start : chunk.stop]))
+        for w in self._order:
+            chunk = self.chunks[w]
+            self.remotes[w].send(("step", actions[chunk.start : chunk.stop]))
         self.waiting = True
 
     def step_wait(self) -> VecEnvStepReturn:
@@ -176,10 +214,11 @@ class MultiEnvSubprocVecEnv(VecEnv):
 
     def reset(self) -> VecEnvObs:
         """Reset every env (with the seeds and options set for this reset)."""
-        for remote, chunk in zip(self.remotes, self.chunks, strict=True):
+        for w in self._order:
+            chunk = self.chunks[w]
             seeds = [self._seeds[i] for i in chunk]
             options = [self._options[i] for i in chunk]
-            remote.send(("reset", (seeds, options)))
+            self.remotes[w].send(("reset", (seeds, options)))
         results = [remote.recv() for remote in self.remotes]
         self.reset_infos = [info for r in results for info in r[1]]
         self._reset_seeds()
@@ -193,8 +232,8 @@ class MultiEnvSubprocVecEnv(VecEnv):
         if self.waiting:
             for remote in self.remotes:
                 remote.recv()
-        for remote in self.remotes:
-            remote.send(("close", None))
+        for w in self._order:
+            self.remotes[w].send(("close", None))
         for remote in self.remotes:
             try:
                 remote.recv()
@@ -218,7 +257,7 @@ class MultiEnvSubprocVecEnv(VecEnv):
         return [(w, loc, pos) for w, (loc, pos) in groups.items()]
 
     def _gather(self, cmd: str, make: Callable[[list[int]], Any], indices: VecEnvIndices) -> list:
-        groups = self._by_worker(indices)
+        groups = sorted(self._by_worker(indices), key=lambda g: g[0] == 0)
         for w, local, _ in groups:
             self.remotes[w].send((cmd, make(local)))
         out: list[Any] = [None] * sum(len(g[2]) for g in groups)
@@ -233,13 +272,13 @@ class MultiEnvSubprocVecEnv(VecEnv):
 
     def has_attr(self, attr_name: str) -> bool:
         """Whether every env has the attribute."""
-        for remote in self.remotes:
-            remote.send(("has_attr", attr_name))
+        for w in self._order:
+            self.remotes[w].send(("has_attr", attr_name))
         return all([remote.recv() for remote in self.remotes])
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         """Set an attribute of each env (see ``VecEnv``)."""
-        groups = self._by_worker(indices)
+        groups = sorted(self._by_worker(indices), key=lambda g: g[0] == 0)
         for w, local, _ in groups:
             self.remotes[w].send(("set_attr", (attr_name, value, local)))
         for w, _, _ in groups:
@@ -263,8 +302,8 @@ class MultiEnvSubprocVecEnv(VecEnv):
         """``rgb_array`` frame of each env."""
         if self.render_mode != "rgb_array":
             return [None] * self.num_envs
-        for remote in self.remotes:
-            remote.send(("render", None))
+        for w in self._order:
+            self.remotes[w].send(("render", None))
         return [img for remote in self.remotes for img in remote.recv()]
 
 

@@ -106,3 +106,17 @@ def test_bad_arguments_are_refused():
 
 def test_exported_from_the_package():
     assert hoi_envs.make_vec_env is make_vec_env
+
+
+def test_all_workers_in_subprocesses_give_the_same_rollouts():
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+
+    venv = sb3_make_vec_env(HAND, n_envs=3, seed=2, vec_env_cls=MultiEnvSubprocVecEnv,
+                            vec_env_kwargs={"n_workers": 2, "local_worker": False})  # fmt: skip
+    try:
+        assert len(venv.processes) == 2
+        assert venv.get_attr("reset_noise", indices=[0, 2]) == [0.1, 0.1]
+        remote = _run(venv, 6)
+    finally:
+        venv.close()
+    np.testing.assert_array_equal(remote, _run(make_vec_env(HAND, n_envs=3, seed=2), 6))
