@@ -51,15 +51,14 @@ def end_to_end(cfg: RunConfig, updates: int) -> dict[str, float]:
         model.set_logger(configure(None, []))
         per_update = cfg.ppo.n_steps * cfg.env.n_envs
         model.learn(per_update)
-        split = {"rollout_s": 0.0, "relabel_s": 0.0, "ppo_update_s": 0.0, "disc_update_s": 0.0}
+        before = dict(model.time_totals)
         t0 = time.perf_counter()
-        for _ in range(updates):
-            model.learn(per_update, reset_num_timesteps=False)
-            for k in split:
-                split[k] += float(model.logger.name_to_value.get(f"time/{k}", 0.0))
+        model.learn(updates * per_update, reset_num_timesteps=False)
         elapsed = time.perf_counter() - t0
     finally:
         env.close()
+    parts = ("rollout_s", "relabel_s", "ppo_update_s", "disc_update_s")
+    split = {k: model.time_totals.get(k, 0.0) - before.get(k, 0.0) for k in parts}
     total = sum(split.values()) or 1.0
     return {"e2e_samples_per_s": updates * per_update / elapsed,
             **{f"share_{k[:-2]}": v / total for k, v in split.items()}}  # fmt: skip

@@ -242,6 +242,7 @@ class AdversarialPPO(PPO):
             "_collector",
             "_latent_env",
             "_rollout",
+            "time_totals",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
@@ -324,8 +325,8 @@ class AdversarialPPO(PPO):
             return False
         t1 = time.perf_counter()
         self._relabel(rollout_buffer, task, latents, **tap.final_locals)
-        self.logger.record("time/rollout_s", t1 - t0)
-        self.logger.record("time/relabel_s", time.perf_counter() - t1)
+        self._time("rollout_s", t1 - t0)
+        self._time("relabel_s", time.perf_counter() - t1)
         callback.on_rollout_end()
         return True
 
@@ -381,6 +382,13 @@ class AdversarialPPO(PPO):
             return None
         return th.as_tensor(cond, device=self.device)
 
+    def _time(self, part: str, seconds: float) -> None:
+        """Log one part's wall time and add it to :attr:`time_totals` (seconds per part)."""
+        self.logger.record(f"time/{part}", seconds)
+        if not hasattr(self, "time_totals"):
+            self.time_totals: dict[str, float] = {}
+        self.time_totals[part] = self.time_totals.get(part, 0.0) + seconds
+
     # ------------------------------------------------------------------ training
     def train(self) -> None:
         """PPO update (diversity and bounds terms inside), observation statistics, discriminator.
@@ -401,11 +409,11 @@ class AdversarialPPO(PPO):
             # statistics see the same ones (old log-probs stay consistent).
             extractor.update_obs_stats(th.as_tensor(self.rollout_buffer.observations))
         t1 = time.perf_counter()
-        self.logger.record("time/ppo_update_s", t1 - t0)
+        self._time("ppo_update_s", t1 - t0)
         if self.adversarial.rewards.task_reward_only or self._rollout is None:
             return
         self._train_discriminator()
-        self.logger.record("time/disc_update_s", time.perf_counter() - t1)
+        self._time("disc_update_s", time.perf_counter() - t1)
 
     def _policy_extra_loss(self, obs: th.Tensor, dist: Any) -> tuple[th.Tensor, dict[str, float]]:
         """ASE diversity and action-bounds terms of one PPO minibatch."""
