@@ -52,6 +52,7 @@ import torch as th
 
 import hoi_envs  # noqa: F401  (registers the envs)
 from hoi_agents.adversarial.latents import sample_latents
+from hoi_agents.training.checkpoint import latest_checkpoint
 from hoi_agents.training.prior import FrozenPrior, load_prior
 from hoi_envs.task.features import HAND_DISC_FEATURES_STRUCTURE
 from hoi_envs.util.cli import make_parser
@@ -285,9 +286,16 @@ def training_log_figures(run_dir: Path) -> dict[str, Any]:
     return out
 
 
-def report(spec: str | Path, latents: int = 32, episodes: int = 20) -> dict[str, Any]:
-    """The report of a prior (see the module docstring); raises ValueError on an unknown kind."""
-    prior = load_prior(spec)
+def report(
+    spec: str | Path, latents: int = 32, episodes: int = 20, latest: bool = False
+) -> dict[str, Any]:
+    """The report of a prior (see the module docstring); raises ValueError on an unknown kind.
+
+    A run directory is scored on its kept-best checkpoint, or its newest with ``latest``.
+    """
+    run_dir = Path(spec)
+    is_run = run_dir.is_dir() and (run_dir / "logs").is_dir()
+    prior = load_prior(latest_checkpoint(run_dir) if latest and is_run else spec)
     if prior.kind == "hand":
         res = hand_report(prior, n_latents=latents)
     elif prior.kind == "body":
@@ -296,8 +304,7 @@ def report(spec: str | Path, latents: int = 32, episodes: int = 20) -> dict[str,
         raise ValueError(f"{prior.source}: config kind {prior.kind!r}; expected hand or body")
     res["checkpoint"] = str(prior.source)
     res["num_timesteps"] = int(prior.model.num_timesteps)
-    run_dir = Path(spec)
-    if run_dir.is_dir() and (run_dir / "logs").is_dir():
+    if is_run:
         res["training"] = training_log_figures(run_dir)
     return res
 
@@ -309,6 +316,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--latents", type=int, default=32, help="hand: fresh latents (episodes)")
     p.add_argument("--episodes", type=int, default=20, help="body: 10 s episodes")
     p.add_argument("--out", type=Path, default=None, help="JSON file (default PRIOR/report.json)")
+    p.add_argument(
+        "--latest", action="store_true", help="a run's newest checkpoint, not its kept-best one"
+    )
     return p
 
 
@@ -316,7 +326,7 @@ def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
     args = build_parser().parse_args(argv)
     try:
-        res = report(args.prior, args.latents, args.episodes)
+        res = report(args.prior, args.latents, args.episodes, args.latest)
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
