@@ -17,6 +17,12 @@ from typing import Final
 import mujoco
 import numpy as np
 
+from hoi_envs.grasp.grips import (
+    PALM_AIM_FRACTIONS,
+    PINCH_DEPTHS_M,
+    Grip,
+    pinch_targets,
+)
 from hoi_envs.util.rotations import matrix_to_quat, quat_to_matrix
 from smplx_assets.humanoid.actuation import JOINT_LIMITS
 from smplx_assets.humanoid.body import BodySpec
@@ -25,18 +31,24 @@ from smplx_assets.humanoid.skeleton import FINGERTIPS, HAND_JOINTS
 from smplx_assets.objects.library import ObjectAsset
 from smplx_assets.scene import SceneConfig, scene_mjcf
 
-PALM_AIM_FRACTIONS: Final[tuple[float, ...]] = (0.5, 0.75, 1.0)
-"""Where on the palm (fraction of the way from the wrist to the finger bases) the object
-centre is aimed at; one candidate per value (mid-palm power grasp ... finger-base wrap)."""
-
 CLOSE_S: Final[float] = 0.4
 """Ramp time of the finger targets from open to closed (s)."""
 
 SETTLE_S: Final[float] = 0.25
 """Time at the closed targets before the reference is taken (s)."""
 
-SQUEEZE_RAD: Final[float] = 0.08
-"""How far beyond the contact angle a stopped joint's target is set (rad): the grip."""
+SQUEEZE_RAD: Final[float] = 0.2
+"""How far beyond the contact angle a stopped joint's target is set (rad): the grip
+(measured on tripod grips of a 6 cm box: 0.08 and 0.2 rad hold as often, 0.4 less; 0.2 holds
+with more finger contacts)."""
+
+STANDOFF_M: Final[float] = 0.005
+"""Closest approach of the palm to the object surface when nothing touches earlier (m)."""
+
+N_POWER_ROLLS: Final[int] = 4
+N_TRIPOD_ROLLS: Final[int] = 8
+"""Wrist rolls per approach direction of the power and the tripod grip: the tripod holds
+only within about 45 deg of a roll that puts the thumb-index line across the object."""
 
 REPLAY_OFFSETS_M: Final[tuple[float, ...]] = (0.0, 0.001)
 """Object offsets (m, downwards) of the replay tests: exact, and 1 mm lower, so that
@@ -128,9 +140,7 @@ class GraspSim:
     obj_qpos: int
     obj_dof: int
     tip_sites: np.ndarray
-    palm_points: np.ndarray  # (len(PALM_AIM_FRACTIONS), 3) aim points, mount frame
-    open_ctrl: np.ndarray
-    closed_ctrl: np.ndarray
+    grips: tuple[Grip, ...]  # power first
     table_z: float
     centre: np.ndarray  # object bounding-box centre (world)
     obj_pos0: np.ndarray
@@ -181,19 +191,13 @@ def synthesis_model(obj: ObjectAsset, body: BodySpec) -> GraspSim:
     if min(act_ids) < 0 or act_ids != list(range(len(names))):
         raise RuntimeError("hand actuators are missing or out of order in the synthesis model")
     obj_jnt = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "object_root")
-    # Palm point: on the palm surface (box geom of the wrist), towards the finger bases.
-    (palm,) = body.geoms["right_wrist"]
-    cx, cy, cz = palm.pos
-    hx, hy, _ = palm.half_size
-    palm_points = np.array([[cx + hx - 2 * hx * f, cy - hy, cz] for f in PALM_AIM_FRACTIONS])
-    open_ctrl = np.zeros(model.nu)
-    for k, joint in enumerate(HAND_JOINTS[1:], start=1):
-        open_ctrl[3 * k : 3 * k + 3] = OPEN_POSE.get(joint, (0.0, 0.0, 0.0))
-    closed_ctrl = np.zeros(model.nu)
-    for k, joint in enumerate(HAND_JOINTS[1:], start=1):
-        closed_ctrl[3 * k : 3 * k + 3] = CLOSED_POSE[joint]
-    closed_ctrl = np.clip(
-        closed_ctrl, model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
+    tip_sites = np.array(
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, t) for t in FINGERTIPS]
+    )
+    act_qpos = model.jnt_qposadr[trn].copy()
+    grips = (
+        _power_grip(model, body),
+        _tripod_grip(model, act_qpos, int(hand_bodies[0]), tip_sites, bid("hand_mount")),
     )
     lo, hi = obj.bounds
     return GraspSim(
@@ -208,19 +212,60 @@ def synthesis_model(obj: ObjectAsset, body: BodySpec) -> GraspSim:
         obj_geoms=obj_geoms,
         plane_geom=gid("synthesis_table"),
         obj_qpos0=model.qpos0[model.jnt_qposadr[obj_jnt] :][:7].copy(),
-        act_qpos=model.jnt_qposadr[trn].copy(),
+        act_qpos=act_qpos,
         act_dof=model.jnt_dofadr[trn].copy(),
         obj_qpos=int(model.jnt_qposadr[obj_jnt]),
         obj_dof=int(model.jnt_dofadr[obj_jnt]),
-        tip_sites=np.array(
-            [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, t) for t in FINGERTIPS]
-        ),
-        palm_points=palm_points,
-        open_ctrl=open_ctrl,
-        closed_ctrl=closed_ctrl,
+        tip_sites=tip_sites,
+        grips=grips,
         table_z=table_z,
         centre=obj_pos0 + (lo + hi) / 2,
         obj_pos0=obj_pos0,
+    )
+
+
+def _power_grip(model: mujoco.MjModel, body: BodySpec) -> Grip:
+    """Fist closing; aim points on the palm surface (box geom of the wrist, mount frame)."""
+    (palm,) = body.geoms["right_wrist"]
+    cx, cy, cz = palm.pos
+    hx, hy, _ = palm.half_size
+    points = np.array([[cx + hx - 2 * hx * f, cy - hy, cz] for f in PALM_AIM_FRACTIONS])
+    open_ctrl, closed_ctrl = np.zeros(model.nu), np.zeros(model.nu)
+    for k, joint in enumerate(HAND_JOINTS[1:], start=1):
+        open_ctrl[3 * k : 3 * k + 3] = OPEN_POSE.get(joint, (0.0, 0.0, 0.0))
+        closed_ctrl[3 * k : 3 * k + 3] = CLOSED_POSE[joint]
+    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
+    return Grip(
+        name="power",
+        open_ctrl=open_ctrl,
+        closed_ctrl=np.clip(closed_ctrl, lo, hi),
+        aim_points=points,
+        on_surface=True,
+        offsets=(STANDOFF_M,) * len(points),
+        n_rolls=N_POWER_ROLLS,
+    )
+
+
+def _tripod_grip(
+    model: mujoco.MjModel, act_qpos: np.ndarray, wrist: int, tips: np.ndarray, mount: int
+) -> Grip:
+    """Thumb-index opposition grip (:func:`~hoi_envs.grasp.grips.pinch_targets`).
+
+    Its aim point is the thumb-index meeting point in the mount frame.
+    """
+    closed, opened, point = pinch_targets(model, act_qpos, wrist, tips)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)  # hinges at zero: wrist frame -> mount frame
+    Rm, Rw = data.xmat[mount].reshape(3, 3), data.xmat[wrist].reshape(3, 3)
+    p_mount = Rm.T @ (data.xpos[wrist] + Rw @ point - data.xpos[mount])
+    return Grip(
+        name="tripod",
+        open_ctrl=opened,
+        closed_ctrl=closed,
+        aim_points=np.repeat(p_mount[None], len(PINCH_DEPTHS_M), axis=0),
+        on_surface=False,
+        offsets=PINCH_DEPTHS_M,
+        n_rolls=N_TRIPOD_ROLLS,
     )
 
 
@@ -281,18 +326,18 @@ def step_object_held(sim: GraspSim) -> None:
     d.qvel[sim.obj_dof : sim.obj_dof + 6] = 0.0
 
 
-def close_fingers(sim: GraspSim) -> None:
+def close_fingers(sim: GraspSim, grip: Grip) -> None:
     """Auto-grasp under PD (GraspIt-style), the object pinned.
 
-    The finger targets ramp from open to closed; a joint stops when its segment or one
-    distal to it touches the object, its target then set :data:`SQUEEZE_RAD` beyond the
-    angle reached (so the finger keeps pressing).
+    The targets ramp from the grip's pre-shape to its closing targets; a joint stops when
+    its segment or one distal to it touches the object, its target then set
+    :data:`SQUEEZE_RAD` beyond the angle reached (so the finger keeps pressing).
     """
     m, d = sim.model, sim.data
     dt = m.opt.timestep
     n_close = round(CLOSE_S / dt)
-    ctrl = sim.open_ctrl.copy()
-    span = sim.closed_ctrl - sim.open_ctrl
+    ctrl = grip.open_ctrl.copy()
+    span = grip.closed_ctrl - grip.open_ctrl
     rate = span / n_close
     unit = span / np.maximum(np.linalg.norm(span.reshape(-1, 3), axis=1).repeat(3), 1e-9)
     lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
@@ -307,11 +352,11 @@ def close_fingers(sim: GraspSim) -> None:
                 ctrl[sl] = d.qpos[sim.act_qpos[sl]] + SQUEEZE_RAD * unit[sl]
         mask = moving.repeat(3)
         ctrl[mask] += rate[mask]
-        ctrl = np.clip(ctrl, np.minimum(lo, sim.closed_ctrl), hi)
+        ctrl = np.clip(ctrl, lo, hi)
         ctrl[mask] = np.where(
             span[mask] >= 0,
-            np.minimum(ctrl[mask], sim.closed_ctrl[mask]),
-            np.maximum(ctrl[mask], sim.closed_ctrl[mask]),
+            np.minimum(ctrl[mask], grip.closed_ctrl[mask]),
+            np.maximum(ctrl[mask], grip.closed_ctrl[mask]),
         )
         d.ctrl[:] = ctrl
         step_object_held(sim)

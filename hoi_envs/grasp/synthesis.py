@@ -56,7 +56,7 @@ from typing import Final
 import numpy as np
 
 from hoi_envs.grasp.candidate import Outcome, run_candidate
-from hoi_envs.grasp.hand_sim import PALM_AIM_FRACTIONS, THUMB_BODIES, GraspSim, synthesis_model
+from hoi_envs.grasp.hand_sim import THUMB_BODIES, GraspSim, synthesis_model
 from hoi_envs.grasp.reference import GraspReference
 from hoi_envs.util.rotations import matrix_to_axis_angle
 from smplx_assets.humanoid.body import BodySpec, neutral_body
@@ -72,9 +72,10 @@ __all__ = [
     "synthesize_grasps",
 ]
 
-SYNTHESIZER_VERSION: Final[int] = 2
+SYNTHESIZER_VERSION: Final[int] = 3
 """Bump when the procedure changes: it is part of the cache key (2: references whose wrist
-starts above the support kept first)."""
+starts above the support kept first; 3: the tripod grip with thumb opposition, pre-shaped
+hands, squeezed reference hinges)."""
 
 START_CLEARANCE_M: Final[float] = 0.02
 """References whose wrist lies at least this far above the object's lowest point are kept
@@ -92,9 +93,6 @@ straight-from-above one (table-clear search)."""
 
 LOWER_RING_ELEVATIONS_DEG: Final[tuple[float, ...]] = (-45.0, 0.0, 45.0)
 """Rings of the fallback search without a table (after straight from above and below)."""
-
-N_ROLLS: Final[int] = 4
-"""Wrist rolls about the approach direction tried per direction (evenly spaced)."""
 
 DEDUP_POS_M: Final[float] = 0.015
 DEDUP_ANGLE_RAD: Final[float] = math.radians(20.0)
@@ -171,14 +169,16 @@ def _search(
     failures: dict[str, int] = {}
     tier = "table" if table else "free"
     for i, d_app in enumerate(approach_directions(n_directions, seed, lower=not table)):
-        for r in range(N_ROLLS):
-            for a in range(len(PALM_AIM_FRACTIONS)):
-                out = run_candidate(sim, d_app, 2.0 * math.pi * r / N_ROLLS, a, hold_s, table)
-                if isinstance(out, str):
-                    failures[out] = failures.get(out, 0) + 1
-                else:
-                    name = f"{tier}_dir{i:02d}_roll{r}_aim{a}"
-                    results.append((grasp_score(out.contacts, out.slip), name, out))
+        for grip in sim.grips:
+            for r in range(grip.n_rolls):
+                roll = 2.0 * math.pi * r / grip.n_rolls
+                for a in range(len(grip.aim_points)):
+                    out = run_candidate(sim, d_app, roll, grip, a, hold_s, table)
+                    if isinstance(out, str):
+                        failures[out] = failures.get(out, 0) + 1
+                    else:
+                        name = f"{tier}_{grip.name}_dir{i:02d}_roll{r}_aim{a}"
+                        results.append((grasp_score(out.contacts, out.slip), name, out))
     return results, failures
 
 
