@@ -46,7 +46,7 @@ STANDOFF_M: Final[float] = 0.005
 """Closest approach of the palm to the object surface when nothing touches earlier (m)."""
 
 N_POWER_ROLLS: Final[int] = 4
-N_TRIPOD_ROLLS: Final[int] = 8
+N_TRIPOD_ROLLS: Final[int] = 4
 """Wrist rolls per approach direction of the power and the tripod grip: the tripod holds
 only within about 45 deg of a roll that puts the thumb-index line across the object."""
 

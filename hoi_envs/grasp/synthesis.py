@@ -9,30 +9,36 @@ Procedure (one MuJoCo model: the detached ``hand`` variant with finger self-coll
 
 1. **Candidates.** Approach directions ``d`` (unit vectors from the object centre to the
    palm): straight from above, then rings at :data:`RING_ELEVATIONS_DEG` with a seeded
-   azimuth offset. Each direction gets :data:`N_ROLLS` wrist rolls about ``d`` and one
-   candidate per palm aim point (:data:`PALM_AIM_FRACTIONS`). The palm normal (canonical
-   ``-y``) points at the object centre. Candidates whose forearm would go through the table
-   (an elbow point :data:`ELBOW_REACH_M` up the forearm lower than
+   azimuth offset. Each direction is tried with each grip of
+   :mod:`hoi_envs.grasp.grips` (``power``: palm against the object, fist closing;
+   ``tripod``: thumb opposing the index and middle fingers), with the grip's number of
+   wrist rolls about ``d`` and one candidate per aim point of the grip. The palm normal
+   (canonical ``-y``) points at the object centre. Candidates whose forearm would go
+   through the table (an elbow point :data:`ELBOW_REACH_M` up the forearm lower than
    :data:`ELBOW_CLEARANCE_M` above the table top) are dropped.
-2. **Approach.** The aim point starts :data:`APPROACH_START_M` outside the stand-off on the
-   ray to the object centre (surface from ``mj_ray`` on the collision geoms) and moves in
-   at :data:`APPROACH_SPEED`, hand open (:data:`OPEN_POSE`: thumb swung away), until the
-   palm or a proximal phalanx touches the object or the palm is :data:`STANDOFF_M` from the
-   surface. Gravity is off and the object is pinned. A virtual table plane at the object's
-   lowest point collides with the hand only; a hand that cannot clear it is raised.
-3. **Close.** GraspIt-style auto-grasp under PD (:func:`close_fingers`): finger targets
-   ramp to :data:`CLOSED_POSE` over :data:`CLOSE_S`; a joint stops when its segment or a
-   distal one touches, its target then :data:`SQUEEZE_RAD` beyond; :data:`SETTLE_S` to settle.
+2. **Approach.** The hand, in the grip's pre-shape, starts :data:`APPROACH_START_M` out
+   from its aim (power: a palm point at :data:`STANDOFF_M` from the surface found with
+   ``mj_ray`` on the collision geoms; tripod: the thumb-index meeting point at the object
+   centre) and moves in at :data:`APPROACH_SPEED` until the palm or a proximal phalanx
+   touches the object or the aim is reached. Gravity is off and the object is pinned. A
+   virtual table plane at the object's lowest point collides with the hand only; a hand
+   that cannot clear it is raised.
+3. **Close.** GraspIt-style auto-grasp under PD (:func:`close_fingers`): the targets ramp
+   to the grip's closing targets over :data:`CLOSE_S`; a joint stops when its segment or a
+   distal one touches, its target then :data:`SQUEEZE_RAD` beyond; :data:`SETTLE_S` to
+   settle.
 4. **Hold with the closing targets.** The object released, the table removed, gravity on,
    nothing else changed, for ``hold_s`` (the paper's 0.5 s success window,
    :data:`GRASP_HOLD_S`): the object must stay within :data:`MAX_SLIP_M` of its pose relative
-   to the wrist. The settled, loaded state is the reference Ψ (hinges, wrist pose and
-   hand-object contacts in the object frame).
+   to the wrist. The reference hinges are the settled ones moved
+   :data:`REFERENCE_SQUEEZE_FRACTION` of the way to the closing targets.
 5. **Replay test.** As a user of Ψ would: fresh simulation state, the object upright at its
    initial pose with the hand placed by Ψ, velocities zero, PD targets = the reference pose,
    gravity on, no table, ``hold_s`` again (also with the object 1 mm lower,
    :data:`REPLAY_OFFSETS_M`), then a shake of the mount
    (:data:`SHAKE_AMPLITUDE_M`, :data:`SHAKE_ANGLE_RAD`, :data:`SHAKE_FREQ_HZ`, :data:`SHAKE_S`).
+   Ψ (hinges, wrist pose and hand-object contacts in the object frame) is read at the start
+   of this replay.
 6. **Keep.** Holding grasps with at least two contact bodies, one of them the thumb or the
    palm, are ranked: those whose wrist starts :data:`START_CLEARANCE_M` above the object's
    lowest point first, then by :func:`grasp_score`; the first ``n_keep`` distinct ones are
@@ -40,12 +46,11 @@ Procedure (one MuJoCo model: the detached ``hand`` variant with finger self-coll
 
 Two tiers: the search above keeps the hand above the table (``table_clear``). Only if no
 candidate of it holds is it repeated without the virtual table, over the whole sphere of
-directions (:data:`LOWER_RING_ELEVATIONS_DEG`, plus straight from below). NOTE: MuJoCo's
-soft contacts let friction-held objects creep out of the light fingers (measured: ~4 cm/s
-with 4-40 N of grip; higher friction did not help, ``noslip`` did), and the replay keeps
-only the grip stored as contact penetration; so friction-only grasps of the box and the
-upright cylinder (vertical faces, no way under them on a table) fail, and those objects get
-table-free references that support them from below. Everything is deterministic for a seed.
+directions (:data:`LOWER_RING_ELEVATIONS_DEG`, plus straight from below). NOTE: why the
+power grip alone fails on upright boxes and cylinders is in :mod:`hoi_envs.grasp.grips`;
+with the tripod they get side grasps (measured at 10 deg elevation; top approaches still
+hold none). The flat library ``box`` (5 cm tall) gets no table-clear grasp and falls back
+to table-free references. Everything is deterministic for a seed.
 """
 
 from __future__ import annotations
@@ -262,8 +267,8 @@ def synthesize_grasps(
     Args:
         obj: The object, or its library name.
         n_keep: How many distinct holding grasps to return at most.
-        n_directions: Approach directions per search tier (each with :data:`N_ROLLS`
-            rolls and len(:data:`PALM_AIM_FRACTIONS`) aim points).
+        n_directions: Approach directions per search tier (each with every grip's rolls
+            and aim points).
         seed: Seed of the approach-direction azimuths.
         body: Body shape (default the neutral body).
         hold_s: Hold-test duration (s); the paper's grasp success window by default.

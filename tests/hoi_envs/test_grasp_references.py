@@ -16,17 +16,14 @@ def tall_box(tmp_path_factory):
 
 @pytest.mark.parametrize("obj", ["cylinder", "box", "tall_box"])
 def test_full_body_grasp_resets_for_20_seeds(obj, tall_box):
-    """The env either refuses at construction (no usable reference) or resets every seed."""
+    """The synthesised references are usable: the env constructs and resets every seed."""
     from hoi_envs.envs.full_body_grasp import FullBodyGraspEnv
     from smplx_assets.scene import TABLE_HEIGHT
 
     name = tall_box if obj == "tall_box" else obj
-    try:
-        env = FullBodyGraspEnv(object_name=name)
-    except ValueError as exc:  # the clear construction error, never a reset one
-        assert "no usable grasp reference" in str(exc) and "grasp_references" in str(exc)
-        assert obj == "tall_box"  # the synthesiser finds usable ones for the library shapes
-        return
+    env = FullBodyGraspEnv(object_name=name)
+    if obj != "box":  # upright shapes with vertical sides: side grasps above the table
+        assert all(r.table_clear for r in env.references)
     for seed in range(20):
         env.reset(seed=seed)
         assert env.trajectory.wrist_targets[0][2] >= TABLE_HEIGHT - 1e-9

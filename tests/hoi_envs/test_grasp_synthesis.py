@@ -8,10 +8,12 @@ import math
 import mujoco
 import numpy as np
 import pytest
+import trimesh
 
 from hoi_envs.grasp import cache as gc
 from hoi_envs.grasp import reference as gr
 from hoi_envs.grasp import synthesis as gs
+from hoi_envs.grasp.hand_sim import MAX_SLIP_M
 from smplx_assets.humanoid.body import neutral_body
 from smplx_assets.humanoid.mjcf import compile_model
 from smplx_assets.humanoid.skeleton import HAND_JOINTS
@@ -41,12 +43,13 @@ def _quat(R: np.ndarray) -> np.ndarray:
     return q
 
 
-def replay_drop(ref: gr.GraspReference, seconds: float = 0.5) -> float:
+def replay_drop(ref: gr.GraspReference, seconds: float = 0.5, obj=None) -> float:
     """Re-create ``ref`` in the standard hand scene (its own code, not the synthesiser's):
     the object upright at its spawn pose, the fixed hand mount moved so that the wrist has
     the reference pose relative to the object, PD targets = hand_qpos, gravity on, no table.
-    Returns the object's height drop (m)."""
-    obj = load_object(ref.object_name)
+    Returns the object's height drop (m). ``obj``: the asset (default: the library object
+    of the reference's name)."""
+    obj = obj if obj is not None else load_object(ref.object_name)
     model = compile_model(
         scene_mjcf(SceneConfig(variant="hand", object=obj, table=False, floor=False))
     )
@@ -100,6 +103,58 @@ def test_holding_grasp_found_and_replays(grasps, name):
         assert np.allclose(ref.joint_pos_obj[0], ref.wrist_pos_obj)
         np.testing.assert_allclose(ref.wrist_rot_obj @ ref.wrist_rot_obj.T, np.eye(3), atol=1e-9)
         np.testing.assert_allclose(ref.object_pose, [0, 0, 0, 1, 0, 0, 0])
+
+
+@pytest.fixture(scope="module")
+def tall_box(tmp_path_factory):
+    path = tmp_path_factory.mktemp("objects") / "tall_box.stl"
+    trimesh.creation.box(extents=(0.06, 0.05, 0.16)).export(path)
+    return load_object(path)
+
+
+@pytest.mark.parametrize("name", ["cylinder", "tall_box"])
+def test_table_clear_grasps_hold_against_gravity(name, tall_box):
+    """Upright objects with vertical sides get side grasps with thumb opposition that keep
+    the wrist above the table and hold the object for 0.5 s in an independent replay."""
+    from hoi_envs.envs.full_body_grasp import REFERENCE_NOISE, wrist_table_clearance
+
+    obj = tall_box if name == "tall_box" else load_object(name)
+    refs = gc.load_grasps(obj)  # the defaults FullBodyGrasp-v0 uses (shared cache)
+    clear = [r for r in refs if r.table_clear]
+    assert clear and refs[0].table_clear
+    thumb = [HAND_JOINTS.index(f"right_thumb{k}") for k in (1, 2, 3)]
+    for ref in clear:
+        assert ref.approach.startswith("table_")
+        assert wrist_table_clearance(ref, obj.bounds[0][2]) > REFERENCE_NOISE
+        assert ref.target_contacts[thumb].any()  # the thumb opposes the fingers
+        assert replay_drop(ref, obj=obj) < MAX_SLIP_M
+
+
+def test_tripod_targets_meet_and_open():
+    """The tripod's closing targets bring the thumb tip onto the index tip; its pre-shape
+    holds them PINCH_APERTURE_M apart about the same point."""
+    from hoi_envs.grasp import grips
+    from hoi_envs.grasp.hand_sim import synthesis_model
+    from smplx_assets.humanoid.skeleton import FINGERTIPS
+
+    sim = synthesis_model(load_object("sphere"), neutral_body())
+    tripod = next(g for g in sim.grips if g.name == "tripod")
+    m, d = sim.model, mujoco.MjData(sim.model)
+    thumb, index = (FINGERTIPS.index(f"right_{f}_tip") for f in ("thumb", "index"))
+
+    def tips(ctrl):
+        d.qpos[sim.act_qpos] = ctrl
+        mujoco.mj_kinematics(m, d)
+        return d.site_xpos[sim.tip_sites[thumb]].copy(), d.site_xpos[sim.tip_sites[index]].copy()
+
+    t, i = tips(tripod.closed_ctrl)
+    assert np.linalg.norm(t - i) < 0.005
+    t_o, i_o = tips(tripod.open_ctrl)
+    assert abs(np.linalg.norm(t_o - i_o) - grips.PINCH_APERTURE_M) < 0.01
+    assert np.linalg.norm((t_o + i_o) / 2 - (t + i) / 2) < 0.01
+    lo, hi = m.actuator_ctrlrange.T
+    for ctrl in (tripod.open_ctrl, tripod.closed_ctrl):
+        assert np.all((ctrl >= lo - 1e-9) & (ctrl <= hi + 1e-9))
 
 
 def test_axis_angle_matches_hinges(grasps):
