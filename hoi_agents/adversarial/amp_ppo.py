@@ -46,6 +46,8 @@ from hoi_agents.training.config import AdversarialConfig, upgrade_adversarial
 
 #: Rows per discriminator forward pass when relabelling (bounds memory at paper scale).
 _EVAL_CHUNK = 65536
+#: Orthogonal-init gain SB3 gives the action-mean layer.
+SB3_ACTION_GAIN = 0.01
 #: Demo transitions sampled to find the features constant in the demo data.
 _MASK_SAMPLES = 20_000
 
@@ -156,6 +158,12 @@ class AdversarialPPO(PPO):
                 setattr(self, name, None)
         super()._setup_model()
         cfg = self.adversarial
+        gain = cfg.policy.action_head_gain
+        if gain != SB3_ACTION_GAIN and hasattr(self.policy, "action_net"):
+            # Fresh weights only matter for a new model: a load overwrites them.
+            with th.no_grad():
+                th.nn.init.orthogonal_(self.policy.action_net.weight, gain=gain)
+                self.policy.action_net.bias.zero_()
         if self.fixed_log_std and hasattr(self.policy, "log_std"):
             # Adam skips parameters whose grad stays None.
             self.policy.log_std.requires_grad_(False)
@@ -234,6 +242,7 @@ class AdversarialPPO(PPO):
             "_collector",
             "_latent_env",
             "_rollout",
+            "time_totals",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
@@ -316,8 +325,8 @@ class AdversarialPPO(PPO):
             return False
         t1 = time.perf_counter()
         self._relabel(rollout_buffer, task, latents, **tap.final_locals)
-        self.logger.record("time/rollout_s", t1 - t0)
-        self.logger.record("time/relabel_s", time.perf_counter() - t1)
+        self._time("rollout_s", t1 - t0)
+        self._time("relabel_s", time.perf_counter() - t1)
         callback.on_rollout_end()
         return True
 
@@ -373,6 +382,13 @@ class AdversarialPPO(PPO):
             return None
         return th.as_tensor(cond, device=self.device)
 
+    def _time(self, part: str, seconds: float) -> None:
+        """Log one part's wall time and add it to :attr:`time_totals` (seconds per part)."""
+        self.logger.record(f"time/{part}", seconds)
+        if not hasattr(self, "time_totals"):
+            self.time_totals: dict[str, float] = {}
+        self.time_totals[part] = self.time_totals.get(part, 0.0) + seconds
+
     # ------------------------------------------------------------------ training
     def train(self) -> None:
         """PPO update (diversity and bounds terms inside), observation statistics, discriminator.
@@ -393,11 +409,11 @@ class AdversarialPPO(PPO):
             # statistics see the same ones (old log-probs stay consistent).
             extractor.update_obs_stats(th.as_tensor(self.rollout_buffer.observations))
         t1 = time.perf_counter()
-        self.logger.record("time/ppo_update_s", t1 - t0)
+        self._time("ppo_update_s", t1 - t0)
         if self.adversarial.rewards.task_reward_only or self._rollout is None:
             return
         self._train_discriminator()
-        self.logger.record("time/disc_update_s", time.perf_counter() - t1)
+        self._time("disc_update_s", time.perf_counter() - t1)
 
     def _policy_extra_loss(self, obs: th.Tensor, dist: Any) -> tuple[th.Tensor, dict[str, float]]:
         """ASE diversity and action-bounds terms of one PPO minibatch."""

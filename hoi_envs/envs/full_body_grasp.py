@@ -5,6 +5,7 @@ The manual is the class docstring: ``help(gym.make("hoi_envs:FullBodyGrasp-v0").
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from typing import Any
@@ -140,7 +141,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     The full humanoid (105 actuated hinges), a floating table (mocap box) and one object (paper
     section 3, 4.2, appendix A.3/A.4). The episode has two phases: walk to the table and reach a
     stable grasp given by a hand pose reference Ψ
-    (:class:`~hoi_envs.grasp.synthesis.GraspReference`), then move the object along a target
+    (:class:`~hoi_envs.grasp.reference.GraspReference`), then move the object along a target
     trajectory ξ of root and wrist targets 1/15 s apart. A target counts as reached when the wrist
     is within 12 cm of it; then the next one becomes active. Two-stage option (paper 5.1):
     ``stage=1`` fixes the object to the table (weld ``object_fix``), ``stage=2`` leaves it free.
@@ -226,6 +227,9 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     ## Version history
     * v0: initial version.
+    * v0, revised before the HOI policy was trained (same id): ``pd_reference`` option;
+      references whose wrist would start below the table are dropped at construction;
+      ``info["wrist_target"]``; divergence on the velocity norm.
     """
 
     variant = "full"
@@ -455,8 +459,9 @@ class FullBodyGraspEnv(HumanoidEnv):
         wrist = hand_pos[0]
         q = np.abs((wrist - d.geom_xpos[self._table_geom]) @ d.geom_xmat[self._table_geom]
                    .reshape(3, 3)) - self._table_half  # fmt: skip
-        out = np.maximum(q, 0.0)
-        wrist_table = float(np.sqrt(out @ out)) + min(float(q.max()), 0.0)
+        qx, qy, qz = q.tolist()  # wrist_table_distance(), in plain floats
+        ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+        wrist_table = math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, qy, qz), 0.0)
         in_contact = bool((contacts & target_contacts).any())
         phase = phase_value(wrist, obj_pos, self._obj_init, in_contact, self.n_success)
         hoi = hoi_step_features(
