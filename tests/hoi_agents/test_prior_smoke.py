@@ -54,4 +54,4 @@ def test_smoke_training_and_report(kind, tmp_path):
     assert training["samples_per_s"] > 0 and training["steps"] >= cfg.total_steps
     # One progress row per PPO iteration.
     assert training["log_rows"] == model.num_timesteps // (cfg.ppo.n_steps * cfg.env.n_envs)
-    assert 0.99 < sum(training["time_split"].values()) < 1.01
+    assert set(training["time_split"]) >= {"rollout_s", "ppo_update_s", "disc_update_s"}
