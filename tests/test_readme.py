@@ -71,12 +71,6 @@ VARIANTS: dict[str, str] = dict(
             "REPORT_ARGS='--latents 2 --out {T}/hand_report.json'",
         ),
         (
-            f"{PY} -m hoi_agents.render --policy hoi_agents/training/pretrained/hand_cpu "
-            "--out hand.mp4",
-            f"{PY} -m hoi_agents.render --policy hoi_agents/training/pretrained/hand_cpu "
-            "--out {T}/hand.mp4 --episode-steps 3",
-        ),
-        (
             "make evaluate POLICY=runs/body_cpu-000",
             f"{MAKE} evaluate POLICY={{T}}/runs/body_smoke-000 OUT={{T}}/out EPISODES=2",
         ),
