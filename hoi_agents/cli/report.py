@@ -23,8 +23,9 @@ states with ``init_qpos: library``):
 
 * ``upright_share``: episodes that last the full 10 s without falling;
 * ``mean_episode_steps``;
-* ``root_/wrist_target_reduction``: mean relative reduction of the horizontal root-target
-  and the wrist-target distance from the start to the end of each target window;
+* ``root_/wrist_target_reduction``: relative reduction ``1 − Σ d_end / Σ d_start`` of the
+  horizontal root-target and the wrist-target distance from the start to the end of each
+  target window (and the mean distances at both ends);
 * ``alignment`` (encoder conditioned on the targets), ``z_sensitivity_sigma``, style reward.
 
 Both: samples/s, time split and first/last trends of the logged curves (rewards,
@@ -193,21 +194,35 @@ def hand_report(prior: FrozenPrior, n_latents: int = 32, steps: int = HAND_EPISO
     return out
 
 
-def _windows(infos: list[dict[str, Any]]) -> tuple[list[float], list[float]]:
-    """Relative reductions of the root (horizontal) and wrist target distance per window."""
+def _windows(infos: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
+    """Root (horizontal) and wrist target distances at the start and end of each window.
+
+    A window is a run of steps with the same root target (one step windows are skipped).
+
+    Returns:
+        ``(root, wrist)``, each ``(n_windows, 2)``: distance at the first and last step.
+    """
     root, wrist = [], []
     start = 0
     for t in range(1, len(infos) + 1):
         if t == len(infos) or not np.allclose(infos[t]["root_target"], infos[start]["root_target"]):
             c0, c1 = infos[start]["enc_cond"], infos[t - 1]["enc_cond"]
             if t - 1 > start:
-                r0, w0 = np.linalg.norm(c0[:2]), np.linalg.norm(c0[3:])
-                if r0 > 1e-6:
-                    root.append(1.0 - np.linalg.norm(c1[:2]) / r0)
-                if w0 > 1e-6:
-                    wrist.append(1.0 - np.linalg.norm(c1[3:]) / w0)
+                root.append((np.linalg.norm(c0[:2]), np.linalg.norm(c1[:2])))
+                wrist.append((np.linalg.norm(c0[3:]), np.linalg.norm(c1[3:])))
             start = t
-    return root, wrist
+    return np.reshape(root, (-1, 2)), np.reshape(wrist, (-1, 2))
+
+
+def reduction(windows: np.ndarray) -> float | None:
+    """``1 − Σ d_end / Σ d_start`` over windows ``(n, 2)`` (None without windows).
+
+    A ratio of sums, not a mean of per-window ratios: a window that starts next to its
+    target would otherwise dominate the mean.
+    """
+    if len(windows) == 0 or windows[:, 0].sum() <= 0:
+        return None
+    return float(1.0 - windows[:, 1].sum() / windows[:, 0].sum())
 
 
 def body_report(prior: FrozenPrior, episodes: int = 20, steps: int = BODY_EPISODE_STEPS,
@@ -221,19 +236,19 @@ def body_report(prior: FrozenPrior, episodes: int = 20, steps: int = BODY_EPISOD
     for name, act in baseline_actors(prior, seed).items():
         runs = [rollout(env, act, z, steps, seed + i) for i, z in enumerate(zs)]
         lengths = [len(r["infos"]) for r in runs]
-        root, wrist = [], []
-        for r in runs:
-            a, b = _windows(r["infos"])
-            root += a
-            wrist += b
+        pairs = [_windows(r["infos"]) for r in runs]
+        root = np.concatenate([p[0] for p in pairs])
+        wrist = np.concatenate([p[1] for p in pairs])
         agent = np.concatenate([r["transitions"] for r in runs])
         res = {
             "upright_share": float(
                 np.mean([not r["terminated"] and len(r["infos"]) == steps for r in runs])
             ),
             "mean_episode_steps": float(np.mean(lengths)),
-            "root_target_reduction": float(np.mean(root)) if root else None,
-            "wrist_target_reduction": float(np.mean(wrist)) if wrist else None,
+            "root_target_reduction": reduction(root),
+            "wrist_target_reduction": reduction(wrist),
+            "root_target_dist_start_end_m": root.mean(0).tolist() if len(root) else None,
+            "wrist_target_dist_start_end_m": wrist.mean(0).tolist() if len(wrist) else None,
             "target_windows": len(wrist),
             "alignment": alignment(prior, runs, zs),
             "style_reward_mean": float(np.mean(prior.style_reward(agent))),

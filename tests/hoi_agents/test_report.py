@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hoi_agents.cli.report import _demo_distance_cm, _spread_cm, _windows
+from hoi_agents.cli.report import _demo_distance_cm, _spread_cm, _windows, reduction
 
 
 def _info(root, cond):
@@ -13,7 +13,7 @@ def _info(root, cond):
 
 
 def test_windows_relative_reduction():
-    # Window 1: root 2 -> 1 (50 %), wrist 1 -> 0.25 (75 %); window 2: root 1 -> 1.5 (-50 %).
+    # Window 1: root 2 -> 1, wrist 1 -> 0.25; window 2: root 1 -> 1.5, wrist 2 -> 2.
     infos = [
         _info([5, 0], [2, 0, 0, 1, 0, 0]),
         _info([5, 0], [1.5, 0, 0, 0.5, 0, 0]),
@@ -22,8 +22,11 @@ def test_windows_relative_reduction():
         _info([7, 0], [0, 1.5, 0, 0, 0, 2]),
     ]
     root, wrist = _windows(infos)
-    assert root == pytest.approx([0.5, -0.5]) and wrist == pytest.approx([0.75, 0.0])
-    assert _windows(infos[:1]) == ([], [])  # a one-step window has no reduction
+    np.testing.assert_allclose(root, [[2, 1], [1, 1.5]])
+    np.testing.assert_allclose(wrist, [[1, 0.25], [2, 2]])
+    assert reduction(root) == pytest.approx(1 - 2.5 / 3) and reduction(wrist) == pytest.approx(0.25)
+    one_step = _windows(infos[:1])  # a one-step window has no reduction
+    assert one_step[0].shape == (0, 2) and reduction(one_step[0]) is None
 
 
 def test_spread_and_demo_distance():
