@@ -37,6 +37,7 @@ from hoi_agents.training.checkpoint import (
 )
 from hoi_agents.training.config import (
     KINDS,
+    HOIRunConfig,
     RunConfig,
     config_to_dict,
     dump_config,
@@ -150,7 +151,7 @@ def _new_log_segment(run_dir: Path) -> Path:
 
 def _learn(
     model: AdversarialPPO,
-    cfg: RunConfig,
+    cfg: RunConfig | HOIRunConfig,
     run_dir: Path,
     resumed: bool,
     progress_bar: bool,
@@ -166,7 +167,8 @@ def _learn(
                 run_dir,
                 cfg.checkpoint_every,
                 on_save=lambda _p: plot_learning_curves(run_dir, curves),
-                best_metric=getattr(cfg, "best_metric", None),
+                # HOI runs keep no best checkpoint: their figures come from the report.
+                best_metric=cfg.best_metric if isinstance(cfg, RunConfig) else None,
             ),
             *extra_callbacks,
         ]
