@@ -24,7 +24,7 @@ import numpy as np
 import torch as th
 
 from hoi_agents.hierarchical.latent_env import LatentGraspEnv
-from hoi_agents.hierarchical.priors import load_prior
+from hoi_agents.training.prior import load_prior
 
 
 def _chunk(env, n: int, rng: np.random.Generator) -> float:

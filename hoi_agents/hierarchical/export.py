@@ -25,6 +25,7 @@ from typing import Any
 from hoi_agents.hierarchical.trainer import load_hoi_run_config
 from hoi_agents.training.checkpoint import latest_checkpoint
 from hoi_agents.training.config import dump_config
+from hoi_agents.training.prior import resolve_checkpoint
 
 PRIORS_SUBDIR = "priors"
 
@@ -42,16 +43,10 @@ def _sha256(path: Path) -> str:
 
 
 def prior_checkpoint(spec: str, run_dir: Path) -> Path:
-    """The checkpoint file a prior spec of a run's config names."""
-    from hoi_agents.hierarchical.priors import shipped_prior
+    """The checkpoint file a prior spec of a run's config names (the one the run loaded)."""
     from hoi_agents.hierarchical.rollout import resolve_prior_spec
 
-    resolved = resolve_prior_spec(spec, run_dir)
-    path = shipped_prior(resolved) if resolved in ("body", "hand") else Path(resolved)
-    if path.is_dir():
-        shipped = path / "checkpoint.zip"
-        path = shipped if shipped.is_file() else latest_checkpoint(path)
-    return path
+    return resolve_checkpoint(resolve_prior_spec(spec, run_dir))
 
 
 def _save_for_inference(ckpt: Path, dest: Path) -> None:

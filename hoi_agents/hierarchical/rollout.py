@@ -19,9 +19,9 @@ from typing import Any, Final
 import numpy as np
 
 from hoi_agents.hierarchical.latent_env import LatentEnvConfig, LatentGraspEnv
-from hoi_agents.hierarchical.priors import load_prior
 from hoi_agents.hierarchical.trainer import load_hoi_model, load_hoi_run_config, make_hoi_env
 from hoi_agents.training.pretrained import PRETRAINED_DIR
+from hoi_agents.training.prior import load_prior
 from hoi_envs.metrics import targets_reached
 
 SHIPPED_POLICY: Final[Path] = PRETRAINED_DIR / "hoi_cpu"

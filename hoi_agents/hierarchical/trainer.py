@@ -22,9 +22,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 from hoi_agents.hierarchical.callbacks import HOILogger, StageSchedule
 from hoi_agents.hierarchical.latent_env import LatentGraspEnv
-from hoi_agents.hierarchical.priors import load_prior
 from hoi_agents.training.checkpoint import latest_checkpoint, new_run_dir
 from hoi_agents.training.config import HOIRunConfig, config_to_dict, dump_config, load_config
+from hoi_agents.training.prior import load_prior
 
 #: Curves of ``learning_curves.png`` for HOI runs: (title, logger keys).
 HOI_CURVES = (

@@ -16,7 +16,7 @@ from hoi_agents.hierarchical.latent_env import (
     LatentGraspEnv,
     pd_offset,
 )
-from hoi_agents.hierarchical.priors import load_prior
+from hoi_agents.training.prior import load_prior
 from smplx_assets.humanoid.skeleton import HAND_JOINTS
 
 
