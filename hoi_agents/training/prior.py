@@ -209,8 +209,3 @@ def load_prior(spec: str | Path, device: str = "cpu") -> FrozenPrior:
     """
     path = resolve_checkpoint(spec)
     return FrozenPrior(load_checkpoint(path, device=device), source=path)
-
-
-def load_frozen_prior(run_dir_or_ckpt: str | Path, device: str = "cpu") -> FrozenPrior:
-    """Alias of :func:`load_prior` (kept for existing callers)."""
-    return load_prior(run_dir_or_ckpt, device=device)

@@ -22,7 +22,7 @@ from hoi_agents.training.checkpoint import (
     resume,
 )
 from hoi_agents.training.config import dump_config
-from hoi_agents.training.prior import load_frozen_prior, resolve_checkpoint
+from hoi_agents.training.prior import load_prior, resolve_checkpoint
 
 TOY_DIR = Path(toy.__file__).parent
 
@@ -51,7 +51,7 @@ def test_smoke_training_end_to_end(tmp_path):
     _, run2 = run_training(cfg.replace(total_steps=128), tmp_path, progress_bar=False)
     assert run2 != run_dir and list_checkpoints(run_dir) == ckpts
 
-    prior = load_frozen_prior(run_dir)
+    prior = load_prior(run_dir)
     obs, z = np.random.default_rng(0).normal(size=(5, 4)), np.eye(8)[:5]
     actions = prior(obs, z)
     assert actions.shape == (5, 2)

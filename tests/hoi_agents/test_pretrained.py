@@ -10,14 +10,14 @@ import pytest
 
 from hoi_agents.adversarial.latents import sample_latents
 from hoi_agents.training.pretrained import PRETRAINED_DIR, prior_path
-from hoi_agents.training.prior import load_frozen_prior
+from hoi_agents.training.prior import load_prior
 
 
 @pytest.mark.parametrize(
     ("kind", "env_id"), [("hand", "hoi_envs:HandPrior-v0"), ("body", "hoi_envs:BodyPrior-v0")]
 )
 def test_shipped_prior_acts(kind, env_id):
-    prior = load_frozen_prior(prior_path(kind))
+    prior = load_prior(prior_path(kind))
     env = gym.make(env_id)
     obs, _ = env.reset(seed=0)
     z = sample_latents(1, prior.latent_dim, np.random.default_rng(0))[0]
