@@ -37,12 +37,12 @@ from hoi_agents.training.checkpoint import (
 )
 from hoi_agents.training.config import (
     KINDS,
-    HOIRunConfig,
     RunConfig,
     config_to_dict,
     dump_config,
     load_config,
 )
+from hoi_agents.training.hoi_config import HOIRunConfig
 from hoi_envs.util.cli import make_parser
 
 PRESET_LEVELS = ("smoke", "cpu", "paper")

@@ -2,7 +2,7 @@
 
 :class:`StageSchedule` starts every env in stage 1 (object fixed to the table) and switches
 them all to stage 2 (free object) at the first of a step budget or a stage-1 grasp rate
-(:class:`~hoi_agents.training.config.StageConfig`); the switch is written to
+(:class:`~hoi_agents.training.hoi_config.StageConfig`); the switch is written to
 ``<run>/stages.json`` (step, reason, grasp rate) so a resumed run continues in its stage and
 the run records when it happened.
 
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from hoi_agents.training.config import StageConfig
+from hoi_agents.training.hoi_config import StageConfig
 
 STAGES_FILE = "stages.json"
 

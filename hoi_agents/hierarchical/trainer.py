@@ -23,7 +23,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 from hoi_agents.hierarchical.callbacks import HOILogger, StageSchedule
 from hoi_agents.hierarchical.latent_env import LatentGraspEnv
 from hoi_agents.training.checkpoint import latest_checkpoint, new_run_dir
-from hoi_agents.training.config import HOIRunConfig, config_to_dict, dump_config, load_config
+from hoi_agents.training.config import config_to_dict, dump_config, load_config
+from hoi_agents.training.hoi_config import HOIRunConfig
 from hoi_agents.training.prior import load_prior
 
 #: Curves of ``learning_curves.png`` for HOI runs: (title, logger keys).

@@ -4,11 +4,9 @@ import pytest
 import yaml
 
 from hoi_agents.training.config import (
-    HOI_KIND,
     PRESET_DIR,
     AdversarialConfig,
     DiscConfig,
-    HOIRunConfig,
     LatentConfig,
     PolicyConfig,
     RunConfig,
@@ -18,6 +16,7 @@ from hoi_agents.training.config import (
     preset_names,
     upgrade_adversarial,
 )
+from hoi_agents.training.hoi_config import HOI_KIND, HOIRunConfig
 
 
 def test_all_presets_load():

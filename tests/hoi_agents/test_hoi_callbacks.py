@@ -8,7 +8,7 @@ import pytest
 from stable_baselines3.common.logger import configure
 
 from hoi_agents.hierarchical.callbacks import STAGES_FILE, HOILogger, StageSchedule, read_stage
-from hoi_agents.training.config import StageConfig
+from hoi_agents.training.hoi_config import StageConfig
 
 
 class FakeVecEnv:

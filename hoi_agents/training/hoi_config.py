@@ -1,0 +1,134 @@
+"""Run configuration of the hand-object policy (paper §4.2): stages, env, PPO, the run.
+
+The YAML loader and the shared field types live in :mod:`hoi_agents.training.config`;
+``load_config`` returns an :class:`HOIRunConfig` for ``kind: hoi``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hoi_agents.training.config import EnvConfig, PPOConfig, RunConfig, from_mapping
+
+HOI_KIND = "hoi"
+
+
+@dataclass(frozen=True)
+class StageConfig:
+    """Two-stage training (paper 5.1): stage 1 fixes the object to the table, stage 2 frees it.
+
+    The switch to stage 2 happens at the first of: ``switch_steps`` env steps, or a stage-1
+    grasp rate of at least ``switch_grasp_rate`` over the last ``window`` episodes (either
+    disabled by 0). The paper gives neither; ours.
+    """
+
+    two_stage: bool = True
+    """Train in two stages (False: stage 2 from the start, the single-stage ablation)."""
+    switch_steps: int = 0
+    """Env steps after which stage 2 starts (0: no step-based switch)."""
+    switch_grasp_rate: float = 0.5
+    """Stage-1 grasp rate that starts stage 2 (0: no success-based switch)."""
+    window: int = 100
+    """Episodes the grasp rate is measured over."""
+
+    def __post_init__(self) -> None:
+        if self.switch_steps < 0 or not 0.0 <= self.switch_grasp_rate <= 1.0 or self.window < 1:
+            raise ValueError(
+                f"stages need switch_steps >= 0, 0 <= switch_grasp_rate <= 1, window >= 1, got "
+                f"{self.switch_steps}/{self.switch_grasp_rate}/{self.window}"
+            )
+
+
+@dataclass(frozen=True)
+class HOIEnvConfig(EnvConfig):
+    """:class:`EnvConfig` of the hand-object policy (``FullBodyGrasp-v0``)."""
+
+    id: str = "hoi_envs:FullBodyGrasp-v0"
+    """Gymnasium id."""
+
+
+@dataclass(frozen=True)
+class HOIPPOConfig(PPOConfig):
+    """PPO of the hand-object policy.
+
+    Paper 3.3/B.3: Adam lr 2e-5, gamma 0.99, 32 steps per env and update, a 3-layer MLP with
+    a constant variance; the widths 1024-512 and the log sigma -1.6 are ours.
+    """
+
+    n_steps: int = 32
+    """Rollout length per env (paper B.3: 32)."""
+    learning_rate: float = 2e-5
+    """Adam learning rate (paper 3.3: 2e-5)."""
+    log_std_init: float = -1.6
+    """Constant log sigma of the latent actions (ours: sigma 0.2 on [-1, 1] latents)."""
+    pi_net_arch: tuple[int, ...] = (1024, 512)
+    """Actor hidden widths (paper: 3 layers; widths ours)."""
+    vf_net_arch: tuple[int, ...] = (1024, 512)
+    """Critic hidden widths."""
+
+
+def _latent_env_config() -> Any:
+    from hoi_agents.hierarchical.latent_env import LatentEnvConfig
+
+    return LatentEnvConfig()
+
+
+@dataclass(frozen=True)
+class HOIRunConfig:
+    """One training run of the hand-object policy over the frozen priors (paper 4.2)."""
+
+    name: str = "hoi_paper"
+    """Run name; run directories are ``<out>/<name>-<NNN>``."""
+    kind: str = HOI_KIND
+    """Always ``hoi``."""
+    env: HOIEnvConfig = field(default_factory=HOIEnvConfig)
+    """``FullBodyGrasp-v0`` and its kwargs (``object_name``, ``init``, ``noise``, ...)."""
+    task_reward: dict[str, Any] = field(default_factory=dict)
+    """Overrides of :class:`hoi_envs.task.rewards.HOIRewardConfig` fields (its defaults are
+    the paper's)."""
+    objects: tuple[str, ...] = ()
+    """Objects to train on, assigned to the envs in turn (env ``k`` gets
+    ``objects[k % len(objects)]``); empty: ``env.kwargs["object_name"]`` (the env's default)."""
+    body_prior: str = "body"
+    """Body prior: ``body`` (shipped) or a checkpoint / run folder."""
+    hand_prior: str = "hand"
+    """Hand prior: ``hand`` (shipped) or a checkpoint / run folder."""
+    policy: Any = field(default_factory=_latent_env_config)
+    """Action mode, low-level steps, target guidance, reward weights
+    (:class:`hoi_agents.hierarchical.latent_env.LatentEnvConfig`)."""
+    stages: StageConfig = field(default_factory=StageConfig)
+    """Two-stage schedule."""
+    ppo: HOIPPOConfig = field(default_factory=HOIPPOConfig)
+    """PPO."""
+    normalize_obs: bool = True
+    """Running mean/std normalisation of the policy's observations (SB3 ``VecNormalize``),
+    stored with every checkpoint."""
+    obs_clip: float = 10.0
+    """Clip of the normalised observations."""
+    total_steps: int = 100_000_000
+    """High-level steps to train (all envs together)."""
+    checkpoint_every: int = 50
+    """Write a checkpoint every this many PPO updates (0: only at the end)."""
+    seed: int = 0
+    """Seed of SB3 and the envs."""
+    device: str = "cpu"
+    """Torch device."""
+
+    def __post_init__(self) -> None:
+        from hoi_agents.hierarchical.latent_env import LatentEnvConfig
+
+        if self.kind != HOI_KIND:
+            raise ValueError(f"kind must be {HOI_KIND!r}, got {self.kind!r}")
+        if isinstance(self.policy, dict):
+            object.__setattr__(self, "policy", from_mapping(LatentEnvConfig, self.policy, "policy",
+                                                          "policy"))  # fmt: skip
+        if not isinstance(self.policy, LatentEnvConfig):
+            raise ValueError(f"policy must be a LatentEnvConfig mapping, got {self.policy!r}")
+        if self.total_steps < 1 or self.checkpoint_every < 0 or self.obs_clip <= 0:
+            raise ValueError(
+                f"need total_steps >= 1, checkpoint_every >= 0, obs_clip > 0, got "
+                f"{self.total_steps}/{self.checkpoint_every}/{self.obs_clip}"
+            )
+
+    replace = RunConfig.replace
