@@ -196,11 +196,12 @@ class FullBodyGraspEnv(HumanoidEnv):
     reward w_S r_S is added by the agents layer.
 
     ## Starting state
-    ``init="standing"``: standing (arms lowered) at a distance drawn from
-    ``INIT_DISTANCE_RANGE`` in front of the table; ``init="tpose"``: the T-pose (paper's
-    evaluation); ``init="qpos"``: a row of ``init_qpos`` (e.g. approach-phase frames of a
-    reference clip). Training noise (``noise=True``): object position (and the table with it)
-    and yaw, the reference joint positions and the trajectory targets (uniform).
+    ``init="standing"``: standing (arms lowered) at a root-to-object distance drawn
+    uniformly from ``init_distance`` (default ``INIT_DISTANCE_RANGE``) in front of the
+    table; ``init="tpose"``: the T-pose (paper's evaluation); ``init="qpos"``: a row of
+    ``init_qpos`` (e.g. approach-phase frames of a reference clip). Training noise
+    (``noise=True``): object position (and the table with it) and yaw, the reference joint
+    positions and the trajectory targets (uniform).
 
     References whose wrist would start below the table top (:func:`wrist_table_clearance`,
     with the reference noise to spare) are dropped; if none is left the constructor raises
@@ -220,6 +221,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``stage`` | 2 |
     | ``init`` | ``"standing"``, ``"tpose"`` or ``"qpos"`` |
     | ``init_qpos`` | ``None``; ``(N, nq)`` rows for ``init="qpos"`` |
+    | ``init_distance`` | ``INIT_DISTANCE_RANGE`` = (0.6, 1.5): root-to-object range (m) |
     | ``noise`` | True |
     | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
@@ -229,7 +231,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     * v0: initial version.
     * v0, revised before the HOI policy was trained (same id): ``pd_reference`` option;
       references whose wrist would start below the table are dropped at construction;
-      ``info["wrist_target"]``; divergence on the velocity norm.
+      ``info["wrist_target"]``; divergence on the velocity norm; ``init_distance`` option.
     """
 
     variant = "full"
@@ -244,6 +246,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         stage: int = 2,
         init: str = "standing",
         init_qpos: np.ndarray | None = None,
+        init_distance: tuple[float, float] = INIT_DISTANCE_RANGE,
         noise: bool = True,
         reward_config: HOIRewardConfig | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
@@ -257,6 +260,11 @@ class FullBodyGraspEnv(HumanoidEnv):
             raise ValueError(f"init must be 'standing', 'tpose' or 'qpos', got {init!r}")
         if init == "qpos" and init_qpos is None:
             raise ValueError("init='qpos' needs init_qpos (N, nq)")
+        bounds = np.asarray(init_distance, dtype=float).ravel()
+        lo, hi = (float(bounds[0]), float(bounds[-1])) if bounds.size == 2 else (0.0, -1.0)
+        if not 0.0 < lo <= hi:
+            raise ValueError(f"init_distance must be (lo, hi) metres with 0 < lo <= hi, got "
+                             f"{tuple(init_distance)!r}")  # fmt: skip
         obj = load_object(object_name)
         super().__init__(
             scene=SceneConfig(variant="full", object=obj),
@@ -270,11 +278,13 @@ class FullBodyGraspEnv(HumanoidEnv):
             stage=stage,
             init=init,
             init_qpos=init_qpos,
+            init_distance=(lo, hi),
             noise=noise,
             reward_config=reward_config,
         )
         self.object_asset = obj
         self.stage, self.init, self.noise = stage, init, bool(noise)
+        self.init_distance = (lo, hi)
         if isinstance(grasp_references, (str, os.PathLike)):
             grasp_references = load_references(grasp_references)
         if isinstance(trajectory, (str, os.PathLike)):
@@ -370,7 +380,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         else:
             q = self._standing.copy()
         # Object on the table in front of the humanoid (which faces world -y).
-        dist = rng.uniform(*INIT_DISTANCE_RANGE)
+        dist = rng.uniform(*self.init_distance)
         obj_xy = np.array([q[0], q[1] - dist])
         yaw = 0.0
         if self.noise:

@@ -102,6 +102,18 @@ def test_tpose_init_and_observation_blocks():
         FullBodyGraspEnv(init="crouch")
 
 
+def test_init_distance_sets_the_root_to_object_distance():
+    e = FullBodyGraspEnv(init_distance=(0.4, 0.45), noise=False)
+    for seed in range(5):
+        e.reset(seed=seed)
+        root, obj = e.data.qpos[:2], e._object_pose()[0][:2]
+        assert 0.4 - 1e-9 <= np.linalg.norm(root - obj) <= 0.45 + 1e-9
+    assert FullBodyGraspEnv(noise=False).init_distance == INIT_DISTANCE_RANGE == (0.6, 1.5)
+    for bad in ((0.5, 0.4), (0.0, 1.0), (0.5,), (0.4, 0.5, 0.6)):
+        with pytest.raises(ValueError, match="init_distance"):
+            FullBodyGraspEnv(init_distance=bad)
+
+
 def test_references_and_trajectory_from_files(tmp_path):
     from hoi_envs.grasp.cache import load_grasps
     from hoi_envs.grasp.reference import save_references
