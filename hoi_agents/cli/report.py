@@ -293,7 +293,7 @@ def training_log_figures(run_dir: Path) -> dict[str, Any]:
         out["time_split"] = {k: float(v.sum()) / total for k, v in parts.items() if v.size}
     for key in TREND_KEYS:
         v = col(key)
-        if v.size >= 2:
+        if v.size:
             k = max(1, v.size // 10)
             out[f"{key}_first10pct"] = float(v[:k].mean())
             out[f"{key}_last10pct"] = float(v[-k:].mean())

@@ -196,6 +196,22 @@ def _apply_overrides(
     return cfg
 
 
+def load_kind_config(kind: str, config: str | Path) -> RunConfig | HOIRunConfig:
+    """The config a ``--config`` value names for ``kind``.
+
+    ``config`` is a preset level (``cpu`` -> ``<kind>_cpu``), a preset name or a YAML path.
+
+    Raises:
+        ValueError: Unknown preset/file or bad content (from :func:`load_config`), or a
+            config of another kind.
+    """
+    name = f"{kind}_{config}" if str(config) in PRESET_LEVELS else config
+    cfg = load_config(name)
+    if cfg.kind != kind:
+        raise ValueError(f"config {str(name)!r} is for kind {cfg.kind!r}, not {kind!r}")
+    return cfg
+
+
 def run_training(
     cfg: RunConfig, out: str | Path = "runs", progress_bar: bool = True
 ) -> tuple[AdversarialPPO, Path]:
@@ -314,12 +330,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         model: Any = resume(args.resume, args.total_steps, args.n_envs, progress)
         print(f"resumed {args.resume} to {model.num_timesteps} steps")
         return 0
-    name = f"{args.kind}_{args.config}" if args.config in PRESET_LEVELS else args.config
-    cfg = _apply_overrides(load_config(name), args.total_steps, args.n_envs)
-    if cfg.kind != args.kind:
-        print(
-            f"error: config {name!r} is for kind {cfg.kind!r}, not {args.kind!r}", file=sys.stderr
-        )
+    try:
+        cfg = _apply_overrides(load_kind_config(args.kind, args.config), args.total_steps,
+                               args.n_envs)  # fmt: skip
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     model, run_dir = run(cfg, args.out, progress)
     print(f"run {run_dir}: {model.num_timesteps} steps")

@@ -64,6 +64,18 @@ def checkpoint_path(run_dir: str | Path, num_timesteps: int) -> Path:
     return Path(run_dir) / CHECKPOINT_SUBDIR / f"ckpt_{num_timesteps:012d}.zip"
 
 
+def checkpoint_timesteps(path: str | Path) -> int:
+    """``num_timesteps`` a periodic checkpoint was written at, read from its file name.
+
+    Raises:
+        ValueError: ``path`` is not named ``ckpt_<num_timesteps>.zip``.
+    """
+    m = _CKPT_RE.match(Path(path).name)
+    if m is None:
+        raise ValueError(f"{path} is not a periodic checkpoint (ckpt_<num_timesteps>.zip)")
+    return int(m.group(1))
+
+
 def list_checkpoints(run_dir: str | Path) -> list[Path]:
     """Checkpoints of a run, oldest (fewest timesteps) first."""
     ckpt_dir = Path(run_dir) / CHECKPOINT_SUBDIR

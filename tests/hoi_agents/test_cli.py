@@ -13,6 +13,7 @@ from hoi_agents.training.config import dump_config, load_config
 from hoi_envs.util.cli import HelpFormatter
 
 PARSERS = {
+    "hoi_agents.cli.ablate": "python -m hoi_agents.ablate",
     "hoi_agents.cli.train": "python -m hoi_agents.train",
     "hoi_agents.cli.evaluate": "python -m hoi_agents.evaluate",
     "hoi_agents.cli.render": "python -m hoi_agents.render",
