@@ -71,6 +71,18 @@ VARIANTS: dict[str, str] = dict(
             "REPORT_ARGS='--latents 2 --out {T}/hand_report.json'",
         ),
         (
+            "make ablate-body",
+            f"{MAKE} ablate-body PRESET=smoke OUT={{T}}/out "
+            "ABLATE_ARGS='--steps 256 --episodes 1 --variants all_fixes'",
+        ),
+        # Same setup as above: all_fixes is kept, no_sigma_fix trained beside it.
+        (
+            f"{PY} -m hoi_agents.ablate body --variants all_fixes,no_sigma_fix --steps 100000 "
+            "--out out/ablation_100k",
+            f"{PY} -m hoi_agents.ablate body --variants all_fixes,no_sigma_fix --steps 256 "
+            "--episodes 1 --preset smoke --out {T}/out/ablation",
+        ),
+        (
             "make evaluate POLICY=runs/body_cpu-000",
             f"{MAKE} evaluate POLICY={{T}}/runs/body_smoke-000 OUT={{T}}/out EPISODES=2",
         ),

@@ -190,7 +190,7 @@ def markdown_table(result: dict[str, Any]) -> str:
         "",
         f"Each variant is the preset with its overrides, trained for the same budget and scored "
         f"by `python -m hoi_agents.report` on its {scored} checkpoint"
-        + (f" ({setup['episodes']} episodes)." if setup["episodes"] else "."),
+        + (f" (`--episodes {setup['episodes']}`)." if setup["episodes"] else "."),
         "",
         "| variant | " + " | ".join(h for _, h, _ in columns) + " |",
         "|---|" + "---:|" * len(columns),
