@@ -5,6 +5,7 @@ The manual is the class docstring: ``help(gym.make("hoi_envs:BodyPrior-v0").unwr
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +24,11 @@ from hoi_envs.envs.base import (
 )
 from hoi_envs.task.features import BODY_DISC_FEATURES_SIZE, BODY_FEATURES_STRUCTURE
 from hoi_envs.task.features.fused import BodyStepFeatures, body_step_features
-from hoi_envs.task.rewards import BODY_PRIOR_REWARD_KEYS, BodyPriorRewardConfig
+from hoi_envs.task.rewards import (
+    BODY_PRIOR_REWARD_KEYS,
+    BodyPriorRewardConfig,
+    reward_config_from,
+)
 from hoi_envs.task.step_reward import body_prior_step_reward
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from hoi_envs.util.rotations import heading_matrix
@@ -135,7 +140,7 @@ class BodyPriorEnv(HumanoidEnv):
     |---|---|
     | ``init_qpos`` | ``None`` (standing), ``"library"`` or ``(N, nq)`` |
     | ``reset_noise`` | 0.05 rad |
-    | ``reward_config`` | :class:`hoi_envs.task.rewards.BodyPriorRewardConfig` |
+    | ``reward_config`` | :class:`hoi_envs.task.rewards.BodyPriorRewardConfig` or its fields |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` |
     | ``render_mode``, ``width``, ``height`` | None, 640, 480 |
 
@@ -155,7 +160,7 @@ class BodyPriorEnv(HumanoidEnv):
         self,
         init_qpos: np.ndarray | str | None = None,
         reset_noise: float = DEFAULT_RESET_NOISE,
-        reward_config: BodyPriorRewardConfig | None = None,
+        reward_config: BodyPriorRewardConfig | Mapping[str, Any] | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
         render_mode: str | None = None,
         width: int = DEFAULT_RENDER_SIZE[0],
@@ -187,7 +192,7 @@ class BodyPriorEnv(HumanoidEnv):
         if reset_noise < 0:
             raise ValueError(f"reset_noise must be >= 0, got {reset_noise}")
         self.reset_noise = float(reset_noise)
-        self.reward_config = reward_config or BodyPriorRewardConfig()
+        self.reward_config = reward_config_from(BodyPriorRewardConfig, reward_config)
         self.observation_structure = {**BODY_FEATURES_STRUCTURE, "goal_root": 3, "goal_wrist": 3}
         n = sum(self.observation_structure.values())
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,7 +44,7 @@ from hoi_envs.task.features.fused import (
     rotation_angles,
 )
 from hoi_envs.task.phase import phase_value
-from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig
+from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig, reward_config_from
 from hoi_envs.task.step_reward import hoi_step_reward
 from hoi_envs.task.trajectories import TARGET_NOISE_M, Trajectory, add_noise, procedural_trajectory
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
@@ -223,7 +224,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``init_qpos`` | ``None``; ``(N, nq)`` rows for ``init="qpos"`` |
     | ``init_distance`` | ``INIT_DISTANCE_RANGE`` = (0.6, 1.5): root-to-object range (m) |
     | ``noise`` | True |
-    | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` |
+    | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` or its fields |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
     | ``render_mode``, ``width``, ``height`` | None, 640, 480 |
 
@@ -248,7 +249,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         init_qpos: np.ndarray | None = None,
         init_distance: tuple[float, float] = INIT_DISTANCE_RANGE,
         noise: bool = True,
-        reward_config: HOIRewardConfig | None = None,
+        reward_config: HOIRewardConfig | Mapping[str, Any] | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
         render_mode: str | None = None,
         width: int = DEFAULT_RENDER_SIZE[0],
@@ -302,7 +303,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._ref_points_obj = [np.concatenate((r.joint_pos_obj, r.fingertip_pos_obj))
                                 for r in self.references]  # fmt: skip
         self.fixed_trajectory = trajectory
-        self.reward_config = reward_config or HOIRewardConfig()
+        self.reward_config = reward_config_from(HOIRewardConfig, reward_config)
         self.init_qpos_bank = None if init_qpos is None else self._validate_init_qpos(init_qpos)
         m = self.model
         self._obj_qadr = m.jnt_qposadr[m.joint("object_root").id]

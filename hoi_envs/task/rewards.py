@@ -18,8 +18,10 @@ every term under a ``reward_<name>`` key, costs negative, and ``total == sum(ter
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Final
+from typing import Any, Final, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -155,6 +157,31 @@ class HOIRewardConfig:
     """Gravity (m/s^2) for the object's weight ``m g``."""
     root_xy_only: bool = False
     """Root trajectory distance on the ground plane only (ours: 3D, as A.4.2 says)."""
+
+
+_Config = TypeVar("_Config")
+
+
+def reward_config_from(cls: type[_Config], value: Any) -> _Config:
+    """A reward config of type ``cls`` from ``None`` (defaults), an instance or a mapping.
+
+    A mapping (e.g. from a YAML preset) overrides the named fields of the defaults.
+
+    Raises:
+        ValueError: Unknown field names (the valid ones are listed) or another type.
+    """
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, Mapping):
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(value) - set(names))
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} field(s) {unknown}; valid: {names}")
+        return cls(**value)
+    raise ValueError(f"reward_config must be None, a {cls.__name__} or a mapping of its fields, "
+                     f"got {type(value).__name__}")  # fmt: skip
 
 
 def _out(x: FloatArray) -> float | FloatArray:
