@@ -84,6 +84,14 @@ RUN_COLUMNS = (
 Log = Callable[[str], None]
 
 
+def _same_config(run_dir: Path, cfg: RunConfig) -> bool:
+    path = run_dir / "config.yaml"
+    try:
+        return path.is_file() and load_config(path) == cfg
+    except ValueError:  # a config of another code version: not a run of ``cfg``
+        return False
+
+
 def variant_runs(runs_root: Path, cfg: RunConfig) -> list[Path]:
     """Run directories ``<runs_root>/<cfg.name>-NNN`` trained with exactly ``cfg``, oldest first."""
     pattern = re.compile(rf"{re.escape(cfg.name)}-(\d+)")
@@ -92,15 +100,7 @@ def variant_runs(runs_root: Path, cfg: RunConfig) -> list[Path]:
         for p in runs_root.glob(f"{cfg.name}-*")
         if (m := pattern.fullmatch(p.name))
     ]
-    found = []
-    for _, run_dir in sorted(numbered):
-        path = run_dir / "config.yaml"
-        try:
-            if path.is_file() and load_config(path) == cfg:
-                found.append(run_dir)
-        except ValueError:  # a config of another code version: not this variant's run
-            continue
-    return found
+    return [run_dir for _, run_dir in sorted(numbered) if _same_config(run_dir, cfg)]
 
 
 def run_finished(run_dir: Path, total_steps: int) -> bool:
@@ -271,12 +271,18 @@ def ablate(
     base = load_kind_config(kind, preset)
     every = load_variants(kind)
     chosen = select_variants(every, variants)
-    configs = {v.name: variant_config(base, v, steps) for v in chosen}  # all valid up front
+    configs = {v.name: variant_config(base, v, steps) for v in every}  # all valid up front
     out = Path(out)
     runs_root = out / "runs"
     json_path, md_path = out / f"ablation_{kind}.json", out / f"ablation_{kind}.md"
     setup = {"preset": base.name, "steps": steps, "episodes": episodes, "latest": latest}
-    entries = _existing(json_path, setup)
+    # Earlier entries whose run no longer matches its variant (preset or variant file
+    # edited since) are dropped, not shown beside runs of the current settings.
+    entries = {
+        name: entry
+        for name, entry in _existing(json_path, setup).items()
+        if name in configs and _same_config(out / entry["run_dir"], configs[name])
+    }
     result: dict[str, Any] = {"kind": kind, "setup": setup}
     order = [v.name for v in every]
     for variant in chosen:

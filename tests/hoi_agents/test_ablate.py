@@ -254,6 +254,14 @@ def test_ablation_writes_tables_and_skips_finished_variants(tmp_path, monkeypatc
         "all_fixes",
         "no_pd_standing",
     ]
+    # An entry whose run no longer matches its variant's settings leaves the table.
+    data = json.loads((out / "ablation_body.json").read_text())
+    data["variants"]["all_fixes"]["run_dir"] = "runs/body_smoke_no_pd_standing-000"
+    (out / "ablation_body.json").write_text(json.dumps(data))
+    ablate("body", out, log=lines.append, **{**kw, "variants": ["no_pd_standing"]})
+    assert list(json.loads((out / "ablation_body.json").read_text())["variants"]) == [
+        "no_pd_standing"
+    ]
     with pytest.raises(ValueError, match=r"another setup.*choose another --out"):
         ablate("body", out, **{**kw, "steps": 384})
 
