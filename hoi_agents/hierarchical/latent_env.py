@@ -49,10 +49,23 @@ class LatentEnvConfig:
     """Share of the body discriminator in r_S (ours: the mean of both)."""
     style_hand_weight: float = 0.5
     """Share of the hand discriminator in r_S."""
+    residual_joints: tuple[str, ...] = ()
+    """SMPL-X joints driven by the body prior (e.g. ``right_shoulder``, ``right_elbow``) whose
+    hinges also take a residual from the high-level policy, added to the prior's action
+    (latent mode only; ours, not the paper's: empty = pure latent actions). A way to reach
+    with a body prior that balances but does not follow its wrist target."""
+    residual_scale: float = 0.3
+    """Residual = ``residual_scale`` x action, in the prior's action units (half a joint's
+    range per unit)."""
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "residual_joints", tuple(self.residual_joints))
         if self.action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {self.action_mode!r}")
+        if self.residual_joints and self.action_mode != "latent":
+            raise ValueError("residual_joints need action_mode 'latent'")
+        if not 0.0 < self.residual_scale <= 1.0:
+            raise ValueError(f"residual_scale must lie in (0, 1], got {self.residual_scale}")
         if self.llc_steps < 1:
             raise ValueError(f"llc_steps must be >= 1, got {self.llc_steps}")
         for name in ("task_weight", "style_weight", "style_body_weight", "style_hand_weight"):
@@ -116,6 +129,9 @@ class LatentGraspEnv(gym.Wrapper):
     :mod:`hoi_agents.hierarchical.grasp_status` (``stage1_grasp``, ``grasp_reached``,
     ``held_frames``, ``grasp_success``).
 
+    With ``residual_joints`` (ours) the action ends with one value per hinge of those joints,
+    added (times ``residual_scale``, clipped to [-1, 1]) to the body prior's action for them.
+
     ``action_mode="joint"`` is the ablation without priors: the action is the env's own 105 PD
     residuals (same reward, same decision rate), the baseline that shows what the priors buy.
 
@@ -176,8 +192,9 @@ class LatentGraspEnv(gym.Wrapper):
         covered = np.sort(np.concatenate([self.body_index, self.hand_index]))
         if not np.array_equal(covered, np.arange(len(names))):
             raise ValueError("body and hand priors must drive every env actuator exactly once")
+        self.residual_index = self._residual_index(names)
         if self.config.action_mode == "latent":
-            n = body_prior.latent_dim + hand_prior.latent_dim
+            n = body_prior.latent_dim + hand_prior.latent_dim + len(self.residual_index)
             self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         else:
             self.action_space = base.action_space
@@ -188,6 +205,18 @@ class LatentGraspEnv(gym.Wrapper):
         self._episode: dict[str, Any] = {}
         self.substep_hook: Callable[[dict[str, Any]], None] | None = None
         """Called with the info of every simulation step (e.g. to record a rollout at 30 Hz)."""
+
+    def _residual_index(self, names: tuple[str, ...]) -> np.ndarray:
+        """Env actuator indices of the residual joints' hinges (all must be body-prior ones)."""
+        idx = [i for j in self.config.residual_joints for i, n in enumerate(names)
+               if n[:-2] == j]  # fmt: skip
+        body = set(self.body_index.tolist())
+        bad = [j for j in self.config.residual_joints
+               if not any(n[:-2] == j and i in body for i, n in enumerate(names))]  # fmt: skip
+        if bad:
+            valid = sorted({names[i][:-2] for i in self.body_index})
+            raise ValueError(f"residual_joints {bad} are not body-prior joints; valid: {valid}")
+        return np.array(idx, dtype=np.int64)
 
     # ------------------------------------------------------------------ decoding
     def prior_observations(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -201,8 +230,8 @@ class LatentGraspEnv(gym.Wrapper):
     def split_latents(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(z_b, z_h)`` of an action, projected onto the unit spheres."""
         a = np.asarray(action, dtype=np.float32)
-        nb = self.body_prior.latent_dim
-        return normalize_latents(a[..., :nb]), normalize_latents(a[..., nb:])
+        nb, nh = self.body_prior.latent_dim, self.hand_prior.latent_dim
+        return normalize_latents(a[..., :nb]), normalize_latents(a[..., nb : nb + nh])
 
     def to_env_actions(self, prior_actions: np.ndarray) -> np.ndarray:
         """Prior actions (105, env actuator order) as the env's residuals: same PD targets.
@@ -223,6 +252,10 @@ class LatentGraspEnv(gym.Wrapper):
         low = np.zeros(len(self._half))
         low[self.body_index] = self.body_prior(body_obs, z_b)
         low[self.hand_index] = self.hand_prior(hand_obs, z_h)
+        if len(self.residual_index):
+            n_z = self.body_prior.latent_dim + self.hand_prior.latent_dim
+            res = np.clip(np.asarray(action, dtype=np.float64)[n_z:], -1.0, 1.0)
+            low[self.residual_index] += self.config.residual_scale * res
         return self.to_env_actions(low)
 
     # ------------------------------------------------------------------ rewards

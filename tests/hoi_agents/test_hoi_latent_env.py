@@ -225,3 +225,35 @@ def body_as_hand(body, hand):
         setattr(fake, attr, getattr(hand, attr))
     fake.env_id = body.env_id
     return fake
+
+
+def test_residual_joints_add_to_the_body_priors_action(priors, rng):
+    body, hand = priors
+    e = make(priors, residual_joints=("right_shoulder", "right_elbow"), residual_scale=0.3)
+    names = e.unwrapped.actuator_names
+    assert [names[i] for i in e.residual_index] == [f"right_{j}_{a}" for j in ("shoulder",
+                                                    "elbow") for a in "xyz"]  # fmt: skip
+    n_z = body.latent_dim + hand.latent_dim
+    assert e.action_space.shape == (n_z + 6,)
+    plain = make(priors)
+    obs, _ = e.reset(seed=0)
+    z = rng.normal(size=n_z)
+    res = np.array([0.5, -0.5, 1.0, -1.0, 3.0, 0.0])  # 3.0 is clipped to 1
+    got = e.decode(obs, np.concatenate([z, res]))
+    low = np.zeros(105)
+    b_obs, h_obs = plain.prior_observations(obs)
+    low[plain.body_index] = body(b_obs, normalize_latents(z[: body.latent_dim]))
+    low[plain.hand_index] = hand(h_obs, normalize_latents(z[body.latent_dim :]))
+    low[e.residual_index] += 0.3 * np.clip(res, -1, 1)
+    np.testing.assert_allclose(got, plain.to_env_actions(low), atol=1e-6)
+    np.testing.assert_allclose(plain.decode(obs, z), e.decode(obs, np.concatenate([z, 0 * res])),
+                               atol=1e-6)  # fmt: skip
+    for bad in ({"residual_joints": ("right_index1",)}, {"residual_joints": ("elbow",)}):
+        with pytest.raises(ValueError, match="not body-prior joints"):
+            make(priors, **bad)
+    with pytest.raises(ValueError, match="residual_scale"):
+        LatentEnvConfig(residual_joints=("right_elbow",), residual_scale=0.0)
+    with pytest.raises(ValueError, match="latent"):
+        LatentEnvConfig(action_mode="joint", residual_joints=("right_elbow",))
+    e.close()
+    plain.close()

@@ -6,7 +6,10 @@
 # the table top, which FullBodyGrasp-v0 cannot reset to yet).
 name: hoi_cpu
 kind: hoi
-env: {n_envs: 8}
+# Starts 0.35-0.55 m from the object (the paper's 0.6-1.5 m needs walking, which the cpu body
+# prior has not learned: it balances in place); one worker process per env keeps both cores
+# busy (the frozen priors run in each env's process).
+env: {n_envs: 8, vec_env: subproc, kwargs: {init_distance: [0.35, 0.55]}}
 objects: [sphere, mug_procedural, mug]
 # The wrist-jerk cost (ours, 1e-5) reaches -15 per step while the humanoid stumbles (-1.5
 # at 1e-6, measured), so the mixed reward is negative and ending the episode early pays;
