@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import set_random_seed
@@ -73,9 +74,14 @@ def make_hoi_env(cfg: HOIRunConfig, priors: tuple[Any, Any] | None = None,
 
 def _env_fns(cfg: HOIRunConfig, n_envs: int, seed: int) -> list[Callable[[], gym.Env]]:
     shared: dict[str, Any] = {}
+    threads = th.get_num_threads()
 
     def make(rank: int) -> Callable[[], gym.Env]:
         def thunk() -> gym.Env:
+            # NOTE: a SubprocVecEnv worker is a fresh interpreter whose torch would start one
+            # thread per core; the frozen priors there run with the trainer's thread count
+            # (several spinning threads per worker made a subproc run ~20x slower).
+            th.set_num_threads(threads)
             if "priors" not in shared:  # one copy of the frozen nets per process
                 shared["priors"] = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
             objects = cfg.objects

@@ -15,7 +15,13 @@ objects: [sphere, mug_procedural, mug]
 # at 1e-6, measured), so the mixed reward is negative and ending the episode early pays;
 # at 1e-7 it stays a regulariser below the style reward.
 task_reward: {w_jerk: 1.0e-7}
-policy: {llc_steps: 2}
+# The cpu body prior balances (most 10 s episodes upright) but does not move its wrist
+# towards the wrist target (reduction ~0): the right arm's hinges also take a residual from
+# the high-level policy (0.3 x half range per unit) so that it can reach.
+policy:
+  llc_steps: 2
+  residual_joints: [right_collar, right_shoulder, right_elbow]
+  residual_scale: 0.3
 stages: {switch_steps: 600000}
 ppo:
   n_steps: 128

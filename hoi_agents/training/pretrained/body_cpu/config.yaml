@@ -1,42 +1,16 @@
-name: body_cpu
-kind: body
-env:
-  id: hoi_envs:BodyPrior-v0
-  kwargs:
-    init_qpos: library
-  n_envs: 4
-  vec_env: dummy
-ppo:
-  n_steps: 256
-  batch_size: 512
-  n_epochs: 5
-  learning_rate: 3.0e-05
-  gamma: 0.99
-  gae_lambda: 0.95
-  clip_range: 0.2
-  ent_coef: 0.0
-  vf_coef: 0.5
-  max_grad_norm: 1.0
-  log_std_init: -2.0
-  fixed_log_std: true
-  pi_net_arch:
-  - 256
-  - 256
-  vf_net_arch:
-  - 256
-  - 256
-  target_kl: null
 latent:
-  dim: 64
+  dim: 16
   steps_min: 1
-  steps_max: 150
+  steps_max: 30
 disc:
   hidden:
   - 256
   - 256
   - 128
   history_len: 1
-  learning_rate: 0.0001
+  learning_rate: 3.0e-05
+  enc_learning_rate: 5.0e-05
+  mask_demo_constant: true
   grad_penalty: 5.0
   logit_reg: 0.01
   weight_decay: 0.0001
@@ -62,10 +36,49 @@ rewards:
 diversity:
   weight: 0.01
   target: 1.0
-  batch_size: 256
-  minibatches: 2
-total_steps: 2500000
-checkpoint_every: 100
+policy:
+  normalize_obs: true
+  obs_clip: 5.0
+  latent_scale: 4.0
+  latent_embed: []
+  action_head_gain: 0.1
+  bounds_coef: 10.0
+  kl_adaptive_target: null
+  lr_min: 1.0e-06
+  lr_max: 0.001
+name: bodyB
+kind: body
+env:
+  id: hoi_envs:BodyPrior-v0
+  kwargs:
+    init_qpos: library
+    pd_reference: standing
+  n_envs: 16
+  vec_env: dummy
+  n_workers: 1
+ppo:
+  n_steps: 64
+  batch_size: 512
+  n_epochs: 5
+  learning_rate: 3.0e-05
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 1.0
+  log_std_init: -2.9
+  fixed_log_std: true
+  pi_net_arch:
+  - 256
+  - 256
+  vf_net_arch:
+  - 256
+  - 256
+  target_kl: null
+total_steps: 20000000
+checkpoint_every: 25
+best_metric: rollout/ep_len_mean
 seed: 0
 demo_source_factory: hoi_envs.motion:demo_source
 device: cpu
