@@ -17,11 +17,10 @@ objects: [sphere, mug_procedural, mug]
 task_reward: {w_jerk: 1.0e-7}
 # The cpu body prior balances (most 10 s episodes upright) but does not move its wrist
 # towards the wrist target (reduction ~0): the right arm's hinges also take a residual from
-# the high-level policy (0.3 x half range per unit) so that it can reach.
+# the high-level policy (the default 0.3 x half range per unit) so that it can reach.
 policy:
   llc_steps: 2
   residual_joints: [right_collar, right_shoulder, right_elbow]
-  residual_scale: 0.3
 stages: {switch_steps: 600000}
 ppo:
   n_steps: 128
