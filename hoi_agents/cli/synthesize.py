@@ -41,7 +41,8 @@ from typing import Any
 
 import numpy as np
 
-from hoi_envs.util.rendering import ensure_headless_gl
+from hoi_envs.util.cli import make_parser
+from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE, ensure_headless_gl
 
 ensure_headless_gl()
 
@@ -142,8 +143,8 @@ def synthesize(
     seed: int = 0,
     policy: str | Path | None = None,
     seconds: float = DEFAULT_SECONDS,
-    width: int = 640,
-    height: int = 480,
+    width: int = DEFAULT_RENDER_SIZE[0],
+    height: int = DEFAULT_RENDER_SIZE[1],
     render: bool = True,
     paper_metrics: bool = True,
     progress_bar: bool = True,
@@ -282,30 +283,32 @@ def format_metrics(metrics: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m hoi_agents.synthesize", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m hoi_agents.synthesize`` argument parser."""
+    p = make_parser("python -m hoi_agents.synthesize", __doc__)
     p.add_argument("--object", required=True, help="library object name or mesh file path")
     p.add_argument("--trajectory", default=None, help="procedural kind or trajectory .npz")
-    p.add_argument("--seed", type=int, default=0, help="scene and episode seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="scene and episode seed")
     p.add_argument("--policy", type=Path, default=None,
                    help="HOI policy folder (default: the shipped cpu policy)")  # fmt: skip
     p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--seconds", type=float, default=DEFAULT_SECONDS)
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--seconds", type=float, default=DEFAULT_SECONDS,
+                   help="length of the synthesised sequence (s)")  # fmt: skip
+    p.add_argument("--width", type=int, default=DEFAULT_RENDER_SIZE[0], help="video width (px)")
+    p.add_argument("--height", type=int, default=DEFAULT_RENDER_SIZE[1],
+                   help="video height (px)")  # fmt: skip
     p.add_argument("--no-video", action="store_true", help="skip rendering (mp4, contact sheet)")
     p.add_argument("--no-paper-metrics", action="store_true",
                    help="skip the paper's motion metrics (GD, FS, IV, ID, CR)")  # fmt: skip
-    p.add_argument("--no-progress-bar", action="store_true")
-    return p.parse_args(argv)
+    p.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
+    return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point; returns the exit code (2 on bad input, nothing written)."""
     import torch as th
 
-    args = _parse(argv)
+    args = build_parser().parse_args(argv)
     th.set_num_threads(1)
     try:
         final, metrics = synthesize(

@@ -19,6 +19,7 @@ PARSERS = {
     "hoi_agents.cli.render": "python -m hoi_agents.render",
     "hoi_agents.cli.report": "python -m hoi_agents.report",
     "hoi_agents.cli.plots": "python -m hoi_agents.plots",
+    "hoi_agents.cli.synthesize": "python -m hoi_agents.synthesize",
     "smplx_assets.__main__": "python -m smplx_assets",
 }
 
