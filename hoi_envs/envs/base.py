@@ -86,6 +86,13 @@ def humanoid_fallen(pelvis_z: float, head_z: float, height: float = DEFAULT_HEIG
     return bool(pelvis_z < FALL_PELVIS_HEIGHT * height or head_z < FALL_HEAD_HEIGHT * height)
 
 
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """``idx`` as a slice where it is a contiguous ascending range (a view, not a copy)."""
+    if len(idx) and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
 def write_model_file(xml: str) -> Path:
     """Write an MJCF text once per content hash (atomically); returns its path."""
     digest = hashlib.sha256(xml.encode()).hexdigest()[:20]
@@ -179,10 +186,13 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         self._pd_offset = self._centre if pd_reference == "limits_centre" else self.standing_hinges
         self.action_space = spaces.Box(-1.0, 1.0, shape=(m.nu,), dtype=np.float32)
         fingers = np.flatnonzero(self._is_finger)
-        self._finger_act = fingers if len(fingers) else None
-        self._finger_qpos = self._act_qpos[fingers]
+        self._finger_act = _as_slice(fingers) if len(fingers) else None
+        self._finger_qpos = _as_slice(self._act_qpos[fingers])
         self._finger_step = FINGER_RESIDUAL_SCALE * self._half[fingers]
-        self._warnings_seen = np.zeros_like(self.data.warning.number).tobytes()
+        self._finger_buf = np.empty(len(fingers))
+        # NOTE: data.warning.number is a view of MjData's counters: read it once.
+        self._warning_counts = self.data.warning.number
+        self._warnings_seen = self._warning_counts.tobytes()
 
     # ------------------------------------------------------------------ model indexing
     def _index_model(self) -> None:
@@ -212,13 +222,16 @@ class HumanoidEnv(MujocoEnv, EzPickle):
             if bid >= 0:
                 self._geom_hand[m.geom_bodyid == bid] = k
         is_object = m.geom_bodyid == obj if obj >= 0 else np.zeros(m.ngeom, bool)
-        # Geom pair -> the hand index of a hand-object pair (either order), -1 for the others.
-        pair = np.full((m.ngeom, m.ngeom), -1, dtype=np.int16)
+        # Geom pair (flat: ngeom * g1 + g2) -> the hand index of a hand-object pair (either
+        # order); the other pairs point at a spare slot past the 16 hand bodies.
+        none = len(HAND_JOINTS)
+        pair = np.full((m.ngeom, m.ngeom), none, dtype=np.intp)
         hand = np.flatnonzero(self._geom_hand >= 0)
         obj_geoms = np.flatnonzero(is_object)
         pair[np.ix_(hand, obj_geoms)] = self._geom_hand[hand, None]
         pair[np.ix_(obj_geoms, hand)] = self._geom_hand[None, hand]
-        self._hand_object_pair = pair
+        self._hand_object_pair = pair.ravel()
+        self._geom_pair_stride = np.array([m.ngeom, 1])
 
     def standing_qpos(self) -> np.ndarray:
         """``qpos`` of the standing pose: ``qpos0`` with :attr:`standing_hinges`."""
@@ -229,13 +242,19 @@ class HumanoidEnv(MujocoEnv, EzPickle):
     # ------------------------------------------------------------------ control
     def pd_targets(self, action: np.ndarray) -> np.ndarray:
         """PD targets from a residual action in [-1, 1] (see module docstring)."""
-        a = np.asarray(action, dtype=np.float64)
-        target = self._pd_offset + self._half * a
-        if self._finger_act is not None:
-            target[self._finger_act] = (
-                self.data.qpos[self._finger_qpos] + self._finger_step * a[self._finger_act]
-            )
-        return np.minimum(np.maximum(target, self._ctrl_lo, out=target), self._ctrl_hi, out=target)
+        return self._pd_targets_into(np.asarray(action, dtype=np.float64), np.empty(self.model.nu))
+
+    def _pd_targets_into(self, a: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """:meth:`pd_targets` of ``a`` written into ``out`` (e.g. ``data.ctrl``)."""
+        np.multiply(self._half, a, out=out)
+        out += self._pd_offset
+        f = self._finger_act
+        if f is not None:
+            # NOTE: the finger entries hold half * a + offset here; overwrite them.
+            np.multiply(self._finger_step, a[f], out=self._finger_buf)
+            self._finger_buf += self.data.qpos[self._finger_qpos]
+            out[f] = self._finger_buf
+        return np.minimum(np.maximum(out, self._ctrl_lo, out=out), self._ctrl_hi, out=out)
 
     def _check_action(self, action: Any) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
@@ -252,6 +271,10 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         m, d = self.model, self.data
         d.ctrl[:] = ctrl
         mujoco.mj_step(m, d, nstep=n_frames)
+        self._after_physics()
+
+    def _after_physics(self) -> None:
+        m, d = self.model, self.data
         if self.uses_contact_forces:
             mujoco.mj_rnePostConstraint(m, d)  # cfrc_ext of the last substep
         # Bring positions and velocities to the post-step state (no collision/constraints).
@@ -266,7 +289,7 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         # NOTE: iterating data.warning costs ~150 us per step and summing its counters ~2 us;
         # comparing their bytes with the last step's is ~0.5 us (counters only grow).
         d = self.data
-        counts = d.warning.number.tobytes()
+        counts = self._warning_counts.tobytes()
         new = counts != self._warnings_seen
         self._warnings_seen = counts
         # NaN and inf fail every comparison, so "not (|qvel|^2 <= limit^2)" catches them too.
@@ -281,9 +304,9 @@ class HumanoidEnv(MujocoEnv, EzPickle):
     def _compute_kinematics(self) -> Kinematics:
         d = self.data
         ids = self._body_ids
-        pos = d.xpos[ids]
-        rot = d.xmat[ids].reshape(-1, 3, 3)
-        cvel = d.cvel[ids]
+        pos = d.xpos.take(ids, 0)
+        rot = d.xmat.take(ids, 0).reshape(-1, 3, 3)
+        cvel = d.cvel.take(ids, 0)
         # cvel is [angular, linear] about the subtree COM of each body's root body.
         angvel = cvel[:, :3]
         r = pos - d.subtree_com[self._root_com]
@@ -313,21 +336,12 @@ class HumanoidEnv(MujocoEnv, EzPickle):
 
     def hand_object_contacts(self) -> np.ndarray:
         """``(16,)`` bool: which hand bodies touch the object (from the contact list)."""
-        out = np.zeros(len(HAND_JOINTS), dtype=bool)
+        out = np.zeros(len(HAND_JOINTS) + 1, dtype=bool)  # + the spare slot of other pairs
         n = self.data.ncon
-        if n == 0 or self._object_body < 0:
-            return out
-        geom = self.data.contact.geom[:n]
-        hand = self._hand_object_pair[geom[:, 0], geom[:, 1]]
-        out[hand[hand >= 0]] = True
-        return out
-        geom = self.data.contact.geom[:n]
-        g1, g2 = geom[:, 0], geom[:, 1]
-        h1, h2 = self._geom_hand[g1], self._geom_hand[g2]
-        o1, o2 = self._geom_is_object[g1], self._geom_is_object[g2]
-        out[h1[(h1 >= 0) & o2]] = True
-        out[h2[(h2 >= 0) & o1]] = True
-        return out
+        if n and self._object_body >= 0:
+            pairs = self.data.contact.geom[:n] @ self._geom_pair_stride
+            out[self._hand_object_pair.take(pairs)] = True
+        return out[:-1]
 
     def _validate_init_qpos(self, init_qpos: Any) -> np.ndarray:
         """``init_qpos`` as a finite ``(N, nq)`` array (one row allowed as ``(nq,)``).
@@ -358,15 +372,17 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         (:meth:`_after_reward`); the observation.
         """
         a = self._check_action(action)
-        self._step_mujoco_simulation(self.pd_targets(a), self.frame_skip)
+        m, d = self.model, self.data
+        self._pd_targets_into(a, d.ctrl)
+        mujoco.mj_step(m, d, nstep=self.frame_skip)
+        self._after_physics()
         if self._unstable():
             obs = np.zeros(self.observation_space.shape, dtype=np.float64)
             info = {"sim_unstable": True, "disc_obs": self._zero_disc_obs()}
             info.update(dict.fromkeys(self.reward_keys, 0.0))
             return obs, 0.0, True, False, info
-        kin = self._compute_kinematics()
-        self._after_step(kin)
-        snap = self._snapshot(kin)
+        self._after_step()
+        snap = self._snapshot()
         reward, terms = self._reward(snap)
         terminated = self._terminated(snap)
         info = {"sim_unstable": False, "disc_obs": snap.disc_obs, **terms}
@@ -379,10 +395,10 @@ class HumanoidEnv(MujocoEnv, EzPickle):
 
     def reset_model(self):
         """Reset the task (called by ``MujocoEnv.reset`` after ``mj_resetData``)."""
-        self._warnings_seen = np.zeros_like(self.data.warning.number).tobytes()
+        self._warnings_seen = np.zeros_like(self._warning_counts).tobytes()
         self._reset_task()
         mujoco.mj_forward(self.model, self.data)
-        self._reset_snapshot = self._snapshot(self._compute_kinematics())
+        self._reset_snapshot = self._snapshot()
         return self._observation_of(self._reset_snapshot)
 
     def _get_reset_info(self) -> dict[str, Any]:
@@ -391,11 +407,11 @@ class HumanoidEnv(MujocoEnv, EzPickle):
 
     def _observation(self) -> np.ndarray:
         """The observation of the current state (e.g. after :meth:`set_state`)."""
-        return self._observation_of(self._snapshot(self._compute_kinematics()))
+        return self._observation_of(self._snapshot())
 
     def _disc_obs(self) -> np.ndarray:
         """The discriminator features of the current state (e.g. after :meth:`set_state`)."""
-        return self._snapshot(self._compute_kinematics()).disc_obs
+        return self._snapshot().disc_obs
 
     # ------------------------------------------------------------------ task hooks
     reward_keys: ClassVar[tuple[str, ...]] = ()
@@ -404,11 +420,14 @@ class HumanoidEnv(MujocoEnv, EzPickle):
     def _reset_task(self) -> None:
         raise NotImplementedError
 
-    def _after_step(self, kin: Kinematics) -> None:
+    def _after_step(self) -> None:
         """Task bookkeeping after the physics step and before the snapshot (optional)."""
 
-    def _snapshot(self, kin: Kinematics) -> Any:
-        """Everything of the current state the task reads; has a ``disc_obs`` attribute."""
+    def _snapshot(self) -> Any:
+        """Everything of the current state the task reads, computed once.
+
+        Read from :attr:`data` after the physics and kinematics; has a ``disc_obs`` attribute.
+        """
         raise NotImplementedError
 
     def _observation_of(self, snap: Any) -> np.ndarray:

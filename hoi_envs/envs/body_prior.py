@@ -19,10 +19,18 @@ from hoi_envs.envs.base import (
     POLICY_HZ,
     STANDING_POSE,
     HumanoidEnv,
-    Kinematics,
+    humanoid_fallen,
 )
-from hoi_envs.task.features import BODY_DISC_FEATURES_SIZE, BODY_FEATURES_STRUCTURE
-from hoi_envs.task.features.fused import BodyStepFeatures, body_step_features
+from hoi_envs.envs.frame import FrameProduct, StateFrame
+from hoi_envs.envs.step_features import BodyRows, joint_batches
+from hoi_envs.task.features import (
+    BODY_DISC_FEATURES_SIZE,
+    BODY_FEATURES_SIZE,
+    BODY_FEATURES_STRUCTURE,
+    BODY_NONROOT_PARENTS,
+    N_BODY_JOINTS,
+)
+from hoi_envs.task.features.fused import heading_frame
 from hoi_envs.task.rewards import BODY_PRIOR_REWARD_KEYS, BodyPriorRewardConfig
 from hoi_envs.task.step_reward import body_prior_step_reward
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
@@ -55,19 +63,24 @@ __all__ = [
 class BodyPriorSnapshot:
     """What one step of ``BodyPrior-v0`` reads from the post-step state, computed once."""
 
-    kin: Kinematics
-    """World kinematics of the 22 body joints."""
-    features: BodyStepFeatures
-    """``phi_b``, ``phi_b^D`` and the heading frame."""
-    goal: np.ndarray
-    """``(6,)`` the step's targets relative to the root / wrist, heading frame."""
-    root_target: np.ndarray
-    wrist_target: np.ndarray
+    obs: np.ndarray
+    """``phi_b`` and the goal (325)."""
+    disc_obs: np.ndarray
+    """``phi_b^D`` (229)."""
+    targets: np.ndarray
+    """``(2, 3)`` the step's root and wrist targets (world)."""
+    offsets: list[list[float]]
+    """The targets minus the root and wrist positions (world), as the reward reads them."""
+    wrist_linvel: list[float]
+    """World linear velocity of the right wrist."""
+    H: np.ndarray
+    """The root's heading frame."""
+    fallen: bool
 
     @property
-    def disc_obs(self) -> np.ndarray:
-        """``phi_b^D`` (229)."""
-        return self.features.disc
+    def goal(self) -> np.ndarray:
+        """``(6,)`` the step's targets relative to the root / wrist, heading frame."""
+        return self.obs[BODY_FEATURES_SIZE:]
 
 
 class BodyPriorEnv(HumanoidEnv):
@@ -193,9 +206,20 @@ class BodyPriorEnv(HumanoidEnv):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
         self.disc_obs_dim = BODY_DISC_FEATURES_SIZE
         self._wrist = self.joint_names.index("right_wrist")
-        self.root_target = np.zeros(3)
-        self.wrist_target = np.zeros(3)
+        self._set_targets(np.zeros((2, 3)))
         self._steps_to_resample = 0
+        # The step's plan: joints 1..21 parent-relative, the body rows and the two goal
+        # rows (root and wrist positions, turned into target offsets) in the heading frame.
+        self._frame = StateFrame(self.data, ("xpos", "xmat", "cvel", "subtree_com"))
+        ids = self._body_ids
+        self._plan = FrameProduct()
+        local = joint_batches(self._plan, self._frame, ids[1:N_BODY_JOINTS],
+                              ids[BODY_NONROOT_PARENTS])  # fmt: skip
+        self._body = BodyRows(self._plan, self._frame, ids[:N_BODY_JOINTS], self._root_com, local)
+        self._goal_rows = self._plan.add(self._frame.index("xpos", ids[[0, self._wrist]]), None)
+        self._plan.build()
+        self._wrist_linvel_row = self._body.linvel_row(self._wrist)
+        self._head_z = self._frame.offsets["xpos"] + 3 * int(self._head_id) + 2
 
     # ------------------------------------------------------------------ targets
     def _sample_targets(self) -> None:
@@ -204,19 +228,25 @@ class BodyPriorEnv(HumanoidEnv):
         heading = heading_matrix(self.data.xmat[self._body_ids[0]].reshape(3, 3))
         dist = rng.uniform(*TARGET_ROOT_RANGE)
         ang = rng.uniform(-np.pi, np.pi)
-        self.root_target = np.array([root[0] + dist * np.cos(ang), root[1] + dist * np.sin(ang),
-                                     root[2]])  # fmt: skip
+        root_target = np.array([root[0] + dist * np.cos(ang), root[1] + dist * np.sin(ang),
+                                root[2]])  # fmt: skip
         local = np.array([rng.uniform(*TARGET_WRIST_BOX[0]), rng.uniform(*TARGET_WRIST_BOX[1]), 0])
         wrist = heading @ local + np.array([root[0], root[1], 0.0])
         wrist[2] = rng.uniform(*TARGET_WRIST_BOX[2])
-        self.wrist_target = wrist
+        self._set_targets(np.stack((root_target, wrist)))
         lo, hi = TARGET_PERIOD_S
         self._steps_to_resample = int(rng.integers(int(lo * POLICY_HZ), int(hi * POLICY_HZ) + 1))
 
-    def _goal(self, kin: Kinematics, H: np.ndarray) -> np.ndarray:
-        """``trajectory_goal`` of the current targets (one product with the heading frame)."""
-        d = np.stack((self.root_target - kin.pos[0], self.wrist_target - kin.pos[self._wrist]))
-        return (d @ H).ravel()
+    def _set_targets(self, targets: np.ndarray) -> None:
+        # NOTE: a new array per sampling (never written in place): a step's snapshot keeps
+        # the targets its reward and infos use.
+        self._targets = targets
+        self.root_target, self.wrist_target = targets[0], targets[1]
+
+    def _goal(self, H: np.ndarray) -> np.ndarray:
+        """``trajectory_goal`` of the current targets and state (one product with ``H``)."""
+        pos = self.data.xpos[self._body_ids[[0, self._wrist]]]
+        return ((self._targets - pos) @ H).ravel()
 
     # ------------------------------------------------------------------ hooks
     def _reset_task(self) -> None:
@@ -232,31 +262,42 @@ class BodyPriorEnv(HumanoidEnv):
         mujoco.mj_kinematics(self.model, self.data)
         self._sample_targets()
 
-    def _snapshot(self, kin: Kinematics) -> BodyPriorSnapshot:
-        goal = np.empty((2, 3))
-        np.subtract(self.root_target, kin.pos[0], out=goal[0])
-        np.subtract(self.wrist_target, kin.pos[self._wrist], out=goal[1])
-        f = body_step_features(kin.pos, kin.rot, kin.linvel, kin.angvel, extra=goal)
-        return BodyPriorSnapshot(kin, f, f.extra.ravel(), self.root_target,
-                                 self.wrist_target)  # fmt: skip
+    def _snapshot(self) -> BodyPriorSnapshot:
+        src = self._frame.array()
+        plan, body = self._plan, self._body
+        V = plan.gather(src)
+        Vf = V.reshape(-1, 3)
+        body.prepare(src, Vf)
+        g = self._goal_rows
+        np.subtract(self._targets, Vf[g], out=Vf[g])
+        r = body.root_rot
+        H = heading_frame(src.item(r), src.item(r + 3))
+        M = plan.product(src, V, H)
+        Mf = M.reshape(-1, 3)
+        obs, disc = np.empty(self.observation_space.shape[0]), np.empty(BODY_DISC_FEATURES_SIZE)
+        body.write(M, Mf, obs, disc)
+        obs[BODY_FEATURES_SIZE:] = Mf[g].ravel()
+        fallen = humanoid_fallen(obs[BODY_FEATURES_SIZE - 4], src[self._head_z], self._height)
+        return BodyPriorSnapshot(obs, disc, self._targets, Vf[g].tolist(),
+                                 Vf[self._wrist_linvel_row].tolist(), H, fallen)  # fmt: skip
 
     def _observation_of(self, snap: BodyPriorSnapshot) -> np.ndarray:
-        goal = snap.goal
-        if snap.root_target is not self.root_target:  # resampled after the reward
-            goal = self._goal(snap.kin, snap.features.H)
-        return np.concatenate((snap.features.obs, goal))
+        if snap.targets is self._targets:
+            return snap.obs
+        obs = snap.obs.copy()  # resampled after the reward: the goal of the new targets
+        obs[BODY_FEATURES_SIZE:] = self._goal(snap.H)
+        return obs
 
     def _reward(self, snap: BodyPriorSnapshot) -> tuple[float, dict[str, float]]:
-        k, w = snap.kin, self._wrist
-        return body_prior_step_reward(k.pos[0], k.pos[w], snap.root_target, snap.wrist_target,
-                                      k.linvel[w], self.reward_config)  # fmt: skip
+        root, wrist = snap.offsets
+        return body_prior_step_reward(root, wrist, snap.wrist_linvel, self.reward_config)
 
     def _terminated(self, snap: BodyPriorSnapshot) -> bool:
-        return self.fallen()
+        return snap.fallen
 
     def _step_info(self, snap: BodyPriorSnapshot) -> dict[str, Any]:
-        return {"enc_cond": snap.goal.copy(), "root_target": snap.root_target.copy(),
-                "wrist_target": snap.wrist_target.copy()}  # fmt: skip
+        t = snap.targets.copy()
+        return {"enc_cond": snap.goal.copy(), "root_target": t[0], "wrist_target": t[1]}
 
     def _after_reward(self, snap: BodyPriorSnapshot) -> None:
         # NOTE: after the reward, so the step that ends a window is rewarded against the

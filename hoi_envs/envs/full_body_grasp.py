@@ -14,34 +14,32 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, Kinematics
+from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, humanoid_fallen
+from hoi_envs.envs.frame import FrameProduct, StateFrame
+from hoi_envs.envs.step_features import BodyRows, HandRows, joint_batches
 from hoi_envs.grasp.cache import load_grasps
 from hoi_envs.grasp.reference import GraspReference, load_references
 from hoi_envs.task.features import (
     BODY_DISC_FEATURES_SIZE,
     BODY_FEATURES_SIZE,
-    BODY_NONROOT_INDICES,
+    CONTACT_BODIES,
     CONTACT_HAND_INDICES,
     CONTACT_TABLE_INDEX,
     HAND_DISC_FEATURES_SIZE,
     HAND_FEATURES_SIZE,
     HAND_FINGER_PARENTS,
     HAND_JOINT_INDICES,
+    HOI_FEATURES_SIZE,
     HOI_FEATURES_STRUCTURE,
+    N_BODY_JOINTS,
+    N_CONTACT_BODIES,
     N_FINGERTIPS,
     N_HAND_JOINTS,
     N_HUMANOID_JOINTS,
+    OBJECT_FEATURES_SIZE,
     reference_in_world,
 )
-from hoi_envs.task.features.fused import (
-    BodyStepFeatures,
-    HandStepFeatures,
-    body_step_features,
-    hand_step_features,
-    hoi_step_features,
-    parent_relative,
-    rotation_angles,
-)
+from hoi_envs.task.features.fused import heading_frame, rotation_angles
 from hoi_envs.task.phase import phase_value
 from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig
 from hoi_envs.task.step_reward import hoi_step_reward
@@ -76,8 +74,11 @@ WRIST_HISTORY: int = 4
 N_REFERENCE_POINTS: int = N_HAND_JOINTS + N_FINGERTIPS
 """Reference points of ``r_x``: the 16 hand joints, then the 5 fingertips (21)."""
 _NONROOT_PARENTS = np.array(HUMANOID_PARENTS[1:])
-_HAND_LOCAL_ROWS = HAND_JOINT_INDICES - 1  # rows of the 36 non-root joints
-_BODY_LOCAL_ROWS = slice(0, len(BODY_NONROOT_INDICES))
+# Offsets in phi_ho (HOI_FEATURES_STRUCTURE order).
+_GOAL_ROT = OBJECT_FEATURES_SIZE + 3 * N_HAND_JOINTS
+_CONTACTS = _GOAL_ROT + 6 * N_HAND_JOINTS
+_TRAJ = _CONTACTS + 2 * N_HAND_JOINTS
+_FORCES = _TRAJ + 6
 
 
 def _reference_rotations_obj(ref: GraspReference) -> np.ndarray:
@@ -105,33 +106,26 @@ def wrist_table_clearance(ref: GraspReference, object_min_z: float) -> float:
 class GraspSnapshot:
     """What one step of ``FullBodyGrasp-v0`` reads from the post-step state, computed once."""
 
-    kin: Kinematics
-    """World kinematics of the 37 humanoid joints."""
-    body: BodyStepFeatures
-    hand: HandStepFeatures
-    hoi: np.ndarray
-    """``phi_ho`` (238)."""
-    tips: np.ndarray
-    obj_pos: np.ndarray
-    obj_vel: np.ndarray
-    """Object ``(linear, angular)`` world velocity (6,)."""
-    ref_pos: np.ndarray
-    """``(21, 3)`` reference hand joints and fingertips in the world."""
+    obs: np.ndarray
+    """The observation (749)."""
+    disc_obs: np.ndarray
+    """Body (229) and hand (159) discriminator features."""
+    position_sq_sum: float
+    """``sum_j |x_bar_j - x_j|^2`` over the 16 hand joints and 5 fingertips."""
     pose_angles: np.ndarray
     """``(16,)`` angles of ``A_j^T A_bar_j`` (current vs reference hand pose)."""
     forces: np.ndarray
+    """``(39,)`` net contact force magnitudes (a view of the observation)."""
     contacts: np.ndarray
-    target_contacts: np.ndarray
-    root_target: np.ndarray
-    wrist_target: np.ndarray
+    root_pos: list[float]
+    wrist_pos: list[float]
+    targets: np.ndarray
+    """``(2, 3)`` the step's root and wrist targets."""
+    object_linvel: list[float]
     phase: float
     n_success: int
+    fallen: bool
     dropped: bool
-
-    @property
-    def disc_obs(self) -> np.ndarray:
-        """Body (229) and hand (159) discriminator features."""
-        return np.concatenate((self.body.disc, self.hand.disc))
 
 
 class FullBodyGraspEnv(HumanoidEnv):
@@ -313,7 +307,55 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._table_half = m.geom_size[self._table_geom].copy()
         self._object_bottom = float(obj.bounds[0][2])
         self._weight = obj.mass * self.reward_config.gravity
+        self._build_plan()
         self._init_episode_state()
+
+    def _build_plan(self) -> None:
+        """The step's plan (:mod:`hoi_envs.envs.frame`).
+
+        Batches: joints 1..36 parent-relative (the body's 21 first, the hand's 16 last: the
+        wrist is both), the hand points in the wrist frame, then the heading-frame rows: the
+        body's and those of ``phi_ho`` (object position, rotation columns and velocity, the
+        16 position goals, the 2 trajectory goals).
+        """
+        f = self._frame = StateFrame(self.data, ("xpos", "xmat", "cvel", "subtree_com",
+                                                 "site_xpos", "qvel", "cfrc_ext", "geom_xpos",
+                                                 "geom_xmat"))  # fmt: skip
+        ids = self._body_ids
+        plan = self._plan = FrameProduct()
+        local = joint_batches(plan, f, ids[1:], ids[_NONROOT_PARENTS])
+        self._hand_batches = slice(local.start + HAND_JOINT_INDICES[0] - 1, local.stop)
+        self._hand = HandRows(plan, f, ids[HAND_JOINT_INDICES], self._tip_sites,
+                              self._hand_batches)  # fmt: skip
+        body_local = slice(local.start, local.start + N_BODY_JOINTS - 1)
+        self._body = BodyRows(plan, f, ids[:N_BODY_JOINTS], self._root_com, body_local)
+        obj, hand = self._object_body, ids[HAND_JOINT_INDICES]
+        v0 = self._obj_vadr
+        rows = np.concatenate((
+            f.index("xpos", [obj]),
+            f.matrix("xmat", obj, transpose=True)[:2],
+            f.offsets["qvel"] + v0 + np.arange(6).reshape(2, 3),
+            f.index("xpos", hand),  # replaced by the position goals
+            f.index("xpos", ids[[0, self._wrist]]),  # become the trajectory goals
+        ))  # fmt: skip
+        hoi = plan.add(rows, None)
+        self._obj_row = hoi.start
+        self._goal_pos = slice(hoi.start + 5, hoi.start + 5 + N_HAND_JOINTS)
+        self._traj = slice(self._goal_pos.stop, hoi.stop)
+        plan.build()
+        o = f.offsets
+        self._obj_pos = slice(o["xpos"] + 3 * obj, o["xpos"] + 3 * obj + 3)
+        self._obj_rot = slice(o["xmat"] + 9 * obj, o["xmat"] + 9 * obj + 9)
+        self._obj_linvel = slice(o["qvel"] + v0, o["qvel"] + v0 + 3)
+        self._head_z = o["xpos"] + 3 * int(self._head_id) + 2
+        t = self._table_geom
+        self._table_pos = slice(o["geom_xpos"] + 3 * t, o["geom_xpos"] + 3 * t + 3)
+        self._table_rot = slice(o["geom_xmat"] + 9 * t, o["geom_xmat"] + 9 * t + 9)
+        bodies = self._contact_body_ids
+        if not self._all_contact_bodies:
+            missing = [n for n, i in zip(CONTACT_BODIES, bodies) if i < 0]
+            raise RuntimeError(f"the full model lacks the contact bodies {missing}")
+        self._force_index = f.index("cfrc_ext", bodies, [3, 4, 5])
 
     def _usable_references(self, refs: list[GraspReference], name: str) -> list[GraspReference]:
         """References whose wrist starts above the table (with ``REFERENCE_NOISE`` to spare).
@@ -338,14 +380,24 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     # ------------------------------------------------------------------ episode state
     def _init_episode_state(self) -> None:
-        self.ref_index = 0
-        self._ref_noise = np.zeros((N_REFERENCE_POINTS, 3))
+        self._set_reference(0, np.zeros((N_REFERENCE_POINTS, 3)))
         self.trajectory: Trajectory | None = None
         self.target_index = 0
         self.n_success = 0
         self._prev_contacts = np.zeros(N_HAND_JOINTS, dtype=bool)
         self._wrist_hist = np.zeros((WRIST_HISTORY, 3))
         self._obj_init = np.zeros(3)
+
+    def _set_reference(self, index: int, noise: np.ndarray) -> None:
+        """The episode's reference and the per-episode constants the steps read of it."""
+        self.ref_index, self._ref_noise = index, noise
+        self._ref_points = self._ref_points_obj[index] + noise
+        self._ref_pose = self._ref_pose_obj[index].copy()  # row 0 is turned per step
+        tc = self.references[index].target_contacts
+        self._target_contacts = tc
+        self._target_contacts_f = tc.astype(np.float64)
+        self._n_target = int(np.count_nonzero(tc))
+        self._target_force_index = CONTACT_HAND_INDICES[tc]
 
     def _object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Object world position and rotation (from the kinematics of the current state)."""
@@ -391,12 +443,13 @@ class FullBodyGraspEnv(HumanoidEnv):
         d.eq_active[self._fix_eq] = 1 if self.stage == 1 else 0
         mujoco.mj_kinematics(m, d)
         self._obj_init = q[self._obj_qadr : self._obj_qadr + 3].copy()
-        self.ref_index = int(rng.integers(len(self.references)))
+        index = int(rng.integers(len(self.references)))
+        noise = self._ref_noise
         if self.noise:
-            self._ref_noise = rng.uniform(
-                -REFERENCE_NOISE, REFERENCE_NOISE, (N_REFERENCE_POINTS, 3)
-            )
+            noise = rng.uniform(-REFERENCE_NOISE, REFERENCE_NOISE, (N_REFERENCE_POINTS, 3))
+        self._set_reference(index, noise)
         self.trajectory = self._make_trajectory(rng)
+        self._set_targets()
         self._wrist_hist[:] = d.xpos[self._body_ids[self._wrist]]
 
     def _make_trajectory(self, rng: np.random.Generator) -> Trajectory:
@@ -413,8 +466,8 @@ class FullBodyGraspEnv(HumanoidEnv):
         return traj
 
     # ------------------------------------------------------------------ per step
-    def _after_step(self, kin: Kinematics) -> None:
-        wrist = kin.pos[self._wrist]
+    def _after_step(self) -> None:
+        wrist = self.data.xpos[self._body_ids[self._wrist]]
         h = self._wrist_hist
         h[:-1] = h[1:].copy()
         h[-1] = wrist
@@ -425,74 +478,91 @@ class FullBodyGraspEnv(HumanoidEnv):
             if float(d @ d) <= r * r:  # target_reached()
                 self.n_success += 1
                 self.target_index += 1
+                self._set_targets()
 
     def _targets(self) -> tuple[np.ndarray, np.ndarray]:
         i = min(self.target_index, len(self.trajectory) - 1)
         return self.trajectory.root_targets[i], self.trajectory.wrist_targets[i]
 
-    def _snapshot(self, kin: Kinematics) -> GraspSnapshot:
-        d = self.data
-        local = parent_relative(kin.rot[1:], kin.angvel[1:], kin.rot[_NONROOT_PARENTS],
-                                kin.angvel[_NONROOT_PARENTS])  # fmt: skip
-        body = body_step_features(kin.pos, kin.rot, kin.linvel, kin.angvel,
-                                  local[_BODY_LOCAL_ROWS])  # fmt: skip
-        hand_l = local[_HAND_LOCAL_ROWS]
-        tips = d.site_xpos[self._tip_sites]
-        hand_pos, hand_rot = kin.pos[self._hand_idx], kin.rot[self._hand_idx]
-        hand = hand_step_features(hand_pos, hand_rot, tips, hand_l)
-        b = self._object_body
-        obj_pos, obj_rot = d.xpos[b].copy(), d.xmat[b].reshape(3, 3)
-        v0 = self._obj_vadr
-        obj_vel = d.qvel[v0 : v0 + 6].copy()
-        i = self.ref_index
-        ref_pos = reference_in_world(self._ref_points_obj[i] + self._ref_noise, obj_pos, obj_rot)
-        # Hand pose as the reward compares it (hand_pose_rotations): global wrist, local fingers.
-        pose = hand_l[:, :, :3].copy()
-        pose[0] = hand_rot[0]
-        ref_pose = self._ref_pose_obj[i].copy()
-        ref_pose[0] = obj_rot @ ref_pose[0]
-        diff = pose.swapaxes(1, 2) @ ref_pose
-        forces = self.contact_forces()
+    def _set_targets(self) -> None:
+        # NOTE: a new array per target (never written in place): snapshots keep theirs.
+        self._step_targets = np.stack(self._targets())
+
+    def _snapshot(self) -> GraspSnapshot:
+        src = self._frame.array()
+        plan, body, hand = self._plan, self._body, self._hand
+        V = plan.gather(src)
+        Vf = V.reshape(-1, 3)
+        # World reference points (reference_in_world) and their offsets from the hand points.
+        obj_pos, obj_rot = src[self._obj_pos], src[self._obj_rot].reshape(3, 3)
+        ref_pos = self._ref_points @ obj_rot.T
+        ref_pos += obj_pos
+        d = ref_pos - Vf[hand.points]
+        Vf[self._goal_pos] = d[:N_HAND_JOINTS]
+        Vf[self._obj_row] -= src[body.root_pos]
+        np.subtract(self._step_targets, Vf[self._traj], out=Vf[self._traj])
+        body.prepare(src, Vf)
+        hand.prepare(src, Vf)
+        r = body.root_rot
+        M = plan.product(src, V, heading_frame(src.item(r), src.item(r + 3)))
+        Mf = M.reshape(-1, 3)
+        obs = np.empty(self.observation_space.shape[0])
+        disc = np.empty(self.disc_obs_dim)
+        hoi = obs[:HOI_FEATURES_SIZE]
+        b0, h0 = HOI_FEATURES_SIZE, HOI_FEATURES_SIZE + BODY_FEATURES_SIZE
+        body.write(M, Mf, obs[b0:h0], disc[:BODY_DISC_FEATURES_SIZE])
+        hand.write(M, Mf, obs[h0:], disc[BODY_DISC_FEATURES_SIZE:])
+        hoi[:_GOAL_ROT] = Mf[self._obj_row : self._goal_pos.stop].ravel()
+        # Hand pose vs reference (hand_pose_rotations): A^T with the wrist's global rotation
+        # (its gathered R^T rows) and the fingers' parent-relative ones (their products).
+        a_t = np.concatenate((V[self._hand_batches.start, None, :3], M[self._hand_batches, :3][1:]))
+        np.matmul(obj_rot, self._ref_pose_obj[self.ref_index][0], out=self._ref_pose[0])
+        diff = a_t @ self._ref_pose
+        hoi[_GOAL_ROT:_CONTACTS].reshape(N_HAND_JOINTS, 2, 3)[...] = diff[:, :, :2].swapaxes(1, 2)
         contacts = self.hand_object_contacts()
-        target_contacts = self.references[i].target_contacts
-        root_t, wrist_t = self._targets()
-        wrist = hand_pos[0]
-        q = np.abs((wrist - d.geom_xpos[self._table_geom]) @ d.geom_xmat[self._table_geom]
-                   .reshape(3, 3)) - self._table_half  # fmt: skip
+        tc = self._target_contacts
+        hit = tc & contacts
+        hoi[_CONTACTS : _CONTACTS + N_HAND_JOINTS] = self._target_contacts_f
+        hoi[_CONTACTS + N_HAND_JOINTS : _TRAJ] = hit
+        hoi[_TRAJ:_FORCES] = Mf[self._traj].ravel()
+        f = src.take(self._force_index)
+        f *= f
+        forces = np.sqrt(f.sum(1), out=hoi[_FORCES : _FORCES + N_CONTACT_BODIES])
+        wrist = src[hand.wrist_pos]
+        q = np.abs((wrist - src[self._table_pos]) @ src[self._table_rot].reshape(3, 3))
+        q -= self._table_half
         qx, qy, qz = q.tolist()  # wrist_table_distance(), in plain floats
         ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
-        wrist_table = math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, qy, qz), 0.0)
-        in_contact = bool((contacts & target_contacts).any())
+        hoi[-2] = math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, qy, qz), 0.0)
+        in_contact = bool(hit.any())
         phase = phase_value(wrist, obj_pos, self._obj_init, in_contact, self.n_success)
-        hoi = hoi_step_features(
-            H=body.H, root_pos=kin.pos[0], obj_pos=obj_pos, obj_rot=obj_rot, obj_vel=obj_vel,
-            hand_pos=hand_pos, ref_hand_pos=ref_pos[:N_HAND_JOINTS], pose_diff=diff,
-            target_contacts=target_contacts, contacts=contacts, root_target=root_t,
-            wrist_target=wrist_t, contact_forces=forces, wrist_table=wrist_table, phase=phase,
-        )  # fmt: skip
+        hoi[-1] = phase
+        root_pos = src[body.root_pos].tolist()
         return GraspSnapshot(
-            kin=kin, body=body, hand=hand, hoi=hoi, tips=tips, obj_pos=obj_pos, obj_vel=obj_vel,
-            ref_pos=ref_pos, pose_angles=rotation_angles(diff), forces=forces,
-            contacts=contacts, target_contacts=target_contacts, root_target=root_t,
-            wrist_target=wrist_t, phase=phase, n_success=self.n_success,
+            obs=obs, disc_obs=disc, position_sq_sum=float((d * d).sum()),
+            pose_angles=rotation_angles(diff), forces=forces, contacts=contacts,
+            root_pos=root_pos, wrist_pos=wrist.tolist(), targets=self._step_targets,
+            object_linvel=src[self._obj_linvel].tolist(), phase=phase, n_success=self.n_success,
+            fallen=humanoid_fallen(root_pos[2], src[self._head_z], self._height),
             dropped=self._dropped(obj_pos[2]),
         )  # fmt: skip
 
     def _observation_of(self, snap: GraspSnapshot) -> np.ndarray:
-        return np.concatenate((snap.hoi, snap.body.obs, snap.hand.obs))
+        return snap.obs
 
     def _reward(self, snap: GraspSnapshot) -> tuple[float, dict[str, float]]:
-        k = snap.kin
-        hand_pos = k.pos[self._hand_idx]
+        c, prev = snap.contacts, self._prev_contacts
+        hit = self._target_contacts & c
+        root_t, wrist_t = snap.targets.tolist()
         return hoi_step_reward(
-            joint_pos=np.concatenate((hand_pos, snap.tips)), ref_joint_pos=snap.ref_pos,
-            pose_angles=snap.pose_angles, target_contacts=snap.target_contacts,
-            contacts=snap.contacts, prev_contacts=self._prev_contacts,
-            hand_forces=snap.forces[CONTACT_HAND_INDICES],
-            table_force=float(snap.forces[CONTACT_TABLE_INDEX]), object_weight=self._weight,
-            root_pos=k.pos[0], wrist_pos=hand_pos[0], root_target=snap.root_target,
-            wrist_target=snap.wrist_target, n_success=snap.n_success,
-            object_linvel=snap.obj_vel[:3], wrist_history=self._wrist_hist,
+            position_sq_sum=snap.position_sq_sum, n_points=N_REFERENCE_POINTS,
+            pose_angles=snap.pose_angles, n_target=self._n_target,
+            n_hit=int(np.count_nonzero(hit)), n_hit_kept=int(np.count_nonzero(hit & prev)),
+            target_force=float(snap.forces.take(self._target_force_index).sum()),
+            table_force=float(snap.forces[CONTACT_TABLE_INDEX]), any_contact=bool(c.any()),
+            object_weight=self._weight, root_pos=snap.root_pos, wrist_pos=snap.wrist_pos,
+            root_target=root_t, wrist_target=wrist_t, n_success=snap.n_success,
+            object_linvel=snap.object_linvel, wrist_history=self._wrist_hist,
             dt=1.0 / POLICY_HZ, config=self.reward_config,
         )  # fmt: skip
 
@@ -508,10 +578,12 @@ class FullBodyGraspEnv(HumanoidEnv):
         return self._dropped(float(self.data.qpos[self._obj_qadr + 2]))
 
     def _terminated(self, snap: GraspSnapshot) -> bool:
-        return self.fallen() or snap.dropped
+        return snap.fallen or snap.dropped
 
     def _step_info(self, snap: GraspSnapshot) -> dict[str, Any]:
-        return {"disc_obs_body": snap.body.disc, "disc_obs_hand": snap.hand.disc,
-                "phase": snap.phase, "n_success": snap.n_success,
-                "target_index": self.target_index, "object_dropped": snap.dropped,
-                "wrist_target": snap.wrist_target.copy()}  # fmt: skip
+        disc = snap.disc_obs
+        return {"disc_obs_body": disc[:BODY_DISC_FEATURES_SIZE],
+                "disc_obs_hand": disc[BODY_DISC_FEATURES_SIZE:], "phase": snap.phase,
+                "n_success": snap.n_success, "target_index": self.target_index,
+                "object_dropped": snap.dropped,
+                "wrist_target": snap.targets[1].copy()}  # fmt: skip

@@ -11,10 +11,16 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from hoi_envs.envs.base import HumanoidEnv, Kinematics
+from hoi_envs.envs.base import HumanoidEnv
+from hoi_envs.envs.frame import FrameProduct, StateFrame
+from hoi_envs.envs.step_features import HandRows, joint_batches
 from hoi_envs.grasp.hand_poses import SYNERGY_POSES, synergy_matrix
-from hoi_envs.task.features import HAND_DISC_FEATURES_SIZE, HAND_FEATURES_STRUCTURE
-from hoi_envs.task.features.fused import HandStepFeatures, hand_local, hand_step_features
+from hoi_envs.task.features import (
+    HAND_DISC_FEATURES_SIZE,
+    HAND_FEATURES_SIZE,
+    HAND_FEATURES_STRUCTURE,
+    HAND_FINGER_PARENTS,
+)
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from smplx_assets.scene import SceneConfig
 
@@ -22,22 +28,14 @@ DEFAULT_RESET_NOISE: float = 0.1
 """Uniform noise (rad) added to the reference hand pose at reset (ours)."""
 
 
-_ZERO3 = np.zeros(3)
-
-
 @dataclass(slots=True)
 class HandPriorSnapshot:
     """What one step of ``HandPrior-v0`` reads from the post-step state, computed once."""
 
-    kin: Kinematics
-    """World kinematics of the 16 hand joints."""
-    features: HandStepFeatures
-    """``phi_h`` and ``phi_h^D``."""
-
-    @property
-    def disc_obs(self) -> np.ndarray:
-        """``phi_h^D`` (159)."""
-        return self.features.disc
+    obs: np.ndarray
+    """``phi_h`` (192)."""
+    disc_obs: np.ndarray
+    """``phi_h^D`` (159)."""
 
 
 class HandPriorEnv(HumanoidEnv):
@@ -131,6 +129,15 @@ class HandPriorEnv(HumanoidEnv):
         self._mount_rot = self.data.xmat[self.model.body("hand_mount").id].reshape(3, 3).copy()
         if not np.allclose(self._mount_rot @ self._mount_rot.T, np.eye(3), atol=1e-9):
             raise RuntimeError("hand mount rotation is not a rotation matrix")
+        # The step's plan: 16 parent-relative joints (the wrist's parent: the fixed mount,
+        # whose angular velocity is zero), then the joints and fingertips in the wrist frame.
+        self._frame = StateFrame(self.data, ("xpos", "xmat", "cvel", "site_xpos"))
+        ids = self._body_ids
+        parents = np.concatenate(([self.model.body("hand_mount").id], ids[HAND_FINGER_PARENTS]))
+        self._plan = FrameProduct()
+        local = joint_batches(self._plan, self._frame, ids, parents)
+        self._hand = HandRows(self._plan, self._frame, ids, self._tip_sites, local)
+        self._plan.build()
 
     def _reset_task(self) -> None:
         i = self.np_random.integers(len(self.reference_poses))
@@ -142,14 +149,17 @@ class HandPriorEnv(HumanoidEnv):
         self.data.qvel[:] = 0.0
         self.data.ctrl[:] = pose
 
-    def _snapshot(self, kin: Kinematics) -> HandPriorSnapshot:
-        # The hand variant's bodies are HAND_JOINTS (16) in order; the mount does not move.
-        local = hand_local(kin.rot, kin.angvel, self._mount_rot, _ZERO3)
-        tips = self.data.site_xpos[self._tip_sites]
-        return HandPriorSnapshot(kin, hand_step_features(kin.pos, kin.rot, tips, local))
+    def _snapshot(self) -> HandPriorSnapshot:
+        src = self._frame.array()
+        V = self._plan.gather(src)
+        self._hand.prepare(src, V.reshape(-1, 3))
+        M = self._plan.product(src, V, None)
+        obs, disc = np.empty(HAND_FEATURES_SIZE), np.empty(HAND_DISC_FEATURES_SIZE)
+        self._hand.write(M, M.reshape(-1, 3), obs, disc)
+        return HandPriorSnapshot(obs, disc)
 
     def _observation_of(self, snap: HandPriorSnapshot) -> np.ndarray:
-        return snap.features.obs
+        return snap.obs
 
 
 __all__ = ["SYNERGY_POSES", "HandPriorEnv", "HandPriorSnapshot"]

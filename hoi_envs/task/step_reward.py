@@ -4,14 +4,16 @@
 :func:`body_prior_step_reward` :func:`~hoi_envs.task.rewards.body_prior_task_reward` (the
 definition, with the formulas; tests compare the two at 1e-12) for one unbatched state,
 with its inputs prepared by the environment's step snapshot: the hand-pose angles come
-from the same ``A^T A_bar`` products as the rotation goal of the observation, and the
-scalar terms are plain Python arithmetic instead of zero-dimensional numpy calls.
+from the same ``A^T A_bar`` products as the rotation goal of the observation, the contact
+counts and sums from the step's contact flags and forces, and the scalar terms are plain
+Python arithmetic instead of zero-dimensional numpy calls.
 Pure: no state is kept or changed.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -29,19 +31,24 @@ _JERK_STENCIL = np.array([-1.0, 3.0, -3.0, 1.0])
 
 
 def body_prior_step_reward(
-    root_pos: np.ndarray,
-    wrist_pos: np.ndarray,
-    root_target: np.ndarray,
-    wrist_target: np.ndarray,
-    wrist_linvel: np.ndarray,
+    root_offset: Sequence[float],
+    wrist_offset: Sequence[float],
+    wrist_linvel: Sequence[float],
     config: BodyPriorRewardConfig,
 ) -> tuple[float, dict[str, float]]:
-    """:func:`~hoi_envs.task.rewards.body_prior_task_reward` of one state (``(3,)`` arrays)."""
+    """:func:`~hoi_envs.task.rewards.body_prior_task_reward` of one state.
+
+    Args:
+        root_offset: ``root_target - root_pos`` (3 floats, world).
+        wrist_offset: ``wrist_target - wrist_pos`` (3 floats, world).
+        wrist_linvel: Wrist world linear velocity (3 floats).
+        config: Constants and weights.
+    """
     c = config
-    x, y, z = (root_target - root_pos).tolist()  # NOTE: plain floats beat 0-d numpy calls
+    x, y, z = root_offset  # NOTE: plain floats beat 0-d numpy calls
     d_root2 = x * x + y * y + (0.0 if c.root_xy_only else z * z)
-    x, y, z = (wrist_target - wrist_pos).tolist()
-    vx, vy, vz = wrist_linvel.tolist()
+    x, y, z = wrist_offset
+    vx, vy, vz = wrist_linvel
     values = (
         c.alpha_b * math.exp(-d_root2 / c.beta_b),
         c.alpha_h * math.exp(-(x * x + y * y + z * z) / c.beta_h),
@@ -52,21 +59,22 @@ def body_prior_step_reward(
 
 def hoi_step_reward(
     *,
-    joint_pos: np.ndarray,
-    ref_joint_pos: np.ndarray,
+    position_sq_sum: float,
+    n_points: int,
     pose_angles: np.ndarray,
-    target_contacts: np.ndarray,
-    contacts: np.ndarray,
-    prev_contacts: np.ndarray,
-    hand_forces: np.ndarray,
+    n_target: int,
+    n_hit: int,
+    n_hit_kept: int,
+    target_force: float,
     table_force: float,
+    any_contact: bool,
     object_weight: float,
-    root_pos: np.ndarray,
-    wrist_pos: np.ndarray,
-    root_target: np.ndarray,
-    wrist_target: np.ndarray,
+    root_pos: Sequence[float],
+    wrist_pos: Sequence[float],
+    root_target: Sequence[float],
+    wrist_target: Sequence[float],
     n_success: int,
-    object_linvel: np.ndarray,
+    object_linvel: Sequence[float],
     wrist_history: np.ndarray,
     dt: float,
     config: HOIRewardConfig,
@@ -74,22 +82,25 @@ def hoi_step_reward(
     """``(r_T, terms)`` of one state; see :func:`~hoi_envs.task.rewards.hoi_task_reward`.
 
     Args:
-        joint_pos: ``(J, 3)`` current positions of the ``r_x`` joints.
-        ref_joint_pos: ``(J, 3)`` their reference world positions.
+        position_sq_sum: ``sum_j |x_bar_j - x_j|^2`` over the ``r_x`` points.
+        n_points: Number of ``r_x`` points (21).
         pose_angles: ``(16,)`` angles of ``A_j^T A_bar_j`` (hand pose vs reference, global
             wrist and parent-relative fingers).
-        target_contacts: ``(16,)`` bool ``c_bar``.
-        contacts: ``(16,)`` bool ``c``.
-        prev_contacts: ``(16,)`` bool ``c^{t-1}``.
-        hand_forces: ``(16,)`` net contact force magnitudes on the hand bodies (N).
+        n_target: Number of target contacts ``c_bar.c_bar``.
+        n_hit: Achieved target contacts ``c_bar.c``.
+        n_hit_kept: Achieved target contacts also held at the last step
+            ``c_bar.(c AND c^{t-1})``.
+        target_force: Net contact force on the target-contact hand bodies ``sum c_bar_j f_j``
+            (N).
         table_force: Net contact force magnitude on the table (N).
+        any_contact: Whether any hand body touches the object.
         object_weight: ``m g`` (N).
-        root_pos: ``(3,)`` pelvis world position.
-        wrist_pos: ``(3,)`` wrist world position.
-        root_target: ``(3,)`` current root target.
-        wrist_target: ``(3,)`` current wrist target.
+        root_pos: Pelvis world position (3 floats).
+        wrist_pos: Wrist world position (3 floats).
+        root_target: Current root target (3 floats).
+        wrist_target: Current wrist target (3 floats).
         n_success: Targets reached so far.
-        object_linvel: ``(3,)`` object world linear velocity.
+        object_linvel: Object world linear velocity (3 floats).
         wrist_history: ``(4, 3)`` the last wrist positions, oldest first.
         dt: Policy time step (s).
         config: Constants and weights (its ``gravity`` is in ``object_weight``).
@@ -98,23 +109,19 @@ def hoi_step_reward(
         ``(total, terms)`` with ``total == sum(terms.values())``.
     """
     c = config
-    d = ref_joint_pos - joint_pos
-    r_x = math.exp(-float((d * d).sum()) / len(d) / c.beta_x)
+    r_x = math.exp(-position_sq_sum / n_points / c.beta_x)
     r_theta = math.exp(-float(pose_angles.sum()) / len(pose_angles) / c.beta_theta)
-    n_target = int(np.count_nonzero(target_contacts))
-    hit = target_contacts & contacts
-    if n_target > 0:
-        mask = (np.count_nonzero(hit) + np.count_nonzero(hit & prev_contacts)) / n_target
-    else:
-        mask = 0.0
-    force = float(hand_forces[target_contacts].sum()) / (c.contact_force_scale * object_weight)
+    mask = (n_hit + n_hit_kept) / n_target if n_target > 0 else 0.0
+    force = target_force / (c.contact_force_scale * object_weight)
     force = min(max(force, 0.0), 1.0)
-    table = 1.0 - min(max(table_force / object_weight, 0.0), 1.0) if contacts.any() else 0.0
-    x, y, z = (root_target - root_pos).tolist()
+    table = 1.0 - min(max(table_force / object_weight, 0.0), 1.0) if any_contact else 0.0
+    (rx, ry, rz), (wx, wy, wz) = root_pos, wrist_pos
+    (tx, ty, tz), (ux, uy, uz) = root_target, wrist_target
+    x, y, z = tx - rx, ty - ry, tz - rz
     d_root2 = x * x + y * y + (0.0 if c.root_xy_only else z * z)
-    d_wrist = (wrist_target - root_target) - (wrist_pos - root_pos)
+    x, y, z = (ux - tx) - (wx - rx), (uy - ty) - (wy - ry), (uz - tz) - (wz - rz)
     jx, jy, jz = (_JERK_STENCIL @ wrist_history / dt**3).tolist()  # wrist_jerk()
-    vx, vy, vz = object_linvel.tolist()
+    vx, vy, vz = object_linvel
     values = (
         c.w_x * r_x,
         c.w_theta * r_theta,
@@ -122,7 +129,7 @@ def hoi_step_reward(
         c.w_c * force,
         c.w_c * table,
         c.w_xi * c.alpha_b * math.exp(-d_root2 / c.beta_b),
-        c.w_xi * c.alpha_h * math.exp(-float(d_wrist @ d_wrist) / c.beta_h),
+        c.w_xi * c.alpha_h * math.exp(-(x * x + y * y + z * z) / c.beta_h),
         c.w_xi * c.alpha_s * float(n_success),
         -c.w_reg * c.w_obj_vel * (vx * vx + vy * vy + vz * vz),
         -c.w_reg * c.w_jerk * (jx * jx + jy * jy + jz * jz),

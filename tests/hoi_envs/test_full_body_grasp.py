@@ -153,10 +153,11 @@ def test_hand_object_pair_table(env):
     m = env.model
     obj = m.geom_bodyid == env._object_body
     hand = env._geom_hand
-    table = env._hand_object_pair
+    table = env._hand_object_pair.reshape(m.ngeom, m.ngeom)  # flat: ngeom * g1 + g2
+    none = 16  # the spare slot of the pairs that are not hand-object
     for g1 in range(m.ngeom):
         for g2 in range(m.ngeom):
-            want = hand[g1] if hand[g1] >= 0 and obj[g2] else -1
+            want = hand[g1] if hand[g1] >= 0 and obj[g2] else none
             want = hand[g2] if hand[g2] >= 0 and obj[g1] else want
             assert table[g1, g2] == want
-    assert (table >= 0).sum() == 2 * (hand >= 0).sum() * obj.sum()
+    assert (table < none).sum() == 2 * (hand >= 0).sum() * obj.sum()

@@ -28,8 +28,9 @@ Frames (where the paper is silent):
 Modules: :mod:`~hoi_envs.task.features.layout` (index tables, block layouts, sizes),
 :mod:`~hoi_envs.task.features.prior` (hand and body prior features),
 :mod:`~hoi_envs.task.features.hoi` (object, reference and goal features of ``phi_ho``),
-:mod:`~hoi_envs.task.features.fused` (the environments' per-step fast path, equal to the
-functions here within 1e-12). Everything is re-exported here.
+:mod:`~hoi_envs.task.features.fused` (scalar helpers of the environments' per-step path,
+whose features :mod:`hoi_envs.envs.step_features` computes equal to the functions here
+within floating-point rounding). Everything is re-exported here.
 """
 
 from __future__ import annotations

@@ -1,0 +1,86 @@
+"""The step plan's building blocks: the flat state view and the batched frame product."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hoi_envs.envs.frame import ROWS, FrameProduct, StateFrame
+
+NAMES = ("xpos", "xmat", "cvel", "site_xpos", "qvel")
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = gym.make("hoi_envs:BodyPrior-v0").unwrapped
+    e.reset(seed=1)
+    for _ in range(3):
+        e.step(e.action_space.sample() * 0.3)
+    return e
+
+
+@pytest.mark.parametrize("copy", [False, True])
+def test_state_frame_indices_read_the_mjdata_arrays(env, copy):
+    f = StateFrame(env.data, NAMES, copy=copy)
+    assert f.zero_copy is not copy  # MuJoCo 3 keeps these arrays in one block
+    src = f.array()
+    d = env.data
+    for name in NAMES:
+        a = getattr(d, name)
+        a2 = a if a.ndim == 2 else a[:, None]
+        rows = np.arange(len(a2))
+        np.testing.assert_array_equal(src.take(f.index(name, rows)), a2)
+    b = 7
+    np.testing.assert_array_equal(src.take(f.matrix("xmat", b)), d.xmat[b].reshape(3, 3))
+    np.testing.assert_array_equal(src.take(f.matrix("xmat", b, True)), d.xmat[b].reshape(3, 3).T)
+    np.testing.assert_array_equal(src.take(f.index("cvel", [2, 5], [3, 4, 5])), d.cvel[[2, 5], 3:])
+
+
+def test_state_frame_view_follows_the_state_and_is_read_only(env):
+    f = StateFrame(env.data, NAMES)
+    src = f.array()
+    before = src.take(f.index("xpos", [1]))[0].copy()
+    env.step(env.action_space.sample())
+    after = f.array().take(f.index("xpos", [1]))[0]
+    np.testing.assert_array_equal(after, env.data.xpos[1])
+    assert not np.array_equal(before, after)
+    with pytest.raises(ValueError):
+        src[0] = 1.0
+
+
+def test_state_frame_refuses_non_float_arrays(env):
+    with pytest.raises(ValueError, match="contact"):
+        StateFrame(env.data, ("xpos", "contact"))
+
+
+def test_frame_product_expresses_rows_in_their_frames(env, rng):
+    f = StateFrame(env.data, NAMES)
+    src = f.array()
+    d = env.data
+    plan = FrameProduct()
+    j = plan.joint(f.matrix("xmat", 5, True), f.index("cvel", [5], [0, 1, 2])[0],
+                   f.index("cvel", [4], [0, 1, 2])[0], f.matrix("xmat", 4))  # fmt: skip
+    pts = plan.add(f.index("xpos", np.arange(1, 8)), f.matrix("xmat", 2))
+    head = plan.add(f.index("cvel", np.arange(1, 13), [3, 4, 5]), None)
+    plan.build()
+    assert pts.start == ROWS and head.start == 3 * ROWS and head.stop - head.start == 12
+    H = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    V = plan.gather(src)
+    M = plan.product(src, V, H)
+    Mf = M.reshape(-1, 3)
+    R, Rp = d.xmat[5].reshape(3, 3), d.xmat[4].reshape(3, 3)
+    np.testing.assert_allclose(M[j, :3], (Rp.T @ R).T, atol=1e-14)
+    np.testing.assert_allclose(M[j, 3] - M[j, 4], Rp.T @ (d.cvel[5, :3] - d.cvel[4, :3]),
+                               atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(Mf[pts], d.xpos[1:8] @ d.xmat[2].reshape(3, 3), atol=1e-14)
+    np.testing.assert_allclose(Mf[head], d.cvel[1:13, 3:] @ H, atol=1e-12)
+
+
+def test_frame_product_keeps_heading_blocks_together(env):
+    f = StateFrame(env.data, NAMES)
+    plan = FrameProduct()
+    plan.add(f.index("xpos", [1]), None)
+    plan.add(f.index("xpos", [2]), f.matrix("xmat", 1))
+    with pytest.raises(ValueError, match="one after another"):
+        plan.add(f.index("xpos", [3]), None)
