@@ -218,6 +218,9 @@ class BodyPriorEnv(HumanoidEnv):
         self._body = BodyRows(self._plan, self._frame, ids[:N_BODY_JOINTS], self._root_com, local)
         self._goal_rows = self._plan.add(self._frame.index("xpos", ids[[0, self._wrist]]), None)
         self._plan.build()
+        self._obs_index = np.concatenate((self._body.obs_index(),
+                                          self._plan.rows(self._goal_rows).ravel()))  # fmt: skip
+        self._disc_index = self._body.disc_index(self._plan)
         self._wrist_linvel_row = self._body.linvel_row(self._wrist)
         self._head_z = self._frame.offsets["xpos"] + 3 * int(self._head_id) + 2
 
@@ -272,11 +275,10 @@ class BodyPriorEnv(HumanoidEnv):
         np.subtract(self._targets, Vf[g], out=Vf[g])
         r = body.root_rot
         H = heading_frame(src.item(r), src.item(r + 3))
-        M = plan.product(src, V, H)
-        Mf = M.reshape(-1, 3)
-        obs, disc = np.empty(self.observation_space.shape[0]), np.empty(BODY_DISC_FEATURES_SIZE)
-        body.write(M, Mf, obs, disc)
-        obs[BODY_FEATURES_SIZE:] = Mf[g].ravel()
+        plan.product(src, V, H)
+        ws = plan.workspace
+        obs = ws.take(self._obs_index, mode="wrap")
+        disc = ws.take(self._disc_index, mode="wrap")
         fallen = humanoid_fallen(obs[BODY_FEATURES_SIZE - 4], src[self._head_z], self._height)
         return BodyPriorSnapshot(obs, disc, self._targets, Vf[g].tolist(),
                                  Vf[self._wrist_linvel_row].tolist(), H, fallen)  # fmt: skip

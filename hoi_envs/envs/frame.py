@@ -96,13 +96,20 @@ class FrameProduct:
     Blocks are added in order; each takes whole batches of :data:`ROWS` vectors that share one
     frame (``None``: the heading frame, set per step by :meth:`product`; heading blocks must be
     added one after another). :meth:`add` returns the block's rows in ``V.reshape(-1, 3)`` and
-    ``M.reshape(-1, 3)``; :meth:`joint` adds a parent-relative joint batch.
+    ``M.reshape(-1, 3)``; :meth:`joint` adds a parent-relative joint batch (joint batches must
+    be added one after another too).
+
+    :meth:`product` writes into one flat workspace, reused every step: ``M`` first, then the
+    local angular velocities of the joint batches (``(n_joints, 3)``), then ``extra`` numbers
+    the caller fills (:meth:`build`). Outputs are ``workspace.take(index)`` with index tables
+    built once (:meth:`rows`, :meth:`rot6d`, :meth:`angvel`): one call per output vector.
     """
 
     def __init__(self) -> None:
         self._v: list[np.ndarray] = []
         self._p: list[np.ndarray] = []
         self._heading: list[int] = []
+        self._joints: list[int] = []
 
     @property
     def n_batches(self) -> int:
@@ -141,26 +148,73 @@ class FrameProduct:
             parent_rot: ``(3, 3)`` flat indices of ``R_parent``.
 
         The batch's product rows are the columns of ``R_parent^T R`` (rows 0-2), then
-        ``R_parent^T w`` and ``R_parent^T w_parent`` (their difference is the local angular
-        velocity).
+        ``R_parent^T w`` and ``R_parent^T w_parent``; their difference, the local angular
+        velocity, is in the workspace (:meth:`angvel`).
         """
+        if self._joints and self._joints[-1] != self.n_batches - 1:
+            raise ValueError("joint batches must be added one after another")
+        self._joints.append(self.n_batches)
         self.add(np.concatenate((rot_t, [angvel], [parent_angvel])), parent_rot)
         return self.n_batches - 1
 
-    def build(self) -> None:
-        """Freeze the tables (call once, after the last block)."""
+    def build(self, extra: int = 0) -> None:
+        """Freeze the tables and allocate the workspace with ``extra`` caller numbers."""
         self.v_index = np.array(self._v, dtype=np.intp)
         self.p_index = np.array(self._p, dtype=np.intp)
-        h = self._heading
+        h, j = self._heading, self._joints
         self.heading = slice(h[0], h[-1] + 1) if h else slice(0, 0)
+        self._joint_batches = slice(j[0], j[-1] + 1) if j else slice(0, 0)
+        nm = self.n_batches * ROWS * 3
+        self._ang_start = nm
+        self.extra_start = nm + 3 * len(j)
+        """Workspace offset of the caller's numbers."""
+        self.workspace = np.zeros(self.extra_start + extra)
+        """The flat workspace (its contents change every :meth:`product`)."""
+        self._M = self.workspace[:nm].reshape(self.n_batches, ROWS, 3)
+        self._ang = self.workspace[nm : self.extra_start].reshape(-1, 3)
+        self.extra = self.workspace[self.extra_start :]
+        """The caller's part of the workspace."""
 
     def gather(self, src: np.ndarray) -> np.ndarray:
         """``V (B, ROWS, 3)``: every vector of the plan (a fresh array; callers may edit rows)."""
-        return src.take(self.v_index)
+        return src.take(self.v_index, mode="wrap")  # NOTE: valid indices; "wrap" is ~2x faster
 
     def product(self, src: np.ndarray, V: np.ndarray, H: np.ndarray | None) -> np.ndarray:
-        """``M = V @ P`` with the frames of the plan and the heading frame ``H`` ``(3, 3)``."""
-        P = src.take(self.p_index)
+        """``M = V @ P`` with the plan's frames and the heading frame ``H`` ``(3, 3)``.
+
+        Written into the workspace with the joints' local angular velocities; returns ``M``
+        (a view of the workspace, valid until the next call).
+        """
+        P = src.take(self.p_index, mode="wrap")
         if H is not None:
             P[self.heading] = H
-        return V @ P
+        M = self._M
+        np.matmul(V, P, out=M)
+        j = self._joint_batches
+        np.subtract(M[j, 3], M[j, 4], out=self._ang)
+        return M
+
+    # ------------------------------------------------------------------ output indices
+    @staticmethod
+    def rows(rows: np.ndarray | slice) -> np.ndarray:
+        """Workspace indices ``(K, 3)`` of the product rows ``rows`` (of ``M.reshape(-1, 3)``)."""
+        if isinstance(rows, slice):
+            rows = np.arange(rows.start, rows.stop)
+        return 3 * np.asarray(rows)[:, None] + np.arange(3)
+
+    @staticmethod
+    def rot6d(batches: slice) -> np.ndarray:
+        """Workspace indices ``(N, 6)`` of the 6D local rotations of joint batches.
+
+        The first two columns of ``R_parent^T R``: product rows 0 and 1 of each batch.
+        """
+        rows = ROWS * np.arange(batches.start, batches.stop)[:, None] + np.array([0, 1])
+        return (3 * rows[..., None] + np.arange(3)).reshape(-1, 6)
+
+    def angvel(self, batches: slice) -> np.ndarray:
+        """Workspace indices ``(N, 3)`` of the local angular velocities of joint batches."""
+        j0 = self._joint_batches.start
+        if batches.start < j0 or batches.stop > self._joint_batches.stop:
+            raise ValueError(f"batches {batches} are not joint batches")
+        b = np.arange(batches.start, batches.stop) - j0
+        return self._ang_start + 3 * b[:, None] + np.arange(3)

@@ -36,7 +36,6 @@ from hoi_envs.task.features import (
     N_FINGERTIPS,
     N_HAND_JOINTS,
     N_HUMANOID_JOINTS,
-    OBJECT_FEATURES_SIZE,
     reference_in_world,
 )
 from hoi_envs.task.features.fused import heading_frame, rotation_angles
@@ -74,11 +73,6 @@ WRIST_HISTORY: int = 4
 N_REFERENCE_POINTS: int = N_HAND_JOINTS + N_FINGERTIPS
 """Reference points of ``r_x``: the 16 hand joints, then the 5 fingertips (21)."""
 _NONROOT_PARENTS = np.array(HUMANOID_PARENTS[1:])
-# Offsets in phi_ho (HOI_FEATURES_STRUCTURE order).
-_GOAL_ROT = OBJECT_FEATURES_SIZE + 3 * N_HAND_JOINTS
-_CONTACTS = _GOAL_ROT + 6 * N_HAND_JOINTS
-_TRAJ = _CONTACTS + 2 * N_HAND_JOINTS
-_FORCES = _TRAJ + 6
 
 
 def _reference_rotations_obj(ref: GraspReference) -> np.ndarray:
@@ -115,7 +109,8 @@ class GraspSnapshot:
     pose_angles: np.ndarray
     """``(16,)`` angles of ``A_j^T A_bar_j`` (current vs reference hand pose)."""
     forces: np.ndarray
-    """``(39,)`` net contact force magnitudes (a view of the observation)."""
+    """``(39,)`` net contact force magnitudes (a view of the plan's workspace: valid during
+    the step only)."""
     contacts: np.ndarray
     root_pos: list[float]
     wrist_pos: list[float]
@@ -342,7 +337,29 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._obj_row = hoi.start
         self._goal_pos = slice(hoi.start + 5, hoi.start + 5 + N_HAND_JOINTS)
         self._traj = slice(self._goal_pos.stop, hoi.stop)
-        plan.build()
+        # The workspace's extra numbers: the pose differences A^T A_bar (16 x 3 x 3), the
+        # target and achieved contacts, the contact forces, the wrist-table distance, the phase.
+        nh = N_HAND_JOINTS
+        plan.build(extra=9 * nh + 2 * nh + N_CONTACT_BODIES + 2)
+        e, x = plan.extra_start, plan.extra
+        self._diff = x[: 9 * nh].reshape(nh, 3, 3)
+        self._tc_out, self._hit_out = x[9 * nh : 10 * nh], x[10 * nh : 11 * nh]
+        self._forces_out = x[11 * nh : 11 * nh + N_CONTACT_BODIES]
+        j = np.arange(nh)[:, None]
+        diff6d = e + 9 * j + np.array([0, 3, 6, 1, 4, 7])  # first two columns of each A^T A_bar
+        hoi_index = np.concatenate((
+            plan.rows(slice(self._obj_row, self._goal_pos.stop)).ravel(),
+            diff6d.ravel(),
+            e + 9 * nh + np.arange(2 * nh),
+            plan.rows(self._traj).ravel(),
+            e + 11 * nh + np.arange(N_CONTACT_BODIES + 2),
+        ))  # fmt: skip
+        if len(hoi_index) != HOI_FEATURES_SIZE:
+            raise RuntimeError(f"hoi index of size {len(hoi_index)}")
+        self._obs_index = np.concatenate((hoi_index, self._body.obs_index(),
+                                          self._hand.obs_index(plan)))  # fmt: skip
+        self._disc_index = np.concatenate((self._body.disc_index(plan),
+                                           self._hand.disc_index(plan)))  # fmt: skip
         o = f.offsets
         self._obj_pos = slice(o["xpos"] + 3 * obj, o["xpos"] + 3 * obj + 3)
         self._obj_rot = slice(o["xmat"] + 9 * obj, o["xmat"] + 9 * obj + 9)
@@ -395,7 +412,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._ref_pose = self._ref_pose_obj[index].copy()  # row 0 is turned per step
         tc = self.references[index].target_contacts
         self._target_contacts = tc
-        self._target_contacts_f = tc.astype(np.float64)
+        self._tc_out[:] = tc
         self._n_target = int(np.count_nonzero(tc))
         self._target_force_index = CONTACT_HAND_INDICES[tc]
 
@@ -505,38 +522,31 @@ class FullBodyGraspEnv(HumanoidEnv):
         hand.prepare(src, Vf)
         r = body.root_rot
         M = plan.product(src, V, heading_frame(src.item(r), src.item(r + 3)))
-        Mf = M.reshape(-1, 3)
-        obs = np.empty(self.observation_space.shape[0])
-        disc = np.empty(self.disc_obs_dim)
-        hoi = obs[:HOI_FEATURES_SIZE]
-        b0, h0 = HOI_FEATURES_SIZE, HOI_FEATURES_SIZE + BODY_FEATURES_SIZE
-        body.write(M, Mf, obs[b0:h0], disc[:BODY_DISC_FEATURES_SIZE])
-        hand.write(M, Mf, obs[h0:], disc[BODY_DISC_FEATURES_SIZE:])
-        hoi[:_GOAL_ROT] = Mf[self._obj_row : self._goal_pos.stop].ravel()
         # Hand pose vs reference (hand_pose_rotations): A^T with the wrist's global rotation
         # (its gathered R^T rows) and the fingers' parent-relative ones (their products).
-        a_t = np.concatenate((V[self._hand_batches.start, None, :3], M[self._hand_batches, :3][1:]))
+        hb = self._hand_batches
+        a_t = np.concatenate((V[hb.start, None, :3], M[hb.start + 1 : hb.stop, :3]))
         np.matmul(obj_rot, self._ref_pose_obj[self.ref_index][0], out=self._ref_pose[0])
-        diff = a_t @ self._ref_pose
-        hoi[_GOAL_ROT:_CONTACTS].reshape(N_HAND_JOINTS, 2, 3)[...] = diff[:, :, :2].swapaxes(1, 2)
+        diff = np.matmul(a_t, self._ref_pose, out=self._diff)
         contacts = self.hand_object_contacts()
-        tc = self._target_contacts
-        hit = tc & contacts
-        hoi[_CONTACTS : _CONTACTS + N_HAND_JOINTS] = self._target_contacts_f
-        hoi[_CONTACTS + N_HAND_JOINTS : _TRAJ] = hit
-        hoi[_TRAJ:_FORCES] = Mf[self._traj].ravel()
-        f = src.take(self._force_index)
+        hit = self._target_contacts & contacts
+        self._hit_out[:] = hit
+        f = src.take(self._force_index, mode="wrap")
         f *= f
-        forces = np.sqrt(f.sum(1), out=hoi[_FORCES : _FORCES + N_CONTACT_BODIES])
+        forces = np.sqrt(f.sum(1), out=self._forces_out)
         wrist = src[hand.wrist_pos]
         q = np.abs((wrist - src[self._table_pos]) @ src[self._table_rot].reshape(3, 3))
         q -= self._table_half
         qx, qy, qz = q.tolist()  # wrist_table_distance(), in plain floats
         ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
-        hoi[-2] = math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, qy, qz), 0.0)
+        x = plan.extra
+        x[-2] = math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, qy, qz), 0.0)
         in_contact = bool(hit.any())
         phase = phase_value(wrist, obj_pos, self._obj_init, in_contact, self.n_success)
-        hoi[-1] = phase
+        x[-1] = phase
+        ws = plan.workspace
+        obs = ws.take(self._obs_index, mode="wrap")
+        disc = ws.take(self._disc_index, mode="wrap")
         root_pos = src[body.root_pos].tolist()
         return GraspSnapshot(
             obs=obs, disc_obs=disc, position_sq_sum=float((d * d).sum()),

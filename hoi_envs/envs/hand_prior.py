@@ -17,7 +17,6 @@ from hoi_envs.envs.step_features import HandRows, joint_batches
 from hoi_envs.grasp.hand_poses import SYNERGY_POSES, synergy_matrix
 from hoi_envs.task.features import (
     HAND_DISC_FEATURES_SIZE,
-    HAND_FEATURES_SIZE,
     HAND_FEATURES_STRUCTURE,
     HAND_FINGER_PARENTS,
 )
@@ -138,6 +137,8 @@ class HandPriorEnv(HumanoidEnv):
         local = joint_batches(self._plan, self._frame, ids, parents)
         self._hand = HandRows(self._plan, self._frame, ids, self._tip_sites, local)
         self._plan.build()
+        self._obs_index = self._hand.obs_index(self._plan)
+        self._disc_index = self._hand.disc_index(self._plan)
 
     def _reset_task(self) -> None:
         i = self.np_random.integers(len(self.reference_poses))
@@ -153,10 +154,10 @@ class HandPriorEnv(HumanoidEnv):
         src = self._frame.array()
         V = self._plan.gather(src)
         self._hand.prepare(src, V.reshape(-1, 3))
-        M = self._plan.product(src, V, None)
-        obs, disc = np.empty(HAND_FEATURES_SIZE), np.empty(HAND_DISC_FEATURES_SIZE)
-        self._hand.write(M, M.reshape(-1, 3), obs, disc)
-        return HandPriorSnapshot(obs, disc)
+        self._plan.product(src, V, None)
+        ws = self._plan.workspace
+        return HandPriorSnapshot(ws.take(self._obs_index, mode="wrap"),
+                                 ws.take(self._disc_index, mode="wrap"))  # fmt: skip
 
     def _observation_of(self, snap: HandPriorSnapshot) -> np.ndarray:
         return snap.obs

@@ -3,8 +3,9 @@
 :class:`BodyRows` and :class:`HandRows` add their vectors to a
 :class:`~hoi_envs.envs.frame.FrameProduct` at construction; per step, :meth:`BodyRows.prepare`
 finishes the gathered vectors (root-relative positions, linear velocities) before the
-product and ``write_*`` copies the features out of the product into the output arrays. The
-results equal :func:`~hoi_envs.task.features.body_features`,
+product, and the features are one ``take`` of the product's workspace with the index tables
+``obs_index`` / ``disc_index`` (built once). The results equal
+:func:`~hoi_envs.task.features.body_features`,
 :func:`~hoi_envs.task.features.body_disc_features`,
 :func:`~hoi_envs.task.features.hand_features` and
 :func:`~hoi_envs.task.features.hand_disc_features` within floating-point rounding (the test
@@ -19,7 +20,6 @@ import numpy as np
 from hoi_envs.envs.frame import FrameProduct, StateFrame
 from hoi_envs.task.features.layout import (
     BODY_DISC_FEATURES_SIZE,
-    BODY_FEATURES_SIZE,
     HAND_DISC_FEATURES_SIZE,
     HAND_FEATURES_SIZE,
     KEY_BODY_INDICES,
@@ -116,18 +116,26 @@ class BodyRows:
         Vf[self._lin] += r[:_NB, :3]
         Vf[self._v0] += r[_NB, :3]
 
-    def write(self, M: np.ndarray, Mf: np.ndarray, obs: np.ndarray, disc: np.ndarray) -> None:
-        """``phi_b`` into ``obs`` (319) and ``phi_b^D`` into ``disc`` (229) from the product."""
-        s = self.start
-        tail = Mf.reshape(-1)[self._tail]  # root height, root velocity, tilt
-        obs[: 15 * _NB] = Mf[s : s + 5 * _NB].ravel()
-        obs[15 * _NB : BODY_FEATURES_SIZE] = tail[:4]
-        L = M[self.local]
-        disc[: 6 * _NB].reshape(_NB, 2, 3)[...] = L[:, :2]
-        np.subtract(L[:, 3], L[:, 4], out=disc[6 * _NB : 9 * _NB].reshape(_NB, 3))
-        k = 9 * _NB + 3 * len(self._KEY)
-        np.take(Mf, s + self._KEY, axis=0, out=disc[9 * _NB : k].reshape(-1, 3))
-        disc[k:BODY_DISC_FEATURES_SIZE] = tail
+    def obs_index(self) -> np.ndarray:
+        """Workspace indices of ``phi_b`` (319)."""
+        s, rows = self.start, FrameProduct.rows
+        return np.concatenate((rows(slice(s, s + 5 * _NB)).ravel(), self._tail_index()[:4]))
+
+    def disc_index(self, prod: FrameProduct) -> np.ndarray:
+        """Workspace indices of ``phi_b^D`` (229)."""
+        idx = np.concatenate((
+            prod.rot6d(self.local).ravel(),
+            prod.angvel(self.local).ravel(),
+            FrameProduct.rows(self.start + self._KEY).ravel(),
+            self._tail_index(),
+        ))  # fmt: skip
+        if len(idx) != BODY_DISC_FEATURES_SIZE:
+            raise RuntimeError(f"body disc index of size {len(idx)}")
+        return idx
+
+    def _tail_index(self) -> np.ndarray:
+        """Root height, root velocity, tilt (10 consecutive workspace numbers)."""
+        return np.arange(self._tail.start, self._tail.stop)
 
 
 class HandRows:
@@ -153,13 +161,24 @@ class HandRows:
         """Positions relative to the wrist, before the product."""
         Vf[self.points] -= src[self.wrist_pos]
 
-    def write(self, M: np.ndarray, Mf: np.ndarray, obs: np.ndarray, disc: np.ndarray) -> None:
-        """``phi_h`` into ``obs`` (192) and ``phi_h^D`` into ``disc`` (159) from the product."""
-        nh = N_HAND_JOINTS
-        L = M[self.local]
-        obs[: 6 * nh].reshape(nh, 2, 3)[...] = L[:, :2]
-        np.subtract(L[:, 3], L[:, 4], out=obs[6 * nh : 9 * nh].reshape(nh, 3))
+    def obs_index(self, prod: FrameProduct) -> np.ndarray:
+        """Workspace indices of ``phi_h`` (192)."""
         p = self.points.start
-        obs[9 * nh : HAND_FEATURES_SIZE] = Mf[p : p + nh].ravel()
-        disc[: 9 * nh] = obs[: 9 * nh]
-        disc[9 * nh : HAND_DISC_FEATURES_SIZE] = Mf[p + nh : self.points.stop].ravel()
+        idx = np.concatenate((self._head(prod), FrameProduct.rows(slice(p, p + N_HAND_JOINTS))
+                              .ravel()))  # fmt: skip
+        if len(idx) != HAND_FEATURES_SIZE:
+            raise RuntimeError(f"hand obs index of size {len(idx)}")
+        return idx
+
+    def disc_index(self, prod: FrameProduct) -> np.ndarray:
+        """Workspace indices of ``phi_h^D`` (159)."""
+        p = self.points
+        tips = FrameProduct.rows(slice(p.start + N_HAND_JOINTS, p.stop)).ravel()
+        idx = np.concatenate((self._head(prod), tips))
+        if len(idx) != HAND_DISC_FEATURES_SIZE:
+            raise RuntimeError(f"hand disc index of size {len(idx)}")
+        return idx
+
+    def _head(self, prod: FrameProduct) -> np.ndarray:
+        """The 6D local rotations and local angular velocities of the 16 joints."""
+        return np.concatenate((prod.rot6d(self.local).ravel(), prod.angvel(self.local).ravel()))

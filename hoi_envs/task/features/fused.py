@@ -32,8 +32,19 @@ def heading_frame(x: float, y: float) -> FloatArray:
     return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
 
 
+_ANGLE_ENTRIES = np.array([1, 2, 5, 3, 6, 7, 0, 4, 8])
+"""Flat entries of a 3x3 matrix: above the diagonal, their mirror images, the diagonal."""
+
+
 def rotation_angles(m: FloatArray) -> FloatArray:
-    """Angles ``(N,)`` of rotation matrices ``(N, 3, 3)``; as :func:`geodesic_angle`."""
-    a = m - m.swapaxes(1, 2)
-    vee = np.sqrt(0.5 * (a * a).sum((1, 2)))
-    return np.arctan2(vee, m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2] - 1.0)
+    """Angles ``(N,)`` of rotation matrices ``(N, 3, 3)``; as :func:`geodesic_angle`.
+
+    ``atan2(|vee(R - R^T)| , tr R - 1)``: the off-diagonal differences and the trace from
+    one gather of the entries.
+    """
+    g = m.reshape(-1, 9).take(_ANGLE_ENTRIES, axis=1)
+    a = g[:, :3] - g[:, 3:6]
+    a *= a
+    tr = g[:, 6:].sum(1)
+    tr -= 1.0
+    return np.arctan2(np.sqrt(a.sum(1)), tr)
