@@ -262,10 +262,10 @@ class HumanoidEnv(MujocoEnv, EzPickle):
             raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
         # NOTE: one reduction instead of isfinite().all() on the hot path; a sum of finite
         # values that overflows is checked element-wise below, so no finite action is refused.
-        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
+        if not math.isfinite(np.add.reduce(a)) and not np.all(np.isfinite(a)):
             bad = np.flatnonzero(~np.isfinite(a))[:5].tolist()
             raise ValueError(f"action contains non-finite values at indices {bad}")
-        return a.clip(-1.0, 1.0)
+        return np.minimum(np.maximum(a, -1.0), 1.0)  # NOTE: a.clip's Python wrapper costs ~1 us
 
     def _step_mujoco_simulation(self, ctrl, n_frames) -> None:
         m, d = self.model, self.data

@@ -108,9 +108,9 @@ class BodyRows:
         about the root's subtree COM) become the joints' own: ``v + w x (p - c)``.
         """
         Vf[self._x] -= src[self.root_pos]
-        w = src.take(self._cross_w)
-        r = src.take(self._cross_r)
-        r -= src.take(self._cross_c)
+        w = src.take(self._cross_w, mode="wrap")  # NOTE: valid indices; "wrap" is faster
+        r = src.take(self._cross_r, mode="wrap")
+        r -= src.take(self._cross_c, mode="wrap")
         w *= r
         np.subtract(w[:, :3], w[:, 3:], out=r[:, :3])
         Vf[self._lin] += r[:_NB, :3]

@@ -117,7 +117,7 @@ class Trajectory:
             a = np.array(getattr(self, name), dtype=float)
             if a.ndim != 2 or a.shape[1] != 3 or len(a) == 0:
                 raise ValueError(f"Trajectory.{name} must have shape (n, 3), n >= 1, got {a.shape}")
-            if not np.all(np.isfinite(a)):
+            if not np.isfinite(a).all():
                 raise ValueError(f"Trajectory.{name} contains non-finite values")
             a.setflags(write=False)
             object.__setattr__(self, name, a)
@@ -246,7 +246,7 @@ def arc_points(start: ArrayLike, centre_xy: ArrayLike, sweep: float, n: int) -> 
 
 def _vec3(name: str, v: ArrayLike) -> np.ndarray:
     a = np.asarray(v, dtype=float)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
+    if a.shape != (3,) or not np.isfinite(a).all():
         raise ValueError(f"{name} must be a finite (3,) position, got {np.asarray(v).tolist()}")
     return a
 

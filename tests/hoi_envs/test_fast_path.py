@@ -1,9 +1,10 @@
-"""The envs' fused per-step path equals the straightforward reference functions.
+"""The envs' per-step path equals the straightforward reference functions.
 
-For a seeded rollout of each env, every step's observation, discriminator features and
-reward terms are recomputed from the post-step MuJoCo state with the reference feature and
-reward functions (:mod:`hoi_envs.task.features`, :mod:`hoi_envs.task.rewards`) and compared
-at 1e-10.
+For a seeded rollout of each env (resets included), every step's observation,
+discriminator features, reward terms, termination and infos are recomputed from the
+post-step MuJoCo state with the reference feature, reward and rule functions
+(:mod:`hoi_envs.task.features`, :mod:`hoi_envs.task.rewards`, the fall and drop rules)
+and compared at 1e-10; the info keys must be exactly the documented ones.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from hoi_envs.envs.base import POLICY_HZ
+from hoi_envs.envs.base import POLICY_HZ, humanoid_fallen
 from hoi_envs.task import features as F  # noqa: N812
 from hoi_envs.task.phase import phase_of, phase_value
 from hoi_envs.task.rewards import (
@@ -24,6 +25,10 @@ from hoi_envs.task.rewards import (
 
 TOL = 1e-10
 STEPS = 60
+HAND_INFO = {"sim_unstable", "disc_obs"}
+BODY_INFO = HAND_INFO | {"enc_cond", "root_target", "wrist_target"}
+GRASP_INFO = HAND_INFO | {"disc_obs_body", "disc_obs_hand", "phase", "n_success",
+                          "target_index", "object_dropped", "wrist_target"}  # fmt: skip
 
 
 def _kin(env):
@@ -31,20 +36,30 @@ def _kin(env):
     return k.pos, k.rot, k.linvel, k.angvel
 
 
-def _rollout(env_id, check, seed=3, **kwargs):
+def _rollout(env_id, check, seed=3, steps=STEPS, between=None, scale=0.4, **kwargs):
+    """A seeded rollout; ``check`` each step (and reset); ``between(env, state)`` changes the
+    state after each check (then the reset's own output is not checked)."""
     env = gym.make(env_id, **kwargs).unwrapped
     obs, info = env.reset(seed=seed)
     env.action_space.seed(seed)
     state = {"prev_contacts": np.zeros(16, bool), "hist": None, "reset": True}
-    check(env, obs, info, None, state)
-    for _ in range(STEPS):
-        obs, reward, terminated, truncated, info = env.step(env.action_space.sample() * 0.4)
+    if between is None:
+        check(env, obs, info, None, None, state)
+    else:
+        between(env, state)
+    for _ in range(steps):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample() * scale)
+        assert not truncated and not info["sim_unstable"]
         state["reset"] = False
-        check(env, obs, info, reward, state)
-        if terminated or truncated:
+        check(env, obs, info, reward, terminated, state)
+        if terminated:
             obs, info = env.reset()
             state.update(prev_contacts=np.zeros(16, bool), hist=None, reset=True)
-            check(env, obs, info, None, state)
+            if between is None:
+                check(env, obs, info, None, None, state)
+        if between is not None:
+            between(env, state)
+    return env, state
 
 
 def _close(a, b):
@@ -56,22 +71,26 @@ def _terms(info, keys):
 
 
 def test_hand_prior_fast_path_equals_reference():
-    def check(env, obs, info, reward, state):
+    def check(env, obs, info, reward, terminated, state):
         pos, rot, _, angvel = _kin(env)
         _close(obs, F.hand_features(pos, rot, angvel, env._mount_rot))
         tips = env.fingertip_positions()
         _close(info["disc_obs"], F.hand_disc_features(pos, rot, angvel, tips, env._mount_rot))
+        assert set(info) == HAND_INFO
         if reward is not None:
-            assert reward == 0.0
+            assert reward == 0.0 and terminated is False
 
     _rollout("hoi_envs:HandPrior-v0", check)
 
 
 @pytest.mark.parametrize("pd_reference", ["limits_centre", "standing"])
 def test_body_prior_fast_path_equals_reference(pd_reference):
-    def check(env, obs, info, reward, state):
+    def check(env, obs, info, reward, terminated, state):
         pos, rot, linvel, angvel = _kin(env)
         wrist = env.joint_names.index("right_wrist")
+        assert set(info) == BODY_INFO | (
+            set(BODY_PRIOR_REWARD_KEYS) if reward is not None else set()
+        )
         goal = F.trajectory_goal(pos[0], rot[0], pos[wrist], env.root_target, env.wrist_target)
         _close(obs, np.concatenate([F.body_features(pos, rot, linvel, angvel), goal]))
         _close(info["disc_obs"], F.body_disc_features(pos, rot, linvel, angvel))
@@ -87,14 +106,31 @@ def test_body_prior_fast_path_equals_reference(pd_reference):
             )  # fmt: skip
             assert reward == pytest.approx(total, abs=TOL)
             _close(_terms(info, BODY_PRIOR_REWARD_KEYS), _terms(terms, BODY_PRIOR_REWARD_KEYS))
+            head = env.joint_names.index("head")
+            assert terminated is humanoid_fallen(pos[0, 2], pos[head, 2])
+            state["falls"] = state.get("falls", 0) + terminated
 
-    _rollout("hoi_envs:BodyPrior-v0", check, pd_reference=pd_reference)
+    _, state = _rollout("hoi_envs:BodyPrior-v0", check, steps=120, pd_reference=pd_reference)
+    assert state["falls"] >= 1  # the resets are covered
 
 
-def test_full_body_grasp_fast_path_equals_reference():
+def _object_in_hand(env, state):
+    """Teleport the object onto the right wrist (touching the hand), zero velocity."""
+    q, v = env.data.qpos.copy(), env.data.qvel.copy()
+    wrist = env.data.xpos[env._body_ids[env._wrist]]
+    a, b = env._obj_qadr, env._obj_vadr
+    q[a : a + 3] = wrist
+    v[b : b + 6] = 0.0
+    env.set_state(q, v)
+    if state["reset"]:  # the env's wrist history of the reset
+        state["hist"] = np.repeat(wrist[None], 4, 0)
+        state["reset"] = False
+
+
+def _grasp_checker():
     hand = F.HAND_JOINT_INDICES
 
-    def check(env, obs, info, reward, state):
+    def check(env, obs, info, reward, terminated, state):
         pos, rot, linvel, angvel = _kin(env)
         obj_pos, obj_rot = env._object_pose()
         v = env.data.qvel[env._obj_vadr : env._obj_vadr + 6]
@@ -128,7 +164,18 @@ def test_full_body_grasp_fast_path_equals_reference():
                                  angvel[elbow]),
         ])  # fmt: skip
         _close(info["disc_obs"], disc)
+        _close(info["disc_obs_body"], disc[: F.BODY_DISC_FEATURES_SIZE])
+        _close(info["disc_obs_hand"], disc[F.BODY_DISC_FEATURES_SIZE :])
         assert info["phase"] == phase
+        assert info["n_success"] == env.n_success and info["target_index"] == env.target_index
+        assert info["object_dropped"] is env.object_dropped()
+        np.testing.assert_array_equal(info["wrist_target"], wrist_t)
+        keys = GRASP_INFO | (set(HOI_REWARD_KEYS) if reward is not None else set())
+        assert set(info) == keys
+        state["contact_steps"] = state.get("contact_steps", 0) + bool(np.any(contacts))
+        state["hit_steps"] = state.get("hit_steps", 0) + bool(
+            np.any(contacts & ref.target_contacts)
+        )
         hist = np.repeat(pos[hand[0]][None], 4, 0) if state["reset"] else state["hist"]
         if not state["reset"]:
             hist = np.concatenate([hist[1:], pos[hand[0]][None]])
@@ -146,9 +193,24 @@ def test_full_body_grasp_fast_path_equals_reference():
             )  # fmt: skip
             _close(_terms(info, HOI_REWARD_KEYS), _terms(terms, HOI_REWARD_KEYS))
             assert reward == pytest.approx(total, abs=TOL)
+            head = env.joint_names.index("head")
+            fallen = humanoid_fallen(pos[0, 2], pos[head, 2])
+            assert terminated is (fallen or env.object_dropped())
+            state["ends"] = state.get("ends", 0) + terminated
         state["prev_contacts"] = contacts
 
-    _rollout("hoi_envs:FullBodyGrasp-v0", check)
+    return check
+
+
+def test_full_body_grasp_fast_path_equals_reference():
+    _, state = _rollout("hoi_envs:FullBodyGrasp-v0", _grasp_checker(), steps=90)
+    assert state["ends"] >= 1  # the resets are covered
+
+
+def test_full_body_grasp_fast_path_with_hand_object_contacts():
+    _, state = _rollout("hoi_envs:FullBodyGrasp-v0", _grasp_checker(), steps=40,
+                        between=_object_in_hand, scale=0.1)  # fmt: skip
+    assert state["contact_steps"] >= 10 and state["hit_steps"] >= 5
 
 
 def test_fast_path_helpers_equal_reference(rng):
