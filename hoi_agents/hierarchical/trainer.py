@@ -23,7 +23,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 from hoi_agents.hierarchical.callbacks import HOILogger, StageSchedule
 from hoi_agents.hierarchical.latent_env import LatentGraspEnv
 from hoi_agents.training.checkpoint import latest_checkpoint, new_run_dir
-from hoi_agents.training.config import HOIRunConfig, config_to_dict, dump_config, load_config
+from hoi_agents.training.config import config_to_dict, dump_config, load_config
+from hoi_agents.training.hoi_config import HOIRunConfig
 from hoi_agents.training.prior import load_prior
 
 #: Curves of ``learning_curves.png`` for HOI runs: (title, logger keys).
@@ -43,9 +44,9 @@ def env_kwargs(cfg: HOIRunConfig) -> dict[str, Any]:
     """``gym.make`` kwargs of ``FullBodyGrasp-v0`` for a run (task-reward overrides applied)."""
     kwargs = dict(cfg.env.kwargs)
     if cfg.task_reward:
-        from hoi_envs.task.rewards import HOIRewardConfig
+        from hoi_envs.task.rewards import HOIRewardConfig, reward_config_from
 
-        kwargs["reward_config"] = HOIRewardConfig(**cfg.task_reward)
+        kwargs["reward_config"] = reward_config_from(HOIRewardConfig, cfg.task_reward)
     return kwargs
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,7 +41,7 @@ from hoi_envs.task.features import (
 )
 from hoi_envs.task.features.fused import heading_frame, rotation_angles
 from hoi_envs.task.phase import phase_value
-from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig
+from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig, reward_config_from
 from hoi_envs.task.step_reward import hoi_step_reward
 from hoi_envs.task.trajectories import TARGET_NOISE_M, Trajectory, add_noise, procedural_trajectory
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
@@ -185,11 +186,12 @@ class FullBodyGraspEnv(HumanoidEnv):
     reward w_S r_S is added by the agents layer.
 
     ## Starting state
-    ``init="standing"``: standing (arms lowered) at a distance drawn from
-    ``INIT_DISTANCE_RANGE`` in front of the table; ``init="tpose"``: the T-pose (paper's
-    evaluation); ``init="qpos"``: a row of ``init_qpos`` (e.g. approach-phase frames of a
-    reference clip). Training noise (``noise=True``): object position (and the table with it)
-    and yaw, the reference joint positions and the trajectory targets (uniform).
+    ``init="standing"``: standing (arms lowered) at a root-to-object distance drawn
+    uniformly from ``init_distance`` (default ``INIT_DISTANCE_RANGE``) in front of the
+    table; ``init="tpose"``: the T-pose (paper's evaluation); ``init="qpos"``: a row of
+    ``init_qpos`` (e.g. approach-phase frames of a reference clip). Training noise
+    (``noise=True``): object position (and the table with it) and yaw, the reference joint
+    positions and the trajectory targets (uniform).
 
     References whose wrist would start below the table top (:func:`wrist_table_clearance`,
     with the reference noise to spare) are dropped; if none is left the constructor raises
@@ -209,8 +211,9 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``stage`` | 2 |
     | ``init`` | ``"standing"``, ``"tpose"`` or ``"qpos"`` |
     | ``init_qpos`` | ``None``; ``(N, nq)`` rows for ``init="qpos"`` |
+    | ``init_distance`` | ``INIT_DISTANCE_RANGE`` = (0.6, 1.5): root-to-object range (m) |
     | ``noise`` | True |
-    | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` |
+    | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` or its fields |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
     | ``render_mode``, ``width``, ``height`` | None, 640, 480 |
 
@@ -218,7 +221,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     * v0: initial version.
     * v0, revised before the HOI policy was trained (same id): ``pd_reference`` option;
       references whose wrist would start below the table are dropped at construction;
-      ``info["wrist_target"]``; divergence on the velocity norm.
+      ``info["wrist_target"]``; divergence on the velocity norm; ``init_distance`` option.
     """
 
     variant = "full"
@@ -233,8 +236,9 @@ class FullBodyGraspEnv(HumanoidEnv):
         stage: int = 2,
         init: str = "standing",
         init_qpos: np.ndarray | None = None,
+        init_distance: tuple[float, float] = INIT_DISTANCE_RANGE,
         noise: bool = True,
-        reward_config: HOIRewardConfig | None = None,
+        reward_config: HOIRewardConfig | Mapping[str, Any] | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
         render_mode: str | None = None,
         width: int = DEFAULT_RENDER_SIZE[0],
@@ -246,6 +250,11 @@ class FullBodyGraspEnv(HumanoidEnv):
             raise ValueError(f"init must be 'standing', 'tpose' or 'qpos', got {init!r}")
         if init == "qpos" and init_qpos is None:
             raise ValueError("init='qpos' needs init_qpos (N, nq)")
+        bounds = np.asarray(init_distance, dtype=float).ravel()
+        lo, hi = (float(bounds[0]), float(bounds[-1])) if bounds.size == 2 else (0.0, -1.0)
+        if not 0.0 < lo <= hi:
+            raise ValueError(f"init_distance must be (lo, hi) metres with 0 < lo <= hi, got "
+                             f"{tuple(init_distance)!r}")  # fmt: skip
         obj = load_object(object_name)
         super().__init__(
             scene=SceneConfig(variant="full", object=obj),
@@ -259,11 +268,13 @@ class FullBodyGraspEnv(HumanoidEnv):
             stage=stage,
             init=init,
             init_qpos=init_qpos,
+            init_distance=(lo, hi),
             noise=noise,
             reward_config=reward_config,
         )
         self.object_asset = obj
         self.stage, self.init, self.noise = stage, init, bool(noise)
+        self.init_distance = (lo, hi)
         if isinstance(grasp_references, (str, os.PathLike)):
             grasp_references = load_references(grasp_references)
         if isinstance(trajectory, (str, os.PathLike)):
@@ -281,7 +292,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._ref_points_obj = [np.concatenate((r.joint_pos_obj, r.fingertip_pos_obj))
                                 for r in self.references]  # fmt: skip
         self.fixed_trajectory = trajectory
-        self.reward_config = reward_config or HOIRewardConfig()
+        self.reward_config = reward_config_from(HOIRewardConfig, reward_config)
         self.init_qpos_bank = None if init_qpos is None else self._validate_init_qpos(init_qpos)
         m = self.model
         self._obj_qadr = m.jnt_qposadr[m.joint("object_root").id]
@@ -439,7 +450,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         else:
             q = self._standing.copy()
         # Object on the table in front of the humanoid (which faces world -y).
-        dist = rng.uniform(*INIT_DISTANCE_RANGE)
+        dist = rng.uniform(*self.init_distance)
         obj_xy = np.array([q[0], q[1] - dist])
         yaw = 0.0
         if self.noise:
