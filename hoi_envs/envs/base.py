@@ -256,6 +256,10 @@ class HumanoidEnv(MujocoEnv, EzPickle):
             out[f] = self._finger_buf
         return np.minimum(np.maximum(out, self._ctrl_lo, out=out), self._ctrl_hi, out=out)
 
+    def _clip_ctrl(self, x: np.ndarray) -> np.ndarray:
+        """``x`` clipped to the actuators' control ranges (a new array)."""
+        return np.minimum(np.maximum(x, self._ctrl_lo), self._ctrl_hi)
+
     def _check_action(self, action: Any) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.model.nu,):

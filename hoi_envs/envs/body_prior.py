@@ -261,7 +261,7 @@ class BodyPriorEnv(HumanoidEnv):
         i = self.np_random.integers(len(self.init_qpos_bank))
         q = self.init_qpos_bank[i].copy()
         noise = self.np_random.uniform(-self.reset_noise, self.reset_noise, self.model.nu)
-        q[self._act_qpos] = np.clip(q[self._act_qpos] + noise, self._ctrl_lo, self._ctrl_hi)
+        q[self._act_qpos] = self._clip_ctrl(q[self._act_qpos] + noise)
         # Reference state initialisation: start at the frame and move with its velocity; the
         # root's horizontal position is reset to the origin (targets are drawn around it).
         q[:2] = 0.0

@@ -413,7 +413,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.target_index = 0
         self.n_success = 0
         self._prev_contacts = np.zeros(N_HAND_JOINTS, dtype=bool)
-        self._wrist_hist = np.zeros((WRIST_HISTORY, 3))
+        self._wrist_hist: list[list[float]] = [[0.0, 0.0, 0.0]] * WRIST_HISTORY
         self._obj_init = np.zeros(3)
 
     def _set_reference(self, index: int, noise: np.ndarray) -> None:
@@ -465,7 +465,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         q[self._obj_qadr + 3 : self._obj_qadr + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
         d.qpos[:] = q
         d.qvel[:] = 0.0
-        d.ctrl[:] = np.clip(q[self._act_qpos], self._ctrl_lo, self._ctrl_hi)
+        d.ctrl[:] = self._clip_ctrl(q[self._act_qpos])
         # Stage 1: weld the object where it was placed (eq_data[3:10] = fixed world pose).
         m.eq_data[self._fix_eq][3:10] = q[self._obj_qadr : self._obj_qadr + 7]
         d.eq_active[self._fix_eq] = 1 if self.stage == 1 else 0
@@ -478,7 +478,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._set_reference(index, noise)
         self.trajectory = self._make_trajectory(rng)
         self._set_targets()
-        self._wrist_hist[:] = d.xpos[self._body_ids[self._wrist]]
+        self._wrist_hist = [d.xpos[self._body_ids[self._wrist]].tolist()] * WRIST_HISTORY
 
     def _make_trajectory(self, rng: np.random.Generator) -> Trajectory:
         ref_pos, _ = self._reference_world()
@@ -496,9 +496,8 @@ class FullBodyGraspEnv(HumanoidEnv):
     # ------------------------------------------------------------------ per step
     def _after_step(self) -> None:
         wrist = self.data.xpos[self._body_ids[self._wrist]]
-        h = self._wrist_hist
-        h[:-1] = h[1:].copy()
-        h[-1] = wrist
+        # NOTE: plain lists (never edited in place): the jerk is plain-float arithmetic.
+        self._wrist_hist = [*self._wrist_hist[1:], wrist.tolist()]
         traj = self.trajectory
         if self.target_index < len(traj):
             d = wrist - traj.wrist_targets[self.target_index]
@@ -575,12 +574,13 @@ class FullBodyGraspEnv(HumanoidEnv):
         c, prev = snap.contacts, self._prev_contacts
         hit = self._target_contacts & c
         root_t, wrist_t = snap.targets.tolist()
+        n_contacts = np.count_nonzero(c)
         return hoi_step_reward(
             position_sq_sum=snap.position_sq_sum, n_points=N_REFERENCE_POINTS,
             pose_angles=snap.pose_angles, n_target=self._n_target,
             n_hit=int(np.count_nonzero(hit)), n_hit_kept=int(np.count_nonzero(hit & prev)),
             target_force=float(snap.forces.take(self._target_force_index).sum()),
-            table_force=float(snap.forces[CONTACT_TABLE_INDEX]), any_contact=bool(c.any()),
+            table_force=float(snap.forces[CONTACT_TABLE_INDEX]), any_contact=n_contacts > 0,
             object_weight=self._weight, root_pos=snap.root_pos, wrist_pos=snap.wrist_pos,
             root_target=root_t, wrist_target=wrist_t, n_success=snap.n_success,
             object_linvel=snap.object_linvel, wrist_history=self._wrist_hist,

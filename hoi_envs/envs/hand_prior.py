@@ -145,7 +145,7 @@ class HandPriorEnv(HumanoidEnv):
         pose = self.reference_poses[i] + self.np_random.uniform(
             -self.reset_noise, self.reset_noise, self.model.nu
         )
-        pose = np.clip(pose, self._ctrl_lo, self._ctrl_hi)
+        pose = self._clip_ctrl(pose)
         self.data.qpos[self._act_qpos] = pose
         self.data.qvel[:] = 0.0
         self.data.ctrl[:] = pose

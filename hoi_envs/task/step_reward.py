@@ -26,9 +26,6 @@ from hoi_envs.task.rewards import (
 
 __all__ = ["body_prior_step_reward", "hoi_step_reward"]
 
-_JERK_STENCIL = np.array([-1.0, 3.0, -3.0, 1.0])
-"""Third backward difference, oldest sample first."""
-
 
 def body_prior_step_reward(
     root_offset: Sequence[float],
@@ -75,7 +72,7 @@ def hoi_step_reward(
     wrist_target: Sequence[float],
     n_success: int,
     object_linvel: Sequence[float],
-    wrist_history: np.ndarray,
+    wrist_history: Sequence[Sequence[float]],
     dt: float,
     config: HOIRewardConfig,
 ) -> tuple[float, dict[str, float]]:
@@ -101,7 +98,7 @@ def hoi_step_reward(
         wrist_target: Current wrist target (3 floats).
         n_success: Targets reached so far.
         object_linvel: Object world linear velocity (3 floats).
-        wrist_history: ``(4, 3)`` the last wrist positions, oldest first.
+        wrist_history: The last 4 wrist positions (3 floats each), oldest first.
         dt: Policy time step (s).
         config: Constants and weights (its ``gravity`` is in ``object_weight``).
 
@@ -110,7 +107,7 @@ def hoi_step_reward(
     """
     c = config
     r_x = math.exp(-position_sq_sum / n_points / c.beta_x)
-    r_theta = math.exp(-float(pose_angles.sum()) / len(pose_angles) / c.beta_theta)
+    r_theta = math.exp(-float(np.add.reduce(pose_angles)) / len(pose_angles) / c.beta_theta)
     mask = (n_hit + n_hit_kept) / n_target if n_target > 0 else 0.0
     force = target_force / (c.contact_force_scale * object_weight)
     force = min(max(force, 0.0), 1.0)
@@ -120,7 +117,9 @@ def hoi_step_reward(
     x, y, z = tx - rx, ty - ry, tz - rz
     d_root2 = x * x + y * y + (0.0 if c.root_xy_only else z * z)
     x, y, z = (ux - tx) - (wx - rx), (uy - ty) - (wy - ry), (uz - tz) - (wz - rz)
-    jx, jy, jz = (_JERK_STENCIL @ wrist_history / dt**3).tolist()  # wrist_jerk()
+    h0, h1, h2, h3 = wrist_history  # wrist_jerk(): (x3 - 3 x2 + 3 x1 - x0) / dt^3
+    dt3 = dt**3
+    jx, jy, jz = ((c3 - 3.0 * c2 + 3.0 * c1 - c0) / dt3 for c0, c1, c2, c3 in zip(h0, h1, h2, h3))
     vx, vy, vz = object_linvel
     values = (
         c.w_x * r_x,
