@@ -401,7 +401,12 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         """Reset the task (called by ``MujocoEnv.reset`` after ``mj_resetData``)."""
         self._warnings_seen = np.zeros_like(self._warning_counts).tobytes()
         self._reset_task()
-        mujoco.mj_forward(self.model, self.data)
+        # NOTE: the position and velocity stages (kinematics, contacts, COM velocities) are
+        # all the observation reads; the acceleration stages of mj_forward (actuation, the
+        # constraint solver) only fill acc-level arrays the next mj_step recomputes (its
+        # warm start is unchanged), at ~2/3 of a reset's MuJoCo time.
+        mujoco.mj_fwdPosition(self.model, self.data)
+        mujoco.mj_fwdVelocity(self.model, self.data)
         self._reset_snapshot = self._snapshot()
         return self._observation_of(self._reset_snapshot)
 

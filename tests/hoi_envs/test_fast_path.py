@@ -227,3 +227,31 @@ def test_fast_path_helpers_equal_reference(rng):
         w, o, o0 = rng.uniform(-0.6, 0.6, (3, 3))
         c, n = bool(rng.integers(2)), int(rng.integers(3))
         assert phase_value(w, o, o0, c, n) == phase_of(w, o, o0, c, n)
+
+
+@pytest.mark.parametrize("env_id", ["HandPrior-v0", "BodyPrior-v0", "FullBodyGrasp-v0"])
+def test_reset_forward_stages_give_the_same_rollout_as_mj_forward(env_id):
+    # The reset runs MuJoCo's position and velocity stages only; completing the forward
+    # pass (mj_forward) after it must change neither the reset's outputs nor the physics.
+    import mujoco
+
+    runs = []
+    for full in (False, True):
+        env = gym.make(f"hoi_envs:{env_id}").unwrapped
+        obs, _ = env.reset(seed=5)
+        if full:
+            mujoco.mj_forward(env.model, env.data)
+            obs = env._observation()
+        env.action_space.seed(5)
+        out = [obs]
+        for _ in range(40):
+            obs, reward, terminated, _, _ = env.step(env.action_space.sample() * 0.4)
+            out += [obs, [reward]]
+            if terminated:
+                obs, _ = env.reset()
+                if full:
+                    mujoco.mj_forward(env.model, env.data)
+                    obs = env._observation()
+                out.append(obs)
+        runs.append(np.concatenate(out))
+    np.testing.assert_array_equal(runs[0], runs[1])
