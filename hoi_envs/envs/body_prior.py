@@ -245,11 +245,21 @@ class BodyPriorEnv(HumanoidEnv):
         lo, hi = TARGET_PERIOD_S
         self._steps_to_resample = int(rng.integers(int(lo * POLICY_HZ), int(hi * POLICY_HZ) + 1))
 
+    @property
+    def root_target(self) -> np.ndarray:
+        """The current root target ``t_b`` (world, read-only)."""
+        return self._targets[0]
+
+    @property
+    def wrist_target(self) -> np.ndarray:
+        """The current wrist target ``t_h`` (world, read-only)."""
+        return self._targets[1]
+
     def _set_targets(self, targets: np.ndarray) -> None:
         # NOTE: a new array per sampling (never written in place): a step's snapshot keeps
         # the targets its reward and infos use.
+        targets.setflags(write=False)
         self._targets = targets
-        self.root_target, self.wrist_target = targets[0], targets[1]
 
     def _goal(self, H: np.ndarray) -> np.ndarray:
         """``trajectory_goal`` of the current targets and state (one product with ``H``)."""

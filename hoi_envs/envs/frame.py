@@ -64,6 +64,11 @@ class StateFrame:
             sizes = np.cumsum([0] + [a.size for a in arrays])
             self.offsets = {n: int(s) for n, s in zip(names, sizes)}
 
+    def __reduce__(self):
+        # NOTE: the view points into this MjData's memory: a copy (copy, deepcopy, pickle)
+        # rebuilds it on the copied data instead of copying the view.
+        return (StateFrame, (self._data, self._names, self._view is None))
+
     @property
     def zero_copy(self) -> bool:
         """Whether :meth:`array` is a view of MjData's memory (no copy per step)."""

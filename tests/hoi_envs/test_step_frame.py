@@ -84,3 +84,24 @@ def test_frame_product_keeps_heading_blocks_together(env):
     plan.add(f.index("xpos", [2]), f.matrix("xmat", 1))
     with pytest.raises(ValueError, match="one after another"):
         plan.add(f.index("xpos", [3]), None)
+
+
+@pytest.mark.parametrize("env_id", ["HandPrior-v0", "FullBodyGrasp-v0"])
+def test_env_copies_read_their_own_state(env_id):
+    import copy
+    import pickle
+
+    env = gym.make(f"hoi_envs:{env_id}").unwrapped
+    twin = copy.deepcopy(env)  # EzPickle: a new env from the same arguments
+    assert twin._frame._data is twin.data and twin.data is not env.data
+    env.reset(seed=2)
+    twin.reset(seed=2)
+    a = np.full(env.action_space.shape, 0.3, dtype=np.float32)
+    obs = env.step(a)[0]
+    np.testing.assert_array_equal(twin.step(a)[0], obs)
+    assert not np.array_equal(twin.step(-a)[0], obs)
+    np.testing.assert_array_equal(env._observation(), obs)  # the original stays
+    frame = pickle.loads(pickle.dumps(env._frame))  # a copied frame reads its copied data
+    assert frame.zero_copy and frame._data is not env.data
+    np.testing.assert_array_equal(frame.array().take(frame.index("xpos", [2]))[0],
+                                  env.data.xpos[2])  # fmt: skip
