@@ -189,7 +189,14 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         self._finger_act = _as_slice(fingers) if len(fingers) else None
         self._finger_qpos = _as_slice(self._act_qpos[fingers])
         self._finger_step = FINGER_RESIDUAL_SCALE * self._half[fingers]
-        self._finger_buf = np.empty(len(fingers))
+        # pd_targets as scale * a + base: the half range and the offset of the body hinges,
+        # the finger step and the current angle of the fingers.
+        self._pd_scale = self._half.copy()
+        self._pd_scale[fingers] = self._finger_step
+        body = np.flatnonzero(~self._is_finger)
+        self._body_act = _as_slice(body)
+        self._pd_body_offset = self._pd_offset[body]
+        self._action_buf = np.empty(m.nu)
         # NOTE: data.warning.number is a view of MjData's counters: read it once.
         self._warning_counts = self.data.warning.number
         self._warnings_seen = self._warning_counts.tobytes()
@@ -246,14 +253,13 @@ class HumanoidEnv(MujocoEnv, EzPickle):
 
     def _pd_targets_into(self, a: np.ndarray, out: np.ndarray) -> np.ndarray:
         """:meth:`pd_targets` of ``a`` written into ``out`` (e.g. ``data.ctrl``)."""
-        np.multiply(self._half, a, out=out)
-        out += self._pd_offset
+        np.multiply(self._pd_scale, a, out=out)
         f = self._finger_act
-        if f is not None:
-            # NOTE: the finger entries hold half * a + offset here; overwrite them.
-            np.multiply(self._finger_step, a[f], out=self._finger_buf)
-            self._finger_buf += self.data.qpos[self._finger_qpos]
-            out[f] = self._finger_buf
+        if f is None:
+            out += self._pd_offset
+        else:
+            out[self._body_act] += self._pd_body_offset
+            out[f] += self.data.qpos[self._finger_qpos]
         return np.minimum(np.maximum(out, self._ctrl_lo, out=out), self._ctrl_hi, out=out)
 
     def _clip_ctrl(self, x: np.ndarray) -> np.ndarray:
@@ -261,7 +267,8 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         return np.minimum(np.maximum(x, self._ctrl_lo), self._ctrl_hi)
 
     def _check_action(self, action: Any) -> np.ndarray:
-        a = np.asarray(action, dtype=np.float64)
+        """The action clipped to [-1, 1] as float64 (a buffer reused by every step)."""
+        a = action if isinstance(action, np.ndarray) else np.asarray(action, dtype=np.float64)
         if a.shape != (self.model.nu,):
             raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
         # NOTE: one reduction instead of isfinite().all() on the hot path; a sum of finite
@@ -269,7 +276,8 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         if not math.isfinite(np.add.reduce(a)) and not np.all(np.isfinite(a)):
             bad = np.flatnonzero(~np.isfinite(a))[:5].tolist()
             raise ValueError(f"action contains non-finite values at indices {bad}")
-        return np.minimum(np.maximum(a, -1.0), 1.0)  # NOTE: a.clip's Python wrapper costs ~1 us
+        # Clip and convert to float64 in one pass (a.clip's Python wrapper costs ~1 us).
+        return np.minimum(np.maximum(a, -1.0, out=self._action_buf), 1.0, out=self._action_buf)
 
     def _step_mujoco_simulation(self, ctrl, n_frames) -> None:
         m, d = self.model, self.data
