@@ -314,6 +314,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._object_bottom = float(obj.bounds[0][2])
         self._weight = obj.mass * self.reward_config.gravity
         self._build_plan()
+        self._set_reference(0, np.zeros((N_REFERENCE_POINTS, 3)))
         self._init_episode_state()
 
     def _build_plan(self) -> None:
@@ -408,7 +409,6 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     # ------------------------------------------------------------------ episode state
     def _init_episode_state(self) -> None:
-        self._set_reference(0, np.zeros((N_REFERENCE_POINTS, 3)))
         self.trajectory: Trajectory | None = None
         self.target_index = 0
         self.n_success = 0
@@ -472,9 +472,10 @@ class FullBodyGraspEnv(HumanoidEnv):
         mujoco.mj_kinematics(m, d)
         self._obj_init = q[self._obj_qadr : self._obj_qadr + 3].copy()
         index = int(rng.integers(len(self.references)))
-        noise = self._ref_noise
         if self.noise:
             noise = rng.uniform(-REFERENCE_NOISE, REFERENCE_NOISE, (N_REFERENCE_POINTS, 3))
+        else:
+            noise = np.zeros((N_REFERENCE_POINTS, 3))
         self._set_reference(index, noise)
         self.trajectory = self._make_trajectory(rng)
         self._set_targets()
@@ -513,7 +514,7 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     def _set_targets(self) -> None:
         # NOTE: a new array per target (never written in place): snapshots keep theirs.
-        self._step_targets = np.stack(self._targets())
+        self._step_targets = np.array(self._targets())
 
     def _snapshot(self) -> GraspSnapshot:
         src = self._frame.array()
