@@ -544,7 +544,9 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._hit_out[:] = hit
         f = src.take(self._force_index, mode="wrap")
         f *= f
-        forces = np.sqrt(f.sum(1), out=self._forces_out)
+        forces = np.add(f[:, 0], f[:, 1], out=self._forces_out)  # |f|^2 as (x^2 + y^2) + z^2
+        forces += f[:, 2]
+        np.sqrt(forces, out=forces)
         wrist = src[hand.wrist_pos]
         q = np.abs((wrist - src[self._table_pos]) @ src[self._table_rot].reshape(3, 3))
         q -= self._table_half
@@ -552,7 +554,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
         x = plan.extra
         x[-2] = math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, qy, qz), 0.0)
-        in_contact = bool(hit.any())
+        in_contact = np.count_nonzero(hit) > 0
         phase = phase_value(wrist, obj_pos, self._obj_init, in_contact, self.n_success)
         x[-1] = phase
         ws = plan.workspace

@@ -45,6 +45,10 @@ def rotation_angles(m: FloatArray) -> FloatArray:
     g = m.reshape(-1, 9).take(_ANGLE_ENTRIES, axis=1)
     a = g[:, :3] - g[:, 3:6]
     a *= a
-    tr = g[:, 6:].sum(1)
+    # NOTE: sums of 3 columns as two adds: numpy's row reductions cost more per row.
+    tr = g[:, 6] + g[:, 7]
+    tr += g[:, 8]
     tr -= 1.0
-    return np.arctan2(np.sqrt(a.sum(1)), tr)
+    vee2 = a[:, 0] + a[:, 1]
+    vee2 += a[:, 2]
+    return np.arctan2(np.sqrt(vee2), tr)
