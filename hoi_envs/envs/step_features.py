@@ -50,16 +50,16 @@ class BodyRows:
     """The body rows of a step: ``phi_b`` (319) and ``phi_b^D`` (229).
 
     Heading-frame rows (from ``start``): the two rotation columns of joints 1..21 (42), their
-    angular velocities (21), root-relative positions (21) and linear velocities (21), then the
-    root's position, its linear velocity and its two rotation columns (the tilt, 2):
-    :attr:`N_ROWS`. The heading frame turns about ``z`` only, so the root position row keeps
-    the root height exactly and ``[height, root velocity, tilt]`` are 10 consecutive numbers
-    of the product. The parent-relative batches of joints 1..21 are ``local`` (added by the
-    caller).
+    angular velocities (21), root-relative positions (21), the linear velocities of joints
+    1..21 and of the root (22), the root's two rotation columns (the tilt, 2) and its position
+    (1; the heading frame turns about ``z`` only, so its height stays exact): :attr:`N_ROWS`.
+    The parent-relative batches of joints 1..21 are ``local`` (added by the caller).
     """
 
     N_ROWS = 5 * _NB + 4
-    _P0 = 5 * _NB
+    _V0 = 5 * _NB  # the root's linear velocity, after those of joints 1..21
+    _TILT = 5 * _NB + 1
+    _P0 = 5 * _NB + 3
     _KEY = 3 * _NB + KEY_BODY_INDICES - 1  # key joints: rows of the position block
 
     def __init__(
@@ -73,18 +73,15 @@ class BodyRows:
             (frame.offsets["xmat"] + 9 * nonroot[:, None, None] + _COL01).reshape(-1, 3),
             frame.index("cvel", nonroot, [0, 1, 2]),
             frame.index("xpos", nonroot),
-            frame.index("cvel", nonroot, [3, 4, 5]),
-            frame.index("xpos", [root]),
-            frame.index("cvel", [root], [3, 4, 5]),
+            frame.index("cvel", lin, [3, 4, 5]),
             frame.offsets["xmat"] + 9 * root + _COL01,
+            frame.index("xpos", [root]),
         ))  # fmt: skip
         self.start = prod.add(rows, None).start
         self.local = local
         s = self.start
         self._x = slice(s + 3 * _NB, s + 4 * _NB)
-        self._lin = slice(s + 4 * _NB, s + 5 * _NB)
-        self._v0 = s + self._P0 + 1
-        self._tail = slice(3 * (s + self._P0) + 2, 3 * (s + self._P0) + 12)
+        self._lin = slice(s + 4 * _NB, s + 5 * _NB + 1)
         self._cross_w = frame.index("cvel", lin, _CROSS_W)
         self._cross_r = frame.index("xpos", lin, _CROSS_R)
         self._cross_c = frame.index("subtree_com", [root_com], _CROSS_R)[0]
@@ -99,7 +96,7 @@ class BodyRows:
 
         Valid after :meth:`prepare`.
         """
-        return self._lin.start + joint - 1 if joint else self._v0
+        return self._lin.start + (joint - 1 if joint else _NB)
 
     def prepare(self, src: np.ndarray, Vf: np.ndarray) -> None:
         """Finish the gathered rows ``Vf`` (``V.reshape(-1, 3)``) before the product.
@@ -113,8 +110,7 @@ class BodyRows:
         r -= src.take(self._cross_c, mode="wrap")
         w *= r
         np.subtract(w[:, :3], w[:, 3:], out=r[:, :3])
-        Vf[self._lin] += r[:_NB, :3]
-        Vf[self._v0] += r[_NB, :3]
+        Vf[self._lin] += r[:, :3]
 
     def obs_index(self) -> np.ndarray:
         """Workspace indices of ``phi_b`` (319)."""
@@ -134,8 +130,10 @@ class BodyRows:
         return idx
 
     def _tail_index(self) -> np.ndarray:
-        """Root height, root velocity, tilt (10 consecutive workspace numbers)."""
-        return np.arange(self._tail.start, self._tail.stop)
+        """Workspace indices of the root height, the root velocity and the tilt (10)."""
+        s, rows = self.start, FrameProduct.rows
+        return np.concatenate(([3 * (s + self._P0) + 2], rows([s + self._V0]).ravel(),
+                               rows([s + self._TILT, s + self._TILT + 1]).ravel()))  # fmt: skip
 
 
 class HandRows:
