@@ -321,9 +321,10 @@ class FullBodyGraspEnv(HumanoidEnv):
         """The step's plan (:mod:`hoi_envs.envs.frame`).
 
         Batches: joints 1..36 parent-relative (the body's 21 first, the hand's 16 last: the
-        wrist is both), the hand points in the wrist frame, then the heading-frame rows: the
-        body's and those of ``phi_ho`` (object position, rotation columns and velocity, the
-        16 position goals, the 2 trajectory goals).
+        wrist is both), the hand points in the wrist frame, the wrist in the table top's
+        frame, then the heading-frame rows: the body's and those of ``phi_ho`` (object
+        position, rotation columns and velocity, the position goals of the 16 hand joints and
+        5 fingertips, the 2 trajectory goals).
         """
         f = self._frame = StateFrame(self.data, ("xpos", "xmat", "cvel", "subtree_com",
                                                  "site_xpos", "qvel", "cfrc_ext", "geom_xpos",
@@ -334,20 +335,23 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._hand_batches = slice(local.start + HAND_JOINT_INDICES[0] - 1, local.stop)
         self._hand = HandRows(plan, f, ids[HAND_JOINT_INDICES], self._tip_sites,
                               self._hand_batches)  # fmt: skip
+        t = self._table_geom
+        self._table_row = plan.add(f.index("xpos", ids[[self._wrist]]),
+                                   f.matrix("geom_xmat", t)).start  # fmt: skip
         body_local = slice(local.start, local.start + N_BODY_JOINTS - 1)
         self._body = BodyRows(plan, f, ids[:N_BODY_JOINTS], self._root_com, body_local)
-        obj, hand = self._object_body, ids[HAND_JOINT_INDICES]
+        obj = self._object_body
         v0 = self._obj_vadr
         rows = np.concatenate((
             f.index("xpos", [obj]),
             f.matrix("xmat", obj, transpose=True)[:2],
             f.offsets["qvel"] + v0 + np.arange(6).reshape(2, 3),
-            f.index("xpos", hand),  # replaced by the position goals
+            np.zeros((N_REFERENCE_POINTS, 3), np.intp),  # replaced by the position goals
             f.index("xpos", ids[[0, self._wrist]]),  # become the trajectory goals
         ))  # fmt: skip
         hoi = plan.add(rows, None)
         self._obj_row = hoi.start
-        self._goal_pos = slice(hoi.start + 5, hoi.start + 5 + N_HAND_JOINTS)
+        self._goal_pos = slice(hoi.start + 5, hoi.start + 5 + N_REFERENCE_POINTS)
         self._traj = slice(self._goal_pos.stop, hoi.stop)
         # The workspace's extra numbers: the pose differences A^T A_bar (16 x 3 x 3), the
         # target and achieved contacts, the contact forces, the wrist-table distance, the phase.
@@ -360,7 +364,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         j = np.arange(nh)[:, None]
         diff6d = e + 9 * j + np.array([0, 3, 6, 1, 4, 7])  # first two columns of each A^T A_bar
         hoi_index = np.concatenate((
-            plan.rows(slice(self._obj_row, self._goal_pos.stop)).ravel(),
+            plan.rows(slice(self._obj_row, self._goal_pos.start + N_HAND_JOINTS)).ravel(),
             diff6d.ravel(),
             e + 9 * nh + np.arange(2 * nh),
             plan.rows(self._traj).ravel(),
@@ -377,9 +381,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._obj_rot = slice(o["xmat"] + 9 * obj, o["xmat"] + 9 * obj + 9)
         self._obj_linvel = slice(o["qvel"] + v0, o["qvel"] + v0 + 3)
         self._head_z = o["xpos"] + 3 * int(self._head_id) + 2
-        t = self._table_geom
         self._table_pos = slice(o["geom_xpos"] + 3 * t, o["geom_xpos"] + 3 * t + 3)
-        self._table_rot = slice(o["geom_xmat"] + 9 * t, o["geom_xmat"] + 9 * t + 9)
         bodies = self._contact_body_ids
         if not self._all_contact_bodies:
             missing = [n for n, i in zip(CONTACT_BODIES, bodies) if i < 0]
@@ -525,9 +527,9 @@ class FullBodyGraspEnv(HumanoidEnv):
         obj_pos, obj_rot = src[self._obj_pos], src[self._obj_rot].reshape(3, 3)
         ref_pos = self._ref_points @ obj_rot.T
         ref_pos += obj_pos
-        d = ref_pos - Vf[hand.points]
-        Vf[self._goal_pos] = d[:N_HAND_JOINTS]
+        d = np.subtract(ref_pos, Vf[hand.points], out=Vf[self._goal_pos])
         Vf[self._obj_row] -= src[body.root_pos]
+        Vf[self._table_row] -= src[self._table_pos]
         np.subtract(self._step_targets, Vf[self._traj], out=Vf[self._traj])
         body.prepare(src, Vf)
         hand.prepare(src, Vf)
@@ -548,7 +550,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         forces += f[:, 2]
         np.sqrt(forces, out=forces)
         wrist = src[hand.wrist_pos]
-        q = np.abs((wrist - src[self._table_pos]) @ src[self._table_rot].reshape(3, 3))
+        q = np.abs(M.reshape(-1, 3)[self._table_row])  # the wrist in the table top's frame
         q -= self._table_half
         qx, qy, qz = q.tolist()  # wrist_table_distance(), in plain floats
         ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
