@@ -39,7 +39,6 @@ from hoi_envs.task.rewards import (
 )
 from hoi_envs.task.step_reward import body_prior_step_reward
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
-from hoi_envs.util.rotations import heading_matrix
 from smplx_assets.scene import SceneConfig
 
 TARGET_ROOT_RANGE: tuple[float, float] = (0.0, 1.5)
@@ -233,7 +232,8 @@ class BodyPriorEnv(HumanoidEnv):
     def _sample_targets(self) -> None:
         rng = self.np_random
         root = self.data.xpos[self._body_ids[0]]
-        heading = heading_matrix(self.data.xmat[self._body_ids[0]].reshape(3, 3))
+        r = self.data.xmat[self._body_ids[0]]
+        heading = heading_frame(float(r[0]), float(r[3]))  # == heading_matrix, bitwise
         dist = rng.uniform(*TARGET_ROOT_RANGE)
         ang = rng.uniform(-np.pi, np.pi)
         root_target = np.array([root[0] + dist * np.cos(ang), root[1] + dist * np.sin(ang),
@@ -241,7 +241,7 @@ class BodyPriorEnv(HumanoidEnv):
         local = np.array([rng.uniform(*TARGET_WRIST_BOX[0]), rng.uniform(*TARGET_WRIST_BOX[1]), 0])
         wrist = heading @ local + np.array([root[0], root[1], 0.0])
         wrist[2] = rng.uniform(*TARGET_WRIST_BOX[2])
-        self._set_targets(np.stack((root_target, wrist)))
+        self._set_targets(np.array((root_target, wrist)))
         lo, hi = TARGET_PERIOD_S
         self._steps_to_resample = int(rng.integers(int(lo * POLICY_HZ), int(hi * POLICY_HZ) + 1))
 

@@ -484,8 +484,8 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._wrist_hist = [d.xpos[self._body_ids[self._wrist]].tolist()] * WRIST_HISTORY
 
     def _make_trajectory(self, rng: np.random.Generator) -> Trajectory:
-        ref_pos, _ = self._reference_world()
-        wrist0 = ref_pos[0]
+        pos, rot = self._object_pose()
+        wrist0 = (self._ref_points @ rot.T + pos)[0]  # reference_in_world(), the wrist
         if self.fixed_trajectory is not None:
             traj = self.fixed_trajectory
         else:

@@ -219,7 +219,9 @@ def test_fast_path_helpers_equal_reference(rng):
 
     r = rot6d_to_matrix(rng.normal(size=(50, 6)))
     for R in r:
-        _close(heading_frame(R[0, 0], R[1, 0]), heading_matrix(R))
+        # bitwise: the targets of BodyPrior-v0 are drawn in this frame
+        np.testing.assert_array_equal(heading_frame(float(R[0, 0]), float(R[1, 0])),
+                                      heading_matrix(R))  # fmt: skip
     vertical = np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])  # local x axis points up
     _close(heading_frame(vertical[0, 0], vertical[1, 0]), np.eye(3))
     _close(rotation_angles(r[:25].swapaxes(1, 2) @ r[25:]), geodesic_angle(r[:25], r[25:]))
