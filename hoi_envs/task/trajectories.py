@@ -24,6 +24,7 @@ training noise (appendix C; bound :data:`TARGET_NOISE_M`).
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import zipfile
@@ -209,16 +210,27 @@ def min_jerk(n: int) -> np.ndarray:
 
     Starts (just after) 0 with zero velocity and acceleration, ends exactly at 1.
     """
+    return _min_jerk(n).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _min_jerk(n: int) -> np.ndarray:
+    """:func:`min_jerk`, computed once per ``n`` (read-only).
+
+    The segments of every procedural trajectory of a kind have the same lengths.
+    """
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
     tau = (np.arange(n) + 1) / n
-    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    s.setflags(write=False)
+    return s
 
 
 def line_points(start: ArrayLike, end: ArrayLike, n: int) -> np.ndarray:
     """(n, 3) points from ``start`` (excluded) to ``end`` (included), min-jerk timed."""
     a, b = _vec3("start", start), _vec3("end", end)
-    return a + min_jerk(n)[:, None] * (b - a)
+    return a + _min_jerk(n)[:, None] * (b - a)
 
 
 def arc_points(start: ArrayLike, centre_xy: ArrayLike, sweep: float, n: int) -> np.ndarray:
@@ -236,7 +248,7 @@ def arc_points(start: ArrayLike, centre_xy: ArrayLike, sweep: float, n: int) -> 
     radius = float(np.linalg.norm(rel))
     if radius <= 0:
         raise ValueError("arc start lies on its centre: radius 0")
-    ang = math.atan2(rel[1], rel[0]) + sweep * min_jerk(n)
+    ang = math.atan2(rel[1], rel[0]) + sweep * _min_jerk(n)
     out = np.empty((n, 3))
     out[:, 0] = c[0] + radius * np.cos(ang)
     out[:, 1] = c[1] + radius * np.sin(ang)
