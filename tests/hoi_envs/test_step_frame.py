@@ -105,3 +105,26 @@ def test_env_copies_read_their_own_state(env_id):
     assert frame.zero_copy and frame._data is not env.data
     np.testing.assert_array_equal(frame.array().take(frame.index("xpos", [2]))[0],
                                   env.data.xpos[2])  # fmt: skip
+
+
+@pytest.mark.parametrize("env_id", ["HandPrior-v0", "BodyPrior-v0", "FullBodyGrasp-v0"])
+def test_envs_step_the_same_on_a_copied_state_frame(env_id, monkeypatch):
+    # Where MuJoCo's arrays are not one block the frame is a per-step copy: same outputs.
+    import hoi_envs.envs.frame as frame_module
+
+    envs = [gym.make(f"hoi_envs:{env_id}").unwrapped]
+    monkeypatch.setattr(frame_module, "_MAX_SPAN", 0)
+    envs.append(gym.make(f"hoi_envs:{env_id}").unwrapped)
+    assert envs[0]._frame.zero_copy and not envs[1]._frame.zero_copy
+    outs = []
+    for env in envs:
+        obs, info = env.reset(seed=4)
+        rng = np.random.default_rng(4)
+        out = [obs, info["disc_obs"]]
+        for _ in range(15):
+            obs, reward, terminated, _, info = env.step(rng.uniform(-0.4, 0.4, env.model.nu))
+            out += [obs, info["disc_obs"], [reward, terminated]]
+            if terminated:
+                out.append(env.reset()[0])
+        outs.append(np.concatenate(out))
+    np.testing.assert_array_equal(outs[0], outs[1])
