@@ -15,34 +15,31 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, Kinematics
+from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, humanoid_fallen
+from hoi_envs.envs.frame import FrameProduct, StateFrame
+from hoi_envs.envs.step_features import BodyRows, HandRows, joint_batches
 from hoi_envs.grasp.cache import load_grasps
 from hoi_envs.grasp.reference import GraspReference, load_references
 from hoi_envs.task.features import (
     BODY_DISC_FEATURES_SIZE,
     BODY_FEATURES_SIZE,
-    BODY_NONROOT_INDICES,
+    CONTACT_BODIES,
     CONTACT_HAND_INDICES,
     CONTACT_TABLE_INDEX,
     HAND_DISC_FEATURES_SIZE,
     HAND_FEATURES_SIZE,
     HAND_FINGER_PARENTS,
     HAND_JOINT_INDICES,
+    HOI_FEATURES_SIZE,
     HOI_FEATURES_STRUCTURE,
+    N_BODY_JOINTS,
+    N_CONTACT_BODIES,
     N_FINGERTIPS,
     N_HAND_JOINTS,
     N_HUMANOID_JOINTS,
     reference_in_world,
 )
-from hoi_envs.task.features.fused import (
-    BodyStepFeatures,
-    HandStepFeatures,
-    body_step_features,
-    hand_step_features,
-    hoi_step_features,
-    parent_relative,
-    rotation_angles,
-)
+from hoi_envs.task.features.fused import heading_frame, rotation_angles
 from hoi_envs.task.phase import phase_value
 from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig, reward_config_from
 from hoi_envs.task.step_reward import hoi_step_reward
@@ -77,8 +74,6 @@ WRIST_HISTORY: int = 4
 N_REFERENCE_POINTS: int = N_HAND_JOINTS + N_FINGERTIPS
 """Reference points of ``r_x``: the 16 hand joints, then the 5 fingertips (21)."""
 _NONROOT_PARENTS = np.array(HUMANOID_PARENTS[1:])
-_HAND_LOCAL_ROWS = HAND_JOINT_INDICES - 1  # rows of the 36 non-root joints
-_BODY_LOCAL_ROWS = slice(0, len(BODY_NONROOT_INDICES))
 
 
 def _reference_rotations_obj(ref: GraspReference) -> np.ndarray:
@@ -106,33 +101,27 @@ def wrist_table_clearance(ref: GraspReference, object_min_z: float) -> float:
 class GraspSnapshot:
     """What one step of ``FullBodyGrasp-v0`` reads from the post-step state, computed once."""
 
-    kin: Kinematics
-    """World kinematics of the 37 humanoid joints."""
-    body: BodyStepFeatures
-    hand: HandStepFeatures
-    hoi: np.ndarray
-    """``phi_ho`` (238)."""
-    tips: np.ndarray
-    obj_pos: np.ndarray
-    obj_vel: np.ndarray
-    """Object ``(linear, angular)`` world velocity (6,)."""
-    ref_pos: np.ndarray
-    """``(21, 3)`` reference hand joints and fingertips in the world."""
+    obs: np.ndarray
+    """The observation (749)."""
+    disc_obs: np.ndarray
+    """Body (229) and hand (159) discriminator features."""
+    position_sq_sum: float
+    """``sum_j |x_bar_j - x_j|^2`` over the 16 hand joints and 5 fingertips."""
     pose_angles: np.ndarray
     """``(16,)`` angles of ``A_j^T A_bar_j`` (current vs reference hand pose)."""
     forces: np.ndarray
+    """``(39,)`` net contact force magnitudes (a view of the plan's workspace: valid during
+    the step only)."""
     contacts: np.ndarray
-    target_contacts: np.ndarray
-    root_target: np.ndarray
-    wrist_target: np.ndarray
+    root_pos: list[float]
+    wrist_pos: list[float]
+    targets: np.ndarray
+    """``(2, 3)`` the step's root and wrist targets."""
+    object_linvel: list[float]
     phase: float
     n_success: int
+    fallen: bool
     dropped: bool
-
-    @property
-    def disc_obs(self) -> np.ndarray:
-        """Body (229) and hand (159) discriminator features."""
-        return np.concatenate((self.body.disc, self.hand.disc))
 
 
 class FullBodyGraspEnv(HumanoidEnv):
@@ -324,7 +313,80 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._table_half = m.geom_size[self._table_geom].copy()
         self._object_bottom = float(obj.bounds[0][2])
         self._weight = obj.mass * self.reward_config.gravity
+        self._build_plan()
+        self._set_reference(0, np.zeros((N_REFERENCE_POINTS, 3)))
         self._init_episode_state()
+
+    def _build_plan(self) -> None:
+        """The step's plan (:mod:`hoi_envs.envs.frame`).
+
+        Batches: joints 1..36 parent-relative (the body's 21 first, the hand's 16 last: the
+        wrist is both), the hand points in the wrist frame, the wrist in the table top's
+        frame, then the heading-frame rows: the body's and those of ``phi_ho`` (object
+        position, rotation columns and velocity, the position goals of the 16 hand joints and
+        5 fingertips, the 2 trajectory goals).
+        """
+        f = self._frame = StateFrame(self.data, ("xpos", "xmat", "cvel", "subtree_com",
+                                                 "site_xpos", "qvel", "cfrc_ext", "geom_xpos",
+                                                 "geom_xmat"))  # fmt: skip
+        ids = self._body_ids
+        plan = self._plan = FrameProduct()
+        local = joint_batches(plan, f, ids[1:], ids[_NONROOT_PARENTS])
+        self._hand_batches = slice(local.start + HAND_JOINT_INDICES[0] - 1, local.stop)
+        self._hand = HandRows(plan, f, ids[HAND_JOINT_INDICES], self._tip_sites,
+                              self._hand_batches)  # fmt: skip
+        t = self._table_geom
+        self._table_row = plan.add(f.index("xpos", ids[[self._wrist]]),
+                                   f.matrix("geom_xmat", t)).start  # fmt: skip
+        body_local = slice(local.start, local.start + N_BODY_JOINTS - 1)
+        self._body = BodyRows(plan, f, ids[:N_BODY_JOINTS], self._root_com, body_local)
+        obj = self._object_body
+        v0 = self._obj_vadr
+        rows = np.concatenate((
+            f.index("xpos", [obj]),
+            f.matrix("xmat", obj, transpose=True)[:2],
+            f.offsets["qvel"] + v0 + np.arange(6).reshape(2, 3),
+            np.zeros((N_REFERENCE_POINTS, 3), np.intp),  # replaced by the position goals
+            f.index("xpos", ids[[0, self._wrist]]),  # become the trajectory goals
+        ))  # fmt: skip
+        hoi = plan.add(rows, None)
+        self._obj_row = hoi.start
+        self._goal_pos = slice(hoi.start + 5, hoi.start + 5 + N_REFERENCE_POINTS)
+        self._traj = slice(self._goal_pos.stop, hoi.stop)
+        # The workspace's extra numbers: the pose differences A^T A_bar (16 x 3 x 3), the
+        # target and achieved contacts, the contact forces, the wrist-table distance, the phase.
+        nh = N_HAND_JOINTS
+        plan.build(extra=9 * nh + 2 * nh + N_CONTACT_BODIES + 2)
+        e, x = plan.extra_start, plan.extra
+        self._diff = x[: 9 * nh].reshape(nh, 3, 3)
+        self._tc_out, self._hit_out = x[9 * nh : 10 * nh], x[10 * nh : 11 * nh]
+        self._forces_out = x[11 * nh : 11 * nh + N_CONTACT_BODIES]
+        j = np.arange(nh)[:, None]
+        diff6d = e + 9 * j + np.array([0, 3, 6, 1, 4, 7])  # first two columns of each A^T A_bar
+        hoi_index = np.concatenate((
+            plan.rows(slice(self._obj_row, self._goal_pos.start + N_HAND_JOINTS)).ravel(),
+            diff6d.ravel(),
+            e + 9 * nh + np.arange(2 * nh),
+            plan.rows(self._traj).ravel(),
+            e + 11 * nh + np.arange(N_CONTACT_BODIES + 2),
+        ))  # fmt: skip
+        if len(hoi_index) != HOI_FEATURES_SIZE:
+            raise RuntimeError(f"hoi index of size {len(hoi_index)}")
+        self._obs_index = np.concatenate((hoi_index, self._body.obs_index(),
+                                          self._hand.obs_index(plan)))  # fmt: skip
+        self._disc_index = np.concatenate((self._body.disc_index(plan),
+                                           self._hand.disc_index(plan)))  # fmt: skip
+        o = f.offsets
+        self._obj_pos = slice(o["xpos"] + 3 * obj, o["xpos"] + 3 * obj + 3)
+        self._obj_rot = slice(o["xmat"] + 9 * obj, o["xmat"] + 9 * obj + 9)
+        self._obj_linvel = slice(o["qvel"] + v0, o["qvel"] + v0 + 3)
+        self._head_z = o["xpos"] + 3 * int(self._head_id) + 2
+        self._table_pos = slice(o["geom_xpos"] + 3 * t, o["geom_xpos"] + 3 * t + 3)
+        bodies = self._contact_body_ids
+        if not self._all_contact_bodies:
+            missing = [n for n, i in zip(CONTACT_BODIES, bodies) if i < 0]
+            raise RuntimeError(f"the full model lacks the contact bodies {missing}")
+        self._force_index = f.index("cfrc_ext", bodies, [3, 4, 5])
 
     def _usable_references(self, refs: list[GraspReference], name: str) -> list[GraspReference]:
         """References whose wrist starts above the table (with ``REFERENCE_NOISE`` to spare).
@@ -349,14 +411,23 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     # ------------------------------------------------------------------ episode state
     def _init_episode_state(self) -> None:
-        self.ref_index = 0
-        self._ref_noise = np.zeros((N_REFERENCE_POINTS, 3))
         self.trajectory: Trajectory | None = None
         self.target_index = 0
         self.n_success = 0
         self._prev_contacts = np.zeros(N_HAND_JOINTS, dtype=bool)
-        self._wrist_hist = np.zeros((WRIST_HISTORY, 3))
+        self._wrist_hist: list[list[float]] = [[0.0, 0.0, 0.0]] * WRIST_HISTORY
         self._obj_init = np.zeros(3)
+
+    def _set_reference(self, index: int, noise: np.ndarray) -> None:
+        """The episode's reference and the per-episode constants the steps read of it."""
+        self.ref_index, self._ref_noise = index, noise
+        self._ref_points = self._ref_points_obj[index] + noise
+        self._ref_pose = self._ref_pose_obj[index].copy()  # row 0 is turned per step
+        tc = self.references[index].target_contacts
+        self._target_contacts = tc
+        self._tc_out[:] = tc
+        self._n_target = int(np.count_nonzero(tc))
+        self._target_force_index = CONTACT_HAND_INDICES[tc]
 
     def _object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Object world position and rotation (from the kinematics of the current state)."""
@@ -396,23 +467,25 @@ class FullBodyGraspEnv(HumanoidEnv):
         q[self._obj_qadr + 3 : self._obj_qadr + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
         d.qpos[:] = q
         d.qvel[:] = 0.0
-        d.ctrl[:] = np.clip(q[self._act_qpos], self._ctrl_lo, self._ctrl_hi)
+        d.ctrl[:] = self._clip_ctrl(q[self._act_qpos])
         # Stage 1: weld the object where it was placed (eq_data[3:10] = fixed world pose).
         m.eq_data[self._fix_eq][3:10] = q[self._obj_qadr : self._obj_qadr + 7]
         d.eq_active[self._fix_eq] = 1 if self.stage == 1 else 0
         mujoco.mj_kinematics(m, d)
         self._obj_init = q[self._obj_qadr : self._obj_qadr + 3].copy()
-        self.ref_index = int(rng.integers(len(self.references)))
+        index = int(rng.integers(len(self.references)))
         if self.noise:
-            self._ref_noise = rng.uniform(
-                -REFERENCE_NOISE, REFERENCE_NOISE, (N_REFERENCE_POINTS, 3)
-            )
+            noise = rng.uniform(-REFERENCE_NOISE, REFERENCE_NOISE, (N_REFERENCE_POINTS, 3))
+        else:
+            noise = np.zeros((N_REFERENCE_POINTS, 3))
+        self._set_reference(index, noise)
         self.trajectory = self._make_trajectory(rng)
-        self._wrist_hist[:] = d.xpos[self._body_ids[self._wrist]]
+        self._set_targets()
+        self._wrist_hist = [d.xpos[self._body_ids[self._wrist]].tolist()] * WRIST_HISTORY
 
     def _make_trajectory(self, rng: np.random.Generator) -> Trajectory:
-        ref_pos, _ = self._reference_world()
-        wrist0 = ref_pos[0]
+        pos, rot = self._object_pose()
+        wrist0 = (self._ref_points @ rot.T + pos)[0]  # reference_in_world(), the wrist
         if self.fixed_trajectory is not None:
             traj = self.fixed_trajectory
         else:
@@ -424,11 +497,10 @@ class FullBodyGraspEnv(HumanoidEnv):
         return traj
 
     # ------------------------------------------------------------------ per step
-    def _after_step(self, kin: Kinematics) -> None:
-        wrist = kin.pos[self._wrist]
-        h = self._wrist_hist
-        h[:-1] = h[1:].copy()
-        h[-1] = wrist
+    def _after_step(self) -> None:
+        wrist = self.data.xpos[self._body_ids[self._wrist]]
+        # NOTE: plain lists (never edited in place): the jerk is plain-float arithmetic.
+        self._wrist_hist = [*self._wrist_hist[1:], wrist.tolist()]
         traj = self.trajectory
         if self.target_index < len(traj):
             d = wrist - traj.wrist_targets[self.target_index]
@@ -436,74 +508,87 @@ class FullBodyGraspEnv(HumanoidEnv):
             if float(d @ d) <= r * r:  # target_reached()
                 self.n_success += 1
                 self.target_index += 1
+                self._set_targets()
 
     def _targets(self) -> tuple[np.ndarray, np.ndarray]:
         i = min(self.target_index, len(self.trajectory) - 1)
         return self.trajectory.root_targets[i], self.trajectory.wrist_targets[i]
 
-    def _snapshot(self, kin: Kinematics) -> GraspSnapshot:
-        d = self.data
-        local = parent_relative(kin.rot[1:], kin.angvel[1:], kin.rot[_NONROOT_PARENTS],
-                                kin.angvel[_NONROOT_PARENTS])  # fmt: skip
-        body = body_step_features(kin.pos, kin.rot, kin.linvel, kin.angvel,
-                                  local[_BODY_LOCAL_ROWS])  # fmt: skip
-        hand_l = local[_HAND_LOCAL_ROWS]
-        tips = d.site_xpos[self._tip_sites]
-        hand_pos, hand_rot = kin.pos[self._hand_idx], kin.rot[self._hand_idx]
-        hand = hand_step_features(hand_pos, hand_rot, tips, hand_l)
-        b = self._object_body
-        obj_pos, obj_rot = d.xpos[b].copy(), d.xmat[b].reshape(3, 3)
-        v0 = self._obj_vadr
-        obj_vel = d.qvel[v0 : v0 + 6].copy()
-        i = self.ref_index
-        ref_pos = reference_in_world(self._ref_points_obj[i] + self._ref_noise, obj_pos, obj_rot)
-        # Hand pose as the reward compares it (hand_pose_rotations): global wrist, local fingers.
-        pose = hand_l[:, :, :3].copy()
-        pose[0] = hand_rot[0]
-        ref_pose = self._ref_pose_obj[i].copy()
-        ref_pose[0] = obj_rot @ ref_pose[0]
-        diff = pose.swapaxes(1, 2) @ ref_pose
-        forces = self.contact_forces()
+    def _set_targets(self) -> None:
+        # NOTE: a new array per target (never written in place): snapshots keep theirs.
+        self._step_targets = np.array(self._targets())
+
+    def _snapshot(self) -> GraspSnapshot:
+        src = self._frame.array()
+        plan, body, hand = self._plan, self._body, self._hand
+        V = plan.gather(src)
+        Vf = V.reshape(-1, 3)
+        # World reference points (reference_in_world) and their offsets from the hand points.
+        obj_pos, obj_rot = src[self._obj_pos], src[self._obj_rot].reshape(3, 3)
+        ref_pos = self._ref_points @ obj_rot.T
+        ref_pos += obj_pos
+        d = np.subtract(ref_pos, Vf[hand.points], out=Vf[self._goal_pos])
+        Vf[self._obj_row] -= src[body.root_pos]
+        Vf[self._table_row] -= src[self._table_pos]
+        np.subtract(self._step_targets, Vf[self._traj], out=Vf[self._traj])
+        body.prepare(src, Vf)
+        hand.prepare(src, Vf)
+        r = body.root_rot
+        M = plan.product(src, V, heading_frame(src.item(r), src.item(r + 3)))
+        # Hand pose vs reference (hand_pose_rotations): A^T with the wrist's global rotation
+        # (its gathered R^T rows) and the fingers' parent-relative ones (their products).
+        hb = self._hand_batches
+        a_t = np.concatenate((V[hb.start, None, :3], M[hb.start + 1 : hb.stop, :3]))
+        np.matmul(obj_rot, self._ref_pose_obj[self.ref_index][0], out=self._ref_pose[0])
+        diff = np.matmul(a_t, self._ref_pose, out=self._diff)
         contacts = self.hand_object_contacts()
-        target_contacts = self.references[i].target_contacts
-        root_t, wrist_t = self._targets()
-        wrist = hand_pos[0]
-        q = np.abs((wrist - d.geom_xpos[self._table_geom]) @ d.geom_xmat[self._table_geom]
-                   .reshape(3, 3)) - self._table_half  # fmt: skip
+        hit = self._target_contacts & contacts
+        self._hit_out[:] = hit
+        f = src.take(self._force_index, mode="wrap")
+        f *= f
+        forces = np.add(f[:, 0], f[:, 1], out=self._forces_out)  # |f|^2 as (x^2 + y^2) + z^2
+        forces += f[:, 2]
+        np.sqrt(forces, out=forces)
+        wrist = src[hand.wrist_pos]
+        q = np.abs(M.reshape(-1, 3)[self._table_row])  # the wrist in the table top's frame
+        q -= self._table_half
         qx, qy, qz = q.tolist()  # wrist_table_distance(), in plain floats
         ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
-        wrist_table = math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, qy, qz), 0.0)
-        in_contact = bool((contacts & target_contacts).any())
+        x = plan.extra
+        x[-2] = math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, qy, qz), 0.0)
+        in_contact = np.count_nonzero(hit) > 0
         phase = phase_value(wrist, obj_pos, self._obj_init, in_contact, self.n_success)
-        hoi = hoi_step_features(
-            H=body.H, root_pos=kin.pos[0], obj_pos=obj_pos, obj_rot=obj_rot, obj_vel=obj_vel,
-            hand_pos=hand_pos, ref_hand_pos=ref_pos[:N_HAND_JOINTS], pose_diff=diff,
-            target_contacts=target_contacts, contacts=contacts, root_target=root_t,
-            wrist_target=wrist_t, contact_forces=forces, wrist_table=wrist_table, phase=phase,
-        )  # fmt: skip
+        x[-1] = phase
+        ws = plan.workspace
+        obs = ws.take(self._obs_index, mode="wrap")
+        disc = ws.take(self._disc_index, mode="wrap")
+        root_pos = src[body.root_pos].tolist()
         return GraspSnapshot(
-            kin=kin, body=body, hand=hand, hoi=hoi, tips=tips, obj_pos=obj_pos, obj_vel=obj_vel,
-            ref_pos=ref_pos, pose_angles=rotation_angles(diff), forces=forces,
-            contacts=contacts, target_contacts=target_contacts, root_target=root_t,
-            wrist_target=wrist_t, phase=phase, n_success=self.n_success,
+            obs=obs, disc_obs=disc, position_sq_sum=float((d * d).sum()),
+            pose_angles=rotation_angles(diff), forces=forces, contacts=contacts,
+            root_pos=root_pos, wrist_pos=wrist.tolist(), targets=self._step_targets,
+            object_linvel=src[self._obj_linvel].tolist(), phase=phase, n_success=self.n_success,
+            fallen=humanoid_fallen(root_pos[2], src[self._head_z], self._height),
             dropped=self._dropped(obj_pos[2]),
         )  # fmt: skip
 
     def _observation_of(self, snap: GraspSnapshot) -> np.ndarray:
-        return np.concatenate((snap.hoi, snap.body.obs, snap.hand.obs))
+        return snap.obs
 
     def _reward(self, snap: GraspSnapshot) -> tuple[float, dict[str, float]]:
-        k = snap.kin
-        hand_pos = k.pos[self._hand_idx]
+        c, prev = snap.contacts, self._prev_contacts
+        hit = self._target_contacts & c
+        root_t, wrist_t = snap.targets.tolist()
+        n_contacts = np.count_nonzero(c)
         return hoi_step_reward(
-            joint_pos=np.concatenate((hand_pos, snap.tips)), ref_joint_pos=snap.ref_pos,
-            pose_angles=snap.pose_angles, target_contacts=snap.target_contacts,
-            contacts=snap.contacts, prev_contacts=self._prev_contacts,
-            hand_forces=snap.forces[CONTACT_HAND_INDICES],
-            table_force=float(snap.forces[CONTACT_TABLE_INDEX]), object_weight=self._weight,
-            root_pos=k.pos[0], wrist_pos=hand_pos[0], root_target=snap.root_target,
-            wrist_target=snap.wrist_target, n_success=snap.n_success,
-            object_linvel=snap.obj_vel[:3], wrist_history=self._wrist_hist,
+            position_sq_sum=snap.position_sq_sum, n_points=N_REFERENCE_POINTS,
+            pose_angles=snap.pose_angles, n_target=self._n_target,
+            n_hit=int(np.count_nonzero(hit)), n_hit_kept=int(np.count_nonzero(hit & prev)),
+            target_force=float(snap.forces.take(self._target_force_index).sum()),
+            table_force=float(snap.forces[CONTACT_TABLE_INDEX]), any_contact=n_contacts > 0,
+            object_weight=self._weight, root_pos=snap.root_pos, wrist_pos=snap.wrist_pos,
+            root_target=root_t, wrist_target=wrist_t, n_success=snap.n_success,
+            object_linvel=snap.object_linvel, wrist_history=self._wrist_hist,
             dt=1.0 / POLICY_HZ, config=self.reward_config,
         )  # fmt: skip
 
@@ -519,10 +604,12 @@ class FullBodyGraspEnv(HumanoidEnv):
         return self._dropped(float(self.data.qpos[self._obj_qadr + 2]))
 
     def _terminated(self, snap: GraspSnapshot) -> bool:
-        return self.fallen() or snap.dropped
+        return snap.fallen or snap.dropped
 
     def _step_info(self, snap: GraspSnapshot) -> dict[str, Any]:
-        return {"disc_obs_body": snap.body.disc, "disc_obs_hand": snap.hand.disc,
-                "phase": snap.phase, "n_success": snap.n_success,
-                "target_index": self.target_index, "object_dropped": snap.dropped,
-                "wrist_target": snap.wrist_target.copy()}  # fmt: skip
+        disc = snap.disc_obs
+        return {"disc_obs_body": disc[:BODY_DISC_FEATURES_SIZE],
+                "disc_obs_hand": disc[BODY_DISC_FEATURES_SIZE:], "phase": snap.phase,
+                "n_success": snap.n_success, "target_index": self.target_index,
+                "object_dropped": snap.dropped,
+                "wrist_target": snap.targets[1].copy()}  # fmt: skip
