@@ -66,41 +66,32 @@ def test_decoding_equals_the_priors_on_the_sliced_observations(env, priors, rng)
     z_b = normalize_latents(action[: body.latent_dim])
     z_h = normalize_latents(action[body.latent_dim :])
     body_obs = np.concatenate([obs_block(obs, s, "body"), obs_block(obs, s, "goal_trajectory")])
-    np.testing.assert_allclose(low[env.body_index], body(body_obs, z_b), atol=1e-6)
-    np.testing.assert_allclose(low[env.hand_index], hand(obs_block(obs, s, "hand"), z_h), atol=1e-6)
+    prior_actions = np.zeros(105)
+    prior_actions[env.body_index] = body(body_obs, z_b)
+    prior_actions[env.hand_index] = hand(obs_block(obs, s, "hand"), z_h)
+    # The priors' actions, re-expressed around the env's PD reference (same PD targets).
+    np.testing.assert_allclose(low, env.to_env_actions(prior_actions), atol=1e-6)
     # An unnormalised latent decodes like its projection onto the sphere.
     np.testing.assert_allclose(env.decode(obs, 3.0 * action), low, atol=1e-5)
 
 
-def test_pd_targets_are_the_prior_envs_targets(env, priors, rng):
-    """The env's PD targets of the decoded action equal the prior envs' own targets."""
-    body, _ = priors
-    obs, _ = env.reset(seed=2)
-    action = rng.uniform(-1, 1, env.action_space.shape)
-    low = env.decode(obs, action)
-    body_env = gym.make(body.env_id).unwrapped
-    try:
-        base = env.unwrapped
-        b_obs = env.prior_observations(obs)[0]
-        z_b = env.split_latents(action)[0]
-        expected = body_env.pd_targets(body(b_obs, z_b))
-        np.testing.assert_allclose(base.pd_targets(low)[env.body_index], expected, atol=1e-9)
-    finally:
-        body_env.close()
+def _other_reference(prior) -> str:
+    return "limits_centre" if prior.env_kwargs.get("pd_reference") == "standing" else "standing"
 
 
-def test_pd_reference_conversion_keeps_the_target(priors, rng):
-    """Priors trained around the limits' centre drive an env whose reference is standing."""
+@pytest.mark.parametrize("same_reference", [True, False])
+def test_pd_targets_are_the_prior_envs_targets(priors, rng, same_reference):
+    """The env's PD targets of a decoded action equal the prior envs' own targets, whether the
+    env's PD reference is the body prior's or the other one (then the actions are converted)."""
     body, hand = priors
-    e = LatentGraspEnv(
-        gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere", pd_reference="standing"),
-        body,
-        hand,
-    )
-    body_env, hand_env = gym.make(body.env_id).unwrapped, gym.make(hand.env_id).unwrapped
+    prior_ref = body.env_kwargs.get("pd_reference", "limits_centre")
+    env_ref = prior_ref if same_reference else _other_reference(body)
+    e = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere",
+                                pd_reference=env_ref), body, hand)  # fmt: skip
+    body_env, hand_env = body.make_env().unwrapped, hand.make_env().unwrapped
     try:
         base = e.unwrapped
-        assert base.pd_reference == "standing" and body_env.pd_reference == "limits_centre"
+        assert base.pd_reference == env_ref and body_env.pd_reference == prior_ref
         obs, _ = e.reset(seed=4)
         action = rng.uniform(-1, 1, e.action_space.shape)
         low = e.decode(obs, action)
@@ -112,7 +103,8 @@ def test_pd_reference_conversion_keeps_the_target(priors, rng):
         assert len(wrist) == 3
         expected = hand_env.pd_targets(hand(h_obs, z_h))[wrist]
         np.testing.assert_allclose(target[e.hand_index[wrist]], expected, atol=1e-9)
-        assert not np.allclose(pd_offset(base), e._prior_offset)  # the conversion is exercised
+        converted = not np.allclose(pd_offset(base)[e.body_index], e._prior_offset[e.body_index])
+        assert converted != same_reference  # the conversion is exercised exactly when needed
     finally:
         e.close()
         body_env.close()
