@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import shutil
 import sys
 from collections.abc import Sequence
@@ -56,7 +55,7 @@ from hoi_envs.metrics.aggregation import aggregate, table_row
 from hoi_envs.metrics.protocol import EvaluationConfig, MotionEvaluator
 from hoi_envs.motion.export import MotionRecord, load_smplx_npz, record_from_qpos, save_smplx_npz
 from hoi_envs.util.cli import make_parser
-from hoi_envs.util.io import write_text
+from hoi_envs.util.io import json_safe, write_text
 
 GT_LABEL = "GT"
 
@@ -206,23 +205,6 @@ def object_rest_pose(model: Any) -> np.ndarray:
     return model.qpos0[adr : adr + 7].copy()
 
 
-def _json_safe(value: Any) -> Any:
-    """NaN/inf -> None, numpy / paths -> Python, recursively (JSON has no NaN)."""
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _json_safe(value.tolist())
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def evaluate_records(
     records: Sequence[MotionRecord],
     names: Sequence[str],
@@ -364,7 +346,7 @@ def run(args: argparse.Namespace) -> Path:
         },
         "args": vars(args),
     }
-    text = json.dumps(_json_safe(doc), indent=2, ensure_ascii=False)
+    text = json.dumps(json_safe(doc), indent=2, ensure_ascii=False)
     # NOTE: the folder is created only now, once everything is computed, and removed if
     # writing fails: a failed run must not leave a folder that pushes the next to eval-NNN.
     out = output_dir(args.out)

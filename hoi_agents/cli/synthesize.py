@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from hoi_envs.util.cli import make_parser
+from hoi_envs.util.io import json_safe
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE, ensure_headless_gl
 
 ensure_headless_gl()
@@ -129,12 +130,6 @@ def _final_dir(out: Path) -> Path:
     return out if not out.exists() else new_run_dir(out, "synth")
 
 
-def _json_safe(value: Any) -> Any:
-    from hoi_agents.cli.evaluate import _json_safe as safe
-
-    return safe(value)
-
-
 def synthesize(
     object_spec: str,
     out: str | Path,
@@ -197,7 +192,7 @@ def synthesize(
         metrics.update(object=asset.name, object_spec=str(object_spec), seed=seed,
                        policy=str(folder), trajectory=trajectory or "env",
                        wall_s=time.perf_counter() - t0)  # fmt: skip
-        (tmp / "metrics.json").write_text(json.dumps(_json_safe(metrics), indent=2))
+        (tmp / "metrics.json").write_text(json.dumps(json_safe(metrics), indent=2))
         final = _final_dir(out)
         os.replace(tmp, final)
     finally:

@@ -14,6 +14,7 @@ from, sha256), and the run's ``learning_curves.png`` and ``stages.json`` when pr
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 import shutil
@@ -26,6 +27,7 @@ from hoi_agents.hierarchical.trainer import load_hoi_run_config
 from hoi_agents.training.checkpoint import latest_checkpoint
 from hoi_agents.training.config import dump_config
 from hoi_agents.training.prior import resolve_checkpoint
+from hoi_envs.util.cli import make_parser
 
 PRIORS_SUBDIR = "priors"
 
@@ -91,16 +93,17 @@ def export_policy(run_dir: str | Path, dest: str | Path) -> dict[str, Any]:
     return info
 
 
+def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m hoi_agents.hierarchical.export`` argument parser."""
+    p = make_parser("python -m hoi_agents.hierarchical.export", __doc__)
+    p.add_argument("run", type=Path, help="HOI run folder (its newest checkpoint is exported)")
+    p.add_argument("dest", type=Path, help="new policy folder (must not exist)")
+    return p
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point."""
-    import argparse
-
-    p = argparse.ArgumentParser(prog="python -m hoi_agents.hierarchical.export",
-                                description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    p.add_argument("run", type=Path)
-    p.add_argument("dest", type=Path)
-    args = p.parse_args(argv)
+    args = build_parser().parse_args(argv)
     try:
         info = export_policy(args.run, args.dest)
     except (ValueError, FileNotFoundError, FileExistsError) as exc:

@@ -29,8 +29,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,6 +38,8 @@ import numpy as np
 
 from hoi_agents.hierarchical.latent_env import LatentEnvConfig
 from hoi_agents.hierarchical.rollout import HOIPolicy, random_policy, rollout, zero_policy
+from hoi_envs.util.cli import make_parser
+from hoi_envs.util.io import json_safe, write_json
 
 DEFAULT_OBJECTS: Final[tuple[str, ...]] = ("box", "cylinder", "sphere", "mug_procedural")
 """The default objects of the report."""
@@ -158,21 +158,24 @@ def report_markdown(report: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m hoi_agents.hierarchical.report`` argument parser."""
+    p = make_parser("python -m hoi_agents.hierarchical.report", __doc__)
+    p.add_argument("policy", type=Path, help="HOI run or policy folder")
+    p.add_argument("--objects", nargs="+", default=list(DEFAULT_OBJECTS),
+                   help="library objects (or mesh paths) to report on")  # fmt: skip
+    p.add_argument("--episodes", type=int, default=10, help="held-out episodes per object")
+    p.add_argument("--seed", type=int, default=DEFAULT_EVAL_SEED,
+                   help="first held-out seed (one per episode)")  # fmt: skip
+    p.add_argument("--out", type=Path, default=None, help="JSON path (default POLICY/report.json)")
+    return p
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point."""
     import torch as th
 
-    from hoi_agents.cli.evaluate import _json_safe
-
-    p = argparse.ArgumentParser(prog="python -m hoi_agents.hierarchical.report",
-                                description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    p.add_argument("policy", type=Path, help="HOI run or policy folder")
-    p.add_argument("--objects", nargs="+", default=list(DEFAULT_OBJECTS))
-    p.add_argument("--episodes", type=int, default=10)
-    p.add_argument("--seed", type=int, default=DEFAULT_EVAL_SEED)
-    p.add_argument("--out", type=Path, default=None, help="JSON path (default POLICY/report.json)")
-    args = p.parse_args(argv)
+    args = build_parser().parse_args(argv)
     if args.episodes < 1:
         print(f"error: --episodes must be >= 1, got {args.episodes}", file=sys.stderr)
         return 2
@@ -183,9 +186,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     out = args.out or args.policy / "report.json"
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(_json_safe(report), indent=2))
-    os.replace(tmp, out)
+    write_json(out, json_safe(report), indent=2)
     print(report_markdown(report))
     print(f"\nwrote {out}")
     return 0

@@ -20,6 +20,8 @@ PARSERS = {
     "hoi_agents.cli.report": "python -m hoi_agents.report",
     "hoi_agents.cli.plots": "python -m hoi_agents.plots",
     "hoi_agents.cli.synthesize": "python -m hoi_agents.synthesize",
+    "hoi_agents.hierarchical.export": "python -m hoi_agents.hierarchical.export",
+    "hoi_agents.hierarchical.report": "python -m hoi_agents.hierarchical.report",
     "smplx_assets.__main__": "python -m smplx_assets",
 }
 

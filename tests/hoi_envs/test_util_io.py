@@ -72,3 +72,16 @@ def test_atomic_open_refuses_read_and_append_modes(tmp_path: Path) -> None:
     for mode in ("r", "a", "rb+"):
         with pytest.raises(ValueError, match="mode"), io.atomic_open(tmp_path / "x", mode):
             pass
+
+
+def test_json_safe_makes_numpy_nan_and_paths_json_values():
+    import json
+    from pathlib import Path
+
+    from hoi_envs.util.io import json_safe
+
+    value = {"a": np.float32(1.5), 2: [np.nan, np.inf, np.arange(2)], "p": Path("x/y"),
+             "t": (np.int64(3), None)}  # fmt: skip
+    got = json_safe(value)
+    assert got == {"a": 1.5, "2": [None, None, [0, 1]], "p": "x/y", "t": [3, None]}
+    json.dumps(got, allow_nan=False)
