@@ -62,13 +62,17 @@ def _policy_for(name: str, pol: HOIPolicy, env: Any, seed: int) -> Any:
     return zero_policy(env) if name == "zero" else random_policy(env, seed)
 
 
-def _env_config(name: str, pol: HOIPolicy) -> Any:
-    """The latent-env config of a row: the policy's own, or joint mode for the baselines."""
+def row_env_config(name: str, pol: HOIPolicy) -> Any:
+    """The latent-env config of a row: the policy's own, or joint mode for the baselines.
+
+    Joint mode has no latents, so the policy's ``residual_joints`` are dropped there (the
+    baselines act on all 105 PD residuals directly).
+    """
     import dataclasses
 
     if name in ("policy", "random_policy_actions"):
         return None
-    return dataclasses.replace(pol.config.policy, action_mode="joint")
+    return dataclasses.replace(pol.config.policy, action_mode="joint", residual_joints=())
 
 
 def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) -> dict[str, Any]:
@@ -80,7 +84,7 @@ def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) 
         failed: list[str] = []
         for stage in (1, 2):
             try:
-                env = pol.make_env(_env_config(name, pol), object_name=object_name, stage=stage)
+                env = pol.make_env(row_env_config(name, pol), object_name=object_name, stage=stage)
             except ValueError as exc:  # e.g. no grasp reference the env can start from
                 return {"error": str(exc)}
             try:

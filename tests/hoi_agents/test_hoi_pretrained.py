@@ -25,3 +25,19 @@ def test_shipped_policy_acts():
         assert run.n_frames >= 4 and run.qpos.shape[1] == env.unwrapped.model.nq
     finally:
         env.close()
+
+
+def test_report_rows_use_the_policy_config_or_plain_joint_mode():
+    from hoi_agents.hierarchical.report import row_env_config
+
+    pol = HOIPolicy()
+    assert row_env_config("policy", pol) is None
+    assert row_env_config("random_policy_actions", pol) is None
+    base = row_env_config("zero", pol)
+    assert base.action_mode == "joint" and base.residual_joints == ()
+    assert base.llc_steps == pol.config.policy.llc_steps
+    env = pol.make_env(base, object_name="sphere")
+    try:
+        assert env.action_space.shape == (105,)
+    finally:
+        env.close()

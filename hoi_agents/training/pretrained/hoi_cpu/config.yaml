@@ -2,9 +2,12 @@ name: hoi_cpu
 kind: hoi
 env:
   id: hoi_envs:FullBodyGrasp-v0
-  kwargs: {}
+  kwargs:
+    init_distance:
+    - 0.35
+    - 0.55
   n_envs: 8
-  vec_env: dummy
+  vec_env: subproc
   n_workers: 1
 task_reward:
   w_jerk: 1.0e-07
@@ -22,6 +25,11 @@ policy:
   style_weight: 0.2
   style_body_weight: 0.5
   style_hand_weight: 0.5
+  residual_joints:
+  - right_collar
+  - right_shoulder
+  - right_elbow
+  residual_scale: 0.3
 stages:
   two_stage: true
   switch_steps: 600000
