@@ -62,6 +62,8 @@ class LatentEnvConfig:
         object.__setattr__(self, "residual_joints", tuple(self.residual_joints))
         if self.action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {self.action_mode!r}")
+        if len(set(self.residual_joints)) != len(self.residual_joints):
+            raise ValueError(f"residual_joints repeat a joint: {self.residual_joints}")
         if self.residual_joints and self.action_mode != "latent":
             raise ValueError("residual_joints need action_mode 'latent'")
         if not 0.0 < self.residual_scale <= 1.0:

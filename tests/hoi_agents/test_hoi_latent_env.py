@@ -243,6 +243,8 @@ def test_residual_joints_add_to_the_body_priors_action(priors, rng):
     for bad in ({"residual_joints": ("right_index1",)}, {"residual_joints": ("elbow",)}):
         with pytest.raises(ValueError, match="not body-prior joints"):
             make(priors, **bad)
+    with pytest.raises(ValueError, match="repeat"):
+        LatentEnvConfig(residual_joints=("right_elbow", "right_elbow"))
     with pytest.raises(ValueError, match="residual_scale"):
         LatentEnvConfig(residual_joints=("right_elbow",), residual_scale=0.0)
     with pytest.raises(ValueError, match="latent"):
