@@ -4,7 +4,10 @@ Both sides run the same number of simulation steps in process CPU time, chunks a
 so machine noise hits both alike: FullBodyGrasp-v0 with random residuals (``raw``), and the
 latent env (``llc_steps=1``) with random latents, i.e. the same physics plus decoding by both
 priors and both style rewards. ``latent_over_raw = raw time / latent time`` is the share of a
-latent step spent outside the priors (1.0: the priors cost nothing). Resets are included.
+latent step spent outside the priors (1.0: the priors cost nothing). A third side runs the
+latent env with the priors' torch modules instead of their NumPy copies
+(:mod:`hoi_agents.training.numpy_nets`): ``numpy_over_torch`` = torch time / NumPy time.
+Resets are included.
 
 Prints JSON: ``python benchmarks/hoi_env_step.py [--seconds S] [--object NAME]``. Run from
 the repository root with ``PYTHONPATH=.`` to measure the working tree.
@@ -48,23 +51,33 @@ def main() -> None:
     args = p.parse_args()
     th.set_num_threads(1)
     raw = gym.make("hoi_envs:FullBodyGrasp-v0", object_name=args.object)
-    latent = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name=args.object),
-                            load_prior("body"), load_prior("hand"))  # fmt: skip
-    raw.reset(seed=0)
-    latent.reset(seed=0)
+    def latent_env(numpy_copies: bool) -> LatentGraspEnv:
+        priors = load_prior("body"), load_prior("hand")
+        if not numpy_copies:
+            for prior in priors:
+                prior._np_actor = prior._np_disc = None
+        env = gym.make("hoi_envs:FullBodyGrasp-v0", object_name=args.object)
+        return LatentGraspEnv(env, *priors)
+
+    latent, torch_latent = latent_env(True), latent_env(False)
+    for env in (raw, latent, torch_latent):
+        env.reset(seed=0)
     rng = np.random.default_rng(0)
-    t_raw = t_lat = 0.0
-    n = steps = 0
-    while t_raw + t_lat < args.seconds:
+    t_raw = t_lat = t_torch = 0.0
+    steps = 0
+    while t_raw + t_lat + t_torch < args.seconds:
         t_raw += _chunk(raw, 50, rng)
         t_lat += _chunk(latent, 50, rng)
+        t_torch += _chunk(torch_latent, 50, rng)
         steps += 50
-        n += 1
     print(json.dumps({
         "object": args.object, "steps_each": steps,
         "raw_steps_per_s": steps / t_raw, "latent_steps_per_s": steps / t_lat,
+        "latent_torch_steps_per_s": steps / t_torch,
         "latent_over_raw": t_raw / t_lat,
+        "numpy_over_torch": t_torch / t_lat,
         "priors_ms_per_step": 1e3 * (t_lat - t_raw) / steps,
+        "priors_torch_ms_per_step": 1e3 * (t_torch - t_raw) / steps,
     }, indent=2))  # fmt: skip
 
 

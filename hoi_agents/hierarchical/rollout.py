@@ -63,14 +63,17 @@ class HOIPolicy:
 
     def make_env(self, policy_config: LatentEnvConfig | None = None,
                  **overrides: Any) -> LatentGraspEnv:  # fmt: skip
-        """The latent env the policy was trained in.
+        """The latent env the policy was trained in, started as the task starts.
+
+        Training's ``reach_start`` curriculum is off here (``reach_start=0``: every episode
+        from the plain standing start) unless ``overrides`` set it.
 
         Args:
             policy_config: Another action mode / reward mixing (e.g. joint mode for baselines).
             **overrides: ``FullBodyGrasp-v0`` kwargs replacing the run's.
         """
         cfg = self.config if policy_config is None else self.config.replace(policy=policy_config)
-        return make_hoi_env(cfg, self.priors, **overrides)
+        return make_hoi_env(cfg, self.priors, **{"reach_start": 0.0, **overrides})
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic action for one observation (normalised as in training)."""

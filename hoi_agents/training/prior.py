@@ -28,6 +28,7 @@ import torch as th
 from hoi_agents.adversarial.amp_ppo import AdversarialPPO
 from hoi_agents.adversarial.latents import normalize_latents
 from hoi_agents.adversarial.style_rewards import style_reward
+from hoi_agents.training import numpy_nets
 from hoi_agents.training.checkpoint import (
     BEST_CHECKPOINT,
     CHECKPOINT_SUBDIR,
@@ -92,6 +93,15 @@ class FrozenPrior:
         self.transition_dim = int(self.discriminator.transition_dim)
         self.cond_dim = int(cfg.disc.cond_dim)
         self.style_scale = float(cfg.rewards.style_scale)
+        # NumPy copies of the frozen actor and discriminator (batch-1 calls are ~10x faster
+        # than through torch's modules); None keeps the torch path.
+        self._np_actor: numpy_nets.Layer | None = None
+        self._np_disc: numpy_nets.Layer | None = None
+        try:
+            self._np_actor = numpy_nets.actor_mean(self.policy)
+            self._np_disc = numpy_nets.disc_logits(self.discriminator)
+        except numpy_nets.UnsupportedModuleError:
+            self._np_actor = self._np_disc = None
 
     def __repr__(self) -> str:
         return (
@@ -124,13 +134,17 @@ class FrozenPrior:
             raise ValueError(f"obs and z batch sizes differ: {obs.shape[0]} vs {z.shape[0]}")
         if self.normalize_latent:
             z = normalize_latents(z)
-        x = th.as_tensor(np.concatenate([obs, z], axis=1), device=self.device)
-        with th.no_grad():
-            actions = self.policy.get_distribution(x).mode().cpu().numpy()
+        x = np.concatenate([obs, z], axis=1)
+        if self._np_actor is not None:
+            actions = self._np_actor(x)
+        else:
+            with th.no_grad():
+                actions = self.policy.get_distribution(th.as_tensor(x, device=self.device))
+                actions = actions.mode().cpu().numpy()
         actions = np.clip(actions, self.action_low, self.action_high)
         return actions[0] if single else actions
 
-    def _transitions(self, transitions: np.ndarray) -> th.Tensor:
+    def _transitions(self, transitions: np.ndarray) -> np.ndarray:
         x = np.asarray(transitions, np.float32)
         if x.ndim == 3:  # (n, history_len + 1, disc_obs_dim)
             x = x.reshape(x.shape[0], -1)
@@ -140,12 +154,15 @@ class FrozenPrior:
                 f"(history_len {self.history_len} + 1) * disc_obs_dim {self.disc_obs_dim}) or "
                 f"(n, {self.history_len + 1}, {self.disc_obs_dim}), got {np.shape(transitions)}"
             )
-        return th.as_tensor(x, device=self.device)
+        return x
 
     def disc_logits(self, transitions: np.ndarray) -> np.ndarray:
         """Frozen discriminator logits ``(n,)`` of raw transitions ``(φ(s), φ(s'))``."""
+        x = self._transitions(transitions)
+        if self._np_disc is not None:
+            return self._np_disc(x)
         with th.no_grad():
-            return self.discriminator.disc_logits(self._transitions(transitions)).cpu().numpy()
+            return self.discriminator.disc_logits(th.as_tensor(x, device=self.device)).cpu().numpy()
 
     def style_reward(self, transitions: np.ndarray, scale: float | None = None) -> np.ndarray:
         """AMP style reward ``-log(1 - D)·scale`` ``(n,)`` of the frozen discriminator.
@@ -160,7 +177,7 @@ class FrozenPrior:
 
     def encode(self, transitions: np.ndarray, cond: np.ndarray | None = None) -> np.ndarray:
         """Frozen encoder output ``q`` (unit rows, ``(n, latent_dim)``) of raw transitions."""
-        x = self._transitions(transitions)
+        x = th.as_tensor(self._transitions(transitions), device=self.device)
         c = None
         if self.cond_dim:
             if cond is None:

@@ -17,6 +17,7 @@ from gymnasium import spaces
 
 from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, humanoid_fallen
 from hoi_envs.envs.frame import FrameProduct, StateFrame
+from hoi_envs.envs.reach_start import ReachStart
 from hoi_envs.envs.step_features import BodyRows, HandRows, joint_batches
 from hoi_envs.grasp.cache import load_grasps
 from hoi_envs.grasp.reference import GraspReference, load_references
@@ -189,7 +190,12 @@ class FullBodyGraspEnv(HumanoidEnv):
     ``init="standing"``: standing (arms lowered) at a root-to-object distance drawn
     uniformly from ``init_distance`` (default ``INIT_DISTANCE_RANGE``) in front of the
     table; ``init="tpose"``: the T-pose (paper's evaluation); ``init="qpos"``: a row of
-    ``init_qpos`` (e.g. approach-phase frames of a reference clip). Training noise
+    ``init_qpos`` (e.g. approach-phase frames of a reference clip). With ``reach_start=p``
+    (a training curriculum, ours; standing starts only) a share ``p`` of the episodes begins
+    with the spine and right arm posed by IK so that the hand sits a few centimetres back from
+    the episode's grasp reference (:mod:`hoi_envs.envs.reach_start`; a pose that misses or
+    penetrates the object or table falls back to the plain start);
+    ``reached_start`` tells which. Training noise
     (``noise=True``): object position (and the table with it) and yaw, the reference joint
     positions and the trajectory targets (uniform).
 
@@ -212,6 +218,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``init`` | ``"standing"``, ``"tpose"`` or ``"qpos"`` |
     | ``init_qpos`` | ``None``; ``(N, nq)`` rows for ``init="qpos"`` |
     | ``init_distance`` | ``INIT_DISTANCE_RANGE`` = (0.6, 1.5): root-to-object range (m) |
+    | ``reach_start`` | 0.0: share of standing starts with the hand at a pre-grasp |
     | ``noise`` | True |
     | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` or its fields |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
@@ -221,7 +228,8 @@ class FullBodyGraspEnv(HumanoidEnv):
     * v0: initial version.
     * v0, revised before the HOI policy was trained (same id): ``pd_reference`` option;
       references whose wrist would start below the table are dropped at construction;
-      ``info["wrist_target"]``; divergence on the velocity norm; ``init_distance`` option.
+      ``info["wrist_target"]``; divergence on the velocity norm; ``init_distance`` option;
+      ``reach_start`` option.
     """
 
     variant = "full"
@@ -237,6 +245,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         init: str = "standing",
         init_qpos: np.ndarray | None = None,
         init_distance: tuple[float, float] = INIT_DISTANCE_RANGE,
+        reach_start: float = 0.0,
         noise: bool = True,
         reward_config: HOIRewardConfig | Mapping[str, Any] | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
@@ -255,6 +264,10 @@ class FullBodyGraspEnv(HumanoidEnv):
         if not 0.0 < lo <= hi:
             raise ValueError(f"init_distance must be (lo, hi) metres with 0 < lo <= hi, got "
                              f"{tuple(init_distance)!r}")  # fmt: skip
+        if not 0.0 <= float(reach_start) <= 1.0:
+            raise ValueError(f"reach_start must be a probability in [0, 1], got {reach_start!r}")
+        if reach_start and init != "standing":
+            raise ValueError(f"reach_start needs init='standing', got init={init!r}")
         obj = load_object(object_name)
         super().__init__(
             scene=SceneConfig(variant="full", object=obj),
@@ -269,12 +282,16 @@ class FullBodyGraspEnv(HumanoidEnv):
             init=init,
             init_qpos=init_qpos,
             init_distance=(lo, hi),
+            reach_start=float(reach_start),
             noise=noise,
             reward_config=reward_config,
         )
         self.object_asset = obj
         self.stage, self.init, self.noise = stage, init, bool(noise)
         self.init_distance = (lo, hi)
+        self.reach_start = float(reach_start)
+        self.reached_start = False
+        """Whether the current episode began at a reach start (:mod:`.reach_start`)."""
         if isinstance(grasp_references, (str, os.PathLike)):
             grasp_references = load_references(grasp_references)
         if isinstance(trajectory, (str, os.PathLike)):
@@ -314,6 +331,11 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._object_bottom = float(obj.bounds[0][2])
         self._weight = obj.mass * self.reward_config.gravity
         self._build_plan()
+        self._reach: ReachStart | None = None
+        if self.reach_start > 0.0:
+            root = m.body_rootid[self._body_ids[0]]
+            self._reach = ReachStart(m, [self._object_body, m.body("table").id],
+                                     np.flatnonzero(m.body_rootid == root))  # fmt: skip
         self._set_reference(0, np.zeros((N_REFERENCE_POINTS, 3)))
         self._init_episode_state()
 
@@ -479,9 +501,24 @@ class FullBodyGraspEnv(HumanoidEnv):
         else:
             noise = np.zeros((N_REFERENCE_POINTS, 3))
         self._set_reference(index, noise)
+        self.reached_start = False
+        if self._reach is not None and rng.uniform() < self.reach_start:
+            self._pose_reach_start(q)
         self.trajectory = self._make_trajectory(rng)
         self._set_targets()
         self._wrist_hist = [d.xpos[self._body_ids[self._wrist]].tolist()] * WRIST_HISTORY
+
+    def _pose_reach_start(self, q: np.ndarray) -> None:
+        """Move spine and right arm to the reference's pre-grasp (kept if accepted)."""
+        pos, rot = self._object_pose()
+        reached = self._reach.pose(q, reference_in_world(self._ref_points, pos, rot), pos)
+        if reached is None:
+            return
+        d, m = self.data, self.model
+        d.qpos[:] = reached
+        d.ctrl[:] = self._clip_ctrl(reached[self._act_qpos])
+        mujoco.mj_kinematics(m, d)
+        self.reached_start = True
 
     def _make_trajectory(self, rng: np.random.Generator) -> Trajectory:
         pos, rot = self._object_pose()

@@ -61,6 +61,75 @@ class PointTask:
     weight: float = 1.0
 
 
+def solve_point_ik(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    q: np.ndarray,
+    tasks: list[PointTask],
+    dofs: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    posture_weights: np.ndarray | float = 1e-3,
+    rest: np.ndarray | None = None,
+    iterations: int = 30,
+) -> tuple[np.ndarray, float]:
+    """Damped-least-squares IK of point targets over chosen dofs of any MuJoCo model.
+
+    Each iteration solves ``(J^T W J + lambda I + P) dq = J^T W e + P (q_rest - q)`` with the
+    point errors ``e``, the posture weights ``P`` (a pull towards ``rest``, default the input
+    ``q``) and clips the result into ``[lo, hi]`` (per ``qpos`` entry).
+
+    Args:
+        model: The model.
+        data: Scratch data of ``model`` (its kinematics are overwritten).
+        q: Start ``qpos``; only the ``dofs`` move.
+        tasks: Point targets.
+        dofs: Dof indices of hinges, or of the root's translation (0-2).
+        lo: Lower ``qpos`` bounds ``(nq,)``.
+        hi: Upper ``qpos`` bounds ``(nq,)``.
+        posture_weights: Posture weight per dof (or one for all).
+        rest: Posture ``qpos``.
+        iterations: Maximum iterations.
+
+    Returns:
+        ``(qpos, max point error in m)``.
+
+    Raises:
+        ValueError: A dof of a free joint's rotation (only its translation can move).
+    """
+    m, d = model, data
+    dofs = np.asarray(dofs, dtype=np.int64)
+    jnt = m.dof_jntid[dofs]
+    adr = m.jnt_qposadr[jnt] + dofs - m.jnt_dofadr[jnt]
+    free = m.jnt_type[jnt] == mujoco.mjtJoint.mjJNT_FREE
+    if np.any(free & (dofs - m.jnt_dofadr[jnt] > 2)):
+        raise ValueError("only the root's translation dofs (0-2) can be IK variables")
+    p_w = np.broadcast_to(np.asarray(posture_weights, dtype=float), dofs.shape)
+    q = q.copy()
+    q_rest = (q if rest is None else rest)[adr].copy()
+    bodies = [m.body(t.body).id for t in tasks]
+    jac = np.zeros((3, m.nv))
+    err = np.inf
+    for _ in range(iterations):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        J, e = [], []
+        for task, b in zip(tasks, bodies):
+            p = d.xpos[b] + d.xmat[b].reshape(3, 3) @ task.local
+            mujoco.mj_jac(m, d, jac, None, p, b)
+            J.append(task.weight * jac[:, dofs])
+            e.append(task.weight * (task.target - p))
+        Jm, ev = np.concatenate(J), np.concatenate(e)
+        err = float(np.abs(ev).max())
+        if err < IK_TOLERANCE:
+            break
+        A = Jm.T @ Jm + np.diag(p_w + IK_DAMPING)
+        dq = np.linalg.solve(A, Jm.T @ ev + p_w * (q_rest - q[adr]))
+        q[adr] = np.clip(q[adr] + dq, lo[adr], hi[adr])
+    return q, err
+
+
 def _frame(primary: np.ndarray, secondary: np.ndarray) -> np.ndarray:
     """Orthonormal frame (columns): ``primary`` direction, ``secondary`` made orthogonal."""
     e1 = primary / np.linalg.norm(primary)
@@ -175,38 +244,12 @@ class BodyRig(BodyGeometry):
         Returns:
             ``(qpos, max point error in m)``.
         """
-        m, d = self.model, self.data
+        m = self.model
         dofs = np.array([self.hinge_dof[h] if isinstance(h, str) else int(h) for h in hinges])
-        jnt = m.dof_jntid[dofs]
-        # Hinges map one dof to one qpos; the root's translation dofs 0-2 to qpos 0-2.
-        adr = m.jnt_qposadr[jnt] + dofs - m.jnt_dofadr[jnt]
-        if np.any((jnt == 0) & (dofs > 2)):
-            raise ValueError("only the root's translation dofs (0-2) can be IK variables")
-        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in jnt]
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in m.dof_jntid[dofs]]
         p_w = np.array([(posture or {}).get(n, 1e-3) for n in names])
-        q = q.copy()
-        q_rest = (q if rest is None else rest)[adr].copy()
-        bodies = [m.body(t.body).id for t in tasks]
-        jac = np.zeros((3, m.nv))
-        err = np.inf
-        for _ in range(iterations):
-            d.qpos[:] = q
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            J, e = [], []
-            for task, b in zip(tasks, bodies):
-                p = d.xpos[b] + d.xmat[b].reshape(3, 3) @ task.local
-                mujoco.mj_jac(m, d, jac, None, p, b)
-                J.append(task.weight * jac[:, dofs])
-                e.append(task.weight * (task.target - p))
-            Jm, ev = np.concatenate(J), np.concatenate(e)
-            err = float(np.abs(ev).max())
-            if err < IK_TOLERANCE:
-                break
-            A = Jm.T @ Jm + np.diag(p_w + IK_DAMPING)
-            dq = np.linalg.solve(A, Jm.T @ ev + p_w * (q_rest - q[adr]))
-            q[adr] = np.clip(q[adr] + dq, self.lo[adr], self.hi[adr])
-        return q, err
+        return solve_point_ik(m, self.data, q, tasks, dofs, self.lo, self.hi, p_w, rest,
+                              iterations)  # fmt: skip
 
     def solve_leg(
         self,

@@ -41,3 +41,20 @@ def test_report_rows_use_the_policy_config_or_plain_joint_mode():
         assert env.action_space.shape == (105,)
     finally:
         env.close()
+
+
+def test_a_loaded_policy_runs_from_the_plain_start_unless_told():
+    import dataclasses
+
+    pol = HOIPolicy()
+    env_cfg = dataclasses.replace(pol.config.env, kwargs={**pol.config.env.kwargs,
+                                                          "reach_start": 0.5})  # fmt: skip
+    pol.config = dataclasses.replace(pol.config, env=env_cfg)
+    env = pol.make_env(object_name="sphere")
+    told = pol.make_env(object_name="sphere", reach_start=0.25)
+    try:
+        assert env.unwrapped.reach_start == 0.0
+        assert told.unwrapped.reach_start == 0.25
+    finally:
+        env.close()
+        told.close()

@@ -1,0 +1,138 @@
+"""Reach starts of FullBodyGrasp-v0: the standing humanoid with its right hand at a pre-grasp.
+
+A training curriculum (ours, not the paper's, which always starts standing away from the
+table): a share of the episodes begins with the spine and the right arm posed by inverse
+kinematics so that the wrist and two knuckles sit at the episode's grasp reference, moved
+:data:`PRE_GRASP_RETREAT` away from the object's centre along the centre-to-wrist direction
+(the fingers keep their open standing pose, so the hand must not start inside the object).
+The grasp itself -- the last few centimetres, closing the fingers, the contacts -- is then
+seen from the first updates on, instead of only after the policy has learned to reach by
+chance; episodes from the plain standing start teach the reach towards states it has
+learned to grasp from (as reference-state initialisation does for motion imitation).
+
+A pose is rejected (the episode starts plainly standing) when the wrist ends farther than
+:data:`REACH_TOLERANCE` from its target or any geom of the humanoid penetrates the object or
+the table by more than :data:`PENETRATION_TOLERANCE`.
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+import mujoco
+import numpy as np
+
+from hoi_envs.motion.rig import PointTask, solve_point_ik
+from smplx_assets.humanoid.skeleton import HAND_JOINTS
+
+REACH_JOINTS: Final[tuple[str, ...]] = (
+    "spine1", "spine2", "spine3", "right_collar", "right_shoulder", "right_elbow", "right_wrist",
+)  # fmt: skip
+"""Joints the reach IK moves (3 hinges each); the legs and the left arm keep standing."""
+REACH_POINTS: Final[tuple[str, ...]] = ("right_wrist", "right_index1", "right_pinky1")
+"""Hand joints placed at the reference (the wrist and two knuckles fix the hand's
+orientation)."""
+REACH_POINT_WEIGHTS: Final[tuple[float, ...]] = (1.0, 0.5, 0.5)
+"""IK weights of :data:`REACH_POINTS` (the wrist position first)."""
+POSTURE: Final[dict[str, float]] = {
+    "spine_x": 2e-3, "spine_y": 2e-2, "spine_z": 2e-2, "right_collar": 5e-2,
+    "right_elbow_z": 1e-2,
+}  # fmt: skip
+"""IK posture weights (a pull towards the standing pose) per hinge, or per joint, or
+``spine_<axis>`` for the three spine joints; others :data:`DEFAULT_POSTURE`. The trunk may
+bend forward cheaply (the reference lies beyond the arm's 0.53 m reach from a standing start
+0.35-0.55 m from the object: with 1e-2 on the spine the wrist ended a median 4-10 cm short,
+measured), the collar, spine twist / side bend and forearm twist are held back so that the
+pose stays near the standing one in units of the joints' ranges (what a bounded residual
+around the standing pose can hold)."""
+DEFAULT_POSTURE: Final[float] = 1e-3
+"""IK posture weight of the other hinges (shoulder, elbow flexion, wrist)."""
+IK_ITERATIONS: Final[int] = 100
+"""Damped-least-squares iterations (about 4 ms per start)."""
+PRE_GRASP_RETREAT: Final[float] = 0.06
+"""Offset (m) of the pre-grasp from the reference, away from the object's centre."""
+REACH_TOLERANCE: Final[float] = 0.05
+"""Largest wrist-to-pre-grasp distance (m) of an accepted pose."""
+PENETRATION_TOLERANCE: Final[float] = 0.005
+"""Deepest humanoid-object or humanoid-table penetration (m) of an accepted pose."""
+
+
+def posture_weight(hinge: str) -> float:
+    """The IK posture weight of a hinge (``<joint>_<axis>``) under :data:`POSTURE`."""
+    joint, axis = hinge.rsplit("_", 1)
+    for key in (hinge, joint, f"spine_{axis}" if joint.startswith("spine") else None):
+        if key in POSTURE:
+            return POSTURE[key]
+    return DEFAULT_POSTURE
+
+
+class ReachStart:
+    """Solves reach-start poses on one MuJoCo model (a scratch ``MjData`` of its own).
+
+    Args:
+        model: The ``FullBodyGrasp-v0`` model.
+        obstacle_bodies: Body ids the humanoid must not penetrate (object, table).
+        humanoid_bodies: Body ids of the humanoid.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, obstacle_bodies: list[int], humanoid_bodies: np.ndarray
+    ) -> None:
+        self.model = model
+        self.data = mujoco.MjData(model)
+        hinges = [f"{j}_{a}" for j in REACH_JOINTS for a in "xyz"]
+        self.dofs = np.array([model.jnt_dofadr[model.joint(h).id] for h in hinges])
+        self.qpos_adr = np.array([model.jnt_qposadr[model.joint(h).id] for h in hinges])
+        self.posture = np.array([posture_weight(h) for h in hinges])
+        self.lo = np.full(model.nq, -np.inf)
+        self.hi = np.full(model.nq, np.inf)
+        jnt = model.dof_jntid[self.dofs]
+        self.lo[self.qpos_adr], self.hi[self.qpos_adr] = model.jnt_range[jnt].T
+        self.point_rows = [HAND_JOINTS.index(p) for p in REACH_POINTS]
+        self._obstacles = np.asarray(obstacle_bodies)
+        self._humanoid = np.asarray(humanoid_bodies)
+        self._wrist = model.body("right_wrist").id
+
+    def pose(
+        self, q: np.ndarray, reference_points: np.ndarray, object_pos: np.ndarray
+    ) -> np.ndarray | None:
+        """``q`` with spine and right arm reaching the pre-grasp, or ``None`` if rejected.
+
+        Args:
+            q: Full ``qpos`` of the start (humanoid standing, object placed).
+            reference_points: World positions of the reference's hand joints, wrist first, in
+                :data:`~smplx_assets.humanoid.skeleton.HAND_JOINTS` order (extra rows ignored).
+            object_pos: World position of the object's centre.
+        """
+        refs = np.asarray(reference_points, dtype=float)
+        away = refs[0] - np.asarray(object_pos, dtype=float)
+        norm = float(np.linalg.norm(away))
+        away = away / norm if norm > 1e-9 else np.array([0.0, 0.0, 1.0])
+        offset = PRE_GRASP_RETREAT * away
+        rows = zip(REACH_POINTS, self.point_rows, REACH_POINT_WEIGHTS)
+        tasks = [PointTask(name, np.zeros(3), refs[row] + offset, w) for name, row, w in rows]
+        out, _ = solve_point_ik(self.model, self.data, q, tasks, self.dofs, self.lo, self.hi,
+                                self.posture, None, IK_ITERATIONS)  # fmt: skip
+        d = self.data
+        d.qpos[:] = out
+        mujoco.mj_fwdPosition(self.model, d)
+        if np.linalg.norm(d.xpos[self._wrist] - tasks[0].target) > REACH_TOLERANCE:
+            return None
+        if self.penetrates(d):
+            return None
+        return out
+
+    def penetrates(self, d: mujoco.MjData) -> bool:
+        """Whether a humanoid geom is inside the object or the table (``d``'s contacts).
+
+        ``d`` must hold the contacts of its state (after ``mj_fwdPosition`` or a step).
+        """
+        m = self.model
+        if d.ncon == 0:
+            return False
+        b = m.geom_bodyid[d.contact.geom]
+        dist = d.contact.dist
+        human = np.isin(b, self._humanoid)
+        obstacle = np.isin(b, self._obstacles)
+        pair = (human[:, 0] & obstacle[:, 1]) | (human[:, 1] & obstacle[:, 0])
+        return bool(np.any(pair & (dist < -PENETRATION_TOLERANCE)))

@@ -1,0 +1,131 @@
+"""Reach starts of FullBodyGrasp-v0 and the model-agnostic point IK under them."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from hoi_envs.envs import reach_start as rs
+from hoi_envs.envs.full_body_grasp import FullBodyGraspEnv
+from hoi_envs.motion.rig import BodyRig, PointTask, solve_point_ik
+from hoi_envs.task.features import reference_in_world
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = FullBodyGraspEnv(object_name="sphere", stage=1, init_distance=(0.35, 0.45),
+                         reach_start=1.0)  # fmt: skip
+    yield e
+    e.close()
+
+
+def test_constants_are_pinned():
+    assert rs.PRE_GRASP_RETREAT == 0.06
+    assert rs.REACH_TOLERANCE == 0.05
+    assert rs.PENETRATION_TOLERANCE == 0.005
+    assert rs.REACH_POINTS == ("right_wrist", "right_index1", "right_pinky1")
+    assert rs.REACH_JOINTS[:3] == ("spine1", "spine2", "spine3")
+
+
+def test_posture_weight_lookup_by_hinge_joint_and_spine_axis():
+    assert rs.posture_weight("spine2_x") == rs.POSTURE["spine_x"]
+    assert rs.posture_weight("spine3_z") == rs.POSTURE["spine_z"]
+    assert rs.posture_weight("right_collar_y") == rs.POSTURE["right_collar"]
+    assert rs.posture_weight("right_elbow_z") == rs.POSTURE["right_elbow_z"]
+    assert rs.posture_weight("right_elbow_y") == rs.DEFAULT_POSTURE
+    assert rs.posture_weight("right_shoulder_x") == rs.DEFAULT_POSTURE
+
+
+def _standing_hinges(env: FullBodyGraspEnv) -> np.ndarray:
+    """qpos addresses of the hinges a reach start must leave at the standing pose."""
+    moved = set(env._reach.qpos_adr.tolist())
+    m = env.model
+    adr = [int(m.jnt_qposadr[j]) for j in range(m.njnt)
+           if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]  # fmt: skip
+    return np.array([a for a in adr if a not in moved])
+
+
+def test_reach_start_puts_the_wrist_at_the_pre_grasp_and_moves_only_spine_and_arm(env):
+    accepted = 0
+    keep = _standing_hinges(env)
+    for seed in range(12):
+        env.reset(seed=seed)
+        if not env.reached_start:
+            continue
+        accepted += 1
+        pos, rot = env._object_pose()
+        ref = reference_in_world(env._ref_points, pos, rot)
+        wrist = env.data.xpos[env.model.body("right_wrist").id]
+        away = (ref[0] - pos) / np.linalg.norm(ref[0] - pos)
+        target = ref[0] + rs.PRE_GRASP_RETREAT * away
+        assert np.linalg.norm(wrist - target) <= rs.REACH_TOLERANCE + 1e-9
+        # Legs, left arm and fingers keep the standing pose; the PD targets hold the pose.
+        np.testing.assert_allclose(env.data.qpos[keep], env._standing[keep], atol=1e-12)
+        np.testing.assert_allclose(env.data.ctrl, env._clip_ctrl(env.data.qpos[env._act_qpos]))
+        mujoco.mj_fwdPosition(env.model, env.data)
+        assert not env._reach.penetrates(env.data)
+    assert accepted >= 4, f"only {accepted} of 12 reach starts accepted"
+
+
+def test_rejected_reach_start_falls_back_to_standing():
+    e = FullBodyGraspEnv(object_name="sphere", stage=1, init_distance=(1.4, 1.5), reach_start=1.0)
+    try:
+        for seed in range(3):  # 1.4 m away: no reach can touch the reference
+            e.reset(seed=seed)
+            assert not e.reached_start
+            np.testing.assert_array_equal(e.data.qpos[e._reach.qpos_adr],
+                                          e._standing[e._reach.qpos_adr])  # fmt: skip
+    finally:
+        e.close()
+
+
+def test_reach_start_zero_never_poses_and_draws_no_extra_randomness():
+    plain = FullBodyGraspEnv(object_name="sphere", stage=1)
+    zero = FullBodyGraspEnv(object_name="sphere", stage=1, reach_start=0.0)
+    try:
+        for seed in range(3):
+            a, _ = plain.reset(seed=seed)
+            b, _ = zero.reset(seed=seed)
+            assert not zero.reached_start and zero._reach is None
+            np.testing.assert_array_equal(a, b)
+    finally:
+        plain.close()
+        zero.close()
+
+
+@pytest.mark.parametrize("bad", [-0.1, 1.5, float("nan")])
+def test_reach_start_must_be_a_probability(bad):
+    with pytest.raises(ValueError, match="reach_start"):
+        FullBodyGraspEnv(reach_start=bad)
+
+
+def test_reach_start_needs_the_standing_start():
+    with pytest.raises(ValueError, match="init='standing'"):
+        FullBodyGraspEnv(init="tpose", reach_start=0.5)
+
+
+def test_point_ik_reaches_a_reachable_point_moving_only_its_dofs(env):
+    m = env.model
+    data = mujoco.MjData(m)
+    q0 = env._standing.copy()
+    data.qpos[:] = q0
+    mujoco.mj_kinematics(m, data)
+    wrist = m.body("right_wrist").id
+    goal = data.xpos[wrist] + np.array([0.0, -0.1, 0.15])  # forward and up: within reach
+    r = env._reach
+    q, err = solve_point_ik(m, data, q0, [PointTask("right_wrist", np.zeros(3), goal)], r.dofs,
+                            r.lo, r.hi, 1e-4, None, 200)  # fmt: skip
+    data.qpos[:] = q
+    mujoco.mj_kinematics(m, data)
+    assert err < 1e-3
+    assert np.linalg.norm(data.xpos[wrist] - goal) < 1e-3
+    others = np.setdiff1d(np.arange(m.nq), r.qpos_adr)
+    np.testing.assert_array_equal(q[others], q0[others])
+    assert np.all(q[r.qpos_adr] >= r.lo[r.qpos_adr]) and np.all(q[r.qpos_adr] <= r.hi[r.qpos_adr])
+
+
+def test_point_ik_refuses_free_joint_rotation_dofs():
+    rig = BodyRig()
+    with pytest.raises(ValueError, match="translation"):
+        solve_point_ik(rig.model, rig.data, rig.standing, [], np.array([4]), rig.lo, rig.hi)
