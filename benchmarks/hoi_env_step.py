@@ -51,6 +51,7 @@ def main() -> None:
     args = p.parse_args()
     th.set_num_threads(1)
     raw = gym.make("hoi_envs:FullBodyGrasp-v0", object_name=args.object)
+
     def latent_env(numpy_copies: bool) -> LatentGraspEnv:
         priors = load_prior("body"), load_prior("hand")
         if not numpy_copies:
