@@ -335,7 +335,8 @@ class FullBodyGraspEnv(HumanoidEnv):
         if self.reach_start > 0.0:
             root = m.body_rootid[self._body_ids[0]]
             self._reach = ReachStart(m, [self._object_body, m.body("table").id],
-                                     np.flatnonzero(m.body_rootid == root))  # fmt: skip
+                                     np.flatnonzero(m.body_rootid == root),
+                                     self._commandable_qpos())  # fmt: skip
         self._set_reference(0, np.zeros((N_REFERENCE_POINTS, 3)))
         self._init_episode_state()
 
@@ -507,6 +508,20 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.trajectory = self._make_trajectory(rng)
         self._set_targets()
         self._wrist_hist = [d.xpos[self._body_ids[self._wrist]].tolist()] * WRIST_HISTORY
+
+    def _commandable_qpos(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo, hi)`` per ``qpos`` entry: the hinge angles the actions can command.
+
+        The PD reference plus or minus half the range, within the control range (finger
+        targets are residuals around the current angle: their whole range).
+        """
+        lo = np.full(self.model.nq, -np.inf)
+        hi = np.full(self.model.nq, np.inf)
+        c_lo, c_hi = self._ctrl_lo, self._ctrl_hi
+        a_lo = np.where(self._is_finger, c_lo, np.maximum(c_lo, self._pd_offset - self._half))
+        a_hi = np.where(self._is_finger, c_hi, np.minimum(c_hi, self._pd_offset + self._half))
+        lo[self._act_qpos], hi[self._act_qpos] = a_lo, a_hi
+        return lo, hi
 
     def _pose_reach_start(self, q: np.ndarray) -> None:
         """Move spine and right arm to the reference's pre-grasp (kept if accepted)."""

@@ -10,7 +10,10 @@ seen from the first updates on, instead of only after the policy has learned to 
 chance; episodes from the plain standing start teach the reach towards states it has
 learned to grasp from (as reference-state initialisation does for motion imitation).
 
-A pose is rejected (the episode starts plainly standing) when the wrist ends farther than
+The IK keeps every hinge inside the range the env's actions can command (its PD reference
+plus or minus half the joint range, within the limits: with ``pd_reference="standing"`` a
+pose beyond that could not be held). A pose is rejected (the episode starts plainly
+standing) when the wrist ends farther than
 :data:`REACH_TOLERANCE` from its target or any geom of the humanoid penetrates the object or
 the table by more than :data:`PENETRATION_TOLERANCE`.
 """
@@ -73,10 +76,16 @@ class ReachStart:
         model: The ``FullBodyGrasp-v0`` model.
         obstacle_bodies: Body ids the humanoid must not penetrate (object, table).
         humanoid_bodies: Body ids of the humanoid.
+        bounds: ``(lo, hi)`` per ``qpos`` entry ``(nq,)`` the pose must stay within besides
+            the joint limits (the commandable range); None: the limits only.
     """
 
     def __init__(
-        self, model: mujoco.MjModel, obstacle_bodies: list[int], humanoid_bodies: np.ndarray
+        self,
+        model: mujoco.MjModel,
+        obstacle_bodies: list[int],
+        humanoid_bodies: np.ndarray,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
@@ -88,6 +97,12 @@ class ReachStart:
         self.hi = np.full(model.nq, np.inf)
         jnt = model.dof_jntid[self.dofs]
         self.lo[self.qpos_adr], self.hi[self.qpos_adr] = model.jnt_range[jnt].T
+        if bounds is not None:
+            a = self.qpos_adr
+            self.lo[a] = np.maximum(self.lo[a], np.asarray(bounds[0])[a])
+            self.hi[a] = np.minimum(self.hi[a], np.asarray(bounds[1])[a])
+            if np.any(self.lo[a] > self.hi[a]):
+                raise ValueError("reach-start bounds leave a hinge no admissible angle")
         self.point_rows = [HAND_JOINTS.index(p) for p in REACH_POINTS]
         self._obstacles = np.asarray(obstacle_bodies)
         self._humanoid = np.asarray(humanoid_bodies)

@@ -129,3 +129,33 @@ def test_point_ik_refuses_free_joint_rotation_dofs():
     rig = BodyRig()
     with pytest.raises(ValueError, match="translation"):
         solve_point_ik(rig.model, rig.data, rig.standing, [], np.array([4]), rig.lo, rig.hi)
+
+
+@pytest.mark.parametrize("pd_reference", ["standing", "limits_centre"])
+def test_reach_poses_stay_within_what_the_actions_can_command(pd_reference):
+    e = FullBodyGraspEnv(object_name="mug", stage=1, init_distance=(0.3, 0.4), reach_start=1.0,
+                         pd_reference=pd_reference)  # fmt: skip
+    try:
+        act = np.flatnonzero(np.isin(e._act_qpos, e._reach.qpos_adr))
+        lo = np.maximum(e._ctrl_lo, e._pd_offset - e._half)[act]
+        hi = np.minimum(e._ctrl_hi, e._pd_offset + e._half)[act]
+        seen = 0
+        for seed in range(6):
+            e.reset(seed=seed)
+            if e.reached_start:
+                seen += 1
+                q = e.data.qpos[e._act_qpos[act]]
+                assert np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9)
+                # The env's own action space reaches the pose: the PD targets are the pose.
+                a = (q - e._pd_offset[act]) / e._half[act]
+                assert np.all(np.abs(a) <= 1 + 1e-9)
+        assert seen >= 1
+    finally:
+        e.close()
+
+
+def test_bounds_leaving_no_angle_are_refused(env):
+    lo = np.full(env.model.nq, 1.0)
+    hi = np.full(env.model.nq, -1.0)
+    with pytest.raises(ValueError, match="no admissible angle"):
+        rs.ReachStart(env.model, [], np.array([1]), (lo, hi))
