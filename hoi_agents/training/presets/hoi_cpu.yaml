@@ -1,10 +1,10 @@
-# Fits a 2-core CPU machine (~210 high-level steps/s per process with both priors in the
-# loop, alone; ~60 beside other jobs): small nets, two simulation steps per latent (the
-# priors run closed-loop in between), the paper's learning rate (1e-4 clipped 62 % of the
-# PPO ratios, measured), stage 2 after 1.2 M steps at the latest (or once half of the last
-# 100 training episodes reach the stage-1 grasp). Objects: the report's four
-# and the scanned mug (the box keeps 1 of its 4 references: the others start with the wrist
-# below the table top).
+# Fits a 2-core CPU machine (330-340 high-level samples/s end to end with 8 worker processes
+# on the 2 cores and nothing else running; the priors run through NumPy copies of their
+# nets): small nets, two simulation steps per latent (the priors run closed-loop in between),
+# learning rate 2e-5 (the paper's 1e-4 clipped 62 % of the PPO ratios, measured), stage 2 after
+# 1.2 M steps at the latest (or once half of the last 100 training episodes reach the stage-1
+# grasp). Objects: the report's four and the scanned mug (the box keeps 1 of its 4
+# references: the others start with the wrist below the table top).
 name: hoi_cpu
 kind: hoi
 # Starts 0.3-0.45 m from the object (the paper's 0.6-1.5 m needs walking, which the cpu body
