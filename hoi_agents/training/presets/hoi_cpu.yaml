@@ -1,10 +1,11 @@
 # Fits a 2-core CPU machine (330-340 high-level samples/s end to end with 8 worker processes
 # on the 2 cores and nothing else running; the priors run through NumPy copies of their
 # nets): small nets, two simulation steps per latent (the priors run closed-loop in between),
-# learning rate 2e-5 (the paper's 1e-4 clipped 62 % of the PPO ratios, measured), stage 2 after
-# 1.2 M steps at the latest (or once half of the last 100 training episodes reach the stage-1
-# grasp). Objects: the report's four and the scanned mug (the box keeps 1 of its 4
-# references: the others start with the wrist below the table top).
+# learning rate 2e-5 (the paper's 1e-4 clipped 62 % of the PPO ratios, measured). Stage 2 once
+# half of the last 100 training episodes reach the stage-1 grasp, at 2 M steps at the latest:
+# on this budget the stage-1 grasp is what is still being learned (the reach and contact terms
+# were rising at 1.1 M steps). Objects: the report's four and the scanned mug (the box keeps 1
+# of its 4 references: the others start with the wrist below the table top).
 name: hoi_cpu
 kind: hoi
 # Starts 0.3-0.45 m from the object (the paper's 0.6-1.5 m needs walking, which the cpu body
@@ -32,12 +33,12 @@ policy:
   llc_steps: 2
   residual_joints: [spine1, spine2, spine3, right_collar, right_shoulder, right_elbow]
   residual_scale: 1.0
-stages: {switch_steps: 1200000}
+stages: {switch_steps: 2000000}
 ppo:
   n_steps: 128
   batch_size: 256
   n_epochs: 5
   pi_net_arch: [256, 256]
   vf_net_arch: [256, 256]
-total_steps: 2000000
+total_steps: 3000000
 checkpoint_every: 20
