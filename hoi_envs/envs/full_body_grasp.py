@@ -334,7 +334,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._reach: ReachStart | None = None
         if self.reach_start > 0.0:
             root = m.body_rootid[self._body_ids[0]]
-            self._reach = ReachStart(m, [self._object_body, m.body("table").id],
+            self._reach = ReachStart(m, [self._object_body],
                                      np.flatnonzero(m.body_rootid == root),
                                      self._commandable_qpos())  # fmt: skip
         self._set_reference(0, np.zeros((N_REFERENCE_POINTS, 3)))

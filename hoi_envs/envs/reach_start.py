@@ -14,8 +14,9 @@ The IK keeps every hinge inside the range the env's actions can command (its PD 
 plus or minus half the joint range, within the limits: with ``pd_reference="standing"`` a
 pose beyond that could not be held). A pose is rejected (the episode starts plainly
 standing) when the wrist ends farther than
-:data:`REACH_TOLERANCE` from its target or any geom of the humanoid penetrates the object or
-the table by more than :data:`PENETRATION_TOLERANCE`.
+:data:`REACH_TOLERANCE` from its target or any geom of the humanoid penetrates the object by
+more than :data:`PENETRATION_TOLERANCE` (the humanoid never collides with the table: paper
+appendix B.1).
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ PRE_GRASP_RETREAT: Final[float] = 0.06
 REACH_TOLERANCE: Final[float] = 0.05
 """Largest wrist-to-pre-grasp distance (m) of an accepted pose."""
 PENETRATION_TOLERANCE: Final[float] = 0.005
-"""Deepest humanoid-object or humanoid-table penetration (m) of an accepted pose."""
+"""Deepest humanoid-object penetration (m) of an accepted pose."""
 
 
 def posture_weight(hinge: str) -> float:
@@ -74,7 +75,8 @@ class ReachStart:
 
     Args:
         model: The ``FullBodyGrasp-v0`` model.
-        obstacle_bodies: Body ids the humanoid must not penetrate (object, table).
+        obstacle_bodies: Body ids the humanoid must not penetrate (the object; bodies it
+            does not collide with, as the table, never show up in the contacts).
         humanoid_bodies: Body ids of the humanoid.
         bounds: ``(lo, hi)`` per ``qpos`` entry ``(nq,)`` the pose must stay within besides
             the joint limits (the commandable range); None: the limits only.
@@ -138,7 +140,7 @@ class ReachStart:
         return out
 
     def penetrates(self, d: mujoco.MjData) -> bool:
-        """Whether a humanoid geom is inside the object or the table (``d``'s contacts).
+        """Whether a humanoid geom is inside an obstacle body (``d``'s contacts).
 
         ``d`` must hold the contacts of its state (after ``mj_fwdPosition`` or a step).
         """
