@@ -194,7 +194,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     (a training curriculum, ours; standing starts only) a share ``p`` of the episodes begins
     with the spine and right arm posed by IK so that the hand sits a few centimetres back from
     the episode's grasp reference (:mod:`hoi_envs.envs.reach_start`; a pose that misses or
-    penetrates the object or table falls back to the plain start);
+    penetrates the object falls back to the plain start);
     ``reached_start`` tells which. Training noise
     (``noise=True``): object position (and the table with it) and yaw, the reference joint
     positions and the trajectory targets (uniform).

@@ -159,4 +159,3 @@ def test_bounds_leaving_no_angle_are_refused(env):
     hi = np.full(env.model.nq, -1.0)
     with pytest.raises(ValueError, match="no admissible angle"):
         rs.ReachStart(env.model, [], np.array([1]), (lo, hi))
-
