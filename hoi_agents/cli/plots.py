@@ -143,13 +143,20 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def run_curves(run_dir: str | Path) -> Sequence[tuple[str, tuple[str, ...]]]:
+    """The curves a run's training loop plots: the HOI policy's for a HOI run, else the priors'."""
+    from hoi_agents.hierarchical.trainer import HOI_CURVES, is_hoi_run
+
+    return HOI_CURVES if is_hoi_run(run_dir) else CURVES
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point; returns the exit code."""
     args = build_parser().parse_args(argv)
     if args.what == "metrics":
         out = plot_metrics(args.metrics_json, args.out or args.metrics_json.with_suffix(".png"))
     else:
-        out = plot_learning_curves(args.run_dir)
+        out = plot_learning_curves(args.run_dir, run_curves(args.run_dir))
     print(f"wrote {out}")
     return 0
 

@@ -99,3 +99,20 @@ def test_learning_curves_from_log_segments(tmp_path):
     )
     out = plot_learning_curves(tmp_path)
     assert out == tmp_path / "learning_curves.png" and out.stat().st_size > 1000
+
+
+def test_curves_of_a_hoi_run_are_the_hoi_curves(tmp_path, monkeypatch):
+    import shutil
+
+    from hoi_agents.cli import plots
+    from hoi_agents.hierarchical.rollout import SHIPPED_POLICY
+    from hoi_agents.hierarchical.trainer import HOI_CURVES
+
+    assert plots.run_curves(tmp_path) is plots.CURVES  # no config: a prior run's curves
+    shutil.copyfile(SHIPPED_POLICY / "config.yaml", tmp_path / "config.yaml")
+    assert plots.run_curves(tmp_path) is HOI_CURVES
+    seen = {}
+    monkeypatch.setattr(plots, "plot_learning_curves",
+                        lambda run_dir, curves: seen.setdefault("curves", curves))  # fmt: skip
+    assert plots.main(["curves", str(tmp_path)]) == 0
+    assert seen["curves"] is HOI_CURVES

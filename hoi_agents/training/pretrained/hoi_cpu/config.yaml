@@ -4,14 +4,17 @@ env:
   id: hoi_envs:FullBodyGrasp-v0
   kwargs:
     init_distance:
-    - 0.35
-    - 0.55
+    - 0.3
+    - 0.45
+    reach_start: 0.5
   n_envs: 8
   vec_env: subproc
   n_workers: 1
 task_reward:
   w_jerk: 1.0e-07
 objects:
+- box
+- cylinder
 - sphere
 - mug_procedural
 - mug
@@ -26,13 +29,16 @@ policy:
   style_body_weight: 0.5
   style_hand_weight: 0.5
   residual_joints:
+  - spine1
+  - spine2
+  - spine3
   - right_collar
   - right_shoulder
   - right_elbow
-  residual_scale: 0.3
+  residual_scale: 1.0
 stages:
   two_stage: true
-  switch_steps: 600000
+  switch_steps: 2000000
   switch_grasp_rate: 0.5
   window: 100
 ppo:
@@ -57,7 +63,7 @@ ppo:
   target_kl: null
 normalize_obs: true
 obs_clip: 10.0
-total_steps: 2000000
+total_steps: 3000000
 checkpoint_every: 20
 seed: 0
 device: cpu
