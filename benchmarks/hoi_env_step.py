@@ -53,10 +53,10 @@ def main() -> None:
     raw = gym.make("hoi_envs:FullBodyGrasp-v0", object_name=args.object)
 
     def latent_env(numpy_copies: bool) -> LatentGraspEnv:
-        priors = load_prior("body"), load_prior("hand")
-        if not numpy_copies:
-            for prior in priors:
-                prior._np_actor = prior._np_disc = None
+        priors = (
+            load_prior("body", numpy_copies=numpy_copies),
+            load_prior("hand", numpy_copies=numpy_copies),
+        )
         env = gym.make("hoi_envs:FullBodyGrasp-v0", object_name=args.object)
         return LatentGraspEnv(env, *priors)
 

@@ -247,18 +247,26 @@ class LatentGraspEnv(gym.Wrapper):
         converted = np.clip((target - self._env_offset) / self._half, -1.0, 1.0)
         return np.where(self._is_finger, np.clip(a, -1.0, 1.0), converted)
 
-    def decode(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
-        """The env action (105 residuals) the priors produce for a latent action at ``obs``."""
+    def _action_parts(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(z_b, z_h, scaled residuals)`` of a latent action (fixed over its llc steps)."""
         z_b, z_h = self.split_latents(action)
+        n_z = self.body_prior.latent_dim + self.hand_prior.latent_dim
+        res = np.clip(np.asarray(action, dtype=np.float64)[n_z:], -1.0, 1.0)
+        return z_b, z_h, self.config.residual_scale * res
+
+    def _decode_parts(self, obs: np.ndarray, parts: tuple[np.ndarray, ...]) -> np.ndarray:
+        z_b, z_h, res = parts
         body_obs, hand_obs = self.prior_observations(obs)
         low = np.zeros(len(self._half))
         low[self.body_index] = self.body_prior(body_obs, z_b)
         low[self.hand_index] = self.hand_prior(hand_obs, z_h)
         if len(self.residual_index):
-            n_z = self.body_prior.latent_dim + self.hand_prior.latent_dim
-            res = np.clip(np.asarray(action, dtype=np.float64)[n_z:], -1.0, 1.0)
-            low[self.residual_index] += self.config.residual_scale * res
+            low[self.residual_index] += res
         return self.to_env_actions(low)
+
+    def decode(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """The env action (105 residuals) the priors produce for a latent action at ``obs``."""
+        return self._decode_parts(obs, self._action_parts(action))
 
     # ------------------------------------------------------------------ rewards
     def _style(self, info: dict[str, Any]) -> tuple[float, float]:
@@ -334,8 +342,11 @@ class LatentGraspEnv(gym.Wrapper):
         terminated = truncated = False
         info: dict[str, Any] = {}
         obs = self._obs
+        latent = cfg.action_mode == "latent"
+        parts = self._action_parts(a) if latent else None
+        joint = None if latent else np.clip(a, -1.0, 1.0)
         for _ in range(cfg.llc_steps):
-            low = self.decode(obs, a) if cfg.action_mode == "latent" else np.clip(a, -1.0, 1.0)
+            low = self._decode_parts(obs, parts) if latent else joint
             obs, r, terminated, truncated, info = self.env.step(low)
             sb, sh = self._style(info)
             if self.substep_hook is not None:

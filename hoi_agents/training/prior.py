@@ -51,6 +51,9 @@ class FrozenPrior:
         normalize_latent: Project ``z`` onto the unit sphere first (the HOI policy outputs
             unnormalised latents, paper §4.2).
         source: Path the model was loaded from (for messages).
+        numpy_copies: Run the actor and discriminator through NumPy copies of their frozen
+            weights (:mod:`hoi_agents.training.numpy_nets`; batch-1 calls ~10x faster than
+            torch's modules); False, or a module they cannot copy, keeps the torch path.
 
     Attributes:
         latent_dim: Size of ``z``.
@@ -66,7 +69,11 @@ class FrozenPrior:
     """
 
     def __init__(
-        self, model: AdversarialPPO, normalize_latent: bool = True, source: str | Path = "?"
+        self,
+        model: AdversarialPPO,
+        normalize_latent: bool = True,
+        source: str | Path = "?",
+        numpy_copies: bool = True,
     ) -> None:
         self.model = model
         self.policy = model.policy
@@ -93,15 +100,20 @@ class FrozenPrior:
         self.transition_dim = int(self.discriminator.transition_dim)
         self.cond_dim = int(cfg.disc.cond_dim)
         self.style_scale = float(cfg.rewards.style_scale)
-        # NumPy copies of the frozen actor and discriminator (batch-1 calls are ~10x faster
-        # than through torch's modules); None keeps the torch path.
+        # NumPy copies of the frozen actor and discriminator; None keeps the torch path.
         self._np_actor: numpy_nets.Layer | None = None
         self._np_disc: numpy_nets.Layer | None = None
-        try:
-            self._np_actor = numpy_nets.actor_mean(self.policy)
-            self._np_disc = numpy_nets.disc_logits(self.discriminator)
-        except numpy_nets.UnsupportedModuleError:
-            self._np_actor = self._np_disc = None
+        if numpy_copies:
+            try:
+                actor = numpy_nets.actor_mean(self.policy)
+                self._np_actor, self._np_disc = actor, numpy_nets.disc_logits(self.discriminator)
+            except numpy_nets.UnsupportedModuleError:
+                pass
+
+    @property
+    def uses_numpy_copies(self) -> bool:
+        """Whether calls run through the NumPy copies (else through torch)."""
+        return self._np_actor is not None
 
     def __repr__(self) -> str:
         return (
@@ -216,13 +228,15 @@ def resolve_checkpoint(spec: str | Path) -> Path:
     )
 
 
-def load_prior(spec: str | Path, device: str = "cpu") -> FrozenPrior:
+def load_prior(spec: str | Path, device: str = "cpu", numpy_copies: bool = True) -> FrozenPrior:
     """Load a frozen skill prior.
 
     Args:
         spec: ``"hand"`` or ``"body"`` (the shipped cpu priors), a checkpoint zip, a shipped
             prior folder, or a run directory (kept-best checkpoint, else the newest).
         device: Torch device.
+        numpy_copies: See :class:`FrozenPrior` (False: torch throughout).
     """
     path = resolve_checkpoint(spec)
-    return FrozenPrior(load_checkpoint(path, device=device), source=path)
+    model = load_checkpoint(path, device=device)
+    return FrozenPrior(model, source=path, numpy_copies=numpy_copies)

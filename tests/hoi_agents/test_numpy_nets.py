@@ -69,7 +69,7 @@ def test_unsupported_modules_are_refused():
 @pytest.mark.parametrize("kind", ["hand", "body"])
 def test_shipped_priors_use_the_numpy_copies_and_match_torch(kind):
     prior = load_prior(kind)
-    assert prior._np_actor is not None and prior._np_disc is not None
+    assert prior.uses_numpy_copies
     rng = np.random.default_rng(2)
     obs = rng.normal(0, 1, (5, prior.obs_dim)).astype(np.float32)
     z = rng.normal(0, 1, (5, prior.latent_dim)).astype(np.float32)
@@ -84,12 +84,11 @@ def test_shipped_priors_use_the_numpy_copies_and_match_torch(kind):
 
 
 def test_prior_without_numpy_copies_keeps_the_torch_path():
-    prior = load_prior("hand")
+    prior, torch_prior = load_prior("hand"), load_prior("hand", numpy_copies=False)
+    assert not torch_prior.uses_numpy_copies
     rng = np.random.default_rng(3)
     obs = rng.normal(0, 1, (2, prior.obs_dim)).astype(np.float32)
     z = rng.normal(0, 1, (2, prior.latent_dim)).astype(np.float32)
     tr = rng.normal(0, 1, (2, prior.transition_dim)).astype(np.float32)
-    fast, fast_logits = prior(obs, z), prior.disc_logits(tr)
-    prior._np_actor = prior._np_disc = None
-    np.testing.assert_allclose(prior(obs, z), fast, atol=1e-5)
-    np.testing.assert_allclose(prior.disc_logits(tr), fast_logits, atol=1e-4)
+    np.testing.assert_allclose(torch_prior(obs, z), prior(obs, z), atol=1e-5)
+    np.testing.assert_allclose(torch_prior.disc_logits(tr), prior.disc_logits(tr), atol=1e-4)
