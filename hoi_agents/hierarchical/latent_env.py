@@ -50,13 +50,22 @@ class LatentEnvConfig:
     style_hand_weight: float = 0.5
     """Share of the hand discriminator in r_S."""
     residual_joints: tuple[str, ...] = ()
-    """SMPL-X joints driven by the body prior (e.g. ``right_shoulder``, ``right_elbow``) whose
-    hinges also take a residual from the high-level policy, added to the prior's action
-    (latent mode only; ours, not the paper's: empty = pure latent actions). A way to reach
-    with a body prior that balances but does not follow its wrist target."""
+    """SMPL-X joints (any but the fingers: body-prior joints or the hand prior's
+    ``right_wrist``) whose hinges also take a residual from the high-level policy, added to
+    the prior's action (latent mode only; ours, not the paper's: empty = pure latent
+    actions). A way to reach with a body prior that balances but does not follow its wrist
+    target, and to turn the hand of a hand prior that does not know where the object is."""
     residual_scale: float = 0.3
     """Residual = ``residual_scale`` x action, in the prior's action units (half a joint's
     range per unit)."""
+    finger_blend: bool = False
+    """Append one action value ``b`` in [-1, 1] that blends the hand prior's finger actions
+    with the ones that move the fingers to the episode's reference grasp pose:
+    ``(1 - w) a_prior + w a_ref``, ``w = (b + 1) / 2`` (latent mode only; ours, not the
+    paper's, whose GRAB-trained hand prior holds grasp closures in its latent space: a hand
+    prior trained without objects cannot close the hand around one from its latent; with the
+    blend the policy decides when and how far the fingers close, the priors still move
+    everything else)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "residual_joints", tuple(self.residual_joints))
@@ -66,6 +75,8 @@ class LatentEnvConfig:
             raise ValueError(f"residual_joints repeat a joint: {self.residual_joints}")
         if self.residual_joints and self.action_mode != "latent":
             raise ValueError("residual_joints need action_mode 'latent'")
+        if self.finger_blend and self.action_mode != "latent":
+            raise ValueError("finger_blend needs action_mode 'latent'")
         if not 0.0 < self.residual_scale <= 1.0:
             raise ValueError(f"residual_scale must lie in (0, 1], got {self.residual_scale}")
         if self.llc_steps < 1:
@@ -131,8 +142,9 @@ class LatentGraspEnv(gym.Wrapper):
     :mod:`hoi_agents.hierarchical.grasp_status` (``stage1_grasp``, ``grasp_reached``,
     ``held_frames``, ``grasp_success``).
 
-    With ``residual_joints`` (ours) the action ends with one value per hinge of those joints,
-    added (times ``residual_scale``, clipped to [-1, 1]) to the body prior's action for them.
+    With ``residual_joints`` (ours) the action goes on with one value per hinge of those
+    joints, added (times ``residual_scale``, clipped to [-1, 1]) to the prior's action for
+    them; with ``finger_blend`` (ours) it ends with the finger blend value (config).
 
     ``action_mode="joint"`` is the ablation without priors: the action is the env's own 105 PD
     residuals (same reward, same decision rate), the baseline that shows what the priors buy.
@@ -195,8 +207,13 @@ class LatentGraspEnv(gym.Wrapper):
         if not np.array_equal(covered, np.arange(len(names))):
             raise ValueError("body and hand priors must drive every env actuator exactly once")
         self.residual_index = self._residual_index(names)
+        self.finger_index = np.flatnonzero(self._is_finger)
+        if self.config.finger_blend and not hasattr(base, "reference_finger_hinges"):
+            raise ValueError("finger_blend needs an env with a grasp reference "
+                             "(reference_finger_hinges)")  # fmt: skip
         if self.config.action_mode == "latent":
-            n = body_prior.latent_dim + hand_prior.latent_dim + len(self.residual_index)
+            n = (body_prior.latent_dim + hand_prior.latent_dim + len(self.residual_index)
+                 + int(self.config.finger_blend))  # fmt: skip
             self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         else:
             self.action_space = base.action_space
@@ -209,15 +226,14 @@ class LatentGraspEnv(gym.Wrapper):
         """Called with the info of every simulation step (e.g. to record a rollout at 30 Hz)."""
 
     def _residual_index(self, names: tuple[str, ...]) -> np.ndarray:
-        """Env actuator indices of the residual joints' hinges (all must be body-prior ones)."""
+        """Env actuator indices of the residual joints' hinges (no finger joints)."""
         idx = [i for j in self.config.residual_joints for i, n in enumerate(names)
                if n[:-2] == j]  # fmt: skip
-        body = set(self.body_index.tolist())
-        bad = [j for j in self.config.residual_joints
-               if not any(n[:-2] == j and i in body for i, n in enumerate(names))]  # fmt: skip
+        joints = {n[:-2] for n, f in zip(names, self._is_finger, strict=True) if not f}
+        bad = [j for j in self.config.residual_joints if j not in joints]
         if bad:
-            valid = sorted({names[i][:-2] for i in self.body_index})
-            raise ValueError(f"residual_joints {bad} are not body-prior joints; valid: {valid}")
+            raise ValueError(f"residual_joints {bad} are not non-finger joints of the env; "
+                             f"valid: {sorted(joints)}")  # fmt: skip
         return np.array(idx, dtype=np.int64)
 
     # ------------------------------------------------------------------ decoding
@@ -247,21 +263,33 @@ class LatentGraspEnv(gym.Wrapper):
         converted = np.clip((target - self._env_offset) / self._half, -1.0, 1.0)
         return np.where(self._is_finger, np.clip(a, -1.0, 1.0), converted)
 
-    def _action_parts(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(z_b, z_h, scaled residuals)`` of a latent action (fixed over its llc steps)."""
-        z_b, z_h = self.split_latents(action)
-        n_z = self.body_prior.latent_dim + self.hand_prior.latent_dim
-        res = np.clip(np.asarray(action, dtype=np.float64)[n_z:], -1.0, 1.0)
-        return z_b, z_h, self.config.residual_scale * res
+    def _action_parts(self, action: np.ndarray) -> tuple[Any, ...]:
+        """``(z_b, z_h, scaled residuals, blend weight)`` of a latent action.
 
-    def _decode_parts(self, obs: np.ndarray, parts: tuple[np.ndarray, ...]) -> np.ndarray:
-        z_b, z_h, res = parts
+        Fixed over the action's llc steps; the blend weight is None without ``finger_blend``.
+        """
+        z_b, z_h = self.split_latents(action)
+        a = np.asarray(action, dtype=np.float64)
+        n_z = self.body_prior.latent_dim + self.hand_prior.latent_dim
+        n_res = len(self.residual_index)
+        res = self.config.residual_scale * np.clip(a[n_z : n_z + n_res], -1.0, 1.0)
+        w = None
+        if self.config.finger_blend:
+            w = 0.5 * (float(np.clip(a[n_z + n_res], -1.0, 1.0)) + 1.0)
+        return z_b, z_h, res, w
+
+    def _decode_parts(self, obs: np.ndarray, parts: tuple[Any, ...]) -> np.ndarray:
+        z_b, z_h, res, w = parts
         body_obs, hand_obs = self.prior_observations(obs)
         low = np.zeros(len(self._half))
         low[self.body_index] = self.body_prior(body_obs, z_b)
         low[self.hand_index] = self.hand_prior(hand_obs, z_h)
         if len(self.residual_index):
             low[self.residual_index] += res
+        if w is not None:
+            f = self.finger_index
+            to_ref = self._base.finger_action_to(self._base.reference_finger_hinges)
+            low[f] = (1.0 - w) * low[f] + w * to_ref
         return self.to_env_actions(low)
 
     def decode(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:

@@ -131,6 +131,10 @@ def build_model(cfg: HOIRunConfig, venv: VecEnv) -> PPO:
     _freeze_log_std(model, p.fixed_log_std)
     model.run_config = config_to_dict(cfg)
     attach_normalizer(model, venv)
+    if cfg.init_from:
+        from hoi_agents.hierarchical.warm_start import warm_start
+
+        warm_start(model, cfg.init_from, venv)
     return model
 
 

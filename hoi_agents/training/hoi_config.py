@@ -110,6 +110,10 @@ class HOIRunConfig:
     """High-level steps to train (all envs together)."""
     checkpoint_every: int = 50
     """Write a checkpoint every this many PPO updates (0: only at the end)."""
+    init_from: str = ""
+    """A trained HOI policy (checkpoint zip, run folder or shipped folder) whose weights and
+    observation normaliser initialise the new run's policy; its actions may be a leading part
+    of the new ones (:mod:`hoi_agents.hierarchical.warm_start`). Empty: a fresh policy."""
     seed: int = 0
     """Seed of SB3 and the envs."""
     device: str = "cpu"

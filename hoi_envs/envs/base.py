@@ -262,6 +262,24 @@ class HumanoidEnv(MujocoEnv, EzPickle):
             out[f] += self.data.qpos[self._finger_qpos]
         return np.minimum(np.maximum(out, self._ctrl_lo, out=out), self._ctrl_hi, out=out)
 
+    @property
+    def finger_actuators(self) -> np.ndarray:
+        """Actuator indices of the finger hinges (empty for a model without a hand)."""
+        return np.flatnonzero(self._is_finger)
+
+    def finger_action_to(self, target: np.ndarray) -> np.ndarray:
+        """Finger residuals that move the finger PD targets towards ``target`` this step.
+
+        A finger's PD target is its current angle plus at most one finger step
+        (``FINGER_RESIDUAL_SCALE`` of its half range): the residual is the step to ``target``
+        in those units, clipped to [-1, 1] (exactly ``target`` once it lies within a step).
+
+        Args:
+            target: ``(n_fingers,)`` hinge angles (rad) in :attr:`finger_actuators` order.
+        """
+        q = self.data.qpos[self._finger_qpos]
+        return np.clip((np.asarray(target, dtype=np.float64) - q) / self._finger_step, -1.0, 1.0)
+
     def _clip_ctrl(self, x: np.ndarray) -> np.ndarray:
         """``x`` clipped to the actuators' control ranges (a new array)."""
         return np.minimum(np.maximum(x, self._ctrl_lo), self._ctrl_hi)

@@ -337,6 +337,12 @@ class FullBodyGraspEnv(HumanoidEnv):
             self._reach = ReachStart(m, [self._object_body],
                                      np.flatnonzero(m.body_rootid == root),
                                      self._commandable_qpos())  # fmt: skip
+        # GraspReference.hand_qpos holds the hand's 48 hinges, wrist first, joints in
+        # HAND_JOINTS order and axes x, y, z: the columns of this env's finger actuators.
+        hand_hinges = [f"{j}_{a}" for j in HAND_JOINTS for a in "xyz"]
+        self._ref_finger_cols = np.array(
+            [hand_hinges.index(self.actuator_names[i]) for i in self.finger_actuators]
+        )
         self._set_reference(0, np.zeros((N_REFERENCE_POINTS, 3)))
         self._init_episode_state()
 
@@ -451,6 +457,9 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._tc_out[:] = tc
         self._n_target = int(np.count_nonzero(tc))
         self._target_force_index = CONTACT_HAND_INDICES[tc]
+        self.reference_finger_hinges = self.references[index].hand_qpos[self._ref_finger_cols]
+        """``(45,)`` finger hinge angles (rad) of the episode's reference, in
+        :attr:`finger_actuators` order."""
 
     def _object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Object world position and rotation (from the kinematics of the current state)."""

@@ -241,7 +241,7 @@ def test_residual_joints_add_to_the_body_priors_action(priors, rng):
     np.testing.assert_allclose(plain.decode(obs, z), e.decode(obs, np.concatenate([z, 0 * res])),
                                atol=1e-6)  # fmt: skip
     for bad in ({"residual_joints": ("right_index1",)}, {"residual_joints": ("elbow",)}):
-        with pytest.raises(ValueError, match="not body-prior joints"):
+        with pytest.raises(ValueError, match="not non-finger joints"):
             make(priors, **bad)
     with pytest.raises(ValueError, match="repeat"):
         LatentEnvConfig(residual_joints=("right_elbow", "right_elbow"))
@@ -249,5 +249,59 @@ def test_residual_joints_add_to_the_body_priors_action(priors, rng):
         LatentEnvConfig(residual_joints=("right_elbow",), residual_scale=0.0)
     with pytest.raises(ValueError, match="latent"):
         LatentEnvConfig(action_mode="joint", residual_joints=("right_elbow",))
+    e.close()
+    plain.close()
+
+
+def test_wrist_residual_adds_to_the_hand_priors_wrist(priors, rng):
+    body, hand = priors
+    e = make(priors, residual_joints=("right_wrist",), residual_scale=0.5)
+    plain = make(priors)
+    names = e.unwrapped.actuator_names
+    assert [names[i] for i in e.residual_index] == ["right_wrist_x", "right_wrist_y",
+                                                    "right_wrist_z"]  # fmt: skip
+    assert set(e.residual_index.tolist()) <= set(e.hand_index.tolist())
+    obs, _ = e.reset(seed=1)
+    z = rng.normal(size=body.latent_dim + hand.latent_dim)
+    res = np.array([0.4, -2.0, 0.2])
+    low = np.zeros(105)
+    b_obs, h_obs = plain.prior_observations(obs)
+    low[plain.body_index] = body(b_obs, normalize_latents(z[: body.latent_dim]))
+    low[plain.hand_index] = hand(h_obs, normalize_latents(z[body.latent_dim :]))
+    low[e.residual_index] += 0.5 * np.clip(res, -1, 1)
+    np.testing.assert_allclose(e.decode(obs, np.concatenate([z, res])), plain.to_env_actions(low),
+                               atol=1e-6)  # fmt: skip
+    e.close()
+    plain.close()
+
+
+def test_finger_blend_mixes_the_hand_prior_with_the_reference_pose(priors, rng):
+    body, hand = priors
+    e = make(priors, finger_blend=True)
+    plain = make(priors)
+    n_z = body.latent_dim + hand.latent_dim
+    assert e.action_space.shape == (n_z + 1,)
+    obs, _ = e.reset(seed=2)
+    base = e.unwrapped
+    f = base.finger_actuators
+    np.testing.assert_array_equal(f, e.finger_index)
+    z = rng.normal(size=n_z)
+    prior = plain.decode(obs, z)
+    to_ref = base.finger_action_to(base.reference_finger_hinges)
+    # b = -1: the hand prior alone; b = +1: the fingers' way to the reference; 0: halfway.
+    np.testing.assert_allclose(e.decode(obs, np.append(z, -1.0)), prior, atol=1e-6)
+    for b, w in ((1.0, 1.0), (0.0, 0.5), (5.0, 1.0)):
+        got = e.decode(obs, np.append(z, b))
+        np.testing.assert_allclose(got[f], (1 - w) * prior[f] + w * to_ref, atol=1e-6)
+        body_rows = np.setdiff1d(np.arange(105), f)
+        np.testing.assert_allclose(got[body_rows], prior[body_rows], atol=1e-6)
+    # Fully blended, the fingers arrive at the reference pose within a few decisions.
+    a = np.append(np.zeros(n_z), 1.0)
+    for _ in range(8):
+        e.step(a)
+    q = base.data.qpos[base.model.jnt_qposadr[base.model.actuator_trnid[f, 0]]]
+    assert np.abs(q - base.reference_finger_hinges).max() < 0.05
+    with pytest.raises(ValueError, match="finger_blend"):
+        LatentEnvConfig(action_mode="joint", finger_blend=True)
     e.close()
     plain.close()

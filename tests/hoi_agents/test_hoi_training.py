@@ -98,3 +98,43 @@ def test_bad_hoi_configs(tmp_path):
         load_config(bad)
     with pytest.raises(ValueError, match=r"no config\.yaml"):
         load_hoi_run_config(tmp_path)
+
+
+def test_init_from_copies_the_policy_and_extends_its_actions(smoke_run, tmp_path):
+    import torch as th
+
+    from hoi_agents.hierarchical.trainer import build_model, build_vec_env
+    from hoi_agents.hierarchical.warm_start import copy_policy_weights
+
+    source, run_dir = smoke_run
+    cfg = load_config("hoi_smoke")
+    policy = {"residual_joints": ("right_elbow",), "finger_blend": True}
+    extended = cfg.replace(policy=policy, init_from=str(run_dir))
+    venv = build_vec_env(extended, n_envs=1)
+    try:
+        model = build_model(extended, venv)
+        loaded = load_hoi_model(run_dir)  # the run's newest checkpoint
+        n_old = loaded.action_space.shape[0]
+        assert model.action_space.shape[0] == n_old + 4  # 3 elbow hinges + the blend value
+        obs = np.random.default_rng(0).normal(size=(5, *model.observation_space.shape))
+        with th.no_grad():
+            mean = model.policy.get_distribution(th.as_tensor(obs).float()).distribution.mean
+            old = loaded.policy.get_distribution(th.as_tensor(obs).float()).distribution.mean
+        np.testing.assert_allclose(mean[:, :n_old].numpy(), old.numpy(), atol=1e-6)
+        np.testing.assert_array_equal(mean[:, n_old:].numpy(), 0.0)
+        std = model.policy.log_std.detach().numpy()
+        np.testing.assert_allclose(std[:n_old], loaded.policy.log_std.detach().numpy())
+        np.testing.assert_allclose(std[n_old:], extended.ppo.log_std_init)
+        np.testing.assert_allclose(model.obs_rms.mean, loaded.obs_rms.mean)
+        assert venv.obs_rms is model.obs_rms
+        with pytest.raises(ValueError, match="actions may only be appended"):
+            copy_policy_weights(model, loaded)
+    finally:
+        venv.close()
+    with pytest.raises(ValueError, match="does not exist"):
+        missing = extended.replace(init_from=str(tmp_path / "nothing"))
+        venv = build_vec_env(missing, n_envs=1)
+        try:
+            build_model(missing, venv)
+        finally:
+            venv.close()

@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from hoi_envs.envs.base import FINGER_RESIDUAL_SCALE
 from hoi_envs.envs.full_body_grasp import (
     INIT_DISTANCE_RANGE,
     OBJECT_EDGE_OFFSET,
@@ -173,3 +174,31 @@ def test_hand_object_pair_table(env):
             want = hand[g2] if hand[g2] >= 0 and obj[g1] else want
             assert table[g1, g2] == want
     assert (table < none).sum() == 2 * (hand >= 0).sum() * obj.sum()
+
+
+def test_reference_finger_hinges_are_the_references_hand_qpos_by_name(env):
+    hand = gym.make("hoi_envs:HandPrior-v0").unwrapped
+    hand_names = list(hand.actuator_names)  # the hand variant: GraspReference.hand_qpos's order
+    hand.close()
+    fingers = env.finger_actuators
+    assert len(fingers) == 45
+    for seed in range(3):
+        env.reset(seed=seed)
+        ref = env.references[env.ref_index]
+        want = [ref.hand_qpos[hand_names.index(env.actuator_names[i])] for i in fingers]
+        np.testing.assert_array_equal(env.reference_finger_hinges, want)
+
+
+def test_finger_action_to_reaches_a_target_within_one_step(env):
+    env.reset(seed=0)
+    f = env.finger_actuators
+    q = env.data.qpos[env.model.jnt_qposadr[env.model.actuator_trnid[f, 0]]].copy()
+    step = FINGER_RESIDUAL_SCALE * 0.5 * np.diff(env.model.actuator_ctrlrange[f], axis=1)[:, 0]
+    near = q + 0.5 * step
+    np.testing.assert_allclose(env.finger_action_to(near), 0.5)
+    action = np.zeros(env.model.nu)
+    action[f] = env.finger_action_to(near)
+    np.testing.assert_allclose(env.pd_targets(action)[f],
+                               np.clip(near, *env.model.actuator_ctrlrange[f].T))  # fmt: skip
+    far = q - 10.0 * step
+    np.testing.assert_array_equal(env.finger_action_to(far), -1.0)

@@ -29,10 +29,17 @@ task_reward: {w_jerk: 1.0e-7}
 # residual from the high-level policy so that it can bend and reach. The IK pre-grasp poses
 # lie up to ~1 half range from the standing pose (spine1_x, right_shoulder_y; measured): a
 # full half range per unit lets the residual hold any pose the env's actions can command.
+# The cpu hand prior, trained without objects, does not close the hand around one from its
+# latent (pushing the fingers to the reference pose, scripted, takes the fingers there in 5
+# decisions): the finger blend lets the policy choose how far the fingers go towards the
+# episode's reference grasp pose, and the wrist's residual lets it turn the hand, which the
+# hand prior drives without knowing where the object is.
 policy:
   llc_steps: 2
-  residual_joints: [spine1, spine2, spine3, right_collar, right_shoulder, right_elbow]
+  residual_joints: [spine1, spine2, spine3, right_collar, right_shoulder, right_elbow,
+                    right_wrist]
   residual_scale: 1.0
+  finger_blend: true
 stages: {switch_steps: 2000000}
 ppo:
   n_steps: 128
