@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -201,7 +202,11 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     References whose wrist would start below the table top (:func:`wrist_table_clearance`,
     with the reference noise to spare) are dropped; if none is left the constructor raises
-    ``ValueError``.
+    ``ValueError``. With ``reference_reach=r`` (ours; synthesised references come from any
+    side of the object, and many turn the hand in ways the right arm's joint limits do not
+    allow from the standing start) only the references whose wrist and knuckles the reach
+    IK brings within a mean ``r`` of the reference from the nominal start are kept
+    (``reference_reach_errors``; the best one when none is, with a warning).
 
     ## Episode end
     Terminates when the object drops (below the table top by ``DROP_MARGIN`` or on the floor)
@@ -219,6 +224,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``init_qpos`` | ``None``; ``(N, nq)`` rows for ``init="qpos"`` |
     | ``init_distance`` | ``INIT_DISTANCE_RANGE`` = (0.6, 1.5): root-to-object range (m) |
     | ``reach_start`` | 0.0: share of standing starts with the hand at a pre-grasp |
+    | ``reference_reach`` | None; a distance (m): keep only the references the arm reaches |
     | ``noise`` | True |
     | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` or its fields |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
@@ -229,7 +235,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     * v0, revised before the HOI policy was trained (same id): ``pd_reference`` option;
       references whose wrist would start below the table are dropped at construction;
       ``info["wrist_target"]``; divergence on the velocity norm; ``init_distance`` option;
-      ``reach_start`` option.
+      ``reach_start`` option; ``reference_reach`` option.
     """
 
     variant = "full"
@@ -246,6 +252,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         init_qpos: np.ndarray | None = None,
         init_distance: tuple[float, float] = INIT_DISTANCE_RANGE,
         reach_start: float = 0.0,
+        reference_reach: float | None = None,
         noise: bool = True,
         reward_config: HOIRewardConfig | Mapping[str, Any] | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
@@ -268,6 +275,9 @@ class FullBodyGraspEnv(HumanoidEnv):
             raise ValueError(f"reach_start must be a probability in [0, 1], got {reach_start!r}")
         if reach_start and init != "standing":
             raise ValueError(f"reach_start needs init='standing', got init={init!r}")
+        if reference_reach is not None and not float(reference_reach) > 0.0:
+            raise ValueError(f"reference_reach must be a distance > 0 m or None, got "
+                             f"{reference_reach!r}")  # fmt: skip
         obj = load_object(object_name)
         super().__init__(
             scene=SceneConfig(variant="full", object=obj),
@@ -283,6 +293,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             init_qpos=init_qpos,
             init_distance=(lo, hi),
             reach_start=float(reach_start),
+            reference_reach=reference_reach,
             noise=noise,
             reward_config=reward_config,
         )
@@ -298,16 +309,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             trajectory = Trajectory.from_npz(trajectory)
         refs = list(grasp_references) if grasp_references else load_grasps(obj)
         self.references = self._usable_references(refs, object_name)
-        self._ref_rot_obj = [_reference_rotations_obj(r) for r in self.references]
-        # A_bar of the reward's hand pose: the fingers' parent-relative rotations do not
-        # depend on the object's pose; row 0 (the wrist, object frame) is turned per step.
-        self._ref_pose_obj = []
-        for rot in self._ref_rot_obj:
-            pose = rot.copy()
-            pose[1:] = rot[HAND_FINGER_PARENTS].swapaxes(1, 2) @ rot[1:]
-            self._ref_pose_obj.append(pose)
-        self._ref_points_obj = [np.concatenate((r.joint_pos_obj, r.fingertip_pos_obj))
-                                for r in self.references]  # fmt: skip
+        self._index_references()
         self.fixed_trajectory = trajectory
         self.reward_config = reward_config_from(HOIRewardConfig, reward_config)
         self.init_qpos_bank = None if init_qpos is None else self._validate_init_qpos(init_qpos)
@@ -331,12 +333,13 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._object_bottom = float(obj.bounds[0][2])
         self._weight = obj.mass * self.reward_config.gravity
         self._build_plan()
-        self._reach: ReachStart | None = None
-        if self.reach_start > 0.0:
-            root = m.body_rootid[self._body_ids[0]]
-            self._reach = ReachStart(m, [self._object_body],
-                                     np.flatnonzero(m.body_rootid == root),
-                                     self._commandable_qpos())  # fmt: skip
+        self._reach = self._reach_solver() if self.reach_start > 0.0 else None
+        self.reference_reach_errors: list[float] | None = None
+        """Per reference of the object (before the ``reference_reach`` filter): the mean
+        wrist/knuckle distance (m) the reach IK leaves from the nominal start; None unless
+        ``reference_reach`` is set."""
+        if reference_reach is not None:
+            self._keep_reachable(float(reference_reach), object_name)
         # GraspReference.hand_qpos holds the hand's 48 hinges, wrist first, joints in
         # HAND_JOINTS order and axes x, y, z: the columns of this env's finger actuators.
         hand_hinges = [f"{j}_{a}" for j in HAND_JOINTS for a in "xyz"]
@@ -417,6 +420,58 @@ class FullBodyGraspEnv(HumanoidEnv):
             raise RuntimeError(f"the full model lacks the contact bodies {missing}")
         self._force_index = f.index("cfrc_ext", bodies, [3, 4, 5])
 
+    def _index_references(self) -> None:
+        """The per-reference constants of :attr:`references` (object frame)."""
+        self._ref_rot_obj = [_reference_rotations_obj(r) for r in self.references]
+        # A_bar of the reward's hand pose: the fingers' parent-relative rotations do not
+        # depend on the object's pose; row 0 (the wrist, object frame) is turned per step.
+        self._ref_pose_obj = []
+        for rot in self._ref_rot_obj:
+            pose = rot.copy()
+            pose[1:] = rot[HAND_FINGER_PARENTS].swapaxes(1, 2) @ rot[1:]
+            self._ref_pose_obj.append(pose)
+        self._ref_points_obj = [np.concatenate((r.joint_pos_obj, r.fingertip_pos_obj))
+                                for r in self.references]  # fmt: skip
+
+    def _reach_solver(self) -> ReachStart:
+        m = self.model
+        root = m.body_rootid[self._body_ids[0]]
+        return ReachStart(m, [self._object_body], np.flatnonzero(m.body_rootid == root),
+                          self._commandable_qpos())  # fmt: skip
+
+    def _keep_reachable(self, tolerance: float, name: str) -> None:
+        """Keep the references the right arm reaches from the nominal start (``reference_reach``).
+
+        Nominal start: standing at the middle of ``init_distance``, the object unturned. A
+        reference is kept when :meth:`ReachStart.reach_error` is at most ``tolerance``; when
+        none is, the one with the smallest error is kept and a warning names the object.
+        """
+        solver = self._reach if self._reach is not None else self._reach_solver()
+        q = self._standing.copy()
+        dist = 0.5 * (self.init_distance[0] + self.init_distance[1])
+        self._place_object(q, np.array([q[0], q[1] - dist]), 0.0)
+        pos = q[self._obj_qadr : self._obj_qadr + 3]
+        errors = [solver.reach_error(q, points + pos) for points in self._ref_points_obj]
+        self.reference_reach_errors = errors
+        keep = [i for i, e in enumerate(errors) if e <= tolerance]
+        if not keep:
+            keep = [int(np.argmin(errors))]
+            warnings.warn(
+                f"object {name!r}: none of its {len(errors)} grasp references is reachable "
+                f"within reference_reach={tolerance} m (best {min(errors):.3f} m); training "
+                f"on the best one. Synthesise references the right arm can reach, or pass "
+                f"grasp_references.",
+                stacklevel=3,
+            )
+        self.references = [self.references[i] for i in keep]
+        self._index_references()
+
+    def _place_object(self, q: np.ndarray, obj_xy: np.ndarray, yaw: float) -> None:
+        """Write the object's free joint into ``q``: on the table at ``obj_xy``, turned ``yaw``."""
+        z = TABLE_HEIGHT - self._object_bottom + OBJECT_TABLE_GAP
+        q[self._obj_qadr : self._obj_qadr + 3] = [obj_xy[0], obj_xy[1], z]
+        q[self._obj_qadr + 3 : self._obj_qadr + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+
     def _usable_references(self, refs: list[GraspReference], name: str) -> list[GraspReference]:
         """References whose wrist starts above the table (with ``REFERENCE_NOISE`` to spare).
 
@@ -494,9 +549,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         table_pos = np.array([obj_xy[0], obj_xy[1] - (hy - OBJECT_EDGE_OFFSET),
                               TABLE_HEIGHT - TABLE_HALF_SIZE[2]])  # fmt: skip
         d.mocap_pos[self._table_mocap] = table_pos
-        z = TABLE_HEIGHT - self._object_bottom + OBJECT_TABLE_GAP
-        q[self._obj_qadr : self._obj_qadr + 3] = [obj_xy[0], obj_xy[1], z]
-        q[self._obj_qadr + 3 : self._obj_qadr + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        self._place_object(q, obj_xy, yaw)
         d.qpos[:] = q
         d.qvel[:] = 0.0
         d.ctrl[:] = self._clip_ctrl(q[self._act_qpos])

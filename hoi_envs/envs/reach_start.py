@@ -59,6 +59,18 @@ REACH_TOLERANCE: Final[float] = 0.05
 """Largest wrist-to-pre-grasp distance (m) of an accepted pose."""
 PENETRATION_TOLERANCE: Final[float] = 0.005
 """Deepest humanoid-object penetration (m) of an accepted pose."""
+REACH_CHECK_POINTS: Final[tuple[str, ...]] = (
+    "right_wrist", "right_index1", "right_middle1", "right_ring1", "right_pinky1",
+)  # fmt: skip
+"""Hand joints whose distance to the reference measures how well a reference can be reached
+(the wrist and the four knuckles: rigid on the palm, so the hand's position and orientation
+without the fingers' pose)."""
+REFERENCE_REACH_TOLERANCE: Final[float] = 0.05
+"""Largest mean distance (m) of :data:`REACH_CHECK_POINTS` from the reference in the IK
+pose for a reference to count as reachable. Synthesised references (the hand alone, from
+any side of the object) split into two groups on the library objects: reachable ones at
+0.01-0.04 m and ones the arm's joint limits cannot turn the hand to at 0.07-0.13 m
+(measured from the cpu preset's standing start, 0.375 m from the object)."""
 
 
 def posture_weight(hinge: str) -> float:
@@ -106,6 +118,8 @@ class ReachStart:
             if np.any(self.lo[a] > self.hi[a]):
                 raise ValueError("reach-start bounds leave a hinge no admissible angle")
         self.point_rows = [HAND_JOINTS.index(p) for p in REACH_POINTS]
+        self.check_rows = [HAND_JOINTS.index(p) for p in REACH_CHECK_POINTS]
+        self._check_bodies = np.array([model.body(p).id for p in REACH_CHECK_POINTS])
         self._obstacles = np.asarray(obstacle_bodies)
         self._humanoid = np.asarray(humanoid_bodies)
         self._wrist = model.body("right_wrist").id
@@ -126,17 +140,37 @@ class ReachStart:
         norm = float(np.linalg.norm(away))
         away = away / norm if norm > 1e-9 else np.array([0.0, 0.0, 1.0])
         offset = PRE_GRASP_RETREAT * away
+        out = self._solve(q, refs, offset)
+        d = self.data
+        if np.linalg.norm(d.xpos[self._wrist] - (refs[0] + offset)) > REACH_TOLERANCE:
+            return None
+        if self.penetrates(d):
+            return None
+        return out
+
+    def reach_error(self, q: np.ndarray, reference_points: np.ndarray) -> float:
+        """Mean distance (m) of :data:`REACH_CHECK_POINTS` from the reference at the IK pose.
+
+        The IK places the hand at the reference itself (no retreat) from ``q``, within the
+        same bounds as :meth:`pose`.
+
+        Args:
+            q: Full ``qpos`` of the start.
+            reference_points: As for :meth:`pose`.
+        """
+        refs = np.asarray(reference_points, dtype=float)
+        self._solve(q, refs, np.zeros(3))
+        x = self.data.xpos[self._check_bodies]
+        return float(np.linalg.norm(x - refs[self.check_rows], axis=1).mean())
+
+    def _solve(self, q: np.ndarray, refs: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        """IK of :data:`REACH_POINTS` to ``refs + offset``; ``self.data`` holds the pose after."""
         rows = zip(REACH_POINTS, self.point_rows, REACH_POINT_WEIGHTS)
         tasks = [PointTask(name, np.zeros(3), refs[row] + offset, w) for name, row, w in rows]
         out, _ = solve_point_ik(self.model, self.data, q, tasks, self.dofs, self.lo, self.hi,
                                 self.posture, None, IK_ITERATIONS)  # fmt: skip
-        d = self.data
-        d.qpos[:] = out
-        mujoco.mj_fwdPosition(self.model, d)
-        if np.linalg.norm(d.xpos[self._wrist] - tasks[0].target) > REACH_TOLERANCE:
-            return None
-        if self.penetrates(d):
-            return None
+        self.data.qpos[:] = out
+        mujoco.mj_fwdPosition(self.model, self.data)
         return out
 
     def penetrates(self, d: mujoco.MjData) -> bool:

@@ -26,6 +26,9 @@ def test_constants_are_pinned():
     assert rs.PENETRATION_TOLERANCE == 0.005
     assert rs.REACH_POINTS == ("right_wrist", "right_index1", "right_pinky1")
     assert rs.REACH_JOINTS[:3] == ("spine1", "spine2", "spine3")
+    assert rs.REFERENCE_REACH_TOLERANCE == 0.05
+    assert rs.REACH_CHECK_POINTS == ("right_wrist", "right_index1", "right_middle1",
+                                     "right_ring1", "right_pinky1")  # fmt: skip
 
 
 def test_posture_weight_lookup_by_hinge_joint_and_spine_axis():
@@ -159,3 +162,45 @@ def test_bounds_leaving_no_angle_are_refused(env):
     hi = np.full(env.model.nq, -1.0)
     with pytest.raises(ValueError, match="no admissible angle"):
         rs.ReachStart(env.model, [], np.array([1]), (lo, hi))
+
+
+def test_reach_error_is_zero_for_the_humanoids_own_hand_pose(env):
+    """A 'reference' read off a reachable arm pose is reached exactly (analytic case)."""
+    env.reset(seed=0)
+    q = env._standing.copy()
+    m, d = env.model, mujoco.MjData(env.model)
+    posed = q.copy()
+    for hinge, angle in (("right_shoulder_y", 0.6), ("right_elbow_y", 0.5), ("spine1_x", 0.2)):
+        posed[m.jnt_qposadr[m.joint(hinge).id]] = angle
+    d.qpos[:] = posed
+    mujoco.mj_kinematics(m, d)
+    from smplx_assets.humanoid.skeleton import HAND_JOINTS
+
+    points = d.xpos[[m.body(j).id for j in HAND_JOINTS]]
+    assert env._reach.reach_error(q, points) < 0.005
+    far = points + np.array([0.0, -1.0, 0.0])  # a metre beyond the arm
+    assert env._reach.reach_error(q, far) > 0.5
+
+
+def test_reference_reach_keeps_only_reachable_references():
+    kw = {"object_name": "sphere", "init_distance": (0.3, 0.45), "pd_reference": "standing"}
+    every = FullBodyGraspEnv(**kw)
+    assert every.reference_reach_errors is None
+    errors = FullBodyGraspEnv(reference_reach=10.0, **kw).reference_reach_errors
+    assert len(errors) == len(every.references)
+    tol = float(np.median(errors))
+    some = FullBodyGraspEnv(reference_reach=tol, **kw)
+    kept = [i for i, e in enumerate(errors) if e <= tol]
+    assert 0 < len(kept) < len(errors)
+    assert [r.hand_qpos.tobytes() for r in some.references] == [
+        every.references[i].hand_qpos.tobytes() for i in kept]  # fmt: skip
+    some.reset(seed=0)  # the per-reference tables follow the kept references
+    assert some.ref_index < len(kept)
+    with pytest.warns(UserWarning, match="none of its .* grasp references is reachable"):
+        best = FullBodyGraspEnv(reference_reach=1e-6, **kw)
+    assert len(best.references) == 1
+    np.testing.assert_array_equal(best.references[0].hand_qpos,
+                                  every.references[int(np.argmin(errors))].hand_qpos)  # fmt: skip
+    for bad in (0.0, -0.1):
+        with pytest.raises(ValueError, match="reference_reach"):
+            FullBodyGraspEnv(reference_reach=bad, **kw)

@@ -4,8 +4,8 @@
 # learning rate 2e-5 (the paper's 1e-4 clipped 62 % of the PPO ratios, measured). Stage 2 once
 # half of the last 100 training episodes reach the stage-1 grasp, at 2 M steps at the latest:
 # on this budget the stage-1 grasp is what is still being learned (the reach and contact terms
-# were rising at 1.1 M steps). Objects: the report's four and the scanned mug (the box keeps 1
-# of its 4 references: the others start with the wrist below the table top).
+# were rising at 1.1 M steps). Objects: the report's four (the box keeps 1 of its 4
+# references: the others start with the wrist below the table top).
 name: hoi_cpu
 kind: hoi
 # Starts 0.3-0.45 m from the object (the paper's 0.6-1.5 m needs walking, which the cpu body
@@ -18,8 +18,17 @@ kind: hoi
 # policy is always evaluated from the plain standing start), so that the grasp is seen from
 # the first updates on. One worker process per env keeps both cores busy (the frozen priors
 # run in each env's process).
-env: {n_envs: 8, vec_env: subproc, kwargs: {init_distance: [0.3, 0.45], reach_start: 0.5}}
-objects: [box, cylinder, sphere, mug_procedural, mug]
+# Only the grasp references the right arm can reach from there (reference_reach: the
+# wrist and knuckles within a mean 5 cm after IK): about half of the synthesised ones turn
+# the hand in ways the arm's joint limits do not allow (7-13 cm off, measured; the cylinder
+# keeps 3 of 4, the sphere 2, the procedural mug 3; the box's only usable reference is off
+# by 8 cm and is kept with a warning; the scanned mug, whose single reference is off by
+# 11 cm, is left out).
+env:
+  n_envs: 8
+  vec_env: subproc
+  kwargs: {init_distance: [0.3, 0.45], reach_start: 0.5, reference_reach: 0.05}
+objects: [box, cylinder, sphere, mug_procedural]
 # The wrist-jerk cost (ours, 1e-5) reaches -15 per step while the humanoid stumbles (-1.5
 # at 1e-6, measured), so the mixed reward is negative and ending the episode early pays;
 # at 1e-7 it stays a regulariser below the style reward.
