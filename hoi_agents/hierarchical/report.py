@@ -65,14 +65,15 @@ def _policy_for(name: str, pol: HOIPolicy, env: Any, seed: int) -> Any:
 def row_env_config(name: str, pol: HOIPolicy) -> Any:
     """The latent-env config of a row: the policy's own, or joint mode for the baselines.
 
-    Joint mode has no latents, so the policy's ``residual_joints`` are dropped there (the
-    baselines act on all 105 PD residuals directly).
+    Joint mode has no latents, so the policy's ``residual_joints`` and ``finger_blend`` are
+    dropped there (the baselines act on all 105 PD residuals directly).
     """
     import dataclasses
 
     if name in ("policy", "random_policy_actions"):
         return None
-    return dataclasses.replace(pol.config.policy, action_mode="joint", residual_joints=())
+    return dataclasses.replace(pol.config.policy, action_mode="joint", residual_joints=(),
+                               finger_blend=False)  # fmt: skip
 
 
 def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) -> dict[str, Any]:

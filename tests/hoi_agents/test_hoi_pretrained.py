@@ -31,10 +31,12 @@ def test_report_rows_use_the_policy_config_or_plain_joint_mode():
     from hoi_agents.hierarchical.report import row_env_config
 
     pol = HOIPolicy()
+    # The hoi_cpu preset's finger blend, like its residuals, exists in latent mode only.
+    pol.config = pol.config.replace(policy={"finger_blend": True})
     assert row_env_config("policy", pol) is None
     assert row_env_config("random_policy_actions", pol) is None
     base = row_env_config("zero", pol)
-    assert base.action_mode == "joint" and base.residual_joints == ()
+    assert base.action_mode == "joint" and base.residual_joints == () and not base.finger_blend
     assert base.llc_steps == pol.config.policy.llc_steps
     env = pol.make_env(base, object_name="sphere")
     try:
