@@ -23,6 +23,9 @@ and uniform random actions of the policy's own action space (:data:`POLICIES`):
   usable grasp reference);
 * ``failed_resets`` -- episodes the env could not start (e.g. a grasp reference below the
   table top), left out of the rates.
+
+``baseline_env`` records what the zero and random rows depend on (:func:`baseline_env`):
+reports with equal settings there have the same baseline rows.
 """
 
 from __future__ import annotations
@@ -37,12 +40,21 @@ from typing import Any, Final
 import numpy as np
 
 from hoi_agents.hierarchical.latent_env import LatentEnvConfig
-from hoi_agents.hierarchical.rollout import HOIPolicy, random_policy, rollout, zero_policy
+from hoi_agents.hierarchical.rollout import (
+    EVAL_ENV_KWARGS,
+    HOIPolicy,
+    random_policy,
+    rollout,
+    zero_policy,
+)
+from hoi_agents.hierarchical.trainer import with_body_pd_reference
 from hoi_envs.util.cli import make_parser
 from hoi_envs.util.io import json_safe, write_json
 
 DEFAULT_OBJECTS: Final[tuple[str, ...]] = ("box", "cylinder", "sphere", "mug_procedural")
 """The default objects of the report."""
+DEFAULT_EPISODES: Final[int] = 10
+"""Held-out episodes per object and stage."""
 DEFAULT_EVAL_SEED: Final[int] = 10_000
 """First held-out reset seed (far from the training seeds ``config.seed + rank``)."""
 POLICIES: Final[tuple[str, ...]] = ("policy", "zero", "random", "random_policy_actions")
@@ -74,6 +86,21 @@ def row_env_config(name: str, pol: HOIPolicy) -> Any:
         return None
     return dataclasses.replace(pol.config.policy, action_mode="joint", residual_joints=(),
                                finger_blend=False)  # fmt: skip
+
+
+def baseline_env(pol: HOIPolicy) -> dict[str, Any]:
+    """The settings the zero and random rows of ``pol``'s report run under (JSON-ready).
+
+    The env id, its kwargs as evaluated (the plain standing start, the body prior's PD
+    reference unless the run sets one), the task-reward overrides (the target-reached radius
+    decides TTR) and the decision rate: all that a joint-space row depends on. It uses no
+    latents, so target guidance, residuals, the finger blend and the reward weights play no
+    part (they change the policy's rows, or a reward the figures do not read).
+    """
+    cfg = pol.config
+    kwargs = with_body_pd_reference({**cfg.env.kwargs, **EVAL_ENV_KWARGS}, pol.priors[0])
+    return json_safe({"id": cfg.env.id, "kwargs": kwargs, "task_reward": cfg.task_reward,
+                      "llc_steps": cfg.policy.llc_steps})  # fmt: skip
 
 
 def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) -> dict[str, Any]:
@@ -123,7 +150,8 @@ def train_samples_per_s(run_dir: Path) -> float | None:
 
 
 def build_report(folder: str | Path, objects: Sequence[str] = DEFAULT_OBJECTS,
-                 episodes: int = 10, seed: int = DEFAULT_EVAL_SEED) -> dict[str, Any]:  # fmt: skip
+                 episodes: int = DEFAULT_EPISODES,
+                 seed: int = DEFAULT_EVAL_SEED) -> dict[str, Any]:  # fmt: skip
     """The report of a policy folder over ``objects``."""
     pol = HOIPolicy(folder)
     cfg = pol.config
@@ -140,7 +168,8 @@ def build_report(folder: str | Path, objects: Sequence[str] = DEFAULT_OBJECTS,
             "action_mode": cfg.policy.action_mode, "target_guidance": cfg.policy.target_guidance,
             "two_stage": cfg.stages.two_stage, "eval_seeds": [seed, seed + episodes - 1],
             "train_samples_per_s": train_samples_per_s(Path(folder)),
-            "per_object": per_object, "overall": overall}  # fmt: skip
+            "baseline_env": baseline_env(pol), "per_object": per_object,
+            "overall": overall}  # fmt: skip
 
 
 def report_markdown(report: dict[str, Any]) -> str:
@@ -169,7 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("policy", type=Path, help="HOI run or policy folder")
     p.add_argument("--objects", nargs="+", default=list(DEFAULT_OBJECTS),
                    help="library objects (or mesh paths) to report on")  # fmt: skip
-    p.add_argument("--episodes", type=int, default=10, help="held-out episodes per object")
+    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
+                   help="held-out episodes per object and stage")  # fmt: skip
     p.add_argument("--seed", type=int, default=DEFAULT_EVAL_SEED,
                    help="first held-out seed (one per episode)")  # fmt: skip
     p.add_argument("--out", type=Path, default=None, help="JSON path (default POLICY/report.json)")

@@ -11,9 +11,10 @@ resolved relative to the folder first, so a shipped policy carries its own prior
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, Final
 
 import numpy as np
@@ -26,6 +27,9 @@ from hoi_envs.metrics import targets_reached
 
 SHIPPED_POLICY: Final[Path] = PRETRAINED_DIR / "hoi_cpu"
 """Folder of the shipped ``cpu`` hand-object policy."""
+EVAL_ENV_KWARGS: Final[Mapping[str, Any]] = MappingProxyType({"reach_start": 0.0})
+"""``FullBodyGrasp-v0`` kwargs of every env :meth:`HOIPolicy.make_env` builds unless overridden:
+the plain standing start (training's reach-start curriculum off)."""
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """``obs -> action`` of a :class:`LatentGraspEnv`."""
@@ -65,15 +69,15 @@ class HOIPolicy:
                  **overrides: Any) -> LatentGraspEnv:  # fmt: skip
         """The latent env the policy was trained in, started as the task starts.
 
-        Training's ``reach_start`` curriculum is off here (``reach_start=0``: every episode
-        from the plain standing start) unless ``overrides`` set it.
+        Training's ``reach_start`` curriculum is off here (:data:`EVAL_ENV_KWARGS`: every
+        episode from the plain standing start) unless ``overrides`` set it.
 
         Args:
             policy_config: Another action mode / reward mixing (e.g. joint mode for baselines).
             **overrides: ``FullBodyGrasp-v0`` kwargs replacing the run's.
         """
         cfg = self.config if policy_config is None else self.config.replace(policy=policy_config)
-        return make_hoi_env(cfg, self.priors, **{"reach_start": 0.0, **overrides})
+        return make_hoi_env(cfg, self.priors, **{**EVAL_ENV_KWARGS, **overrides})
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic action for one observation (normalised as in training)."""

@@ -63,13 +63,24 @@ def make_hoi_env(cfg: HOIRunConfig, priors: tuple[Any, Any] | None = None,
     """
     body, hand = priors if priors is not None else (load_prior(cfg.body_prior),
                                                     load_prior(cfg.hand_prior))  # fmt: skip
-    kwargs = {**env_kwargs(cfg), **overrides}
-    pd = body.env_kwargs.get("pd_reference")
-    if pd is not None and "pd_reference" not in kwargs:
-        # NOTE: the body prior's PD reference is the natural one for the env's body actions
-        # too (the latent env converts between references either way).
-        kwargs["pd_reference"] = pd
+    kwargs = with_body_pd_reference({**env_kwargs(cfg), **overrides}, body)
     return LatentGraspEnv(gym.make(cfg.env.id, **kwargs), body, hand, cfg.policy)
+
+
+def with_body_pd_reference(kwargs: dict[str, Any], body: Any) -> dict[str, Any]:
+    """``FullBodyGrasp-v0`` kwargs with the body prior's PD reference unless they set one.
+
+    NOTE: the body prior's PD reference is the natural one for the env's body actions too
+    (the latent env converts between references either way).
+
+    Args:
+        kwargs: ``gym.make`` kwargs (not modified).
+        body: The frozen body prior (its ``env_kwargs`` may hold a ``pd_reference``).
+    """
+    pd = body.env_kwargs.get("pd_reference")
+    if pd is None or "pd_reference" in kwargs:
+        return dict(kwargs)
+    return {**kwargs, "pd_reference": pd}
 
 
 def _env_fns(cfg: HOIRunConfig, n_envs: int, seed: int) -> list[Callable[[], gym.Env]]:

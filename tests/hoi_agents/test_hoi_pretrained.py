@@ -60,3 +60,30 @@ def test_a_loaded_policy_runs_from_the_plain_start_unless_told():
     finally:
         env.close()
         told.close()
+
+
+def test_baseline_env_is_the_env_the_baselines_run_in():
+    from hoi_agents.hierarchical.report import baseline_env
+
+    pol = HOIPolicy()
+    setting = baseline_env(pol)
+    kwargs = pol.config.env.kwargs
+    assert kwargs["reach_start"] == 0.5 and "pd_reference" not in kwargs
+    # Evaluated from the plain start, with the body prior's PD reference.
+    assert setting == {"id": pol.config.env.id,
+                       "kwargs": {**kwargs, "init_distance": list(kwargs["init_distance"]),
+                                  "reach_start": 0.0, "pd_reference": "standing"},
+                       "task_reward": pol.config.task_reward,
+                       "llc_steps": pol.config.policy.llc_steps}  # fmt: skip
+    env = pol.make_env(object_name="sphere")
+    try:
+        assert env.unwrapped.pd_reference == "standing" and env.unwrapped.reach_start == 0.0
+    finally:
+        env.close()
+    # What a joint-space row does not use leaves the setting as it is; the decision rate not.
+    pol.config = pol.config.replace(policy={"target_guidance": False, "residual_joints": ()})
+    assert baseline_env(pol) == setting
+    centre = {**kwargs, "pd_reference": "limits_centre"}
+    pol.config = pol.config.replace(policy={"llc_steps": 1}, env={"kwargs": centre})
+    other = baseline_env(pol)
+    assert other["llc_steps"] == 1 and other["kwargs"]["pd_reference"] == "limits_centre"
