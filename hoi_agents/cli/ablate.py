@@ -15,7 +15,7 @@ Resumable: a variant whose run (same config, same budget) finished is not retrai
 when its checkpoint is unchanged, not re-scored; a run killed part-way resumes from its
 newest checkpoint; a run killed before its first checkpoint is left alone and a new one
 starts. The tables are rewritten (atomically) after every variant, and variants scored by
-an earlier call on the same setup stay in them.
+an earlier call on the same setup stay in them (:mod:`hoi_agents.training.ablation_runner`).
 
 Usage::
 
@@ -26,10 +26,8 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
-import re
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -37,21 +35,11 @@ import torch as th
 
 from hoi_agents.cli.report import report
 from hoi_agents.cli.train import load_kind_config, resume_training, run_training
-from hoi_agents.training.ablations import (
-    Variant,
-    load_variants,
-    select_variants,
-    variant_config,
-)
-from hoi_agents.training.checkpoint import (
-    checkpoint_timesteps,
-    latest_checkpoint,
-    list_checkpoints,
-)
-from hoi_agents.training.config import KINDS, RunConfig, load_config
+from hoi_agents.training.ablation_runner import AblationKind, Column, Log, run_ablation
+from hoi_agents.training.checkpoint import latest_checkpoint
+from hoi_agents.training.config import KINDS, RunConfig
 from hoi_agents.training.prior import resolve_checkpoint
 from hoi_envs.util.cli import make_parser
-from hoi_envs.util.io import write_json, write_text
 
 DEFAULT_STEPS = 300_000
 """Env steps per variant: ~300 PPO updates of the cpu presets, minutes per variant on 2
@@ -60,7 +48,7 @@ BASELINES = ("zero_action", "random_action")
 """The report's do-nothing baselines, one pair of rows per distinct env setting."""
 #: Table columns per kind: (report key, header, format). ``steps``, ``samples_per_s`` and
 #: ``approx_kl`` come from the run, the others from the report's figures of one actor.
-COLUMNS: dict[str, tuple[tuple[str, str, str], ...]] = {
+COLUMNS: dict[str, tuple[Column, ...]] = {
     "body": (
         ("upright_share", "upright share", ".2f"),
         ("mean_episode_steps", "mean episode steps", ".0f"),
@@ -76,60 +64,11 @@ COLUMNS: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("demo_pose_distance_cm", "demo-pose distance (cm)", ".2f"),
     ),
 }
-RUN_COLUMNS = (
+RUN_COLUMNS: tuple[Column, ...] = (
     ("steps", "steps", "d"),
     ("samples_per_s", "samples/s", ".0f"),
     ("approx_kl", "approx KL (last 10 %)", ".3f"),
 )
-Log = Callable[[str], None]
-
-
-def _same_config(run_dir: Path, cfg: RunConfig) -> bool:
-    path = run_dir / "config.yaml"
-    try:
-        return path.is_file() and load_config(path) == cfg
-    except ValueError:  # a config of another code version: not a run of ``cfg``
-        return False
-
-
-def variant_runs(runs_root: Path, cfg: RunConfig) -> list[Path]:
-    """Run directories ``<runs_root>/<cfg.name>-NNN`` trained with exactly ``cfg``, oldest first."""
-    pattern = re.compile(rf"{re.escape(cfg.name)}-(\d+)")
-    numbered = [
-        (int(m.group(1)), p)
-        for p in runs_root.glob(f"{cfg.name}-*")
-        if (m := pattern.fullmatch(p.name))
-    ]
-    return [run_dir for _, run_dir in sorted(numbered) if _same_config(run_dir, cfg)]
-
-
-def run_finished(run_dir: Path, total_steps: int) -> bool:
-    """Whether the newest checkpoint of ``run_dir`` is at ``total_steps`` or later."""
-    ckpts = list_checkpoints(run_dir)
-    return bool(ckpts) and checkpoint_timesteps(ckpts[-1]) >= total_steps
-
-
-def train_variant(cfg: RunConfig, runs_root: Path, progress_bar: bool = False) -> tuple[Path, str]:
-    """The finished run of ``cfg``: an earlier one, a resumed one, or a new one.
-
-    Returns:
-        ``(run_dir, action)`` with action ``"kept"``, ``"resumed"`` or ``"trained"``.
-    """
-    runs = variant_runs(runs_root, cfg)
-    finished = [r for r in runs if run_finished(r, cfg.total_steps)]
-    if finished:
-        return finished[-1], "kept"
-    partial = [r for r in runs if list_checkpoints(r)]
-    if partial:
-        resume_training(partial[-1], progress_bar=progress_bar)
-        return partial[-1], "resumed"
-    _, run_dir = run_training(cfg, runs_root, progress_bar=progress_bar)
-    return run_dir, "trained"
-
-
-def _scored_checkpoint(run_dir: Path, latest: bool) -> dict[str, Any]:
-    ckpt = latest_checkpoint(run_dir) if latest else resolve_checkpoint(run_dir)
-    return {"path": str(ckpt), "mtime_ns": ckpt.stat().st_mtime_ns}
 
 
 def headline(kind: str, figures: dict[str, Any]) -> dict[str, Any]:
@@ -148,91 +87,67 @@ def variant_row(kind: str, res: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def baseline_rows(kind: str, entries: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
-    """Zero/random-action rows: one pair per distinct env (id and kwargs), in variant order.
+class PriorAblation(AblationKind):
+    """A skill prior's ablation: its trainer, scored by :func:`hoi_agents.cli.report.report`.
 
-    Each pair comes from the first variant trained in that env (its encoder scores the
-    baselines' alignment).
+    Args:
+        kind: ``"hand"`` or ``"body"``.
+        episodes: Report episodes (hand: latents, body: 10 s episodes; None: the report's
+            defaults, 32 and 20).
+        latest: Score each run's newest checkpoint instead of its kept-best one.
     """
-    rows, seen = [], set()
-    for name, entry in entries.items():
-        env_key = json.dumps(entry["env"], sort_keys=True)
-        if env_key in seen:
-            continue
-        seen.add(env_key)
-        for actor in BASELINES:
-            figures = headline(kind, entry["report"][actor])
-            rows.append(
-                {
-                    "name": f"{actor} [{name}]",
-                    "actor": actor,
-                    "source_variant": name,
-                    "env": entry["env"],
-                    **figures,
-                }
-            )
-    return rows
 
-
-def _cell(value: Any, fmt: str) -> str:
-    if value is None:
-        return "–"
-    return format(value, fmt)
-
-
-def markdown_table(result: dict[str, Any]) -> str:
-    """The ablation table of :func:`ablate`'s result as markdown."""
-    kind, setup = result["kind"], result["setup"]
-    columns = (*COLUMNS[kind], *RUN_COLUMNS)
-    scored = "newest" if setup["latest"] else "kept-best"
-    lines = [
-        f"# Ablation: {kind} prior ({setup['preset']}, {setup['steps']} steps per variant)",
-        "",
-        f"Each variant is the preset with its overrides, trained for the same budget and scored "
-        f"by `python -m hoi_agents.report` on its {scored} checkpoint"
-        + (f" (`--episodes {setup['episodes']}`)." if setup["episodes"] else "."),
-        "",
-        "| variant | " + " | ".join(h for _, h, _ in columns) + " |",
-        "|---|" + "---:|" * len(columns),
-    ]
-    for name, entry in result["variants"].items():
-        row = entry["row"]
-        lines.append(f"| {name} | " + " | ".join(_cell(row[k], f) for k, _, f in columns) + " |")
-    for row in result["baselines"]:
-        lines.append(
-            f"| {row['name']} | " + " | ".join(_cell(row.get(k), f) for k, _, f in columns) + " |"
-        )
-    lines += [
-        "",
+    baseline_actors = BASELINES
+    baseline_note = (
         "`zero_action [V]` / `random_action [V]`: the report's baselines in the env of variant "
-        "V (one pair per distinct env setting); their alignment is scored by V's encoder.",
-        "",
-        "Variants:",
-        "",
-    ]
-    for name, entry in result["variants"].items():
-        lines.append(f"- `{name}` (`{entry['run_dir']}`): {entry['description']}")
-    return "\n".join(lines) + "\n"
+        "V (one pair per distinct env setting); their alignment is scored by V's encoder."
+    )
 
+    def __init__(self, kind: str, episodes: int | None = None, latest: bool = False) -> None:
+        if kind not in KINDS:
+            raise ValueError(f"a skill prior's kind is one of {', '.join(KINDS)}, not {kind!r}")
+        self.kind, self.title = kind, f"{kind} prior"
+        self.columns = (*COLUMNS[kind], *RUN_COLUMNS)
+        self.episodes, self.latest = episodes, latest
 
-def _existing(path: Path, setup: dict[str, Any]) -> dict[str, Any]:
-    """Variant entries of an earlier result at ``path`` with the same setup ({} if none).
+    def setup(self) -> dict[str, Any]:
+        """Report episodes and which checkpoint is scored."""
+        return {"episodes": self.episodes, "latest": self.latest}
 
-    Raises:
-        ValueError: ``path`` holds a result of another setup (it is not overwritten).
-    """
-    if not path.is_file():
-        return {}
-    try:
-        old = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path} is not an ablation result (invalid JSON: {exc})") from exc
-    if old.get("setup") != setup:
-        raise ValueError(
-            f"{path} holds an ablation of another setup ({old.get('setup')}, this one: "
-            f"{setup}); choose another --out to keep both"
-        )
-    return dict(old.get("variants") or {})
+    def new_run(self, cfg: RunConfig, runs_root: Path, progress_bar: bool) -> Path:
+        """A new prior run (:func:`hoi_agents.cli.train.run_training`)."""
+        return run_training(cfg, runs_root, progress_bar=progress_bar)[1]
+
+    def resume(self, run_dir: Path, progress_bar: bool) -> None:
+        """:func:`hoi_agents.cli.train.resume_training`."""
+        resume_training(run_dir, progress_bar=progress_bar)
+
+    def scored_checkpoint(self, run_dir: Path) -> Path:
+        """The kept-best checkpoint (the newest without one, or with ``latest``)."""
+        return latest_checkpoint(run_dir) if self.latest else resolve_checkpoint(run_dir)
+
+    def score(self, run_dir: Path) -> dict[str, Any]:
+        """The prior report of the run."""
+        kw = {} if self.episodes is None else {"latents": self.episodes, "episodes": self.episodes}
+        return report(run_dir, latest=self.latest, **kw)
+
+    def row(self, report: dict[str, Any]) -> dict[str, Any]:
+        """:func:`variant_row`."""
+        return variant_row(self.kind, report)
+
+    def baseline_figures(self, report: dict[str, Any], actor: str) -> dict[str, Any]:
+        """:func:`headline` of the actor."""
+        return headline(self.kind, report[actor])
+
+    def baseline_env(self, cfg: RunConfig, report: dict[str, Any]) -> dict[str, Any]:
+        """The run's env id and kwargs (the report rolls the baselines out in the prior's env)."""
+        return {"id": cfg.env.id, "kwargs": dict(cfg.env.kwargs)}
+
+    def scored_by(self, setup: dict[str, Any]) -> str:
+        """The prior report on the kept-best or newest checkpoint."""
+        scored = "newest" if setup["latest"] else "kept-best"
+        episodes = f" (`--episodes {setup['episodes']}`)." if setup["episodes"] else "."
+        return f"scored by `python -m hoi_agents.report` on its {scored} checkpoint{episodes}"
 
 
 def ablate(
@@ -268,72 +183,9 @@ def ablate(
         raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
     if steps < 1 or (episodes is not None and episodes < 1):
         raise ValueError(f"need steps >= 1 and episodes >= 1, got {steps} and {episodes}")
+    spec = PriorAblation(kind, episodes, latest)
     base = load_kind_config(kind, preset)
-    every = load_variants(kind)
-    chosen = select_variants(every, variants)
-    configs = {v.name: variant_config(base, v, steps) for v in every}  # all valid up front
-    out = Path(out)
-    runs_root = out / "runs"
-    json_path, md_path = out / f"ablation_{kind}.json", out / f"ablation_{kind}.md"
-    setup = {"preset": base.name, "steps": steps, "episodes": episodes, "latest": latest}
-    # Earlier entries whose run no longer matches its variant (preset or variant file
-    # edited since) are dropped, not shown beside runs of the current settings.
-    entries = {
-        name: entry
-        for name, entry in _existing(json_path, setup).items()
-        if name in configs and _same_config(out / entry["run_dir"], configs[name])
-    }
-    result: dict[str, Any] = {"kind": kind, "setup": setup}
-    order = [v.name for v in every]
-    for variant in chosen:
-        cfg = configs[variant.name]
-        run_dir, action = train_variant(cfg, runs_root, progress_bar)
-        entries[variant.name] = _score(
-            kind, variant, cfg, run_dir, entries.get(variant.name), episodes, latest, out
-        )
-        row = entries[variant.name]["row"]
-        log(
-            f"{kind} {variant.name}: {action} {run_dir}; "
-            + ", ".join(f"{k} {_cell(row[k], f)}" for k, _, f in (*COLUMNS[kind], *RUN_COLUMNS))
-        )
-        ranked = sorted(entries, key=lambda n: order.index(n) if n in order else len(order))
-        result["variants"] = {n: entries[n] for n in ranked}
-        result["baselines"] = baseline_rows(kind, result["variants"])
-        write_json(json_path, result, indent=2)
-        write_text(md_path, markdown_table(result))
-    return result
-
-
-def _score(
-    kind: str,
-    variant: Variant,
-    cfg: RunConfig,
-    run_dir: Path,
-    cached: dict[str, Any] | None,
-    episodes: int | None,
-    latest: bool,
-    out: Path,
-) -> dict[str, Any]:
-    """The result entry of one finished run; the cached report when its checkpoint is unchanged."""
-    ckpt = _scored_checkpoint(run_dir, latest)
-    try:
-        shown = str(run_dir.relative_to(out))
-    except ValueError:
-        shown = str(run_dir)
-    if cached and cached.get("run_dir") == shown and cached.get("scored_checkpoint") == ckpt:
-        res = cached["report"]
-    else:
-        kw = {} if episodes is None else {"latents": episodes, "episodes": episodes}
-        res = report(run_dir, latest=latest, **kw)
-    return {
-        "description": variant.description,
-        "overrides": variant.overrides,
-        "run_dir": shown,
-        "env": {"id": cfg.env.id, "kwargs": dict(cfg.env.kwargs)},
-        "scored_checkpoint": ckpt,
-        "row": variant_row(kind, res),
-        "report": res,
-    }
+    return run_ablation(spec, base, out, steps, variants, progress_bar, log)
 
 
 def build_parser() -> argparse.ArgumentParser:

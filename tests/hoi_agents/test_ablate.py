@@ -9,8 +9,9 @@ import pytest
 import yaml
 
 from hoi_agents.cli import ablate as ablate_cli
-from hoi_agents.cli.ablate import ablate, main, train_variant
+from hoi_agents.cli.ablate import PriorAblation, ablate, main
 from hoi_agents.cli.report import training_log_figures
+from hoi_agents.training.ablation_runner import train_variant
 from hoi_agents.training.ablations import (
     ABLATION_DIR,
     Variant,
@@ -187,15 +188,16 @@ def test_train_variant_resumes_a_killed_run_and_never_reuses_a_folder(tmp_path):
     other = runs / f"{cfg.name}-007"
     other.mkdir()
     dump_config(cfg.replace(total_steps=1024), other / "config.yaml")
-    run_dir, action = train_variant(cfg, runs)
+    kind = PriorAblation("hand")
+    run_dir, action = train_variant(cfg, runs, kind)
     assert (run_dir.name, action) == (f"{cfg.name}-001", "trained")
     assert not list_checkpoints(empty) and not list_checkpoints(other)
     ckpts = list_checkpoints(run_dir)
     assert [checkpoint_timesteps(c) for c in ckpts] == [256, 512]
     ckpts[-1].unlink()  # as if killed after the checkpoint at 256
-    assert train_variant(cfg, runs) == (run_dir, "resumed")
+    assert train_variant(cfg, runs, kind) == (run_dir, "resumed")
     assert checkpoint_timesteps(list_checkpoints(run_dir)[-1]) == 512
-    assert train_variant(cfg, runs) == (run_dir, "kept")
+    assert train_variant(cfg, runs, kind) == (run_dir, "kept")
     names = sorted(p.name for p in runs.iterdir())
     assert names == [f"{cfg.name}-{i}" for i in ("000", "001", "007")]
 
