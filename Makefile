@@ -14,7 +14,7 @@ export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 OUT ?= out
 
-.PHONY: install sysdeps test test-slow lint format demo bench train-hand train-body train-hoi ablate-hand ablate-body report evaluate render clean-venv
+.PHONY: install sysdeps test test-slow lint format demo bench train-hand train-body train-hoi ablate-hand ablate-body ablate-hoi report evaluate render clean-venv
 
 install: $(STAMP)
 
@@ -66,15 +66,20 @@ train-hand: install
 train-body: install
 	$(PY) -m hoi_agents.train body --config $(PRESET) --out $(RUNS)
 
-# Ablation table of a prior (variants: hoi_agents/training/presets/ablations/<kind>.yaml),
-# every variant on one budget; rerun after a kill to resume:
+# Ablation table of a prior or the hand-object policy (variants:
+# hoi_agents/training/presets/ablations/<kind>.yaml), every variant on one budget; rerun after
+# a kill to resume:
 #   make ablate-body [ABLATE_ARGS="--steps 300000 --variants all_fixes,shipped"]
+#   make ablate-hoi [ABLATE_ARGS="--variants full,joint_space --objects mug sphere"]
 ABLATE_ARGS ?=
 ablate-hand: install
 	$(PY) -m hoi_agents.ablate hand --preset $(PRESET) --out $(OUT)/ablation $(ABLATE_ARGS)
 
 ablate-body: install
 	$(PY) -m hoi_agents.ablate body --preset $(PRESET) --out $(OUT)/ablation $(ABLATE_ARGS)
+
+ablate-hoi: install
+	$(PY) -m hoi_agents.ablate hoi --preset $(PRESET) --out $(OUT)/ablation $(ABLATE_ARGS)
 
 # Hand-object policy over the shipped priors; resume: python -m hoi_agents.train hoi --resume RUN
 train-hoi: install

@@ -104,6 +104,11 @@ VARIANTS: dict[str, str] = dict(
         (f"{PY} -m hoi_envs.motion list", f"{PY} -m hoi_envs.motion list"),
         ("make train-hoi", f"{MAKE} train-hoi {SMOKE}"),
         (
+            "make ablate-hoi",
+            f"{MAKE} ablate-hoi PRESET=smoke OUT={{T}}/out "
+            "ABLATE_ARGS='--steps 32 --episodes 1 --objects sphere --variants full'",
+        ),
+        (
             f"{PY} -m hoi_agents.train hoi --resume runs/hoi_cpu-000",
             f"{PY} -m hoi_agents.train hoi --resume {{T}}/runs/hoi_smoke-000 --no-progress-bar",
         ),

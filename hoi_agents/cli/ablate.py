@@ -1,11 +1,12 @@
-"""Ablation table of a skill prior: each variant of a preset trained on one budget, then scored.
+"""Ablation table of a prior or the HOI policy: each variant of a preset trained, then scored.
 
 Every variant (``hoi_agents/training/presets/ablations/<kind>.yaml``: a name, a one-line
 description and its preset overrides) is trained from the preset (``--preset``, default
-``cpu``) for the same ``--steps``, then scored by the prior report
-(:func:`hoi_agents.cli.report.report`: the run's kept-best checkpoint, or its newest with
-``--latest``). The zero- and random-action baselines of the report come once per distinct
-env setting. Output::
+``cpu``) for the same ``--steps``, then scored by its kind's report: for a prior
+:func:`hoi_agents.cli.report.report` (the run's kept-best checkpoint, or its newest with
+``--latest``), for ``hoi`` :func:`hoi_agents.hierarchical.report.build_report` (the newest
+checkpoint, over ``--objects``; :mod:`hoi_agents.hierarchical.ablate`). The report's
+no-policy baselines come once per distinct env setting. Output::
 
     <out>/runs/<preset>_<variant>-NNN/     one training run per variant (new_run_dir: never reused)
     <out>/ablation_<kind>.json             per variant: description, overrides, run, full report
@@ -19,8 +20,8 @@ an earlier call on the same setup stay in them (:mod:`hoi_agents.training.ablati
 
 Usage::
 
-    python -m hoi_agents.ablate {hand,body} [--steps N] [--out DIR] [--variants a,b,...]
-        [--episodes N] [--preset LEVEL_OR_YAML] [--latest]
+    python -m hoi_agents.ablate {hand,body,hoi} [--steps N] [--out DIR] [--variants a,b,...]
+        [--episodes N] [--preset LEVEL_OR_YAML] [--latest (priors)] [--objects A B (hoi)]
 """
 
 from __future__ import annotations
@@ -35,7 +36,10 @@ import torch as th
 
 from hoi_agents.cli.report import report
 from hoi_agents.cli.train import load_kind_config, resume_training, run_training
+from hoi_agents.hierarchical.ablate import HOIAblation
+from hoi_agents.hierarchical.report import DEFAULT_OBJECTS
 from hoi_agents.training.ablation_runner import AblationKind, Column, Log, run_ablation
+from hoi_agents.training.ablations import ABLATION_KINDS
 from hoi_agents.training.checkpoint import latest_checkpoint
 from hoi_agents.training.config import KINDS, RunConfig
 from hoi_agents.training.prior import resolve_checkpoint
@@ -43,7 +47,9 @@ from hoi_envs.util.cli import make_parser
 
 DEFAULT_STEPS = 300_000
 """Env steps per variant: ~300 PPO updates of the cpu presets, minutes per variant on 2
-cores. Short runs rank the fixes by how fast they learn, not by where they end up."""
+cores (hoi_cpu: ~15 min; why the HOI policy gets the same budget:
+:mod:`hoi_agents.hierarchical.ablate`). Short runs rank the fixes by how fast they learn, not
+by where they end up."""
 BASELINES = ("zero_action", "random_action")
 """The report's do-nothing baselines, one pair of rows per distinct env setting."""
 #: Table columns per kind: (report key, header, format). ``steps``, ``samples_per_s`` and
@@ -160,30 +166,45 @@ def ablate(
     latest: bool = False,
     progress_bar: bool = False,
     log: Log = print,
+    objects: Sequence[str] | None = None,
 ) -> dict[str, Any]:
     """Train and score the variants; write ``<out>/ablation_<kind>.{json,md}``; return the result.
 
     Args:
-        kind: ``"hand"`` or ``"body"``.
+        kind: ``"hand"``, ``"body"`` or ``"hoi"``.
         out: Output folder; runs go to ``<out>/runs``.
         steps: Env steps per variant (the one budget).
         variants: Variant names (default: every variant of the kind's file, in file order).
-        episodes: Report episodes (hand: latents, body: 10 s episodes; None: the report's
-            defaults, 32 and 20).
+        episodes: Report episodes (hand: latents, body: 10 s episodes, hoi: episodes per
+            object and stage; None: the report's defaults, 32, 20 and 10).
         preset: Preset level, name or YAML file the overrides apply to.
-        latest: Score each run's newest checkpoint instead of its kept-best one.
+        latest: Score each run's newest checkpoint instead of its kept-best one (priors
+            only: a HOI run keeps no best checkpoint, its newest is scored).
         progress_bar: Show SB3's progress bar while training.
         log: Called with one line per variant.
+        objects: Objects of the HOI report (hoi only; None: the report's defaults).
 
     Raises:
-        ValueError: Unknown kind, preset or variant, a bad variant file, a budget < 1, or an
-            earlier result of another setup in ``out``.
+        ValueError: Unknown kind, preset, variant or object, a bad variant file, a budget or
+            episode count < 1, an option of another kind, or an earlier result of another
+            setup in ``out``.
     """
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind not in ABLATION_KINDS:
+        raise ValueError(f"kind must be one of {', '.join(ABLATION_KINDS)}, got {kind!r}")
     if steps < 1 or (episodes is not None and episodes < 1):
         raise ValueError(f"need steps >= 1 and episodes >= 1, got {steps} and {episodes}")
-    spec = PriorAblation(kind, episodes, latest)
+    spec: AblationKind
+    if kind == HOIAblation.kind:
+        if latest:
+            raise ValueError(
+                "--latest is for the priors: a HOI run keeps no best checkpoint (its newest "
+                "is scored)"
+            )
+        spec = HOIAblation(objects, episodes)
+    else:
+        if objects is not None:
+            raise ValueError(f"--objects is for hoi (the HOI report), not {kind}")
+        spec = PriorAblation(kind, episodes, latest)
     base = load_kind_config(kind, preset)
     return run_ablation(spec, base, out, steps, variants, progress_bar, log)
 
@@ -191,7 +212,9 @@ def ablate(
 def build_parser() -> argparse.ArgumentParser:
     """The parser of ``python -m hoi_agents.ablate``."""
     p = make_parser("python -m hoi_agents.ablate", __doc__)
-    p.add_argument("kind", choices=KINDS, help="skill prior to ablate")
+    p.add_argument(
+        "kind", choices=ABLATION_KINDS, help="skill prior (hand, body) or hand-object policy (hoi)"
+    )
     p.add_argument("--steps", type=int, default=DEFAULT_STEPS, help="env steps per variant")
     p.add_argument(
         "--out", type=Path, default=Path("out/ablation"), help="folder of the tables and runs/"
@@ -205,13 +228,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--episodes",
         type=int,
         default=None,
-        help="report episodes: hand latents, body 10 s episodes (default: the report's, 32 and 20)",
+        help="report episodes: hand latents, body 10 s episodes, hoi episodes per object and "
+        "stage (default: the report's, 32, 20 and 10)",
     )
     p.add_argument(
         "--preset", default="cpu", help="preset level (smoke, cpu, paper), name or YAML file"
     )
     p.add_argument(
-        "--latest", action="store_true", help="score each run's newest checkpoint, not its best"
+        "--latest",
+        action="store_true",
+        help="priors: score each run's newest checkpoint, not its best",
+    )
+    p.add_argument(
+        "--objects",
+        nargs="+",
+        default=None,
+        help="hoi: library objects or mesh paths of the report (default: the report's, "
+        f"{' '.join(DEFAULT_OBJECTS)})",
     )
     p.add_argument("--progress-bar", action="store_true", help="SB3's progress bar in training")
     p.add_argument(
@@ -238,6 +271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.preset,
             args.latest,
             args.progress_bar,
+            objects=args.objects,
         )
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -1,11 +1,12 @@
-"""Ablation variants of the skill priors: named preset overrides, stored as data.
+"""Ablation variants of the skill priors and the hand-object policy: named preset overrides.
 
-One file per prior kind, ``presets/ablations/<kind>.yaml``, holds a ``variants`` list; each
-entry has
+One file per kind (:data:`ABLATION_KINDS`), ``presets/ablations/<kind>.yaml``, holds a
+``variants`` list; each entry has
 
 * ``name``: lower-case identifier (``no_sigma_fix``), also the suffix of the run name;
 * ``description``: one line saying what differs from the preset;
-* ``overrides``: a mapping in the nested form :meth:`RunConfig.replace` takes
+* ``overrides``: a mapping in the nested form :meth:`RunConfig.replace` (or
+  :class:`~hoi_agents.training.hoi_config.HOIRunConfig`'s) takes
   (``{"ppo": {"log_std_init": -2.0}}``).
 
 A variant's config is the preset with its overrides merged in: a mapping merges key by key
@@ -33,9 +34,12 @@ from hoi_agents.training.config import (
     config_from_dict,
     config_to_dict,
 )
+from hoi_agents.training.hoi_config import HOI_KIND, HOIRunConfig
 
 ABLATION_DIR = PRESET_DIR / "ablations"
 """Folder of the variant files, ``<kind>.yaml``."""
+ABLATION_KINDS = (*KINDS, HOI_KIND)
+"""Kinds with ablation variants: the skill priors and the hand-object policy."""
 RESERVED_KEYS = ("name", "kind", "total_steps")
 """Top-level config keys a variant may not override (the runner and the file set them)."""
 _NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -62,14 +66,19 @@ class Variant:
 
 
 def variants_path(kind: str) -> Path:
-    """The variant file of a prior kind.
+    """The variant file of a kind.
 
     Raises:
-        ValueError: ``kind`` is not a prior kind.
+        ValueError: ``kind`` is not one of :data:`ABLATION_KINDS`.
     """
-    if kind not in KINDS:
-        raise ValueError(f"ablations exist for the kinds {', '.join(KINDS)}, not {kind!r}")
+    if kind not in ABLATION_KINDS:
+        raise ValueError(f"ablations exist for the kinds {', '.join(ABLATION_KINDS)}, not {kind!r}")
     return ABLATION_DIR / f"{kind}.yaml"
+
+
+def default_config(kind: str) -> RunConfig | HOIRunConfig:
+    """The config of ``kind`` with every field at its default (the paper's values)."""
+    return HOIRunConfig() if kind == HOI_KIND else RunConfig(kind=kind)
 
 
 def merge_overrides(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
@@ -86,7 +95,9 @@ def merge_overrides(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str
     return merged
 
 
-def variant_config(base: RunConfig, variant: Variant, total_steps: int) -> RunConfig:
+def variant_config(
+    base: RunConfig | HOIRunConfig, variant: Variant, total_steps: int
+) -> RunConfig | HOIRunConfig:
     """The config of ``variant`` on ``base``: name ``<base.name>_<variant>``, ``total_steps``.
 
     Raises:
@@ -122,7 +133,7 @@ def _entry(raw: Any, index: int, source: str, kind: str) -> Variant:
         )
     variant = Variant(name, description.strip(), overrides, source)
     # Every override must be valid against the config before any training starts.
-    variant_config(RunConfig(kind=kind), variant, total_steps=1)
+    variant_config(default_config(kind), variant, total_steps=1)
     return variant
 
 
@@ -130,7 +141,7 @@ def load_variants(kind: str, path: str | Path | None = None) -> list[Variant]:
     """The variants of ``kind`` in file order, each validated against the config.
 
     Args:
-        kind: ``"hand"`` or ``"body"``.
+        kind: ``"hand"``, ``"body"`` or ``"hoi"``.
         path: Variant file (default :func:`variants_path` of ``kind``).
 
     Raises:

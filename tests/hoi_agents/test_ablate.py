@@ -14,6 +14,7 @@ from hoi_agents.cli.report import training_log_figures
 from hoi_agents.training.ablation_runner import train_variant
 from hoi_agents.training.ablations import (
     ABLATION_DIR,
+    ABLATION_KINDS,
     Variant,
     load_variants,
     merge_overrides,
@@ -111,8 +112,8 @@ def test_variant_files_apply_to_every_preset_and_change_only_their_keys(kind):
 
 def test_variant_files_are_not_presets():
     assert ABLATION_DIR.parent == PRESET_DIR
-    assert sorted(p.stem for p in ABLATION_DIR.glob("*.yaml")) == sorted(KINDS)
-    assert not set(KINDS) & set(preset_names())
+    assert sorted(p.stem for p in ABLATION_DIR.glob("*.yaml")) == sorted(ABLATION_KINDS)
+    assert not set(ABLATION_KINDS) & set(preset_names())
     with pytest.raises(ValueError, match="neither a file nor a preset"):
         load_config("hand")
 
