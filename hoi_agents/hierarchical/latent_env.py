@@ -21,9 +21,17 @@ from hoi_agents.hierarchical.grasp_status import (
     stage1_grasp,
 )
 from hoi_agents.hierarchical.priors import Prior
+from hoi_envs.grasp.hand_sim import CLOSED_POSE
 from smplx_assets.humanoid.skeleton import HAND_JOINTS
 
 ACTION_MODES: Final[tuple[str, ...]] = ("latent", "joint")
+FINGER_BLEND_SQUEEZE: Final[float] = 0.3
+"""How far (rad per hinge) the finger blend's target lies beyond the reference grasp pose,
+towards the closed hand (:data:`hoi_envs.grasp.hand_sim.CLOSED_POSE`). Ours: the fingers
+keep closing until they touch, as the grasp synthesis' closing does, since a hand placed a
+centimetre or two off the reference misses the surface at the reference angles (hand placed
+at the reference by IK, body held, fingers driven to the target: stage-1 grasp in 8 of 17
+episodes at 0.3 rad, 6 of 17 at 0, on the cylinder, sphere and procedural mug; measured)."""
 BODY_GOAL_SIZE: Final[int] = 6
 """Size of the body prior's goal (root and wrist target offsets)."""
 
@@ -60,12 +68,16 @@ class LatentEnvConfig:
     range per unit)."""
     finger_blend: bool = False
     """Append one action value ``b`` in [-1, 1] that blends the hand prior's finger actions
-    with the ones that move the fingers to the episode's reference grasp pose:
+    with the ones that move the fingers to the episode's reference grasp pose (squeezed a
+    little further, ``finger_blend_squeeze``):
     ``(1 - w) a_prior + w a_ref``, ``w = (b + 1) / 2`` (latent mode only; ours, not the
     paper's, whose GRAB-trained hand prior holds grasp closures in its latent space: a hand
     prior trained without objects cannot close the hand around one from its latent; with the
     blend the policy decides when and how far the fingers close, the priors still move
     everything else)."""
+    finger_blend_squeeze: float = FINGER_BLEND_SQUEEZE
+    """The blend target: the reference pose moved this far (rad, per hinge, at most) towards
+    the closed hand."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "residual_joints", tuple(self.residual_joints))
@@ -77,6 +89,9 @@ class LatentEnvConfig:
             raise ValueError("residual_joints need action_mode 'latent'")
         if self.finger_blend and self.action_mode != "latent":
             raise ValueError("finger_blend needs action_mode 'latent'")
+        if not 0.0 <= self.finger_blend_squeeze <= np.pi:
+            raise ValueError(f"finger_blend_squeeze must lie in [0, pi] rad, got "
+                             f"{self.finger_blend_squeeze}")  # fmt: skip
         if not 0.0 < self.residual_scale <= 1.0:
             raise ValueError(f"residual_scale must lie in (0, 1], got {self.residual_scale}")
         if self.llc_steps < 1:
@@ -208,6 +223,8 @@ class LatentGraspEnv(gym.Wrapper):
             raise ValueError("body and hand priors must drive every env actuator exactly once")
         self.residual_index = self._residual_index(names)
         self.finger_index = np.flatnonzero(self._is_finger)
+        self._closed = np.array([CLOSED_POSE[names[i][:-2]]["xyz".index(names[i][-1])]
+                                 for i in self.finger_index])  # fmt: skip
         if self.config.finger_blend and not hasattr(base, "reference_finger_hinges"):
             raise ValueError("finger_blend needs an env with a grasp reference "
                              "(reference_finger_hinges)")  # fmt: skip
@@ -288,9 +305,19 @@ class LatentGraspEnv(gym.Wrapper):
             low[self.residual_index] += res
         if w is not None:
             f = self.finger_index
-            to_ref = self._base.finger_action_to(self._base.reference_finger_hinges)
+            to_ref = self._base.finger_action_to(self.finger_blend_target())
             low[f] = (1.0 - w) * low[f] + w * to_ref
         return self.to_env_actions(low)
+
+    def finger_blend_target(self) -> np.ndarray:
+        """``(45,)`` finger hinge angles the blend drives towards (``finger_blend_squeeze``).
+
+        The episode's reference pose, each hinge moved towards the closed hand by at most
+        ``finger_blend_squeeze`` rad.
+        """
+        ref = self._base.reference_finger_hinges
+        sq = self.config.finger_blend_squeeze
+        return ref + np.clip(self._closed - ref, -sq, sq)
 
     def decode(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         """The env action (105 residuals) the priors produce for a latent action at ``obs``."""

@@ -12,6 +12,7 @@ from hoi_agents.adversarial.latents import normalize_latents
 from hoi_agents.hierarchical.grasp_status import obs_block
 from hoi_agents.hierarchical.latent_env import (
     BODY_GOAL_SIZE,
+    FINGER_BLEND_SQUEEZE,
     LatentEnvConfig,
     LatentGraspEnv,
     pd_offset,
@@ -287,7 +288,15 @@ def test_finger_blend_mixes_the_hand_prior_with_the_reference_pose(priors, rng):
     np.testing.assert_array_equal(f, e.finger_index)
     z = rng.normal(size=n_z)
     prior = plain.decode(obs, z)
-    to_ref = base.finger_action_to(base.reference_finger_hinges)
+    ref = base.reference_finger_hinges
+    target = e.finger_blend_target()
+    assert np.all(np.abs(target - ref) <= FINGER_BLEND_SQUEEZE + 1e-12)
+    # towards the closed hand, by at most the squeeze: all the way where it is nearer
+    closed = e._closed
+    np.testing.assert_allclose(target, ref + np.clip(closed - ref, -0.3, 0.3))
+    assert FINGER_BLEND_SQUEEZE == 0.3
+    assert np.any(target != ref)
+    to_ref = base.finger_action_to(target)
     # b = -1: the hand prior alone; b = +1: the fingers' way to the reference; 0: halfway.
     np.testing.assert_allclose(e.decode(obs, np.append(z, -1.0)), prior, atol=1e-6)
     for b, w in ((1.0, 1.0), (0.0, 0.5), (5.0, 1.0)):
@@ -295,13 +304,21 @@ def test_finger_blend_mixes_the_hand_prior_with_the_reference_pose(priors, rng):
         np.testing.assert_allclose(got[f], (1 - w) * prior[f] + w * to_ref, atol=1e-6)
         body_rows = np.setdiff1d(np.arange(105), f)
         np.testing.assert_allclose(got[body_rows], prior[body_rows], atol=1e-6)
-    # Fully blended, the fingers arrive at the reference pose within a few decisions.
+    # Fully blended without the squeeze, the fingers arrive at the reference pose within a
+    # few decisions (away from the object).
+    zero = make(priors, finger_blend=True, finger_blend_squeeze=0.0)
+    zero.reset(seed=2)
+    zb = zero.unwrapped
+    np.testing.assert_array_equal(zero.finger_blend_target(), zb.reference_finger_hinges)
     a = np.append(np.zeros(n_z), 1.0)
     for _ in range(8):
-        e.step(a)
-    q = base.data.qpos[base.model.jnt_qposadr[base.model.actuator_trnid[f, 0]]]
-    assert np.abs(q - base.reference_finger_hinges).max() < 0.05
+        zero.step(a)
+    q = zb.data.qpos[zb.model.jnt_qposadr[zb.model.actuator_trnid[f, 0]]]
+    assert np.abs(q - zb.reference_finger_hinges).max() < 0.05
+    zero.close()
     with pytest.raises(ValueError, match="finger_blend"):
         LatentEnvConfig(action_mode="joint", finger_blend=True)
+    with pytest.raises(ValueError, match="finger_blend_squeeze"):
+        LatentEnvConfig(finger_blend=True, finger_blend_squeeze=-0.1)
     e.close()
     plain.close()
