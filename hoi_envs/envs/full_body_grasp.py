@@ -22,6 +22,7 @@ from hoi_envs.envs.reach_start import ReachStart
 from hoi_envs.envs.step_features import BodyRows, HandRows, joint_batches
 from hoi_envs.grasp.cache import load_grasps
 from hoi_envs.grasp.reference import GraspReference, load_references
+from hoi_envs.metrics.grasp import SUPPORT_TOLERANCE
 from hoi_envs.task.features import (
     BODY_DISC_FEATURES_SIZE,
     BODY_FEATURES_SIZE,
@@ -70,6 +71,11 @@ DROP_MARGIN: float = 0.10
 """The object counts as dropped this far (m) below the table top, or on the floor."""
 ROOT_STANDOFF: tuple[float, float] = (0.35, 0.95)
 """Root target at the grasp: horizontal distance (m) from the wrist and height (m)."""
+TRAJECTORY_STARTS: tuple[str, ...] = ("lifted", "reached")
+"""When the trajectory's targets begin to advance (``trajectory_start``): ``lifted``, once
+the object is held off its support (the manipulation phase; ours, the paper's reading of
+"first reach a grasp, then consecutively reach the targets"), or ``reached``, as soon as the
+wrist reaches the first target (12 cm of the grasp, even with the object on the table)."""
 WRIST_HISTORY: int = 4
 """Wrist positions kept for the jerk (third backward difference)."""
 
@@ -225,6 +231,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``init_distance`` | ``INIT_DISTANCE_RANGE`` = (0.6, 1.5): root-to-object range (m) |
     | ``reach_start`` | 0.0: share of standing starts with the hand at a pre-grasp |
     | ``reference_reach`` | None; a distance (m): keep only the references the arm reaches |
+    | ``trajectory_start`` | ``"lifted"``: targets advance once the object is held; ``"reached"`` |
     | ``noise`` | True |
     | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` or its fields |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
@@ -235,7 +242,10 @@ class FullBodyGraspEnv(HumanoidEnv):
     * v0, revised before the HOI policy was trained (same id): ``pd_reference`` option;
       references whose wrist would start below the table are dropped at construction;
       ``info["wrist_target"]``; divergence on the velocity norm; ``init_distance`` option;
-      ``reach_start`` option; ``reference_reach`` option.
+      ``reach_start`` option; ``reference_reach`` option; ``trajectory_start`` option, whose
+      default ``"lifted"`` holds the first target (the grasp) until the object is held off
+      the table (before, the targets advanced -- up and away from a grasp not yet made,
+      even with the object fixed in stage 1 -- once the wrist came within 12 cm of it).
     """
 
     variant = "full"
@@ -253,6 +263,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         init_distance: tuple[float, float] = INIT_DISTANCE_RANGE,
         reach_start: float = 0.0,
         reference_reach: float | None = None,
+        trajectory_start: str = "lifted",
         noise: bool = True,
         reward_config: HOIRewardConfig | Mapping[str, Any] | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
@@ -275,6 +286,9 @@ class FullBodyGraspEnv(HumanoidEnv):
             raise ValueError(f"reach_start must be a probability in [0, 1], got {reach_start!r}")
         if reach_start and init != "standing":
             raise ValueError(f"reach_start needs init='standing', got init={init!r}")
+        if trajectory_start not in TRAJECTORY_STARTS:
+            raise ValueError(f"trajectory_start must be one of {TRAJECTORY_STARTS}, got "
+                             f"{trajectory_start!r}")  # fmt: skip
         if reference_reach is not None and not float(reference_reach) > 0.0:
             raise ValueError(f"reference_reach must be a distance > 0 m or None, got "
                              f"{reference_reach!r}")  # fmt: skip
@@ -294,6 +308,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             init_distance=(lo, hi),
             reach_start=float(reach_start),
             reference_reach=reference_reach,
+            trajectory_start=trajectory_start,
             noise=noise,
             reward_config=reward_config,
         )
@@ -301,6 +316,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.stage, self.init, self.noise = stage, init, bool(noise)
         self.init_distance = (lo, hi)
         self.reach_start = float(reach_start)
+        self.trajectory_start = trajectory_start
         self.reached_start = False
         """Whether the current episode began at a reach start (:mod:`.reach_start`)."""
         if isinstance(grasp_references, (str, os.PathLike)):
@@ -616,13 +632,26 @@ class FullBodyGraspEnv(HumanoidEnv):
         # NOTE: plain lists (never edited in place): the jerk is plain-float arithmetic.
         self._wrist_hist = [*self._wrist_hist[1:], wrist.tolist()]
         traj = self.trajectory
-        if self.target_index < len(traj):
+        if self.target_index < len(traj) and (self.target_index or self._manipulating()):
             d = wrist - traj.wrist_targets[self.target_index]
             r = self.reward_config.target_reached_radius
             if float(d @ d) <= r * r:  # target_reached()
                 self.n_success += 1
                 self.target_index += 1
                 self._set_targets()
+
+    def _manipulating(self) -> bool:
+        """Whether the first target may count (``trajectory_start``).
+
+        With ``"lifted"``: the object held off its support (lifted more than
+        ``SUPPORT_TOLERANCE`` with the hand on it).
+        """
+        if self.trajectory_start == "reached":
+            return True
+        z = self.data.xpos[self._object_body, 2]
+        if z - self._obj_init[2] <= SUPPORT_TOLERANCE:
+            return False
+        return bool(self.hand_object_contacts().any())
 
     def _targets(self) -> tuple[np.ndarray, np.ndarray]:
         i = min(self.target_index, len(self.trajectory) - 1)

@@ -78,7 +78,7 @@ def test_stage_one_fixes_the_object():
 def test_targets_advance_when_the_wrist_reaches_them():
     wrist = np.array([0.0, -0.6, 1.0])
     traj = Trajectory(np.zeros((3, 3)), np.stack([wrist, wrist + 0.5, wrist + 1.0]))
-    e = FullBodyGraspEnv(trajectory=traj, noise=False)
+    e = FullBodyGraspEnv(trajectory=traj, noise=False, trajectory_start="reached")
     e.reset(seed=0)
     k = e.kinematics()
     far = np.linalg.norm(k.pos[e._wrist] - traj.wrist_targets[0]) > TARGET_REACHED_RADIUS
@@ -202,3 +202,28 @@ def test_finger_action_to_reaches_a_target_within_one_step(env):
                                np.clip(near, *env.model.actuator_ctrlrange[f].T))  # fmt: skip
     far = q - 10.0 * step
     np.testing.assert_array_equal(env.finger_action_to(far), -1.0)
+
+
+def test_targets_wait_for_the_object_to_be_held_by_default():
+    from hoi_envs.metrics import SUPPORT_TOLERANCE
+
+    e = FullBodyGraspEnv(noise=False, stage=2)
+    assert e.trajectory_start == "lifted"
+    e.reset(seed=0)
+    k = e.kinematics()
+    wrist = k.pos[e._wrist]
+    # The first target on the wrist, the object on the table: not counted.
+    e.trajectory = Trajectory(e.trajectory.root_targets[:2], np.stack([wrist, wrist + 0.5]))
+    _, _, _, _, info = e.step(np.zeros(105))
+    assert info["n_success"] == 0 and info["target_index"] == 0
+    # Lifted but untouched: not counted either.
+    z0 = e._obj_init[2]
+    e.data.xpos[e._object_body, 2] = z0 + 2 * SUPPORT_TOLERANCE
+    assert not e.hand_object_contacts().any() and not e._manipulating()
+    touching = np.ones(16, dtype=bool)
+    e.hand_object_contacts = lambda: touching  # the hand on it (contacts stubbed)
+    assert e._manipulating()  # lifted and held: the manipulation phase
+    e.data.xpos[e._object_body, 2] = z0
+    assert not e._manipulating()  # held but on the table
+    with pytest.raises(ValueError, match="trajectory_start"):
+        FullBodyGraspEnv(trajectory_start="never")
