@@ -8,8 +8,9 @@ Usage::
 ``checkpoint.zip`` (without the optimiser state: a policy folder is for acting; a run is
 resumed from its own folder), the frozen priors it was trained on as ``priors/body.zip`` and
 ``priors/hand.zip`` (a policy only works with the exact priors it was trained with, so it
-carries them), ``config.yaml`` pointing at those copies, ``priors.json`` (where they came
-from, sha256), and the run's ``learning_curves.png`` and ``stages.json`` when present.
+carries them), ``config.yaml`` pointing at those copies (and without the run's
+``init_from``: the folder depends on nothing outside it), ``priors.json`` (where the priors
+came from, sha256, and the warm start's source if the run had one), and the run's ``learning_curves.png`` and ``stages.json`` when present.
 """
 
 from __future__ import annotations
@@ -82,8 +83,11 @@ def export_policy(run_dir: str | Path, dest: str | Path) -> dict[str, Any]:
         src = prior_checkpoint(spec, run_dir)
         shutil.copyfile(src, tmp / PRIORS_SUBDIR / f"{kind}.zip")
         info[f"{kind}_prior"] = {"source": _relative(src), "sha256": _sha256(src)}
+    if cfg.init_from:
+        # The folder stands alone: the warm start's source is provenance, not a dependency.
+        info["init_from"] = _relative(Path(cfg.init_from))
     shipped = cfg.replace(body_prior=f"{PRIORS_SUBDIR}/body.zip",
-                          hand_prior=f"{PRIORS_SUBDIR}/hand.zip")  # fmt: skip
+                          hand_prior=f"{PRIORS_SUBDIR}/hand.zip", init_from="")  # fmt: skip
     dump_config(shipped, tmp / "config.yaml")
     for name in ("learning_curves.png", "stages.json"):
         if (run_dir / name).is_file():

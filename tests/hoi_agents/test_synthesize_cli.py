@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -147,3 +148,18 @@ def test_export_makes_a_self_contained_policy_folder(policy, tmp_path):
         env.close()
     with pytest.raises(FileExistsError):
         export_policy(policy, dest)
+
+
+def test_export_drops_the_warm_start_source_from_the_config(policy, tmp_path):
+    import yaml
+
+    from hoi_agents.hierarchical.export import export_policy
+
+    run = tmp_path / "warm"
+    shutil.copytree(policy, run)
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    cfg["init_from"] = str(policy)
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    info = export_policy(run, tmp_path / "shipped")
+    assert info["init_from"].endswith(policy.name)
+    assert HOIPolicy(tmp_path / "shipped").config.init_from == ""
