@@ -10,7 +10,8 @@ resumed from its own folder), the frozen priors it was trained on as ``priors/bo
 ``priors/hand.zip`` (a policy only works with the exact priors it was trained with, so it
 carries them), ``config.yaml`` pointing at those copies (and without the run's
 ``init_from``: the folder depends on nothing outside it), ``priors.json`` (where the priors
-came from, sha256, and the warm start's source if the run had one), and the run's ``learning_curves.png`` and ``stages.json`` when present.
+came from, sha256, and the warm start's source if the run had one), and the run's
+``learning_curves.png`` and ``stages.json`` when present.
 """
 
 from __future__ import annotations

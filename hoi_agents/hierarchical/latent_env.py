@@ -25,13 +25,16 @@ from hoi_envs.grasp.hand_sim import CLOSED_POSE
 from smplx_assets.humanoid.skeleton import HAND_JOINTS
 
 ACTION_MODES: Final[tuple[str, ...]] = ("latent", "joint")
-FINGER_BLEND_SQUEEZE: Final[float] = 0.3
+FINGER_BLEND_SQUEEZE: Final[float] = 0.0
 """How far (rad per hinge) the finger blend's target lies beyond the reference grasp pose,
-towards the closed hand (:data:`hoi_envs.grasp.hand_sim.CLOSED_POSE`). Ours: the fingers
-keep closing until they touch, as the grasp synthesis' closing does, since a hand placed a
-centimetre or two off the reference misses the surface at the reference angles (hand placed
-at the reference by IK, body held, fingers driven to the target: stage-1 grasp in 8 of 17
-episodes at 0.3 rad, 6 of 17 at 0, on the cylinder, sphere and procedural mug; measured)."""
+towards the closed hand (:data:`hoi_envs.grasp.hand_sim.CLOSED_POSE`); ours. A hand placed a
+centimetre or two off the reference misses the surface at the reference angles, and
+squeezing on closes the fingers until they touch, as the grasp synthesis' closing does (hand
+placed at the reference by IK, body held, fingers driven to the target: stage-1 grasp in 8
+of 17 episodes at 0.3 rad, 6 of 17 at 0, on the cylinder, sphere and procedural mug), but
+the paper's orientation reward compares the finger rotations with the reference's: at
+0.3 rad it fell from 0.22 to 0.02 per step in training, so the default keeps the
+reference pose itself."""
 BODY_GOAL_SIZE: Final[int] = 6
 """Size of the body prior's goal (root and wrist target offsets)."""
 

@@ -278,7 +278,7 @@ def test_wrist_residual_adds_to_the_hand_priors_wrist(priors, rng):
 
 def test_finger_blend_mixes_the_hand_prior_with_the_reference_pose(priors, rng):
     body, hand = priors
-    e = make(priors, finger_blend=True)
+    e = make(priors, finger_blend=True, finger_blend_squeeze=0.3)
     plain = make(priors)
     n_z = body.latent_dim + hand.latent_dim
     assert e.action_space.shape == (n_z + 1,)
@@ -290,11 +290,11 @@ def test_finger_blend_mixes_the_hand_prior_with_the_reference_pose(priors, rng):
     prior = plain.decode(obs, z)
     ref = base.reference_finger_hinges
     target = e.finger_blend_target()
-    assert np.all(np.abs(target - ref) <= FINGER_BLEND_SQUEEZE + 1e-12)
+    assert np.all(np.abs(target - ref) <= 0.3 + 1e-12)
     # towards the closed hand, by at most the squeeze: all the way where it is nearer
     closed = e._closed
     np.testing.assert_allclose(target, ref + np.clip(closed - ref, -0.3, 0.3))
-    assert FINGER_BLEND_SQUEEZE == 0.3
+    assert FINGER_BLEND_SQUEEZE == 0.0
     assert np.any(target != ref)
     to_ref = base.finger_action_to(target)
     # b = -1: the hand prior alone; b = +1: the fingers' way to the reference; 0: halfway.
@@ -306,7 +306,7 @@ def test_finger_blend_mixes_the_hand_prior_with_the_reference_pose(priors, rng):
         np.testing.assert_allclose(got[body_rows], prior[body_rows], atol=1e-6)
     # Fully blended without the squeeze, the fingers arrive at the reference pose within a
     # few decisions (away from the object).
-    zero = make(priors, finger_blend=True, finger_blend_squeeze=0.0)
+    zero = make(priors, finger_blend=True)  # the default: no squeeze
     zero.reset(seed=2)
     zb = zero.unwrapped
     np.testing.assert_array_equal(zero.finger_blend_target(), zb.reference_finger_hinges)
