@@ -21,7 +21,7 @@ from hoi_envs.envs.full_body_grasp import FullBodyGraspEnv
 pytestmark = pytest.mark.xdist_group("hoi_training")
 
 VARIANTS = ["full", "single_stage", "no_target_guidance", "joint_space", "no_reach_start",
-            "no_finger_blend", "no_residuals"]  # fmt: skip
+            "no_finger_blend", "no_residuals", "all_references", "early_trajectory"]  # fmt: skip
 SMOKE = dict(steps=32, episodes=1, preset="smoke", objects=["sphere"])
 
 
@@ -46,6 +46,10 @@ def test_hoi_variants_build_from_the_cpu_preset():
     assert joint.policy.llc_steps == base.policy.llc_steps
     assert joint.env.kwargs == {**base.env.kwargs, "pd_reference": "standing"}
     assert (joint.ppo.log_std_init, joint.ppo.learning_rate) == (-2.9, 5e-6)
+    assert base.env.kwargs["reference_reach"] == 0.05
+    assert cfg["all_references"].env.kwargs == {**base.env.kwargs, "reference_reach": None}
+    early = cfg["early_trajectory"].env.kwargs
+    assert early == {**base.env.kwargs, "trajectory_start": "reached"}
     # Every env kwarg a variant sets is one FullBodyGrasp-v0 takes.
     accepted = inspect.signature(FullBodyGraspEnv.__init__).parameters
     for c in cfg.values():

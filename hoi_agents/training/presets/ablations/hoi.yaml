@@ -45,3 +45,15 @@ variants:
       paper's policy but for the blend)
     overrides:
       policy: {residual_joints: []}
+  - name: all_references
+    description: >-
+      every usable synthesised grasp reference, also those the right arm cannot reach from the
+      standing start (no reference_reach filter)
+    overrides:
+      env: {kwargs: {reference_reach: null}}
+  - name: early_trajectory
+    description: >-
+      the trajectory's targets advance as soon as the wrist reaches them, also before the
+      object is held (trajectory_start reached)
+    overrides:
+      env: {kwargs: {trajectory_start: reached}}
