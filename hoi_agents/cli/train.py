@@ -5,6 +5,7 @@ Usage::
     python -m hoi_agents.train {hand,body,hoi} [--config PRESET_OR_YAML] [--total-steps N]
         [--n-envs N] [--out runs/]
     python -m hoi_agents.train --resume RUN_DIR [--total-steps N]
+    python -m hoi_agents.train hoi --init-from POLICY [--config ...]   # warm start
 
 ``--config`` takes a YAML path, a preset name (``hand_cpu``) or a preset level (``smoke``,
 ``cpu``, ``paper``: prefixed with the kind).
@@ -270,6 +271,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--n-envs", type=int, default=None, help="parallel envs (overrides the config)"
     )
+    parser.add_argument(
+        "--init-from",
+        type=Path,
+        default=None,
+        metavar="POLICY",
+        help="hoi only: start from a trained HOI policy (checkpoint, run or policy folder; "
+        "actions may be appended), overrides the config's init_from",
+    )
     parser.add_argument("--out", type=Path, default=Path("runs"), help="folder of new run folders")
     parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     parser.add_argument(
@@ -300,6 +309,8 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     if args.resume is None:
         if args.kind is None:
             parser.error("kind (hand, body or hoi) is required unless --resume RUN is given")
+        if args.init_from is not None and args.kind != "hoi":
+            parser.error(f"--init-from is for the hand-object policy (hoi), not {args.kind}")
         return args
     try:
         kind = run_kind(args.resume)
@@ -308,6 +319,8 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     if args.kind is not None and args.kind != kind:
         parser.error(f"--resume {args.resume} is a {kind} run, not {args.kind}")
     args.kind = kind
+    if args.init_from is not None:
+        parser.error("--init-from starts a new run; a resumed run keeps its weights")
     return args
 
 
@@ -333,6 +346,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         cfg = _apply_overrides(load_kind_config(args.kind, args.config), args.total_steps,
                                args.n_envs)  # fmt: skip
+        if args.init_from is not None:
+            cfg = cfg.replace(init_from=str(args.init_from))
+        if getattr(cfg, "init_from", "") and not Path(cfg.init_from).exists():
+            raise ValueError(f"init_from {cfg.init_from} does not exist (a HOI checkpoint, run "
+                             f"or policy folder)")  # fmt: skip
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -76,6 +76,23 @@ def test_cli_trains_hoi(tmp_path, capsys):
     assert train_main(["hoi", "--config", "hand_smoke", "--out", str(tmp_path)]) == 2
 
 
+def test_cli_init_from(smoke_run, tmp_path, capsys):
+    _, run_dir = smoke_run
+    out = tmp_path / "runs"
+    assert train_main(["hoi", "--config", "smoke", "--out", str(out), "--total-steps", "16",
+                       "--init-from", str(run_dir), "--no-progress-bar"]) == 0  # fmt: skip
+    (new,) = out.iterdir()
+    assert load_hoi_run_config(new).init_from == str(run_dir)
+    # a missing source is refused before any run folder is made
+    assert train_main(["hoi", "--config", "smoke", "--out", str(tmp_path / "none"),
+                       "--init-from", str(tmp_path / "missing")]) == 2  # fmt: skip
+    assert "does not exist" in capsys.readouterr().err and not (tmp_path / "none").exists()
+    for argv in (["hand", "--init-from", str(run_dir)],
+                 ["--resume", str(run_dir), "--init-from", str(run_dir)]):  # fmt: skip
+        with pytest.raises(SystemExit):
+            train_main(argv)
+
+
 def test_hoi_presets_and_paper_constants():
     paper = load_config("hoi_paper")
     assert isinstance(paper, HOIRunConfig)
