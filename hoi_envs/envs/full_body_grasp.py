@@ -18,7 +18,7 @@ from gymnasium import spaces
 
 from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, humanoid_fallen
 from hoi_envs.envs.frame import FrameProduct, StateFrame
-from hoi_envs.envs.reach_start import ReachStart
+from hoi_envs.envs.reach_start import PRE_GRASP_RETREAT, ReachStart
 from hoi_envs.envs.step_features import BodyRows, HandRows, joint_batches
 from hoi_envs.grasp.cache import load_grasps
 from hoi_envs.grasp.reference import GraspReference, load_references
@@ -201,7 +201,9 @@ class FullBodyGraspEnv(HumanoidEnv):
     (a training curriculum, ours; standing starts only) a share ``p`` of the episodes begins
     with the spine and right arm posed by IK so that the hand sits a few centimetres back from
     the episode's grasp reference (:mod:`hoi_envs.envs.reach_start`; a pose that misses or
-    penetrates the object falls back to the plain start);
+    penetrates the object falls back to the plain start; ``reach_retreat=(lo, hi)`` draws
+    the pre-grasp's distance back from the grasp uniformly, so that the approach is practised
+    from along its way);
     ``reached_start`` tells which. Training noise
     (``noise=True``): object position (and the table with it) and yaw, the reference joint
     positions and the trajectory targets (uniform).
@@ -230,6 +232,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``init_qpos`` | ``None``; ``(N, nq)`` rows for ``init="qpos"`` |
     | ``init_distance`` | ``INIT_DISTANCE_RANGE`` = (0.6, 1.5): root-to-object range (m) |
     | ``reach_start`` | 0.0: share of standing starts with the hand at a pre-grasp |
+    | ``reach_retreat`` | (0.06, 0.06): range (m) of the pre-grasp's distance from the grasp |
     | ``reference_reach`` | None; a distance (m): keep only the references the arm reaches |
     | ``trajectory_start`` | ``"lifted"``: targets advance once the object is held; ``"reached"`` |
     | ``noise`` | True |
@@ -242,10 +245,11 @@ class FullBodyGraspEnv(HumanoidEnv):
     * v0, revised before the HOI policy was trained (same id): ``pd_reference`` option;
       references whose wrist would start below the table are dropped at construction;
       ``info["wrist_target"]``; divergence on the velocity norm; ``init_distance`` option;
-      ``reach_start`` option; ``reference_reach`` option; ``trajectory_start`` option, whose
-      default ``"lifted"`` holds the first target (the grasp) until the object is held off
-      the table (before, the targets advanced -- up and away from a grasp not yet made,
-      even with the object fixed in stage 1 -- once the wrist came within 12 cm of it).
+      ``reach_start`` and ``reach_retreat`` options; ``reference_reach`` option;
+      ``trajectory_start`` option, whose default ``"lifted"`` holds the first target (the
+      grasp) until the object is held off the table (before, the targets advanced -- up and
+      away from a grasp not yet made, even with the object fixed in stage 1 -- once the wrist
+      came within 12 cm of it).
     """
 
     variant = "full"
@@ -262,6 +266,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         init_qpos: np.ndarray | None = None,
         init_distance: tuple[float, float] = INIT_DISTANCE_RANGE,
         reach_start: float = 0.0,
+        reach_retreat: tuple[float, float] = (PRE_GRASP_RETREAT, PRE_GRASP_RETREAT),
         reference_reach: float | None = None,
         trajectory_start: str = "lifted",
         noise: bool = True,
@@ -286,6 +291,11 @@ class FullBodyGraspEnv(HumanoidEnv):
             raise ValueError(f"reach_start must be a probability in [0, 1], got {reach_start!r}")
         if reach_start and init != "standing":
             raise ValueError(f"reach_start needs init='standing', got init={init!r}")
+        retreat = np.asarray(reach_retreat, dtype=float).ravel()
+        if retreat.size != 2 or not (np.all(np.isfinite(retreat))
+                                     and 0.0 <= retreat[0] <= retreat[1]):  # fmt: skip
+            raise ValueError(f"reach_retreat must be (lo, hi) metres with 0 <= lo <= hi, got "
+                             f"{reach_retreat!r}")  # fmt: skip
         if trajectory_start not in TRAJECTORY_STARTS:
             raise ValueError(f"trajectory_start must be one of {TRAJECTORY_STARTS}, got "
                              f"{trajectory_start!r}")  # fmt: skip
@@ -307,6 +317,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             init_qpos=init_qpos,
             init_distance=(lo, hi),
             reach_start=float(reach_start),
+            reach_retreat=(float(retreat[0]), float(retreat[1])),
             reference_reach=reference_reach,
             trajectory_start=trajectory_start,
             noise=noise,
@@ -316,6 +327,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.stage, self.init, self.noise = stage, init, bool(noise)
         self.init_distance = (lo, hi)
         self.reach_start = float(reach_start)
+        self.reach_retreat = (float(retreat[0]), float(retreat[1]))
         self.trajectory_start = trajectory_start
         self.reached_start = False
         """Whether the current episode began at a reach start (:mod:`.reach_start`)."""
@@ -582,7 +594,8 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._set_reference(index, noise)
         self.reached_start = False
         if self._reach is not None and rng.uniform() < self.reach_start:
-            self._pose_reach_start(q)
+            lo, hi = self.reach_retreat
+            self._pose_reach_start(q, lo if lo == hi else float(rng.uniform(lo, hi)))
         self.trajectory = self._make_trajectory(rng)
         self._set_targets()
         self._wrist_hist = [d.xpos[self._body_ids[self._wrist]].tolist()] * WRIST_HISTORY
@@ -601,10 +614,11 @@ class FullBodyGraspEnv(HumanoidEnv):
         lo[self._act_qpos], hi[self._act_qpos] = a_lo, a_hi
         return lo, hi
 
-    def _pose_reach_start(self, q: np.ndarray) -> None:
+    def _pose_reach_start(self, q: np.ndarray, retreat: float) -> None:
         """Move spine and right arm to the reference's pre-grasp (kept if accepted)."""
         pos, rot = self._object_pose()
-        reached = self._reach.pose(q, reference_in_world(self._ref_points, pos, rot), pos)
+        points = reference_in_world(self._ref_points, pos, rot)
+        reached = self._reach.pose(q, points, pos, retreat)
         if reached is None:
             return
         d, m = self.data, self.model

@@ -125,7 +125,11 @@ class ReachStart:
         self._wrist = model.body("right_wrist").id
 
     def pose(
-        self, q: np.ndarray, reference_points: np.ndarray, object_pos: np.ndarray
+        self,
+        q: np.ndarray,
+        reference_points: np.ndarray,
+        object_pos: np.ndarray,
+        retreat: float = PRE_GRASP_RETREAT,
     ) -> np.ndarray | None:
         """``q`` with spine and right arm reaching the pre-grasp, or ``None`` if rejected.
 
@@ -134,12 +138,14 @@ class ReachStart:
             reference_points: World positions of the reference's hand joints, wrist first, in
                 :data:`~smplx_assets.humanoid.skeleton.HAND_JOINTS` order (extra rows ignored).
             object_pos: World position of the object's centre.
+            retreat: Distance (m) of the pre-grasp from the reference, away from the
+                object's centre.
         """
         refs = np.asarray(reference_points, dtype=float)
         away = refs[0] - np.asarray(object_pos, dtype=float)
         norm = float(np.linalg.norm(away))
         away = away / norm if norm > 1e-9 else np.array([0.0, 0.0, 1.0])
-        offset = PRE_GRASP_RETREAT * away
+        offset = float(retreat) * away
         out = self._solve(q, refs, offset)
         d = self.data
         if np.linalg.norm(d.xpos[self._wrist] - (refs[0] + offset)) > REACH_TOLERANCE:

@@ -204,3 +204,25 @@ def test_reference_reach_keeps_only_reachable_references():
     for bad in (0.0, -0.1):
         with pytest.raises(ValueError, match="reference_reach"):
             FullBodyGraspEnv(reference_reach=bad, **kw)
+
+
+def test_reach_retreat_draws_the_pre_grasp_distance_from_its_range():
+    e = FullBodyGraspEnv(object_name="sphere", stage=1, init_distance=(0.3, 0.45), noise=False,
+                         reach_start=1.0, reach_retreat=(0.1, 0.2))  # fmt: skip
+    wrist = e.model.body("right_wrist").id
+    seen = []
+    for seed in range(16):
+        e.reset(seed=seed)
+        if not e.reached_start:
+            continue
+        pos, rot = e._object_pose()
+        ref = reference_in_world(e._ref_points, pos, rot)
+        seen.append(float(np.linalg.norm(e.data.xpos[wrist] - ref[0])))
+    assert len(seen) >= 3
+    # The wrist sits a drawn distance back (IK tolerance aside), not the fixed 6 cm.
+    assert min(seen) > 0.1 - rs.REACH_TOLERANCE and max(seen) < 0.2 + rs.REACH_TOLERANCE
+    assert np.ptp(seen) > 0.01
+    e.close()
+    for bad in ((0.2, 0.1), (-0.1, 0.1), (0.1,), (0.0, float("inf"))):
+        with pytest.raises(ValueError, match="reach_retreat"):
+            FullBodyGraspEnv(object_name="sphere", reach_retreat=bad)

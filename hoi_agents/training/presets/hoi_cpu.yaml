@@ -27,7 +27,8 @@ kind: hoi
 env:
   n_envs: 8
   vec_env: subproc
-  kwargs: {init_distance: [0.3, 0.45], reach_start: 0.5, reference_reach: 0.05}
+  kwargs: {init_distance: [0.3, 0.45], reach_start: 0.5, reach_retreat: [0.06, 0.25],
+           reference_reach: 0.05}
 objects: [box, cylinder, sphere, mug_procedural]
 # The wrist-jerk cost (ours, 1e-5) reaches -15 per step while the humanoid stumbles (-1.5
 # at 1e-6, measured), so the mixed reward is negative and ending the episode early pays;
