@@ -51,7 +51,7 @@ format: install
 
 # The shipped hand-object policy synthesises a grasp motion for DEMO_OBJECT into out/demo/
 # (mp4, SMPL-X motion .npz, contact sheet, metrics); any object: python -m hoi_agents.synthesize
-DEMO_OBJECT ?= mug
+DEMO_OBJECT ?= sphere
 DEMO_ARGS ?=
 demo: install
 	$(PY) -m hoi_agents.synthesize --object $(DEMO_OBJECT) --out $(OUT)/demo $(DEMO_ARGS)

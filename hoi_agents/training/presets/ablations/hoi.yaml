@@ -19,10 +19,9 @@ variants:
       (paper Tab. 3, w/o target guidance)
     overrides:
       policy: {target_guidance: false}
-  # Its best chance (hoi_agents/training/pretrained/hoi_cpu/ablations/hoi_cpu_joint.yaml): PD
-  # targets around the standing pose (the limits' centre is a crouch that falls in 0.4 s),
-  # ASE's sigma e^-2.9 on the residuals (e^-1.6 makes the body fall at once) and lr 5e-6
-  # (2e-5 clipped 70 % of the PPO ratios at that sigma).
+  # Its best chance: PD targets around the standing pose (the limits' centre is a crouch that
+  # falls in 0.4 s), ASE's sigma e^-2.9 on the residuals (e^-1.6 makes the body fall at once)
+  # and lr 5e-6 (2e-5 clipped 70 % of the PPO ratios at that sigma).
   - name: joint_space
     description: >-
       actions on the 105 PD residuals, no priors (paper Tab. 3, w/o priors): PD targets around

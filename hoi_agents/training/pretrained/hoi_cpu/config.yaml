@@ -1,4 +1,4 @@
-name: hoi_cpu
+name: hoi_cpu_curric
 kind: hoi
 env:
   id: hoi_envs:FullBodyGrasp-v0
@@ -7,6 +7,10 @@ env:
     - 0.3
     - 0.45
     reach_start: 0.5
+    reach_retreat:
+    - 0.06
+    - 0.25
+    reference_reach: 0.05
   n_envs: 8
   vec_env: subproc
   n_workers: 1
@@ -17,7 +21,6 @@ objects:
 - cylinder
 - sphere
 - mug_procedural
-- mug
 body_prior: priors/body.zip
 hand_prior: priors/hand.zip
 policy:
@@ -35,10 +38,13 @@ policy:
   - right_collar
   - right_shoulder
   - right_elbow
+  - right_wrist
   residual_scale: 1.0
+  finger_blend: true
+  finger_blend_squeeze: 0.0
 stages:
   two_stage: true
-  switch_steps: 2000000
+  switch_steps: 1000000
   switch_grasp_rate: 0.5
   window: 100
 ppo:
@@ -63,7 +69,8 @@ ppo:
   target_kl: null
 normalize_obs: true
 obs_clip: 10.0
-total_steps: 3000000
+total_steps: 2500000
 checkpoint_every: 20
+init_from: ''
 seed: 0
 device: cpu
