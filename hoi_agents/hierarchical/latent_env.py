@@ -71,8 +71,8 @@ class LatentEnvConfig:
     range per unit)."""
     finger_blend: bool = False
     """Append one action value ``b`` in [-1, 1] that blends the hand prior's finger actions
-    with the ones that move the fingers to the episode's reference grasp pose (squeezed a
-    little further, ``finger_blend_squeeze``):
+    with the ones that move the fingers to the episode's reference grasp pose (optionally
+    squeezed further, ``finger_blend_squeeze``):
     ``(1 - w) a_prior + w a_ref``, ``w = (b + 1) / 2`` (latent mode only; ours, not the
     paper's, whose GRAB-trained hand prior holds grasp closures in its latent space: a hand
     prior trained without objects cannot close the hand around one from its latent; with the
