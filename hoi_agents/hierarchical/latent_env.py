@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Final
@@ -102,6 +103,16 @@ class LatentEnvConfig:
         for name in ("task_weight", "style_weight", "style_body_weight", "style_hand_weight"):
             if not np.isfinite(getattr(self, name)) or getattr(self, name) < 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {getattr(self, name)}")
+
+
+def joint_mode(config: LatentEnvConfig) -> LatentEnvConfig:
+    """``config`` acting on the 105 PD residuals directly (no priors).
+
+    The latent-only additions (``residual_joints``, ``finger_blend``) are dropped; decision
+    rate, guidance and reward weights are kept.
+    """
+    return dataclasses.replace(config, action_mode="joint", residual_joints=(),
+                               finger_blend=False)  # fmt: skip
 
 
 def _actuator_index(names: tuple[str, ...], wanted: tuple[str, ...], who: str) -> np.ndarray:
@@ -231,6 +242,8 @@ class LatentGraspEnv(gym.Wrapper):
         if self.config.finger_blend and not hasattr(base, "reference_finger_hinges"):
             raise ValueError("finger_blend needs an env with a grasp reference "
                              "(reference_finger_hinges)")  # fmt: skip
+        self._blend_target = self.finger_blend_target() if self.config.finger_blend else None
+        """:meth:`finger_blend_target` of the current episode (renewed at every reset)."""
         if self.config.action_mode == "latent":
             n = (body_prior.latent_dim + hand_prior.latent_dim + len(self.residual_index)
                  + int(self.config.finger_blend))  # fmt: skip
@@ -308,7 +321,7 @@ class LatentGraspEnv(gym.Wrapper):
             low[self.residual_index] += res
         if w is not None:
             f = self.finger_index
-            to_ref = self._base.finger_action_to(self.finger_blend_target())
+            to_ref = self._base.finger_action_to(self._blend_target)
             low[f] = (1.0 - w) * low[f] + w * to_ref
         return self.to_env_actions(low)
 
@@ -381,6 +394,8 @@ class LatentGraspEnv(gym.Wrapper):
         if self.substep_hook is not None:
             self.substep_hook(info)
         self._reset_history(info)
+        if self.config.finger_blend:  # the episode's reference is fixed until the next reset
+            self._blend_target = self.finger_blend_target()
         self._episode = {"object_z0": self._object_z(), "held_frames": 0,
                          "grasp_reached": False, "grasp_success": False}  # fmt: skip
         return obs, {**info, **self._grasp_status(obs)}

@@ -39,7 +39,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from hoi_agents.hierarchical.latent_env import LatentEnvConfig
+from hoi_agents.hierarchical.latent_env import LatentEnvConfig, joint_mode
 from hoi_agents.hierarchical.rollout import (
     EVAL_ENV_KWARGS,
     HOIPolicy,
@@ -80,12 +80,9 @@ def row_env_config(name: str, pol: HOIPolicy) -> Any:
     Joint mode has no latents, so the policy's ``residual_joints`` and ``finger_blend`` are
     dropped there (the baselines act on all 105 PD residuals directly).
     """
-    import dataclasses
-
     if name in ("policy", "random_policy_actions"):
         return None
-    return dataclasses.replace(pol.config.policy, action_mode="joint", residual_joints=(),
-                               finger_blend=False)  # fmt: skip
+    return joint_mode(pol.config.policy)
 
 
 def baseline_env(pol: HOIPolicy) -> dict[str, Any]:

@@ -57,8 +57,7 @@ def copy_policy_weights(source: PPO, target: PPO) -> list[str]:
             else:
                 raise ValueError(f"init_from: parameter {name} has shape {tuple(value.shape)}, "
                                  f"the run's {tuple(out.shape)}")  # fmt: skip
-    target.policy.load_state_dict(dst)
-    return extended
+    return extended  # state_dict() tensors share the parameters' storage: copied in place
 
 
 def warm_start(target: PPO, source_path: str | Path, venv: VecEnv) -> list[str]:

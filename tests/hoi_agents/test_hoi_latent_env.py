@@ -320,5 +320,24 @@ def test_finger_blend_mixes_the_hand_prior_with_the_reference_pose(priors, rng):
         LatentEnvConfig(action_mode="joint", finger_blend=True)
     with pytest.raises(ValueError, match="finger_blend_squeeze"):
         LatentEnvConfig(finger_blend=True, finger_blend_squeeze=-0.1)
+    # Every reset renews the target: the blend follows the new episode's reference.
+    seen = set()
+    for seed in range(3, 9):
+        obs, _ = e.reset(seed=seed)
+        seen.add(base.ref_index)
+        got = e.decode(obs, np.append(z, 1.0))[f]
+        np.testing.assert_allclose(got, base.finger_action_to(e.finger_blend_target()),
+                                   atol=1e-6)  # fmt: skip
+    assert len(seen) > 1
     e.close()
     plain.close()
+
+
+def test_joint_mode_drops_the_latent_only_additions():
+    from hoi_agents.hierarchical.latent_env import joint_mode
+
+    cfg = LatentEnvConfig(llc_steps=2, target_guidance=False, residual_joints=("right_wrist",),
+                          finger_blend=True, style_weight=0.1)  # fmt: skip
+    joint = joint_mode(cfg)
+    assert (joint.action_mode, joint.residual_joints, joint.finger_blend) == ("joint", (), False)
+    assert (joint.llc_steps, joint.target_guidance, joint.style_weight) == (2, False, 0.1)
