@@ -18,7 +18,7 @@ from gymnasium import spaces
 
 from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, humanoid_fallen
 from hoi_envs.envs.frame import FrameProduct, StateFrame
-from hoi_envs.envs.reach_start import PRE_GRASP_RETREAT, ReachStart
+from hoi_envs.envs.reach_start import PRE_GRASP_RETREAT, ReachStart, minimise_over_yaw
 from hoi_envs.envs.step_features import BodyRows, HandRows, joint_batches
 from hoi_envs.grasp.cache import load_grasps
 from hoi_envs.grasp.reference import GraspReference, load_references
@@ -53,13 +53,27 @@ from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS, HUMANOI
 from smplx_assets.objects.library import load_object
 from smplx_assets.scene import TABLE_HALF_SIZE, TABLE_HEIGHT, SceneConfig
 
+DEFAULT_OBJECT: str = "mug_procedural"
+"""The default object: the procedural mug (its synthesised references hold above the table
+on every MuJoCo release tried; the scanned ``mug``'s do not on all)."""
 INIT_DISTANCE_RANGE: tuple[float, float] = (0.6, 1.5)
 """Root-to-object horizontal distance (m) at a standing start (ours)."""
 OBJECT_POS_NOISE: float = 0.05
 """Uniform noise (m) on the object's x, y at reset; the table moves with it (paper 5.1)."""
 OBJECT_YAW_NOISE: float = np.pi
-"""Uniform noise (rad) on the object's yaw at reset (paper 5.1; the reference rotates with
-the object because it lives in the object frame)."""
+"""Uniform noise (rad) on the object's yaw at reset with ``object_yaw="uniform"`` (any
+turn; the reference rotates with the object because it lives in the object frame)."""
+OBJECT_YAWS: tuple[str, ...] = ("reach", "uniform")
+"""How the object is turned at reset (``object_yaw``): ``reach``, to the episode's
+reference's reach yaw plus :data:`REACH_YAW_NOISE`; ``uniform``, by up to
+:data:`OBJECT_YAW_NOISE` from its library pose (the reference's approach then comes from
+any side, also the table's far side)."""
+REACH_YAW_NOISE: float = np.pi / 6
+"""Uniform noise (rad) on the object's yaw around the reference's reach yaw at reset
+(``object_yaw="reach"``; paper 5.1 adds yaw noise without giving its size). Ours: within
+30 deg of the best yaw the reach IK's error stays near its minimum on the library objects
+(at most 0.05 m on 90 % of those yaws, measured at 15 deg spacing), beyond it rises to the
+7-13 cm of unreachable turns."""
 REFERENCE_NOISE: float = 0.01
 """Uniform noise (m) on the reference joint positions (paper appendix C; its value was lost
 from our copy of the paper: 1 cm is our choice)."""
@@ -69,6 +83,12 @@ OBJECT_TABLE_GAP: float = 1e-4
 """Gap (m) between the object's lowest point and the table top at reset."""
 DROP_MARGIN: float = 0.10
 """The object counts as dropped this far (m) below the table top, or on the floor."""
+GRASP_STANCE_DISTANCE: float = 0.375
+"""Root-to-object horizontal distance (m) of the grasp stance: standing there, unturned
+(no noise), is where the reach yaw (``object_yaw="reach"``) and the reach errors
+(``reference_reach``) are measured. Ours: the cpu preset's mean start, where the right arm
+reaches the table with the trunk bent a little; from farther the IK cannot reach at all and
+its error no longer tells reachable turns from unreachable ones."""
 ROOT_STANDOFF: tuple[float, float] = (0.35, 0.95)
 """Root target at the grasp: horizontal distance (m) from the wrist and height (m)."""
 TRAJECTORY_STARTS: tuple[str, ...] = ("lifted", "reached")
@@ -208,12 +228,24 @@ class FullBodyGraspEnv(HumanoidEnv):
     (``noise=True``): object position (and the table with it) and yaw, the reference joint
     positions and the trajectory targets (uniform).
 
+    The object's yaw (``object_yaw``): with ``"reach"`` (default) the object is turned so
+    that the episode's reference faces the humanoid's right arm -- the yaw, per reference,
+    at which the reach IK (:meth:`~hoi_envs.envs.reach_start.ReachStart.reach_error`) brings
+    wrist and knuckles closest to it from the grasp stance (``GRASP_STANCE_DISTANCE``;
+    :attr:`reference_yaws`, found at construction by
+    :func:`~hoi_envs.envs.reach_start.minimise_over_yaw`) -- plus up to
+    ``REACH_YAW_NOISE``. The paper places object and table by its GRAB reference, where a
+    person did reach the grasp; our synthesised references come from any side, and with any
+    turn (``"uniform"``: up to ``OBJECT_YAW_NOISE`` = pi) the approach came from the table's
+    far side or turned the hand beyond the arm's joint limits in about a third of the
+    episodes.
+
     References whose wrist would start below the table top (:func:`wrist_table_clearance`,
     with the reference noise to spare) are dropped; if none is left the constructor raises
     ``ValueError``. With ``reference_reach=r`` (ours; synthesised references come from any
     side of the object, and many turn the hand in ways the right arm's joint limits do not
     allow from the standing start) only the references whose wrist and knuckles the reach
-    IK brings within a mean ``r`` of the reference from the nominal start are kept
+    IK brings within a mean ``r`` of the reference from the grasp stance are kept
     (``reference_reach_errors``; the best one when none is, with a warning).
 
     ## Episode end
@@ -224,7 +256,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     ## Arguments
     | argument | default |
     |---|---|
-    | ``object_name`` | ``"mug"``: a name of the object library or the path of a mesh file |
+    | ``object_name`` | ``DEFAULT_OBJECT`` = ``"mug_procedural"``: a library name or a mesh path |
     | ``grasp_references`` | synthesised + cached (:func:`load_grasps`); or a list / ``.npz`` |
     | ``trajectory`` | procedural (:func:`procedural_trajectory`); or a Trajectory / ``.npz`` |
     | ``stage`` | 2 |
@@ -235,6 +267,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``reach_retreat`` | (0.06, 0.06): range (m) of the pre-grasp's distance from the grasp |
     | ``reference_reach`` | None; a distance (m): keep only the references the arm reaches |
     | ``trajectory_start`` | ``"lifted"``: targets advance once the object is held; ``"reached"`` |
+    | ``object_yaw`` | ``"reach"``: turned to the reference's reach yaw (+- 30 deg); ``"uniform"`` |
     | ``noise`` | True |
     | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` or its fields |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
@@ -250,6 +283,11 @@ class FullBodyGraspEnv(HumanoidEnv):
       grasp) until the object is held off the table (before, the targets advanced -- up and
       away from a grasp not yet made, even with the object fixed in stage 1 -- once the wrist
       came within 12 cm of it).
+    * v0, revised again (same id): ``object_yaw``, whose default ``"reach"`` turns the
+      object to the episode's reference's reach yaw plus up to 30 deg (before: any turn,
+      ``"uniform"``); the default ``object_name`` is ``"mug_procedural"`` (the scanned
+      ``"mug"``'s synthesised references depend on the MuJoCo release: with 3.17 and 4.2
+      none of them starts with the wrist above the table).
     """
 
     variant = "full"
@@ -258,7 +296,7 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     def __init__(
         self,
-        object_name: str = "mug",
+        object_name: str = DEFAULT_OBJECT,
         grasp_references: list[GraspReference] | str | os.PathLike | None = None,
         trajectory: Trajectory | str | os.PathLike | None = None,
         stage: int = 2,
@@ -269,6 +307,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         reach_retreat: tuple[float, float] = (PRE_GRASP_RETREAT, PRE_GRASP_RETREAT),
         reference_reach: float | None = None,
         trajectory_start: str = "lifted",
+        object_yaw: str = "reach",
         noise: bool = True,
         reward_config: HOIRewardConfig | Mapping[str, Any] | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
@@ -299,6 +338,8 @@ class FullBodyGraspEnv(HumanoidEnv):
         if trajectory_start not in TRAJECTORY_STARTS:
             raise ValueError(f"trajectory_start must be one of {TRAJECTORY_STARTS}, got "
                              f"{trajectory_start!r}")  # fmt: skip
+        if object_yaw not in OBJECT_YAWS:
+            raise ValueError(f"object_yaw must be one of {OBJECT_YAWS}, got {object_yaw!r}")
         if reference_reach is not None and not float(reference_reach) > 0.0:
             raise ValueError(f"reference_reach must be a distance > 0 m or None, got "
                              f"{reference_reach!r}")  # fmt: skip
@@ -320,6 +361,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             reach_retreat=(float(retreat[0]), float(retreat[1])),
             reference_reach=reference_reach,
             trajectory_start=trajectory_start,
+            object_yaw=object_yaw,
             noise=noise,
             reward_config=reward_config,
         )
@@ -329,6 +371,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.reach_start = float(reach_start)
         self.reach_retreat = (float(retreat[0]), float(retreat[1]))
         self.trajectory_start = trajectory_start
+        self.object_yaw = object_yaw
         self.reached_start = False
         """Whether the current episode began at a reach start (:mod:`.reach_start`)."""
         if isinstance(grasp_references, (str, os.PathLike)):
@@ -361,11 +404,21 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._object_bottom = float(obj.bounds[0][2])
         self._weight = obj.mass * self.reward_config.gravity
         self._build_plan()
-        self._reach = self._reach_solver() if self.reach_start > 0.0 else None
+        needs_ik = self.reach_start > 0.0 or object_yaw == "reach" or reference_reach is not None
+        self._reach = self._reach_solver() if needs_ik else None
+        self.reference_yaws: list[float] = [0.0] * len(self.references)
+        """Per reference: the object's yaw (rad) at reset before the noise (the reach yaw
+        with ``object_yaw="reach"``, else 0)."""
         self.reference_reach_errors: list[float] | None = None
         """Per reference of the object (before the ``reference_reach`` filter): the mean
-        wrist/knuckle distance (m) the reach IK leaves from the nominal start; None unless
-        ``reference_reach`` is set."""
+        wrist/knuckle distance (m) the reach IK leaves from the grasp stance with the object
+        at :attr:`reference_yaws`; None unless ``object_yaw="reach"`` or ``reference_reach``
+        is set."""
+        if object_yaw == "reach":
+            found = [minimise_over_yaw(lambda y, i=i: self._stance_reach_error(i, y))
+                     for i in range(len(self.references))]  # fmt: skip
+            self.reference_yaws = [y for y, _ in found]
+            self.reference_reach_errors = [e for _, e in found]
         if reference_reach is not None:
             self._keep_reachable(float(reference_reach), object_name)
         # GraspReference.hand_qpos holds the hand's 48 hinges, wrist first, joints in
@@ -468,19 +521,16 @@ class FullBodyGraspEnv(HumanoidEnv):
                           self._commandable_qpos())  # fmt: skip
 
     def _keep_reachable(self, tolerance: float, name: str) -> None:
-        """Keep the references the right arm reaches from the nominal start (``reference_reach``).
+        """Keep the references the right arm reaches from the grasp stance (``reference_reach``).
 
-        Nominal start: standing at the middle of ``init_distance``, the object unturned. A
+        From the grasp stance (:meth:`_stance_reach_error`), the object at the reference's yaw. A
         reference is kept when :meth:`ReachStart.reach_error` is at most ``tolerance``; when
         none is, the one with the smallest error is kept and a warning names the object.
         """
-        solver = self._reach if self._reach is not None else self._reach_solver()
-        q = self._standing.copy()
-        dist = 0.5 * (self.init_distance[0] + self.init_distance[1])
-        self._place_object(q, np.array([q[0], q[1] - dist]), 0.0)
-        pos = q[self._obj_qadr : self._obj_qadr + 3]
-        errors = [solver.reach_error(q, points + pos) for points in self._ref_points_obj]
-        self.reference_reach_errors = errors
+        errors = self.reference_reach_errors
+        if errors is None:
+            errors = [self._stance_reach_error(i, y) for i, y in enumerate(self.reference_yaws)]
+            self.reference_reach_errors = errors
         keep = [i for i, e in enumerate(errors) if e <= tolerance]
         if not keep:
             keep = [int(np.argmin(errors))]
@@ -492,7 +542,22 @@ class FullBodyGraspEnv(HumanoidEnv):
                 stacklevel=3,
             )
         self.references = [self.references[i] for i in keep]
+        self.reference_yaws = [self.reference_yaws[i] for i in keep]
         self._index_references()
+
+    def _stance_reach_error(self, index: int, yaw: float) -> float:
+        """:meth:`ReachStart.reach_error` of reference ``index`` from the grasp stance.
+
+        Standing :data:`GRASP_STANCE_DISTANCE` from the object, the object turned ``yaw``
+        (rad), no noise.
+        """
+        q = self._standing.copy()
+        self._place_object(q, np.array([q[0], q[1] - GRASP_STANCE_DISTANCE]), yaw)
+        pos = q[self._obj_qadr : self._obj_qadr + 3]
+        c, s = np.cos(yaw), np.sin(yaw)
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        points = reference_in_world(self._ref_points_obj[index], pos, rot)
+        return self._reach.reach_error(q, points)
 
     def _place_object(self, q: np.ndarray, obj_xy: np.ndarray, yaw: float) -> None:
         """Write the object's free joint into ``q``: on the table at ``obj_xy``, turned ``yaw``."""
@@ -569,10 +634,12 @@ class FullBodyGraspEnv(HumanoidEnv):
         # Object on the table in front of the humanoid (which faces world -y).
         dist = rng.uniform(*self.init_distance)
         obj_xy = np.array([q[0], q[1] - dist])
-        yaw = 0.0
+        index = int(rng.integers(len(self.references)))
+        yaw = self.reference_yaws[index]
         if self.noise:
             obj_xy += rng.uniform(-OBJECT_POS_NOISE, OBJECT_POS_NOISE, 2)
-            yaw = rng.uniform(-OBJECT_YAW_NOISE, OBJECT_YAW_NOISE)
+            turn = REACH_YAW_NOISE if self.object_yaw == "reach" else OBJECT_YAW_NOISE
+            yaw += rng.uniform(-turn, turn)
         hy = TABLE_HALF_SIZE[1]
         table_pos = np.array([obj_xy[0], obj_xy[1] - (hy - OBJECT_EDGE_OFFSET),
                               TABLE_HEIGHT - TABLE_HALF_SIZE[2]])  # fmt: skip
@@ -586,14 +653,13 @@ class FullBodyGraspEnv(HumanoidEnv):
         d.eq_active[self._fix_eq] = 1 if self.stage == 1 else 0
         mujoco.mj_kinematics(m, d)
         self._obj_init = q[self._obj_qadr : self._obj_qadr + 3].copy()
-        index = int(rng.integers(len(self.references)))
         if self.noise:
             noise = rng.uniform(-REFERENCE_NOISE, REFERENCE_NOISE, (N_REFERENCE_POINTS, 3))
         else:
             noise = np.zeros((N_REFERENCE_POINTS, 3))
         self._set_reference(index, noise)
         self.reached_start = False
-        if self._reach is not None and rng.uniform() < self.reach_start:
+        if self.reach_start > 0.0 and rng.uniform() < self.reach_start:
             lo, hi = self.reach_retreat
             self._pose_reach_start(q, lo if lo == hi else float(rng.uniform(lo, hi)))
         self.trajectory = self._make_trajectory(rng)

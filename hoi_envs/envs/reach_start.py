@@ -21,6 +21,8 @@ appendix B.1).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from typing import Final
 
 import mujoco
@@ -70,7 +72,12 @@ REFERENCE_REACH_TOLERANCE: Final[float] = 0.05
 pose for a reference to count as reachable. Synthesised references (the hand alone, from
 any side of the object) split into two groups on the library objects: reachable ones at
 0.01-0.04 m and ones the arm's joint limits cannot turn the hand to at 0.07-0.13 m
-(measured from the cpu preset's standing start, 0.375 m from the object)."""
+(measured from the cpu preset's standing start, 0.375 m from the object, with the object
+unturned)."""
+YAW_SEARCH_STEPS: Final[int] = 12
+"""Evenly spaced yaws (30 deg apart) of the coarse pass of :func:`minimise_over_yaw`."""
+YAW_SEARCH_REFINEMENTS: Final[int] = 2
+"""Halvings of the step around the best yaw after the coarse pass (to 7.5 deg)."""
 
 
 def posture_weight(hinge: str) -> float:
@@ -193,3 +200,32 @@ class ReachStart:
         obstacle = np.isin(b, self._obstacles)
         pair = (human[:, 0] & obstacle[:, 1]) | (human[:, 1] & obstacle[:, 0])
         return bool(np.any(pair & (dist < -PENETRATION_TOLERANCE)))
+
+
+def minimise_over_yaw(
+    error: Callable[[float], float],
+    steps: int = YAW_SEARCH_STEPS,
+    refinements: int = YAW_SEARCH_REFINEMENTS,
+) -> tuple[float, float]:
+    """The yaw (rad, in ``[-pi, pi)``) with the smallest ``error(yaw)``, and that error.
+
+    A grid of ``steps`` yaws, then ``refinements`` passes that try the best yaw plus and
+    minus half the previous step (``steps + 2 * refinements`` calls). Reach errors over the
+    object's yaw are smooth with one or two basins on the library objects (measured at 15
+    deg spacing), which this finds to within ``pi / (steps * 2**refinements)``.
+
+    Raises:
+        ValueError: ``steps`` < 1 or ``refinements`` < 0.
+    """
+    if steps < 1 or refinements < 0:
+        raise ValueError(f"need steps >= 1 and refinements >= 0, got {steps}, {refinements}")
+    step = 2.0 * math.pi / steps
+    best_yaw, best = min(((y, error(y)) for y in (-math.pi + step * k for k in range(steps))),
+                         key=lambda t: t[1])  # fmt: skip
+    for _ in range(refinements):
+        step /= 2.0
+        for y in (best_yaw - step, best_yaw + step):
+            e = error(y)
+            if e < best:
+                best_yaw, best = y, e
+    return float((best_yaw + math.pi) % (2.0 * math.pi) - math.pi), float(best)

@@ -58,7 +58,7 @@ def test_smoke_training_end_to_end(tmp_path):
     np.testing.assert_array_equal(prior(obs[0], z[0]), actions[0])
     np.testing.assert_array_equal(prior(obs, 3 * z), actions)  # latents are normalised
     expected, _ = model.predict(np.concatenate([obs, z], 1).astype(np.float32), deterministic=True)
-    np.testing.assert_allclose(actions, expected, rtol=1e-6)
+    np.testing.assert_allclose(actions, expected, rtol=1e-5, atol=1e-7)  # float32 nets
 
 
 def test_atomic_save_replaces(tmp_path):

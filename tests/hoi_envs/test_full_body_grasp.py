@@ -119,7 +119,7 @@ def test_references_and_trajectory_from_files(tmp_path):
     from hoi_envs.grasp.cache import load_grasps
     from hoi_envs.grasp.reference import save_references
 
-    refs = load_grasps("mug")
+    refs = load_grasps("mug_procedural")
     save_references(tmp_path / "refs.npz", refs)
     traj = Trajectory(np.zeros((4, 3)), np.ones((4, 3)))
     traj.to_npz(tmp_path / "traj.npz")
@@ -146,11 +146,11 @@ def test_references_under_the_table_are_refused_or_dropped():
     from hoi_envs.grasp.cache import load_grasps
     from smplx_assets.objects.library import load_object
 
-    refs = load_grasps("mug")
-    bottom = float(load_object("mug").bounds[0][2])
+    refs = load_grasps("mug_procedural")
+    bottom = float(load_object("mug_procedural").bounds[0][2])
     # Put every wrist just below the noise margin: no usable reference, a clear error.
     low = [_lowered(r, REFERENCE_NOISE / 2 - wrist_table_clearance(r, bottom)) for r in refs]
-    with pytest.raises(ValueError, match="no usable grasp reference for object 'mug'"):
+    with pytest.raises(ValueError, match="no usable grasp reference for object 'mug_procedural'"):
         FullBodyGraspEnv(grasp_references=low)
     # Mixed: only the usable ones are kept, and resets never fail on the others.
     e = FullBodyGraspEnv(grasp_references=[*low, refs[0]])

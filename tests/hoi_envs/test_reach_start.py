@@ -8,6 +8,12 @@ import pytest
 
 from hoi_envs.envs import reach_start as rs
 from hoi_envs.envs.full_body_grasp import FullBodyGraspEnv
+from hoi_envs.envs.reach_start import (
+    REFERENCE_REACH_TOLERANCE,
+    YAW_SEARCH_REFINEMENTS,
+    YAW_SEARCH_STEPS,
+    minimise_over_yaw,
+)
 from hoi_envs.motion.rig import BodyRig, PointTask, solve_point_ik
 from hoi_envs.task.features import reference_in_world
 
@@ -90,7 +96,7 @@ def test_reach_start_zero_never_poses_and_draws_no_extra_randomness():
         for seed in range(3):
             a, _ = plain.reset(seed=seed)
             b, _ = zero.reset(seed=seed)
-            assert not zero.reached_start and zero._reach is None
+            assert not zero.reached_start
             np.testing.assert_array_equal(a, b)
     finally:
         plain.close()
@@ -136,8 +142,8 @@ def test_point_ik_refuses_free_joint_rotation_dofs():
 
 @pytest.mark.parametrize("pd_reference", ["standing", "limits_centre"])
 def test_reach_poses_stay_within_what_the_actions_can_command(pd_reference):
-    e = FullBodyGraspEnv(object_name="mug", stage=1, init_distance=(0.3, 0.4), reach_start=1.0,
-                         pd_reference=pd_reference)  # fmt: skip
+    e = FullBodyGraspEnv(object_name="mug_procedural", stage=1, init_distance=(0.3, 0.4),
+                         reach_start=1.0, pd_reference=pd_reference)  # fmt: skip
     try:
         act = np.flatnonzero(np.isin(e._act_qpos, e._reach.qpos_adr))
         lo = np.maximum(e._ctrl_lo, e._pd_offset - e._half)[act]
@@ -183,7 +189,12 @@ def test_reach_error_is_zero_for_the_humanoids_own_hand_pose(env):
 
 
 def test_reference_reach_keeps_only_reachable_references():
-    kw = {"object_name": "sphere", "init_distance": (0.3, 0.45), "pd_reference": "standing"}
+    kw = {
+        "object_name": "sphere",
+        "init_distance": (0.3, 0.45),
+        "pd_reference": "standing",
+        "object_yaw": "uniform",
+    }  # unturned: some references are out of reach
     every = FullBodyGraspEnv(**kw)
     assert every.reference_reach_errors is None
     errors = FullBodyGraspEnv(reference_reach=10.0, **kw).reference_reach_errors
@@ -226,3 +237,71 @@ def test_reach_retreat_draws_the_pre_grasp_distance_from_its_range():
     for bad in ((0.2, 0.1), (-0.1, 0.1), (0.1,), (0.0, float("inf"))):
         with pytest.raises(ValueError, match="reach_retreat"):
             FullBodyGraspEnv(object_name="sphere", reach_retreat=bad)
+
+
+def test_minimise_over_yaw_finds_an_analytic_minimum_and_wraps():
+    for target in (0.3, -2.0, np.pi - 0.01):
+        calls = []
+
+        def error(y, target=target, calls=calls):
+            calls.append(y)
+            return 1.0 - np.cos(y - target)
+
+        yaw, err = minimise_over_yaw(error)
+        assert -np.pi <= yaw < np.pi
+        gap = (yaw - target + np.pi) % (2 * np.pi) - np.pi
+        assert abs(gap) <= np.pi / (YAW_SEARCH_STEPS * 2**YAW_SEARCH_REFINEMENTS) + 1e-12
+        assert err == pytest.approx(1.0 - np.cos(gap))
+        assert len(calls) == YAW_SEARCH_STEPS + 2 * YAW_SEARCH_REFINEMENTS
+    assert (YAW_SEARCH_STEPS, YAW_SEARCH_REFINEMENTS) == (12, 2)
+    for bad in ((0, 2), (12, -1)):
+        with pytest.raises(ValueError, match="steps"):
+            minimise_over_yaw(np.cos, *bad)
+
+
+def _object_yaw(e):
+    w, _, _, z = e.data.qpos[e._obj_qadr + 3 : e._obj_qadr + 7]
+    return 2.0 * np.arctan2(z, w)
+
+
+def test_object_yaw_reach_turns_each_reference_to_its_best_reach():
+    from hoi_envs.envs.full_body_grasp import (
+        DEFAULT_OBJECT,
+        GRASP_STANCE_DISTANCE,
+        OBJECT_YAW_NOISE,
+        REACH_YAW_NOISE,
+    )
+
+    assert (REACH_YAW_NOISE, OBJECT_YAW_NOISE) == (np.pi / 6, np.pi)
+    assert (GRASP_STANCE_DISTANCE, DEFAULT_OBJECT) == (0.375, "mug_procedural")
+    kw = {"object_name": "sphere", "init_distance": (0.3, 0.45), "stage": 1}
+    reach = FullBodyGraspEnv(noise=False, **kw)
+    unturned = FullBodyGraspEnv(object_yaw="uniform", reference_reach=10.0, **kw)
+    assert unturned.reference_yaws == [0.0] * len(unturned.references)
+    grid = np.linspace(-np.pi, np.pi, YAW_SEARCH_STEPS, endpoint=False)
+    for i, (yaw, err) in enumerate(zip(reach.reference_yaws, reach.reference_reach_errors)):
+        assert err == pytest.approx(reach._stance_reach_error(i, yaw))
+        assert err <= min(reach._stance_reach_error(i, y) for y in grid) + 1e-12
+        assert err <= unturned.reference_reach_errors[i] + 1e-12
+    # Measured: two of the sphere's references are out of reach unturned, none turned.
+    assert max(reach.reference_reach_errors) < REFERENCE_REACH_TOLERANCE
+    assert max(unturned.reference_reach_errors) > REFERENCE_REACH_TOLERANCE
+    for seed in range(4):  # no noise: exactly the reference's yaw
+        reach.reset(seed=seed)
+        gap = _object_yaw(reach) - reach.reference_yaws[reach.ref_index]
+        assert abs((gap + np.pi) % (2 * np.pi) - np.pi) < 1e-9
+    noisy = FullBodyGraspEnv(**kw)
+    gaps = []
+    for seed in range(30):
+        noisy.reset(seed=seed)
+        gap = _object_yaw(noisy) - noisy.reference_yaws[noisy.ref_index]
+        gaps.append(abs((gap + np.pi) % (2 * np.pi) - np.pi))
+    assert max(gaps) <= REACH_YAW_NOISE + 1e-9 and max(gaps) > REACH_YAW_NOISE / 2
+    any_turn = FullBodyGraspEnv(object_yaw="uniform", **kw)
+    turns = []
+    for seed in range(30):
+        any_turn.reset(seed=seed)
+        turns.append(abs(_object_yaw(any_turn)))
+    assert max(turns) > np.pi / 2
+    with pytest.raises(ValueError, match="object_yaw must be one of"):
+        FullBodyGraspEnv(object_yaw="random", **kw)
