@@ -27,9 +27,12 @@ from hoi_envs.metrics import targets_reached
 
 SHIPPED_POLICY: Final[Path] = PRETRAINED_DIR / "hoi_cpu"
 """Folder of the shipped ``cpu`` hand-object policy."""
-EVAL_ENV_KWARGS: Final[Mapping[str, Any]] = MappingProxyType({"reach_start": 0.0})
+EVAL_ENV_KWARGS: Final[Mapping[str, Any]] = MappingProxyType(
+    {"reach_start": 0.0, "terminate_on_drop": True}
+)
 """``FullBodyGrasp-v0`` kwargs of every env :meth:`HOIPolicy.make_env` builds unless overridden:
-the plain standing start (training's reach-start curriculum off)."""
+the plain standing start (training's reach-start curriculum off), and a drop of the object
+ends the episode (as the metrics read it) even where training let it go on."""
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """``obs -> action`` of a :class:`LatentGraspEnv`."""
@@ -69,8 +72,9 @@ class HOIPolicy:
                  **overrides: Any) -> LatentGraspEnv:  # fmt: skip
         """The latent env the policy was trained in, started as the task starts.
 
-        Training's ``reach_start`` curriculum is off here (:data:`EVAL_ENV_KWARGS`: every
-        episode from the plain standing start) unless ``overrides`` set it.
+        Training's ``reach_start`` curriculum is off here and a drop ends the episode
+        (:data:`EVAL_ENV_KWARGS`: every episode from the plain standing start) unless
+        ``overrides`` set them.
 
         Args:
             policy_config: Another action mode / reward mixing (e.g. joint mode for baselines).

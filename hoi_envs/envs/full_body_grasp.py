@@ -249,9 +249,14 @@ class FullBodyGraspEnv(HumanoidEnv):
     (``reference_reach_errors``; the best one when none is, with a warning).
 
     ## Episode end
-    Terminates when the object drops (below the table top by ``DROP_MARGIN`` or on the floor)
+    Terminates when the object drops (below the table top by ``DROP_MARGIN`` or on the floor;
+    unless ``terminate_on_drop=False``, when ``info["object_dropped"]`` only reports it)
     or the humanoid falls (pelvis / head height rule of ``BodyPrior-v0``), or on physics
-    divergence. Time limit from the registration: 300 steps (10 s).
+    divergence. Time limit from the registration: 300 steps (10 s). With the task reward's
+    terms mostly positive, ending the episode at a drop makes touching a free object a risk
+    that keeping the hand off it avoids (measured: a stage-2 policy learned to do so);
+    ``terminate_on_drop=False`` (ours, for training) lets a drop cost what follows it
+    instead -- the reference lies on the floor, out of reach, for the rest of the episode.
 
     ## Arguments
     | argument | default |
@@ -268,6 +273,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``reference_reach`` | None; a distance (m): keep only the references the arm reaches |
     | ``trajectory_start`` | ``"lifted"``: targets advance once the object is held; ``"reached"`` |
     | ``object_yaw`` | ``"reach"``: turned to the reference's reach yaw (+- 30 deg); ``"uniform"`` |
+    | ``terminate_on_drop`` | True: a drop of the object ends the episode |
     | ``noise`` | True |
     | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` or its fields |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
@@ -285,7 +291,7 @@ class FullBodyGraspEnv(HumanoidEnv):
       came within 12 cm of it).
     * v0, revised again (same id): ``object_yaw``, whose default ``"reach"`` turns the
       object to the episode's reference's reach yaw plus up to 30 deg (before: any turn,
-      ``"uniform"``); the default ``object_name`` is ``"mug_procedural"`` (the scanned
+      ``"uniform"``); ``terminate_on_drop`` option; the default ``object_name`` is ``"mug_procedural"`` (the scanned
       ``"mug"``'s synthesised references depend on the MuJoCo release: with 3.17 and 4.2
       none of them starts with the wrist above the table).
     """
@@ -308,6 +314,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         reference_reach: float | None = None,
         trajectory_start: str = "lifted",
         object_yaw: str = "reach",
+        terminate_on_drop: bool = True,
         noise: bool = True,
         reward_config: HOIRewardConfig | Mapping[str, Any] | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
@@ -362,6 +369,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             reference_reach=reference_reach,
             trajectory_start=trajectory_start,
             object_yaw=object_yaw,
+            terminate_on_drop=terminate_on_drop,
             noise=noise,
             reward_config=reward_config,
         )
@@ -372,6 +380,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.reach_retreat = (float(retreat[0]), float(retreat[1]))
         self.trajectory_start = trajectory_start
         self.object_yaw = object_yaw
+        self.terminate_on_drop = bool(terminate_on_drop)
         self.reached_start = False
         """Whether the current episode began at a reach start (:mod:`.reach_start`)."""
         if isinstance(grasp_references, (str, os.PathLike)):
@@ -827,7 +836,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         return self._dropped(float(self.data.qpos[self._obj_qadr + 2]))
 
     def _terminated(self, snap: GraspSnapshot) -> bool:
-        return snap.fallen or snap.dropped
+        return snap.fallen or (snap.dropped and self.terminate_on_drop)
 
     def _step_info(self, snap: GraspSnapshot) -> dict[str, Any]:
         disc = snap.disc_obs

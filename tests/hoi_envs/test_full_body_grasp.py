@@ -75,6 +75,19 @@ def test_stage_one_fixes_the_object():
         FullBodyGraspEnv(stage=3)
 
 
+def test_a_drop_is_reported_but_goes_on_without_terminate_on_drop():
+    e = FullBodyGraspEnv(stage=2, noise=False, terminate_on_drop=False, pd_reference="standing")
+    e.reset(seed=0)
+    e.data.mocap_pos[e._table_mocap][2] = -5.0  # the object falls to the floor
+    seen = []
+    for _ in range(40):
+        _, _, terminated, _, info = e.step(np.zeros(105))
+        seen.append(info["object_dropped"])
+        assert not terminated  # standing under PD: neither a fall nor the drop ends it
+    assert seen[-1] and sum(seen) >= 10
+    assert FullBodyGraspEnv(noise=False).terminate_on_drop is True
+
+
 def test_targets_advance_when_the_wrist_reaches_them():
     wrist = np.array([0.0, -0.6, 1.0])
     traj = Trajectory(np.zeros((3, 3)), np.stack([wrist, wrist + 0.5, wrist + 1.0]))

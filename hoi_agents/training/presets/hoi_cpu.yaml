@@ -18,17 +18,18 @@ kind: hoi
 # policy is always evaluated from the plain standing start), so that the grasp is seen from
 # the first updates on. One worker process per env keeps both cores busy (the frozen priors
 # run in each env's process).
-# Only the grasp references the right arm can reach from there (reference_reach: the
-# wrist and knuckles within a mean 5 cm after IK): about half of the synthesised ones turn
-# the hand in ways the arm's joint limits do not allow (7-13 cm off, measured; the cylinder
-# keeps 3 of 4, the sphere 2, the procedural mug 3; the box's only usable reference is off
-# by 8 cm and is kept with a warning; the scanned mug, whose single reference is off by
-# 11 cm, is left out).
+# The object is turned so that the reference faces the right arm (object_yaw: reach, the
+# env's default; with any turn about half of the synthesised references turned the hand in
+# ways the arm's joint limits do not allow, 7-13 cm off after IK, measured). Only the
+# references the arm reaches at that yaw are kept (reference_reach: the wrist and knuckles
+# within a mean 5 cm after IK; every reference of the four objects passes, at 0.4-3.3 cm).
+# A drop of the free object does not end a training episode (terminate_on_drop: false): with
+# it ending the episode a stage-2 try learned to keep its hand off the object.
 env:
   n_envs: 8
   vec_env: subproc
   kwargs: {init_distance: [0.3, 0.45], reach_start: 0.5, reach_retreat: [0.06, 0.25],
-           reference_reach: 0.05}
+           reference_reach: 0.05, terminate_on_drop: false}
 objects: [box, cylinder, sphere, mug_procedural]
 # The wrist-jerk cost (ours, 1e-5) reaches -15 per step while the humanoid stumbles (-1.5
 # at 1e-6, measured), so the mixed reward is negative and ending the episode early pays;
