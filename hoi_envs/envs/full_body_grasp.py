@@ -5,6 +5,7 @@ The manual is the class docstring: ``help(gym.make("hoi_envs:FullBodyGrasp-v0").
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import warnings
@@ -102,6 +103,9 @@ WRIST_HISTORY: int = 4
 N_REFERENCE_POINTS: int = N_HAND_JOINTS + N_FINGERTIPS
 """Reference points of ``r_x``: the 16 hand joints, then the 5 fingertips (21)."""
 _NONROOT_PARENTS = np.array(HUMANOID_PARENTS[1:])
+_REACH_YAW_MEMO: dict[bytes, tuple[float, float]] = {}
+"""Reach yaw and error per (reference points, grasp stance, IK bounds, body geometry): an env
+built again in the same process reuses the search (about 0.2 s per reference)."""
 
 
 def _reference_rotations_obj(ref: GraspReference) -> np.ndarray:
@@ -291,9 +295,9 @@ class FullBodyGraspEnv(HumanoidEnv):
       came within 12 cm of it).
     * v0, revised again (same id): ``object_yaw``, whose default ``"reach"`` turns the
       object to the episode's reference's reach yaw plus up to 30 deg (before: any turn,
-      ``"uniform"``); ``terminate_on_drop`` option; the default ``object_name`` is ``"mug_procedural"`` (the scanned
-      ``"mug"``'s synthesised references depend on the MuJoCo release: with 3.17 and 4.2
-      none of them starts with the wrist above the table).
+      ``"uniform"``); ``terminate_on_drop`` option; the default ``object_name`` is
+      ``"mug_procedural"`` (the scanned ``"mug"``'s synthesised references depend on the
+      MuJoCo release: with 3.17 and 4.2 none of them starts with the wrist above the table).
     """
 
     variant = "full"
@@ -424,8 +428,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         at :attr:`reference_yaws`; None unless ``object_yaw="reach"`` or ``reference_reach``
         is set."""
         if object_yaw == "reach":
-            found = [minimise_over_yaw(lambda y, i=i: self._stance_reach_error(i, y))
-                     for i in range(len(self.references))]  # fmt: skip
+            found = [self._reach_yaw(i) for i in range(len(self.references))]
             self.reference_yaws = [y for y, _ in found]
             self.reference_reach_errors = [e for _, e in found]
         if reference_reach is not None:
@@ -553,6 +556,20 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.references = [self.references[i] for i in keep]
         self.reference_yaws = [self.reference_yaws[i] for i in keep]
         self._index_references()
+
+    def _reach_yaw(self, index: int) -> tuple[float, float]:
+        """Reach yaw (rad) and its reach error (m) of reference ``index`` (memoised)."""
+        lo, hi = self._reach.lo, self._reach.hi
+        q = self._standing.copy()
+        self._place_object(q, np.array([q[0], q[1] - GRASP_STANCE_DISTANCE]), 0.0)
+        key = hashlib.sha1()
+        for a in (self._ref_points_obj[index], q, lo, hi, self.model.body_pos):
+            key.update(np.ascontiguousarray(a, dtype=float).tobytes())
+        digest = key.digest()
+        if digest not in _REACH_YAW_MEMO:
+            found = minimise_over_yaw(lambda y: self._stance_reach_error(index, y))
+            _REACH_YAW_MEMO[digest] = found
+        return _REACH_YAW_MEMO[digest]
 
     def _stance_reach_error(self, index: int, yaw: float) -> float:
         """:meth:`ReachStart.reach_error` of reference ``index`` from the grasp stance.
