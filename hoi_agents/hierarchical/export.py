@@ -11,7 +11,10 @@ resumed from its own folder), the frozen priors it was trained on as ``priors/bo
 carries them), ``config.yaml`` pointing at those copies (and without the run's
 ``init_from``: the folder depends on nothing outside it), ``priors.json`` (where the priors
 came from, sha256, and the warm start's source if the run had one), and the run's
-``learning_curves.png`` and ``stages.json`` when present.
+``learning_curves.png`` and ``stages.json`` when present, and the grasp references of the
+run's objects as ``references/<object>.npz``, as this machine's cache holds them (the ones
+the run trained on when it trained here: synthesis depends on the MuJoCo release, and a
+loaded policy acts on the references it carries).
 """
 
 from __future__ import annotations
@@ -25,10 +28,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from hoi_agents.hierarchical.rollout import reference_file
 from hoi_agents.hierarchical.trainer import load_hoi_run_config
 from hoi_agents.training.checkpoint import latest_checkpoint
 from hoi_agents.training.config import dump_config
 from hoi_agents.training.prior import resolve_checkpoint
+from hoi_envs.envs.full_body_grasp import DEFAULT_OBJECT
+from hoi_envs.grasp.cache import load_grasps
+from hoi_envs.grasp.reference import save_references
 from hoi_envs.util.cli import make_parser
 
 PRIORS_SUBDIR = "priors"
@@ -90,6 +97,12 @@ def export_policy(run_dir: str | Path, dest: str | Path) -> dict[str, Any]:
     shipped = cfg.replace(body_prior=f"{PRIORS_SUBDIR}/body.zip",
                           hand_prior=f"{PRIORS_SUBDIR}/hand.zip", init_from="")  # fmt: skip
     dump_config(shipped, tmp / "config.yaml")
+    objects = list(cfg.objects) or [str(cfg.env.kwargs.get("object_name", DEFAULT_OBJECT))]
+    for name in objects:
+        path = reference_file(tmp, name)
+        path.parent.mkdir(exist_ok=True)
+        save_references(path, load_grasps(name))
+    info["references"] = [reference_file(Path(), n).as_posix() for n in objects]
     for name in ("learning_curves.png", "stages.json"):
         if (run_dir / name).is_file():
             shutil.copyfile(run_dir / name, tmp / name)

@@ -23,9 +23,12 @@ from hoi_agents.hierarchical.latent_env import LatentEnvConfig, LatentGraspEnv
 from hoi_agents.hierarchical.trainer import load_hoi_model, load_hoi_run_config, make_hoi_env
 from hoi_agents.training.pretrained import PRETRAINED_DIR
 from hoi_agents.training.prior import load_prior
+from hoi_envs.envs.full_body_grasp import DEFAULT_OBJECT
 from hoi_envs.metrics import targets_reached
 
 SHIPPED_POLICY: Final[Path] = PRETRAINED_DIR / "hoi_cpu"
+REFERENCES_SUBDIR: Final[str] = "references"
+"""Subfolder of a policy folder with the grasp references of its objects."""
 """Folder of the shipped ``cpu`` hand-object policy."""
 EVAL_ENV_KWARGS: Final[Mapping[str, Any]] = MappingProxyType(
     {"reach_start": 0.0, "terminate_on_drop": True}
@@ -36,6 +39,17 @@ ends the episode (as the metrics read it) even where training let it go on."""
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """``obs -> action`` of a :class:`LatentGraspEnv`."""
+
+
+def reference_file(folder: str | Path, object_name: str) -> Path:
+    """Where a policy folder keeps the grasp references of an object it was trained on.
+
+    ``<folder>/references/<name>.npz``, ``name`` the library name or a mesh file's stem.
+    Synthesised references depend on the MuJoCo release (the same synthesis gave other
+    references on MuJoCo 3.17 and 4.2, measured), so a shipped policy carries the ones it
+    was trained and evaluated on.
+    """
+    return Path(folder) / REFERENCES_SUBDIR / f"{Path(object_name).stem}.npz"
 
 
 def resolve_prior_spec(spec: str, folder: Path) -> str:
@@ -74,14 +88,21 @@ class HOIPolicy:
 
         Training's ``reach_start`` curriculum is off here and a drop ends the episode
         (:data:`EVAL_ENV_KWARGS`: every episode from the plain standing start) unless
-        ``overrides`` set them.
+        ``overrides`` set them. An object whose references the folder carries
+        (:func:`reference_file`, written by the export) gets those, not this machine's
+        synthesis, unless ``overrides`` pass ``grasp_references``.
 
         Args:
             policy_config: Another action mode / reward mixing (e.g. joint mode for baselines).
             **overrides: ``FullBodyGrasp-v0`` kwargs replacing the run's.
         """
         cfg = self.config if policy_config is None else self.config.replace(policy=policy_config)
-        return make_hoi_env(cfg, self.priors, **{**EVAL_ENV_KWARGS, **overrides})
+        kwargs = {**EVAL_ENV_KWARGS, **overrides}
+        name = kwargs.get("object_name", cfg.env.kwargs.get("object_name", DEFAULT_OBJECT))
+        carried = reference_file(self.folder, str(name))
+        if "grasp_references" not in kwargs and carried.is_file():
+            kwargs["grasp_references"] = str(carried)
+        return make_hoi_env(cfg, self.priors, **kwargs)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic action for one observation (normalised as in training)."""

@@ -141,9 +141,22 @@ def test_export_makes_a_self_contained_policy_folder(policy, tmp_path):
     assert len(info["body_prior"]["sha256"]) == 64
     pol = HOIPolicy(dest)
     assert pol.config.body_prior == "priors/body.zip"
+    assert info["references"] == ["references/sphere.npz"]
     env = pol.make_env(object_name="sphere")
     try:
         assert rollout(env, pol, 0, max_frames=3).n_frames >= 3
+    finally:
+        env.close()
+    # The folder's references, not this machine's synthesis, are what a loaded policy uses.
+    from hoi_agents.hierarchical.rollout import reference_file
+    from hoi_envs.grasp.reference import load_references, save_references
+
+    carried = load_references(reference_file(dest, "sphere"))
+    save_references(reference_file(dest, "sphere"), carried[:1])
+    env = pol.make_env(object_name="sphere")
+    try:
+        assert len(env.unwrapped.references) == 1
+        assert np.array_equal(env.unwrapped.references[0].hand_qpos, carried[0].hand_qpos)
     finally:
         env.close()
     with pytest.raises(FileExistsError):
