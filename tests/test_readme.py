@@ -113,10 +113,10 @@ VARIANTS: dict[str, str] = dict(
             f"{PY} -m hoi_agents.train hoi --resume {{T}}/runs/hoi_smoke-000 --no-progress-bar",
         ),
         (
-            f"{PY} -m hoi_agents.synthesize --object mug --trajectory lift_arc --seed 3 "
-            "--out out/mug",
-            f"{PY} -m hoi_agents.synthesize --object mug --trajectory lift_arc --seed 3 "
-            f"--out {{T}}/out/mug {SYNTH_FAST}",
+            f"{PY} -m hoi_agents.synthesize --object cylinder --trajectory lift_arc --seed 3 "
+            "--out out/cylinder",
+            f"{PY} -m hoi_agents.synthesize --object cylinder --trajectory lift_arc --seed 3 "
+            f"--out {{T}}/out/cylinder {SYNTH_FAST}",
         ),
         (
             f"{PY} -m hoi_agents.synthesize --object /path/to/mesh.obj --out out/mine",

@@ -72,7 +72,8 @@ def test_baseline_env_is_the_env_the_baselines_run_in():
     # Evaluated from the plain start, with the body prior's PD reference.
     assert setting == {"id": pol.config.env.id,
                        "kwargs": {**kwargs, "init_distance": list(kwargs["init_distance"]),
-                                  "reach_start": 0.0, "pd_reference": "standing"},
+                                  "reach_start": 0.0, "terminate_on_drop": True,
+                                  "pd_reference": "standing"},
                        "task_reward": pol.config.task_reward,
                        "llc_steps": pol.config.policy.llc_steps}  # fmt: skip
     env = pol.make_env(object_name="sphere")
