@@ -1,7 +1,8 @@
 """SB3 callbacks of the hand-object policy: the two-stage schedule and the reward/grasp logs.
 
 :class:`StageSchedule` starts every env in stage 1 (object fixed to the table) and switches
-them all to stage 2 (free object) at the first of a step budget or a stage-1 grasp rate
+them to stage 2 (free object; a ``fixed_share`` of them may stay fixed) at the first of a
+step budget or a stage-1 grasp rate
 (:class:`~hoi_agents.training.hoi_config.StageConfig`); the switch is written to
 ``<run>/stages.json`` (step, reason, grasp rate) so a resumed run continues in its stage and
 the run records when it happened.
@@ -75,7 +76,18 @@ class StageSchedule(BaseCallback):
             recorded = read_stage(self.run_dir)
             self.stage = int(recorded["stage"])
             self.switch = recorded if self.stage == 2 else None
-        self.training_env.env_method("set_stage", self.stage)
+        self._apply_stage()
+
+    def _apply_stage(self) -> None:
+        """Set every env's stage (in stage 2 the first ``fixed_share`` of them stay at 1)."""
+        env = self.training_env
+        fixed = round(self.config.fixed_share * env.num_envs) if self.stage == 2 else 0
+        if not fixed:
+            env.env_method("set_stage", self.stage)
+            return
+        env.env_method("set_stage", 1, indices=list(range(fixed)))
+        if fixed < env.num_envs:
+            env.env_method("set_stage", 2, indices=list(range(fixed, env.num_envs)))
 
     def _reason(self) -> str | None:
         cfg = self.config
@@ -98,7 +110,7 @@ class StageSchedule(BaseCallback):
                 self.switch = {"stage": 2, "switched_at_step": int(self.num_timesteps),
                                "reason": reason, "grasp_rate": None if np.isnan(rate) else rate,
                                "episodes": len(self.recent)}  # fmt: skip
-                self.training_env.env_method("set_stage", 2)
+                self._apply_stage()
                 if self.run_dir is not None:
                     _write_json(self.run_dir / STAGES_FILE, self.switch)
         self.logger.record("train/stage", self.stage)

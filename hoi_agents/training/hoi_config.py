@@ -31,6 +31,13 @@ class StageConfig:
     """Stage-1 grasp rate that starts stage 2 (0: no success-based switch)."""
     window: int = 100
     """Episodes the grasp rate is measured over."""
+    fixed_share: float = 0.0
+    """Share of the training envs (the first ``round(fixed_share * n_envs)``) that keep the
+    object fixed in stage 2 (ours; 0: every env frees it, the paper's). A policy trained with
+    the object welded may lean on it and slam the hand into it; freed all at once it knocks
+    the object off and falls (measured), and the grasp it had learned is no longer rewarded
+    anywhere. Keeping some envs in stage 1 keeps that grasp rewarded while the others teach
+    handling a free object."""
 
     def __post_init__(self) -> None:
         if self.switch_steps < 0 or not 0.0 <= self.switch_grasp_rate <= 1.0 or self.window < 1:
@@ -38,6 +45,8 @@ class StageConfig:
                 f"stages need switch_steps >= 0, 0 <= switch_grasp_rate <= 1, window >= 1, got "
                 f"{self.switch_steps}/{self.switch_grasp_rate}/{self.window}"
             )
+        if not 0.0 <= self.fixed_share < 1.0:
+            raise ValueError(f"stages.fixed_share must be in [0, 1), got {self.fixed_share!r}")
 
 
 @dataclass(frozen=True)

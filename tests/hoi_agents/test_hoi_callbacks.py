@@ -17,9 +17,9 @@ class FakeVecEnv:
     def __init__(self):
         self.stages = []
 
-    def env_method(self, name, *args):
+    def env_method(self, name, *args, indices=None):
         assert name == "set_stage"
-        self.stages.append(args[0])
+        self.stages.append(args[0] if indices is None else (args[0], indices))
 
 
 class FakeModel:
@@ -115,3 +115,21 @@ def test_logger_means_per_rollout():
     assert values["style/body"] == 2.0 and values["task/position"] == 0.25
     assert values["grasp/reached_rate"] == 1.0 and values["grasp/success_rate"] == 0.0
     assert values["grasp/episodes"] == 1
+
+
+def test_fixed_share_keeps_the_first_envs_fixed_in_stage_two(tmp_path):
+    model = FakeModel()
+    model.env.num_envs = 8
+    cb = StageSchedule(StageConfig(switch_steps=4, switch_grasp_rate=0.0, fixed_share=0.25),
+                       tmp_path)  # fmt: skip
+    run(cb, model, [False] * 2)
+    assert cb.stage == 2
+    assert model.env.stages == [1, (1, [0, 1]), (2, [2, 3, 4, 5, 6, 7])]
+    resumed = FakeModel()
+    resumed.env.num_envs = 8
+    run(StageSchedule(StageConfig(fixed_share=0.25), tmp_path), resumed, [])
+    assert resumed.env.stages == [(1, [0, 1]), (2, [2, 3, 4, 5, 6, 7])]
+    assert StageConfig().fixed_share == 0.0
+    for bad in (-0.1, 1.0):
+        with pytest.raises(ValueError, match="fixed_share"):
+            StageConfig(fixed_share=bad)
