@@ -4,8 +4,8 @@
 # learning rate 2e-5 (the paper's 1e-4 clipped 62 % of the PPO ratios, measured). Stage 2 once
 # half of the last 100 training episodes reach the stage-1 grasp, at 2 M steps at the latest:
 # on this budget the stage-1 grasp is what is still being learned (the reach and contact terms
-# were rising at 1.1 M steps). Objects: the report's four (the box keeps 1 of its 4
-# references: the others start with the wrist below the table top).
+# were rising at 1.1 M steps). Objects: the report's four (of the flat box's synthesised
+# references only those whose wrist starts above the table top are kept).
 name: hoi_cpu
 kind: hoi
 # Starts 0.3-0.45 m from the object (the paper's 0.6-1.5 m needs walking, which the cpu body
