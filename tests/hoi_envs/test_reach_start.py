@@ -283,7 +283,7 @@ def test_object_yaw_reach_turns_each_reference_to_its_best_reach():
         assert err == pytest.approx(reach._stance_reach_error(i, yaw))
         assert err <= min(reach._stance_reach_error(i, y) for y in grid) + 1e-12
         assert err <= unturned.reference_reach_errors[i] + 1e-12
-    # Measured: two of the sphere's references are out of reach unturned, none turned.
+    # Measured: some of the sphere's references are out of reach unturned, none turned.
     assert max(reach.reference_reach_errors) < REFERENCE_REACH_TOLERANCE
     assert max(unturned.reference_reach_errors) > REFERENCE_REACH_TOLERANCE
     for seed in range(4):  # no noise: exactly the reference's yaw
