@@ -12,7 +12,7 @@ carries them), ``config.yaml`` pointing at those copies (and without the run's
 ``init_from``: the folder depends on nothing outside it), ``priors.json`` (where the priors
 came from, sha256, and the warm start's source if the run had one), and the run's
 ``learning_curves.png`` and ``stages.json`` when present, and the grasp references of the
-run's objects as ``references/<object>.npz``, as this machine's cache holds them (the ones
+run's library objects as ``references/<object>.npz``, as this machine's cache holds them (the ones
 the run trained on when it trained here: synthesis depends on the MuJoCo release, and a
 loaded policy acts on the references it carries).
 """
@@ -98,11 +98,12 @@ def export_policy(run_dir: str | Path, dest: str | Path) -> dict[str, Any]:
                           hand_prior=f"{PRIORS_SUBDIR}/hand.zip", init_from="")  # fmt: skip
     dump_config(shipped, tmp / "config.yaml")
     objects = list(cfg.objects) or [str(cfg.env.kwargs.get("object_name", DEFAULT_OBJECT))]
-    for name in objects:
+    library = [n for n in objects if reference_file(tmp, n) is not None]
+    for name in library:
         path = reference_file(tmp, name)
         path.parent.mkdir(exist_ok=True)
         save_references(path, load_grasps(name))
-    info["references"] = [reference_file(Path(), n).as_posix() for n in objects]
+    info["references"] = [reference_file(Path(), n).as_posix() for n in library]
     for name in ("learning_curves.png", "stages.json"):
         if (run_dir / name).is_file():
             shutil.copyfile(run_dir / name, tmp / name)

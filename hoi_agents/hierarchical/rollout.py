@@ -27,9 +27,9 @@ from hoi_envs.envs.full_body_grasp import DEFAULT_OBJECT
 from hoi_envs.metrics import targets_reached
 
 SHIPPED_POLICY: Final[Path] = PRETRAINED_DIR / "hoi_cpu"
-REFERENCES_SUBDIR: Final[str] = "references"
-"""Subfolder of a policy folder with the grasp references of its objects."""
 """Folder of the shipped ``cpu`` hand-object policy."""
+REFERENCES_SUBDIR: Final[str] = "references"
+"""Subfolder of a policy folder with the grasp references of its library objects."""
 EVAL_ENV_KWARGS: Final[Mapping[str, Any]] = MappingProxyType(
     {"reach_start": 0.0, "terminate_on_drop": True}
 )
@@ -41,15 +41,19 @@ Policy = Callable[[np.ndarray], np.ndarray]
 """``obs -> action`` of a :class:`LatentGraspEnv`."""
 
 
-def reference_file(folder: str | Path, object_name: str) -> Path:
-    """Where a policy folder keeps the grasp references of an object it was trained on.
+def reference_file(folder: str | Path, object_name: str) -> Path | None:
+    """Where a policy folder keeps the grasp references of a library object it was trained on.
 
-    ``<folder>/references/<name>.npz``, ``name`` the library name or a mesh file's stem.
-    Synthesised references depend on the MuJoCo release (the same synthesis gave other
-    references on MuJoCo 3.17 and 4.2, measured), so a shipped policy carries the ones it
-    was trained and evaluated on.
+    ``<folder>/references/<name>.npz``; None for a mesh path (a user's mesh is not the
+    library object of the same stem, and its references come from the cache). Synthesised
+    references depend on the MuJoCo release (the same synthesis gave other references on
+    MuJoCo 3.17 and 4.2, measured), so a shipped policy carries the ones it was trained and
+    evaluated on.
     """
-    return Path(folder) / REFERENCES_SUBDIR / f"{Path(object_name).stem}.npz"
+    path = Path(object_name)
+    if path.suffix or path.name != object_name:
+        return None
+    return Path(folder) / REFERENCES_SUBDIR / f"{object_name}.npz"
 
 
 def resolve_prior_spec(spec: str, folder: Path) -> str:
@@ -100,7 +104,7 @@ class HOIPolicy:
         kwargs = {**EVAL_ENV_KWARGS, **overrides}
         name = kwargs.get("object_name", cfg.env.kwargs.get("object_name", DEFAULT_OBJECT))
         carried = reference_file(self.folder, str(name))
-        if "grasp_references" not in kwargs and carried.is_file():
+        if "grasp_references" not in kwargs and carried is not None and carried.is_file():
             kwargs["grasp_references"] = str(carried)
         return make_hoi_env(cfg, self.priors, **kwargs)
 

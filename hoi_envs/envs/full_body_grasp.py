@@ -73,8 +73,9 @@ REACH_YAW_NOISE: float = np.pi / 6
 """Uniform noise (rad) on the object's yaw around the reference's reach yaw at reset
 (``object_yaw="reach"``; paper 5.1 adds yaw noise without giving its size). Ours: within
 30 deg of the best yaw the reach IK's error stays near its minimum on the library objects
-(at most 0.05 m on 90 % of those yaws, measured at 15 deg spacing), beyond it rises to the
-7-13 cm of unreachable turns."""
+(at most 0.05 m at 69 of the 70 yaws 0, 15 and 30 deg either side of the best of the 14
+references of box, cylinder, sphere and procedural mug, measured); beyond it rises to up to
+7-13 cm per reference."""
 REFERENCE_NOISE: float = 0.01
 """Uniform noise (m) on the reference joint positions (paper appendix C; its value was lost
 from our copy of the paper: 1 cm is our choice)."""

@@ -151,6 +151,7 @@ def test_export_makes_a_self_contained_policy_folder(policy, tmp_path):
     from hoi_agents.hierarchical.rollout import reference_file
     from hoi_envs.grasp.reference import load_references, save_references
 
+    assert reference_file(dest, "meshes/sphere.obj") is None  # a user's mesh, not the library's
     carried = load_references(reference_file(dest, "sphere"))
     save_references(reference_file(dest, "sphere"), carried[:1])
     env = pol.make_env(object_name="sphere")
