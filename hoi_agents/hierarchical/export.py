@@ -98,12 +98,14 @@ def export_policy(run_dir: str | Path, dest: str | Path) -> dict[str, Any]:
                           hand_prior=f"{PRIORS_SUBDIR}/hand.zip", init_from="")  # fmt: skip
     dump_config(shipped, tmp / "config.yaml")
     objects = list(cfg.objects) or [str(cfg.env.kwargs.get("object_name", DEFAULT_OBJECT))]
-    library = [n for n in objects if reference_file(tmp, n) is not None]
-    for name in library:
+    info["references"] = []
+    for name in objects:
         path = reference_file(tmp, name)
+        if path is None:  # a user's mesh: its references stay in the cache
+            continue
         path.parent.mkdir(exist_ok=True)
         save_references(path, load_grasps(name))
-    info["references"] = [reference_file(Path(), n).as_posix() for n in library]
+        info["references"].append(path.relative_to(tmp).as_posix())
     for name in ("learning_curves.png", "stages.json"):
         if (run_dir / name).is_file():
             shutil.copyfile(run_dir / name, tmp / name)

@@ -49,7 +49,7 @@ from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig, reward_confi
 from hoi_envs.task.step_reward import hoi_step_reward
 from hoi_envs.task.trajectories import TARGET_NOISE_M, Trajectory, add_noise, procedural_trajectory
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
-from hoi_envs.util.rotations import axis_angle_to_matrix
+from hoi_envs.util.rotations import axis_angle_to_matrix, rot_z
 from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS, HUMANOID_PARENTS
 from smplx_assets.objects.library import load_object
 from smplx_assets.scene import TABLE_HALF_SIZE, TABLE_HEIGHT, SceneConfig
@@ -560,11 +560,9 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     def _reach_yaw(self, index: int) -> tuple[float, float]:
         """Reach yaw (rad) and its reach error (m) of reference ``index`` (memoised)."""
-        lo, hi = self._reach.lo, self._reach.hi
-        q = self._standing.copy()
-        self._place_object(q, np.array([q[0], q[1] - GRASP_STANCE_DISTANCE]), 0.0)
         key = hashlib.sha1()
-        for a in (self._ref_points_obj[index], q, lo, hi, self.model.body_pos):
+        for a in (self._ref_points_obj[index], self._stance_qpos(0.0), self._reach.lo,
+                  self._reach.hi, self.model.body_pos):  # fmt: skip
             key.update(np.ascontiguousarray(a, dtype=float).tobytes())
         digest = key.digest()
         if digest not in _REACH_YAW_MEMO:
@@ -572,18 +570,20 @@ class FullBodyGraspEnv(HumanoidEnv):
             _REACH_YAW_MEMO[digest] = found
         return _REACH_YAW_MEMO[digest]
 
-    def _stance_reach_error(self, index: int, yaw: float) -> float:
-        """:meth:`ReachStart.reach_error` of reference ``index`` from the grasp stance.
+    def _stance_qpos(self, yaw: float) -> np.ndarray:
+        """``qpos`` of the grasp stance, the object turned ``yaw`` (rad).
 
-        Standing :data:`GRASP_STANCE_DISTANCE` from the object, the object turned ``yaw``
-        (rad), no noise.
+        Standing :data:`GRASP_STANCE_DISTANCE` from the object, no noise.
         """
         q = self._standing.copy()
         self._place_object(q, np.array([q[0], q[1] - GRASP_STANCE_DISTANCE]), yaw)
+        return q
+
+    def _stance_reach_error(self, index: int, yaw: float) -> float:
+        """:meth:`ReachStart.reach_error` of reference ``index`` from the grasp stance."""
+        q = self._stance_qpos(yaw)
         pos = q[self._obj_qadr : self._obj_qadr + 3]
-        c, s = np.cos(yaw), np.sin(yaw)
-        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        points = reference_in_world(self._ref_points_obj[index], pos, rot)
+        points = reference_in_world(self._ref_points_obj[index], pos, rot_z(yaw))
         return self._reach.reach_error(q, points)
 
     def _place_object(self, q: np.ndarray, obj_xy: np.ndarray, yaw: float) -> None:
