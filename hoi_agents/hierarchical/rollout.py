@@ -31,11 +31,11 @@ SHIPPED_POLICY: Final[Path] = PRETRAINED_DIR / "hoi_cpu"
 REFERENCES_SUBDIR: Final[str] = "references"
 """Subfolder of a policy folder with the grasp references of its library objects."""
 EVAL_ENV_KWARGS: Final[Mapping[str, Any]] = MappingProxyType(
-    {"reach_start": 0.0, "terminate_on_drop": True}
+    {"reach_start": 0.0, "grasp_start": 0.0, "terminate_on_drop": True}
 )
 """``FullBodyGrasp-v0`` kwargs of every env :meth:`HOIPolicy.make_env` builds unless overridden:
-the plain standing start (training's reach-start curriculum off), and a drop of the object
-ends the episode (as the metrics read it) even where training let it go on."""
+the plain standing start (training's reach-start and grasped-start curricula off), and a drop
+of the object ends the episode (as the metrics read it) even where training let it go on."""
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """``obs -> action`` of a :class:`LatentGraspEnv`."""
@@ -90,8 +90,8 @@ class HOIPolicy:
                  **overrides: Any) -> LatentGraspEnv:  # fmt: skip
         """The latent env the policy was trained in, started as the task starts.
 
-        Training's ``reach_start`` curriculum is off here and a drop ends the episode
-        (:data:`EVAL_ENV_KWARGS`: every episode from the plain standing start) unless
+        Training's ``reach_start`` / ``grasp_start`` curricula are off here and a drop ends the
+        episode (:data:`EVAL_ENV_KWARGS`: every episode from the plain standing start) unless
         ``overrides`` set them. An object whose references the folder carries
         (:func:`reference_file`, written by the export) gets those, not this machine's
         synthesis, unless ``overrides`` pass ``grasp_references``.

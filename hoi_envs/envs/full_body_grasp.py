@@ -19,6 +19,15 @@ from gymnasium import spaces
 
 from hoi_envs.envs.base import DEFAULT_PD_REFERENCE, POLICY_HZ, HumanoidEnv, humanoid_fallen
 from hoi_envs.envs.frame import FrameProduct, StateFrame
+from hoi_envs.envs.grasped_start import (
+    GRASPED_MAX_TILT,
+    GRASPED_MIN_CONTACTS,
+    body_penetrates,
+    hull_points,
+    lowest_point,
+    object_pose_in_hand,
+    tilt,
+)
 from hoi_envs.envs.reach_start import PRE_GRASP_RETREAT, ReachStart, minimise_over_yaw
 from hoi_envs.envs.step_features import BodyRows, HandRows, joint_batches
 from hoi_envs.grasp.cache import load_grasps
@@ -49,7 +58,7 @@ from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig, reward_confi
 from hoi_envs.task.step_reward import hoi_step_reward
 from hoi_envs.task.trajectories import TARGET_NOISE_M, Trajectory, add_noise, procedural_trajectory
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
-from hoi_envs.util.rotations import axis_angle_to_matrix, rot_z
+from hoi_envs.util.rotations import axis_angle_to_matrix, matrix_to_quat, rot_z
 from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS, HUMANOID_PARENTS
 from smplx_assets.objects.library import load_object
 from smplx_assets.scene import TABLE_HALF_SIZE, TABLE_HEIGHT, SceneConfig
@@ -229,7 +238,12 @@ class FullBodyGraspEnv(HumanoidEnv):
     penetrates the object falls back to the plain start; ``reach_retreat=(lo, hi)`` draws
     the pre-grasp's distance back from the grasp uniformly, so that the approach is practised
     from along its way);
-    ``reached_start`` tells which. Training noise
+    ``reached_start`` tells which. With ``grasp_start=p`` (ours, for stage 2; standing
+    starts only) a share ``p`` begins with the object in the right hand: the arm posed by
+    the reach IK at the reference, the fingers at its hinge angles, the object moved into
+    the hand and the table moved to meet the object's lowest point
+    (:mod:`hoi_envs.envs.grasped_start`; ``grasped_start`` tells which; a rejected pose falls
+    back to the plain start). Training noise
     (``noise=True``): object position (and the table with it) and yaw, the reference joint
     positions and the trajectory targets (uniform).
 
@@ -275,6 +289,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``init_distance`` | ``INIT_DISTANCE_RANGE`` = (0.6, 1.5): root-to-object range (m) |
     | ``reach_start`` | 0.0: share of standing starts with the hand at a pre-grasp |
     | ``reach_retreat`` | (0.06, 0.06): range (m) of the pre-grasp's distance from the grasp |
+    | ``grasp_start`` | 0.0: share of standing starts with the object in the hand |
     | ``reference_reach`` | None; a distance (m): keep only the references the arm reaches |
     | ``trajectory_start`` | ``"lifted"``: targets advance once the object is held; ``"reached"`` |
     | ``object_yaw`` | ``"reach"``: turned to the reference's reach yaw (+- 30 deg); ``"uniform"`` |
@@ -299,6 +314,8 @@ class FullBodyGraspEnv(HumanoidEnv):
       ``"uniform"``); ``terminate_on_drop`` option; the default ``object_name`` is
       ``"mug_procedural"`` (the scanned ``"mug"``'s synthesised references depend on the
       MuJoCo release: with 3.17 and 4.2 none of them starts with the wrist above the table).
+    * v0, revised (same id): ``grasp_start`` option (off by default); the drop rule measures
+      from the episode's table top (moved only by a grasped start).
     """
 
     variant = "full"
@@ -316,6 +333,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         init_distance: tuple[float, float] = INIT_DISTANCE_RANGE,
         reach_start: float = 0.0,
         reach_retreat: tuple[float, float] = (PRE_GRASP_RETREAT, PRE_GRASP_RETREAT),
+        grasp_start: float = 0.0,
         reference_reach: float | None = None,
         trajectory_start: str = "lifted",
         object_yaw: str = "reach",
@@ -342,6 +360,13 @@ class FullBodyGraspEnv(HumanoidEnv):
             raise ValueError(f"reach_start must be a probability in [0, 1], got {reach_start!r}")
         if reach_start and init != "standing":
             raise ValueError(f"reach_start needs init='standing', got init={init!r}")
+        if not 0.0 <= float(grasp_start) <= 1.0:
+            raise ValueError(f"grasp_start must be a probability in [0, 1], got {grasp_start!r}")
+        if grasp_start and init != "standing":
+            raise ValueError(f"grasp_start needs init='standing', got init={init!r}")
+        if float(reach_start) + float(grasp_start) > 1.0:
+            raise ValueError(f"reach_start + grasp_start are shares of the episodes and must sum "
+                             f"to at most 1, got {reach_start!r} + {grasp_start!r}")  # fmt: skip
         retreat = np.asarray(reach_retreat, dtype=float).ravel()
         if retreat.size != 2 or not (np.all(np.isfinite(retreat))
                                      and 0.0 <= retreat[0] <= retreat[1]):  # fmt: skip
@@ -371,6 +396,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             init_distance=(lo, hi),
             reach_start=float(reach_start),
             reach_retreat=(float(retreat[0]), float(retreat[1])),
+            grasp_start=float(grasp_start),
             reference_reach=reference_reach,
             trajectory_start=trajectory_start,
             object_yaw=object_yaw,
@@ -386,8 +412,12 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.trajectory_start = trajectory_start
         self.object_yaw = object_yaw
         self.terminate_on_drop = bool(terminate_on_drop)
+        self.grasp_start = float(grasp_start)
         self.reached_start = False
         """Whether the current episode began at a reach start (:mod:`.reach_start`)."""
+        self.grasped_start = False
+        """Whether the current episode began with the object in the hand
+        (:mod:`.grasped_start`)."""
         if isinstance(grasp_references, (str, os.PathLike)):
             grasp_references = load_references(grasp_references)
         if isinstance(trajectory, (str, os.PathLike)):
@@ -418,7 +448,14 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._object_bottom = float(obj.bounds[0][2])
         self._weight = obj.mass * self.reward_config.gravity
         self._build_plan()
-        needs_ik = self.reach_start > 0.0 or object_yaw == "reach" or reference_reach is not None
+        needs_ik = (self.reach_start > 0.0 or self.grasp_start > 0.0 or object_yaw == "reach"
+                    or reference_reach is not None)  # fmt: skip
+        self._table_top = TABLE_HEIGHT
+        if self.grasp_start > 0.0:
+            self._object_points = hull_points(obj.load_mesh().vertices)
+            root = m.body_rootid[self._body_ids[0]]
+            hand = [m.body(j).id for j in HAND_JOINTS]
+            self._arm_bodies = np.setdiff1d(np.flatnonzero(m.body_rootid == root), hand)
         self._reach = self._reach_solver() if needs_ik else None
         self.reference_yaws: list[float] = [0.0] * len(self.references)
         """Per reference: the object's yaw (rad) at reset before the noise (the reach yaw
@@ -587,7 +624,13 @@ class FullBodyGraspEnv(HumanoidEnv):
         return self._reach.reach_error(q, points)
 
     def _place_object(self, q: np.ndarray, obj_xy: np.ndarray, yaw: float) -> None:
-        """Write the object's free joint into ``q``: on the table at ``obj_xy``, turned ``yaw``."""
+        """Write the object's free joint into ``q``: on the table at ``obj_xy``, turned ``yaw``.
+
+        The table (a mocap body) is moved under it, ``OBJECT_EDGE_OFFSET`` from its near edge.
+        """
+        hy = TABLE_HALF_SIZE[1]
+        self.data.mocap_pos[self._table_mocap] = [obj_xy[0], obj_xy[1] - (hy - OBJECT_EDGE_OFFSET),
+                                                  TABLE_HEIGHT - TABLE_HALF_SIZE[2]]  # fmt: skip
         z = TABLE_HEIGHT - self._object_bottom + OBJECT_TABLE_GAP
         q[self._obj_qadr : self._obj_qadr + 3] = [obj_xy[0], obj_xy[1], z]
         q[self._obj_qadr + 3 : self._obj_qadr + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
@@ -667,10 +710,6 @@ class FullBodyGraspEnv(HumanoidEnv):
             obj_xy += rng.uniform(-OBJECT_POS_NOISE, OBJECT_POS_NOISE, 2)
             turn = REACH_YAW_NOISE if self.object_yaw == "reach" else OBJECT_YAW_NOISE
             yaw += rng.uniform(-turn, turn)
-        hy = TABLE_HALF_SIZE[1]
-        table_pos = np.array([obj_xy[0], obj_xy[1] - (hy - OBJECT_EDGE_OFFSET),
-                              TABLE_HEIGHT - TABLE_HALF_SIZE[2]])  # fmt: skip
-        d.mocap_pos[self._table_mocap] = table_pos
         self._place_object(q, obj_xy, yaw)
         d.qpos[:] = q
         d.qvel[:] = 0.0
@@ -685,10 +724,15 @@ class FullBodyGraspEnv(HumanoidEnv):
         else:
             noise = np.zeros((N_REFERENCE_POINTS, 3))
         self._set_reference(index, noise)
-        self.reached_start = False
-        if self.reach_start > 0.0 and rng.uniform() < self.reach_start:
-            lo, hi = self.reach_retreat
-            self._pose_reach_start(q, lo if lo == hi else float(rng.uniform(lo, hi)))
+        self.reached_start = self.grasped_start = False
+        self._table_top = TABLE_HEIGHT
+        if self.reach_start > 0.0 or self.grasp_start > 0.0:
+            u = rng.uniform()
+            if u < self.grasp_start:
+                self._pose_grasped_start(q)
+            elif u < self.grasp_start + self.reach_start:
+                lo, hi = self.reach_retreat
+                self._pose_reach_start(q, lo if lo == hi else float(rng.uniform(lo, hi)))
         self.trajectory = self._make_trajectory(rng)
         self._set_targets()
         self._wrist_hist = [d.xpos[self._body_ids[self._wrist]].tolist()] * WRIST_HISTORY
@@ -719,6 +763,51 @@ class FullBodyGraspEnv(HumanoidEnv):
         d.ctrl[:] = self._clip_ctrl(reached[self._act_qpos])
         mujoco.mj_kinematics(m, d)
         self.reached_start = True
+
+    def _pose_grasped_start(self, q: np.ndarray) -> None:
+        """Pose the hand at the reference and move the object into it (kept if accepted).
+
+        :mod:`hoi_envs.envs.grasped_start`; on rejection ``data`` holds the plain start again.
+        """
+        d, m = self.data, self.model
+        plain, table0 = q.copy(), d.mocap_pos[self._table_mocap].copy()
+        q = self._stance_qpos(self.reference_yaws[self.ref_index])
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        pos, rot = self._object_pose()
+        reached = self._reach.pose(q, reference_in_world(self._ref_points_obj[self.ref_index],
+                                   pos, rot), pos, 0.0, check_penetration=False)  # fmt: skip
+        if reached is None:
+            self._restore_start(plain, table0)
+            return
+        fingers = self._act_qpos[self.finger_actuators]
+        reached[fingers] = self.reference_finger_hinges
+        d.qpos[:] = reached
+        mujoco.mj_kinematics(m, d)
+        w = self._body_ids[self._wrist]
+        ref = self.references[self.ref_index]
+        obj_pos, obj_rot = object_pose_in_hand(d.xpos[w], d.xmat[w].reshape(3, 3), ref)
+        a = self._obj_qadr
+        d.qpos[a : a + 3], d.qpos[a + 3 : a + 7] = obj_pos, matrix_to_quat(obj_rot)
+        top = lowest_point(self._object_points, obj_pos, obj_rot) - OBJECT_TABLE_GAP
+        d.mocap_pos[self._table_mocap][2] = top - TABLE_HALF_SIZE[2]
+        mujoco.mj_fwdPosition(m, d)
+        touching = int(np.count_nonzero(self.hand_object_contacts()))
+        if (touching < GRASPED_MIN_CONTACTS or tilt(obj_rot) > GRASPED_MAX_TILT
+                or body_penetrates(m, d, self._arm_bodies, self._object_body)):  # fmt: skip
+            self._restore_start(plain, table0)
+            return
+        d.ctrl[:] = self._clip_ctrl(d.qpos[self._act_qpos])
+        m.eq_data[self._fix_eq][3:10] = d.qpos[a : a + 7]
+        self._obj_init = obj_pos.copy()
+        self._table_top = top
+        self.grasped_start = True
+
+    def _restore_start(self, q: np.ndarray, table_pos: np.ndarray) -> None:
+        """Put ``data`` back at the start ``q`` with the table at ``table_pos``."""
+        self.data.qpos[:] = q
+        self.data.mocap_pos[self._table_mocap] = table_pos
+        mujoco.mj_kinematics(self.model, self.data)
 
     def _make_trajectory(self, rng: np.random.Generator) -> Trajectory:
         pos, rot = self._object_pose()
@@ -847,7 +936,7 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     def _dropped(self, obj_z: float) -> bool:
         bottom = obj_z + self._object_bottom
-        return bool(bottom < TABLE_HEIGHT - DROP_MARGIN or bottom < 0.02)
+        return bool(bottom < self._table_top - DROP_MARGIN or bottom < 0.02)
 
     def object_dropped(self) -> bool:
         """Whether the object fell below the table top (by ``DROP_MARGIN``) or to the floor."""

@@ -137,6 +137,7 @@ class ReachStart:
         reference_points: np.ndarray,
         object_pos: np.ndarray,
         retreat: float = PRE_GRASP_RETREAT,
+        check_penetration: bool = True,
     ) -> np.ndarray | None:
         """``q`` with spine and right arm reaching the pre-grasp, or ``None`` if rejected.
 
@@ -147,6 +148,8 @@ class ReachStart:
             object_pos: World position of the object's centre.
             retreat: Distance (m) of the pre-grasp from the reference, away from the
                 object's centre.
+            check_penetration: Reject poses in which the humanoid penetrates an obstacle
+                (off for a grasped start, whose fingers are posed and the object moved after).
         """
         refs = np.asarray(reference_points, dtype=float)
         away = refs[0] - np.asarray(object_pos, dtype=float)
@@ -157,7 +160,7 @@ class ReachStart:
         d = self.data
         if np.linalg.norm(d.xpos[self._wrist] - (refs[0] + offset)) > REACH_TOLERANCE:
             return None
-        if self.penetrates(d):
+        if check_penetration and self.penetrates(d):
             return None
         return out
 

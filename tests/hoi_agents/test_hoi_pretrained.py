@@ -50,12 +50,13 @@ def test_a_loaded_policy_runs_from_the_plain_start_unless_told():
 
     pol = HOIPolicy()
     env_cfg = dataclasses.replace(pol.config.env, kwargs={**pol.config.env.kwargs,
-                                                          "reach_start": 0.5})  # fmt: skip
+                                                          "reach_start": 0.5,
+                                                          "grasp_start": 0.5})  # fmt: skip
     pol.config = dataclasses.replace(pol.config, env=env_cfg)
     env = pol.make_env(object_name="sphere")
     told = pol.make_env(object_name="sphere", reach_start=0.25)
     try:
-        assert env.unwrapped.reach_start == 0.0
+        assert env.unwrapped.reach_start == 0.0 and env.unwrapped.grasp_start == 0.0
         assert told.unwrapped.reach_start == 0.25
     finally:
         env.close()
@@ -72,8 +73,8 @@ def test_baseline_env_is_the_env_the_baselines_run_in():
     # Evaluated from the plain start, with the body prior's PD reference.
     assert setting == {"id": pol.config.env.id,
                        "kwargs": {**kwargs, "init_distance": list(kwargs["init_distance"]),
-                                  "reach_start": 0.0, "terminate_on_drop": True,
-                                  "pd_reference": "standing"},
+                                  "reach_start": 0.0, "grasp_start": 0.0,
+                                  "terminate_on_drop": True, "pd_reference": "standing"},
                        "task_reward": pol.config.task_reward,
                        "llc_steps": pol.config.policy.llc_steps}  # fmt: skip
     env = pol.make_env(object_name="sphere")
