@@ -17,6 +17,10 @@ so episode ends behave exactly as SB3's: the finished episode's last observation
 gets ``seed + i``, a ``Monitor`` wrapper records episode returns), so the same seed gives
 the same rollouts with any ``n_workers`` and ``vec_env_cls``.
 
+A step's observations, rewards and dones come back through shared memory, its infos pickled
+(:mod:`hoi_envs.vector_worker`); messages are announced by semaphores rather than by the
+pipe itself, so that Linux runs each worker on its own core (:mod:`hoi_envs.vector_link`).
+
 Threads are not offered: ``mj_step`` releases the GIL but the feature and reward code of a
 step (about a third of it) holds it, so threads cannot reach the scaling of processes.
 """
@@ -37,6 +41,10 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvObs,
     VecEnvStepReturn,
 )
+from stable_baselines3.common.vec_env.util import dict_to_obs
+
+from hoi_envs.vector_link import Channel, SharedStepArrays
+from hoi_envs.vector_worker import Failure, LocalWorker, WorkerError, serve
 
 VEC_ENV_CLASSES: tuple[str, ...] = ("auto", "dummy", "multi", "subproc")
 """``vec_env_cls`` choices of :func:`make_vec_env`:
@@ -47,74 +55,6 @@ VEC_ENV_CLASSES: tuple[str, ...] = ("auto", "dummy", "multi", "subproc")
 * ``"subproc"``: SB3's ``SubprocVecEnv``, one process per env (``n_workers`` must be 1 or
   ``n_envs``).
 """
-
-
-def _handle(venv: DummyVecEnv, cmd: str, data: Any) -> Any:
-    """Execute one worker command on the worker's envs and return the reply."""
-    if cmd == "step":
-        venv.step_async(data)
-        obs, rewards, dones, infos = venv.step_wait()
-        return obs, rewards, dones, infos, list(venv.reset_infos)
-    if cmd == "reset":
-        venv._seeds, venv._options = list(data[0]), list(data[1])
-        obs = venv.reset()
-        return obs, list(venv.reset_infos)
-    if cmd == "get_spaces":
-        return venv.observation_space, venv.action_space
-    if cmd == "get_attr":
-        return venv.get_attr(data[0], data[1])
-    if cmd == "has_attr":
-        return venv.has_attr(data)
-    if cmd == "set_attr":
-        return venv.set_attr(data[0], data[1], data[2])
-    if cmd == "env_method":
-        name, args, kwargs, indices = data
-        return venv.env_method(name, *args, indices=indices, **kwargs)
-    if cmd == "is_wrapped":
-        return venv.env_is_wrapped(data[0], data[1])
-    if cmd == "render":
-        return [env.render() for env in venv.envs]
-    if cmd == "close":
-        return None
-    raise NotImplementedError(f"worker command {cmd!r} is not implemented")
-
-
-def _worker(remote: Any, parent_remote: Any, env_fns: CloudpickleWrapper) -> None:
-    """Serve one worker's envs (a ``DummyVecEnv``) over ``remote`` until ``close``."""
-    parent_remote.close()
-    venv = DummyVecEnv(env_fns.var)
-    try:
-        while True:
-            try:
-                cmd, data = remote.recv()
-            except (EOFError, KeyboardInterrupt):
-                break
-            remote.send(_handle(venv, cmd, data))
-            if cmd == "close":
-                break
-    finally:
-        venv.close()
-        remote.close()
-
-
-class _LocalWorker:
-    """The in-process worker: the pipe interface of a remote, executed on ``send``."""
-
-    def __init__(self, env_fns: list[Callable[[], gym.Env]]) -> None:
-        self.venv = DummyVecEnv(env_fns)
-        self._reply: Any = None
-
-    def send(self, msg: tuple[str, Any]) -> None:
-        self._reply = _handle(self.venv, *msg)
-        if msg[0] == "close":
-            self.venv.close()
-
-    def recv(self) -> Any:
-        reply, self._reply = self._reply, None
-        return reply
-
-    def close(self) -> None:
-        """Nothing to close (the envs close with the ``close`` command)."""
 
 
 def _split(n: int, parts: int) -> list[range]:
@@ -136,7 +76,9 @@ class MultiEnvSubprocVecEnv(VecEnv):
     steps them while the other workers step theirs, instead of waiting on the pipes, so
     ``n_workers`` processes in all keep ``n_workers`` cores busy. Every ``VecEnv`` method
     (``get_attr``, ``env_method``, seeds and options of ``reset`` ...) addresses envs by
-    their global index, as in SB3's ``SubprocVecEnv``.
+    their global index, as in SB3's ``SubprocVecEnv``. A command that raises in a worker
+    process raises :class:`~hoi_envs.vector_worker.WorkerError` here, with the worker's
+    traceback; one that raises in this process raises as such.
 
     Args:
         env_fns: One constructor per environment.
@@ -172,25 +114,51 @@ class MultiEnvSubprocVecEnv(VecEnv):
         for w, chunk in enumerate(self.chunks):
             fns = [env_fns[i] for i in chunk]
             if w == 0 and local_worker:
-                self.remotes.append(_LocalWorker(fns))
+                self.remotes.append(LocalWorker(fns))
                 continue
-            remote, work_remote = ctx.Pipe()
-            args = (work_remote, remote, CloudpickleWrapper(fns))
-            proc = ctx.Process(target=_worker, args=args, daemon=True)
+            conn, work_conn = ctx.Pipe()
+            commands, replies = ctx.Semaphore(0), ctx.Semaphore(0)
+            args = (work_conn, conn, commands, replies, CloudpickleWrapper(fns))
+            proc = ctx.Process(target=serve, args=args, daemon=True)
             proc.start()
             self.processes.append(proc)
-            work_remote.close()
-            self.remotes.append(remote)
+            work_conn.close()
+            self.remotes.append(Channel(conn, replies, commands, proc.is_alive))
+        self._local = self.remotes[0] if local_worker else None
         # NOTE: the local worker (index 0) computes on send: message it last when stepping.
         self._order = [*range(1, n_workers), 0]
+        self._remote_order = [w for w in self._order if self.remotes[w] is not self._local]
         self.remotes[0].send(("get_spaces", None))
-        observation_space, action_space = self.remotes[0].recv()
+        observation_space, action_space = self._recv(0)
         super().__init__(n_envs, observation_space, action_space)
+        self.arrays = SharedStepArrays(n_envs, observation_space)
+        for w in self._remote_order:
+            self.remotes[w].send(("attach", (self.arrays.name, n_envs, self.chunks[w])))
+        for w in self._remote_order:
+            self._recv(w)
+        if self._local is not None:
+            self._local.attach(self.arrays, self.chunks[0])
 
     @property
     def n_workers(self) -> int:
         """Number of worker processes."""
         return len(self.chunks)
+
+    def _recv(self, w: int) -> Any:
+        """Worker ``w``'s reply; raises :class:`WorkerError` where its command raised."""
+        reply = self.remotes[w].recv()
+        if isinstance(reply, Failure):
+            chunk = self.chunks[w]
+            raise WorkerError(
+                f"worker {w} (envs {chunk.start}..{chunk.stop - 1}) raised:\n{reply.traceback}"
+            )
+        return reply
+
+    def _obs(self) -> VecEnvObs:
+        """A copy of all envs' observations from the shared arrays."""
+        return dict_to_obs(
+            self.observation_space, {k: a.copy() for k, a in self.arrays.obs.items()}
+        )
 
     # ------------------------------------------------------------------ stepping
     def step_async(self, actions: np.ndarray) -> None:
@@ -203,14 +171,14 @@ class MultiEnvSubprocVecEnv(VecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         """Collect the workers' results, in env order."""
-        results = [remote.recv() for remote in self.remotes]
+        infos: list[dict] = []
+        for w, chunk in enumerate(self.chunks):
+            worker_infos, resets = self._recv(w)
+            infos.extend(worker_infos)
+            for i, info in resets.items():
+                self.reset_infos[chunk.start + i] = info
         self.waiting = False
-        obs = _concat_obs([r[0] for r in results])
-        rewards = np.concatenate([r[1] for r in results])
-        dones = np.concatenate([r[2] for r in results])
-        infos = [info for r in results for info in r[3]]
-        self.reset_infos = [info for r in results for info in r[4]]
-        return obs, rewards, dones, infos
+        return self._obs(), self.arrays.rewards.copy(), self.arrays.dones.copy(), infos
 
     def reset(self) -> VecEnvObs:
         """Reset every env (with the seeds and options set for this reset)."""
@@ -219,14 +187,13 @@ class MultiEnvSubprocVecEnv(VecEnv):
             seeds = [self._seeds[i] for i in chunk]
             options = [self._options[i] for i in chunk]
             self.remotes[w].send(("reset", (seeds, options)))
-        results = [remote.recv() for remote in self.remotes]
-        self.reset_infos = [info for r in results for info in r[1]]
+        self.reset_infos = [info for w in range(self.n_workers) for info in self._recv(w)]
         self._reset_seeds()
         self._reset_options()
-        return _concat_obs([r[0] for r in results])
+        return self._obs()
 
     def close(self) -> None:
-        """Stop the workers and close their envs."""
+        """Stop the workers, close their envs and free the shared arrays."""
         if self.closed:
             return
         if self.waiting:
@@ -243,6 +210,7 @@ class MultiEnvSubprocVecEnv(VecEnv):
             proc.join()
         for remote in self.remotes:
             remote.close()
+        self.arrays.close()
         self.closed = True
 
     # ------------------------------------------------------------------ per-env access
@@ -262,7 +230,7 @@ class MultiEnvSubprocVecEnv(VecEnv):
             self.remotes[w].send((cmd, make(local)))
         out: list[Any] = [None] * sum(len(g[2]) for g in groups)
         for w, _, positions in groups:
-            for pos, value in zip(positions, self.remotes[w].recv(), strict=True):
+            for pos, value in zip(positions, self._recv(w), strict=True):
                 out[pos] = value
         return out
 
@@ -274,7 +242,7 @@ class MultiEnvSubprocVecEnv(VecEnv):
         """Whether every env has the attribute."""
         for w in self._order:
             self.remotes[w].send(("has_attr", attr_name))
-        return all([remote.recv() for remote in self.remotes])
+        return all([self._recv(w) for w in range(self.n_workers)])
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         """Set an attribute of each env (see ``VecEnv``)."""
@@ -282,7 +250,7 @@ class MultiEnvSubprocVecEnv(VecEnv):
         for w, local, _ in groups:
             self.remotes[w].send(("set_attr", (attr_name, value, local)))
         for w, _, _ in groups:
-            self.remotes[w].recv()
+            self._recv(w)
 
     def env_method(
         self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs
@@ -304,17 +272,7 @@ class MultiEnvSubprocVecEnv(VecEnv):
             return [None] * self.num_envs
         for w in self._order:
             self.remotes[w].send(("render", None))
-        return [img for remote in self.remotes for img in remote.recv()]
-
-
-def _concat_obs(parts: list[Any]) -> Any:
-    """Concatenate per-worker observation batches (arrays, or dicts / tuples of arrays)."""
-    first = parts[0]
-    if isinstance(first, dict):
-        return {k: np.concatenate([p[k] for p in parts]) for k in first}
-    if isinstance(first, tuple):
-        return tuple(np.concatenate([p[k] for p in parts]) for k in range(len(first)))
-    return np.concatenate(parts)
+        return [img for w in range(self.n_workers) for img in self._recv(w)]
 
 
 def make_vec_env(
