@@ -26,6 +26,9 @@ from hoi_envs.grasp.hand_sim import CLOSED_POSE
 from smplx_assets.humanoid.skeleton import HAND_JOINTS
 
 ACTION_MODES: Final[tuple[str, ...]] = ("latent", "joint")
+RESIDUAL_MODES: Final[tuple[str, ...]] = ("prior", "hold")
+"""How the residual joints' actions act (``residual_mode``): ``prior``, added to the prior's
+action; ``hold``, moving the joints' own PD targets from where they are."""
 FINGER_BLEND_SQUEEZE: Final[float] = 0.0
 """How far (rad per hinge) the finger blend's target lies beyond the reference grasp pose,
 towards the closed hand (:data:`hoi_envs.grasp.hand_sim.CLOSED_POSE`); ours. A hand placed a
@@ -69,7 +72,17 @@ class LatentEnvConfig:
     target, and to turn the hand of a hand prior that does not know where the object is."""
     residual_scale: float = 0.3
     """Residual = ``residual_scale`` x action, in the prior's action units (half a joint's
-    range per unit)."""
+    range per unit); with ``residual_mode="hold"`` the step of the PD target per decision."""
+    residual_mode: str = "prior"
+    """``prior``: the residual is added to the prior's action for those hinges. ``hold``
+    (ours): the policy owns those hinges; their PD targets start at the reset pose and move
+    by ``residual_scale`` x action per decision (clipped to the commandable range), the
+    priors' outputs for them are ignored, so zero action holds the pose. Measured on the
+    shipped cpu policy from grasped starts (``grasp_start``): with residuals added to the
+    prior's action even zero latents and zero residuals move the arm off the start pose
+    within one decision and the hand loses the object (0 of 16 starts held it 2 decisions);
+    with the spine and right arm held where they start, the same latents kept it in the hand
+    for 2-6 s, until the body fell (box, sphere, procedural mug)."""
     finger_blend: bool = False
     """Append one action value ``b`` in [-1, 1] that blends the hand prior's finger actions
     with the ones that move the fingers to the episode's reference grasp pose (optionally
@@ -96,6 +109,9 @@ class LatentEnvConfig:
         if not 0.0 <= self.finger_blend_squeeze <= np.pi:
             raise ValueError(f"finger_blend_squeeze must lie in [0, pi] rad, got "
                              f"{self.finger_blend_squeeze}")  # fmt: skip
+        if self.residual_mode not in RESIDUAL_MODES:
+            raise ValueError(f"residual_mode must be one of {RESIDUAL_MODES}, got "
+                             f"{self.residual_mode!r}")  # fmt: skip
         if not 0.0 < self.residual_scale <= 1.0:
             raise ValueError(f"residual_scale must lie in (0, 1], got {self.residual_scale}")
         if self.llc_steps < 1:
@@ -236,6 +252,8 @@ class LatentGraspEnv(gym.Wrapper):
         if not np.array_equal(covered, np.arange(len(names))):
             raise ValueError("body and hand priors must drive every env actuator exactly once")
         self.residual_index = self._residual_index(names)
+        self._held = np.zeros(len(self.residual_index))
+        """``residual_mode="hold"``: the residual hinges' PD targets (env action units)."""
         self.finger_index = np.flatnonzero(self._is_finger)
         self._closed = np.array([CLOSED_POSE[names[i][:-2]]["xyz".index(names[i][-1])]
                                  for i in self.finger_index])  # fmt: skip
@@ -317,13 +335,28 @@ class LatentGraspEnv(gym.Wrapper):
         low = np.zeros(len(self._half))
         low[self.body_index] = self.body_prior(body_obs, z_b)
         low[self.hand_index] = self.hand_prior(hand_obs, z_h)
-        if len(self.residual_index):
+        hold = self.config.residual_mode == "hold"
+        if len(self.residual_index) and not hold:
             low[self.residual_index] += res
         if w is not None:
             f = self.finger_index
             to_ref = self._base.finger_action_to(self._blend_target)
             low[f] = (1.0 - w) * low[f] + w * to_ref
-        return self.to_env_actions(low)
+        out = self.to_env_actions(low)
+        if hold and len(self.residual_index):
+            out[self.residual_index] = self._held
+        return out
+
+    def _start_held_targets(self) -> None:
+        """``residual_mode="hold"``: the residual hinges' PD targets at the current pose."""
+        b = self._base
+        idx = self.residual_index
+        q = b.data.qpos[b._act_qpos[idx]]
+        self._held = np.clip((q - self._env_offset[idx]) / self._half[idx], -1.0, 1.0)
+
+    def _move_held_targets(self, res: np.ndarray) -> None:
+        """``residual_mode="hold"``: one decision's step of the held PD targets."""
+        self._held = np.clip(self._held + res, -1.0, 1.0)
 
     def finger_blend_target(self) -> np.ndarray:
         """``(45,)`` finger hinge angles the blend drives towards (``finger_blend_squeeze``).
@@ -396,6 +429,8 @@ class LatentGraspEnv(gym.Wrapper):
         self._reset_history(info)
         if self.config.finger_blend:  # the episode's reference is fixed until the next reset
             self._blend_target = self.finger_blend_target()
+        if self.config.residual_mode == "hold":
+            self._start_held_targets()
         self._episode = {"object_z0": self._object_z(), "held_frames": 0,
                          "grasp_reached": False, "grasp_success": False}  # fmt: skip
         return obs, {**info, **self._grasp_status(obs)}
@@ -417,6 +452,8 @@ class LatentGraspEnv(gym.Wrapper):
         obs = self._obs
         latent = cfg.action_mode == "latent"
         parts = self._action_parts(a) if latent else None
+        if latent and cfg.residual_mode == "hold":
+            self._move_held_targets(parts[2])
         joint = None if latent else np.clip(a, -1.0, 1.0)
         for _ in range(cfg.llc_steps):
             low = self._decode_parts(obs, parts) if latent else joint

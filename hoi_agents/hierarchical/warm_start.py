@@ -6,7 +6,11 @@ into its fresh PPO model. The observation space must be the same; the action spa
 grow at its end (e.g. more residual joints appended, or ``finger_blend``): the action
 head's rows of the extra actions start at zero (mean action 0) and their log sigma at the
 new run's ``log_std_init``, every other parameter is copied exactly. The optimiser state
-starts fresh (a new run, new learning-rate schedule).
+starts fresh (a new run, new learning-rate schedule). Where the residual joints' actions
+change meaning (``policy.residual_mode`` of the source and of the run differ), their rows
+start at zero too: with ``"hold"`` a zero mean action holds the pose, while the source's
+outputs, learned as offsets from the prior's action, would move the held targets every
+decision (:func:`residual_rows`).
 """
 
 from __future__ import annotations
@@ -60,6 +64,29 @@ def copy_policy_weights(source: PPO, target: PPO) -> list[str]:
     return extended  # state_dict() tensors share the parameters' storage: copied in place
 
 
+def residual_rows(run_config: dict) -> slice:
+    """The residual joints' rows of a latent HOI policy's action (``run_config``: config dict).
+
+    The latent action is ``(z_b, z_h, residuals, blend)``: three hinges per residual joint,
+    the finger blend (if on) last.
+    """
+    policy = run_config.get("policy", {})
+    n_res = 3 * len(policy.get("residual_joints", ()))
+    if not n_res:
+        return slice(0, 0)
+    if policy.get("finger_blend", False):
+        return slice(-1 - n_res, -1)
+    return slice(-n_res, None)
+
+
+def zero_action_rows(model: PPO, rows: slice) -> None:
+    """Set the action head's ``rows`` (weights and bias) to zero: mean action 0 there."""
+    net = model.policy.action_net
+    with th.no_grad():
+        net.weight[rows] = 0.0
+        net.bias[rows] = 0.0
+
+
 def warm_start(target: PPO, source_path: str | Path, venv: VecEnv) -> list[str]:
     """Initialise ``target`` (and ``venv``'s normaliser) from the HOI policy at ``source_path``.
 
@@ -81,6 +108,12 @@ def warm_start(target: PPO, source_path: str | Path, venv: VecEnv) -> list[str]:
         raise ValueError(f"init_from: {path} does not exist (a HOI checkpoint or run folder)")
     source = load_hoi_model(path)
     extended = copy_policy_weights(source, target)
+    src_cfg = getattr(source, "run_config", None) or {}
+    dst_cfg = getattr(target, "run_config", None) or {}
+    mode = [c.get("policy", {}).get("residual_mode", "prior") for c in (src_cfg, dst_cfg)]
+    if mode[0] != mode[1]:
+        zero_action_rows(target, residual_rows(dst_cfg))
+        extended.append("action_net (residual rows zeroed: residual_mode changed)")
     rms = getattr(source, "obs_rms", None)
     if isinstance(venv, VecNormalize) and rms is not None:
         venv.obs_rms = copy.deepcopy(rms)

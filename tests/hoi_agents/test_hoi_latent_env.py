@@ -254,6 +254,48 @@ def test_residual_joints_add_to_the_body_priors_action(priors, rng):
     plain.close()
 
 
+def test_hold_residuals_own_their_hinges_and_hold_the_pose_at_zero(priors, rng):
+    body, hand = priors
+    joints = ("right_shoulder", "right_elbow")
+    e = make(priors, residual_joints=joints, residual_scale=0.25, residual_mode="hold")
+    base = e.unwrapped
+    n_z = body.latent_dim + hand.latent_dim
+    obs, _ = e.reset(seed=0)
+    idx = e.residual_index
+    q = base.data.qpos[base._act_qpos[idx]]
+    start = np.clip((q - e._env_offset[idx]) / e._half[idx], -1.0, 1.0)
+    # Before any step the held targets are the reset pose, whatever z says.
+    for _ in range(2):
+        got = e.decode(obs, np.concatenate([rng.normal(size=n_z), np.zeros(6)]))
+        np.testing.assert_allclose(got[idx], start, atol=1e-12)
+    # The other hinges follow the priors as without residuals.
+    plain = make(priors)
+    plain.reset(seed=0)
+    z = rng.normal(size=n_z)
+    rest = np.setdiff1d(np.arange(105), idx)
+    np.testing.assert_allclose(e.decode(obs, np.concatenate([z, np.zeros(6)]))[rest],
+                               plain.decode(obs, z)[rest], atol=1e-6)  # fmt: skip
+    # Each decision moves the targets by residual_scale x action (clipped), and zero holds.
+    res = np.array([1.0, -1.0, 0.5, 3.0, 0.0, -0.2])
+    applied = []
+    e.substep_hook = lambda info: applied.append(base.data.ctrl[idx].copy())
+    e.step(np.concatenate([z, res]))
+    expect = np.clip(start + 0.25 * np.clip(res, -1, 1), -1.0, 1.0)
+    np.testing.assert_allclose(e._held, expect, atol=1e-12)
+    target = e._env_offset[idx] + expect * e._half[idx]
+    np.testing.assert_allclose(applied[-1], np.clip(target, base._ctrl_lo[idx], base._ctrl_hi[idx]),
+                               atol=1e-9)  # fmt: skip
+    e.step(np.concatenate([z, np.zeros(6)]))
+    np.testing.assert_allclose(e._held, expect, atol=1e-12)
+    for _ in range(10):
+        e.step(np.concatenate([z, np.ones(6)]))
+    assert np.all(e._held <= 1.0) and np.isclose(e._held.max(), 1.0)
+    with pytest.raises(ValueError, match="residual_mode"):
+        LatentEnvConfig(residual_joints=joints, residual_mode="add")
+    e.close()
+    plain.close()
+
+
 def test_wrist_residual_adds_to_the_hand_priors_wrist(priors, rng):
     body, hand = priors
     e = make(priors, residual_joints=("right_wrist",), residual_scale=0.5)

@@ -117,6 +117,45 @@ def test_bad_hoi_configs(tmp_path):
         load_hoi_run_config(tmp_path)
 
 
+def test_init_from_zeroes_the_residual_rows_when_the_residual_mode_changes(tmp_path):
+    import torch as th
+
+    from hoi_agents.hierarchical.trainer import build_model, build_vec_env
+    from hoi_agents.hierarchical.warm_start import residual_rows
+
+    cfg = load_config("hoi_smoke")
+    policy = {"residual_joints": ("right_elbow",), "finger_blend": True}
+    src_cfg = cfg.replace(policy=policy)
+    venv = build_vec_env(src_cfg, n_envs=1)
+    try:
+        source = build_model(src_cfg, venv)
+        with th.no_grad():  # a head whose every row moves the mean
+            source.policy.action_net.bias.fill_(0.3)
+        source.save(tmp_path / "source.zip")
+        hold = cfg.replace(policy={**policy, "residual_mode": "hold"},
+                           init_from=str(tmp_path / "source.zip"))  # fmt: skip
+        same = cfg.replace(policy=policy, init_from=str(tmp_path / "source.zip"))
+        obs = th.as_tensor(np.random.default_rng(0).normal(size=(4, *venv.observation_space.shape)))
+        means = []
+        for run in (hold, same):
+            model = build_model(run, venv)
+            with th.no_grad():
+                means.append(model.policy.get_distribution(obs.float()).distribution.mean.numpy())
+        with th.no_grad():
+            old = source.policy.get_distribution(obs.float()).distribution.mean.numpy()
+    finally:
+        venv.close()
+    rows = residual_rows({"policy": {**policy}})
+    assert (rows.start, rows.stop) == (-4, -1)  # the elbow's 3 hinges before the blend value
+    np.testing.assert_array_equal(means[0][:, rows], 0.0)
+    keep = np.ones(old.shape[1], bool)
+    keep[rows] = False
+    np.testing.assert_allclose(means[0][:, keep], old[:, keep], atol=1e-6)
+    np.testing.assert_allclose(means[1], old, atol=1e-6)  # same mode: copied as it was
+    assert residual_rows({"policy": {"residual_joints": ("a",)}}) == slice(-3, None)
+    assert residual_rows({"policy": {}}) == slice(0, 0)
+
+
 def test_init_from_copies_the_policy_and_extends_its_actions(smoke_run, tmp_path):
     import torch as th
 
