@@ -1,11 +1,12 @@
 """Trainer throughput of the cpu presets vs their vectorised envs alone, hand and body.
 
 In one run, per prior: env-only steps/s of the preset's vectorised env (zero actions, the
-preset's ``n_envs``) with 1 and 2 worker processes (``speedup_2`` = 2 workers / 1), then
-end-to-end training samples/s of the preset as configured (``e2e_samples_per_s``) and its
-ratio to the env-only rate of the same worker count (``e2e_over_env``), with the trainer's
-time split (rollout, relabel, PPO update, discriminator update). Wall-clock; the machine's
-other load hits all figures alike. Prints JSON::
+preset's ``n_envs``) with 1 and 2 worker processes, alternating (``env_speedup_2_workers``
+= 2 workers / 1), then end-to-end training samples/s of the preset as configured
+(``e2e_samples_per_s``) and its ratio to the env-only rate of the same worker count
+(``e2e_over_env``), with the trainer's time split (rollout, relabel, PPO update,
+discriminator update). Wall-clock; the machine's other load hits all figures alike. Prints
+JSON::
 
     python benchmarks/train_throughput.py [--updates 6] [--kinds hand body]
 """
@@ -27,20 +28,33 @@ from hoi_agents.cli.train import build_env, build_model, build_vec_env, make_dem
 from hoi_agents.training.config import RunConfig, load_config
 
 
-def env_only(cfg: RunConfig, n_workers: int, steps_per_env: int) -> float:
-    """Env steps/s (all envs together) of the preset's vectorised env with ``n_workers``."""
-    venv = build_vec_env(cfg.replace(env={"n_workers": n_workers, "vec_env": "auto"}))
+def env_only(cfg: RunConfig, seconds: float) -> dict[int, float]:
+    """Env steps/s (all envs together) of the preset's vectorised env with 1 and 2 workers.
+
+    Both vec envs step zero actions in alternating chunks of 10 steps for ``seconds`` each,
+    so the machine's other load hits both alike.
+    """
+    venvs = {w: build_vec_env(cfg.replace(env={"n_workers": w, "vec_env": "auto"})) for w in (1, 2)}
+    steps = dict.fromkeys(venvs, 0)
+    wall = dict.fromkeys(venvs, 0.0)
+    actions = np.zeros((cfg.env.n_envs, *venvs[1].action_space.shape), np.float32)
     try:
-        venv.reset()
-        actions = np.zeros((venv.num_envs, *venv.action_space.shape), np.float32)
-        for _ in range(5):
-            venv.step(actions)
-        t0 = time.perf_counter()
-        for _ in range(steps_per_env):
-            venv.step(actions)
-        return venv.num_envs * steps_per_env / (time.perf_counter() - t0)
+        for venv in venvs.values():
+            venv.reset()
+            for _ in range(5):
+                venv.step(actions)
+        deadline = time.perf_counter() + 2 * seconds
+        while time.perf_counter() < deadline:
+            for w, venv in venvs.items():
+                t0 = time.perf_counter()
+                for _ in range(10):
+                    venv.step(actions)
+                wall[w] += time.perf_counter() - t0
+                steps[w] += 10 * venv.num_envs
     finally:
-        venv.close()
+        for venv in venvs.values():
+            venv.close()
+    return {w: steps[w] / wall[w] for w in venvs}
 
 
 def end_to_end(cfg: RunConfig, updates: int) -> dict[str, float]:
@@ -70,13 +84,15 @@ def main() -> None:
     p.add_argument("--updates", type=int, default=6, help="timed PPO updates per prior")
     p.add_argument("--kinds", nargs="+", default=["hand", "body"], choices=["hand", "body"])
     p.add_argument("--threads", type=int, default=1, help="torch threads of the trainer")
+    p.add_argument("--env-seconds", type=float, default=4.0,
+                   help="env-only stepping per worker count and prior")  # fmt: skip
     args = p.parse_args()
     th.set_num_threads(args.threads)
     out: dict[str, object] = {"torch_threads": args.threads}
     for kind in args.kinds:
         cfg = load_config(f"{kind}_cpu")
-        steps = max(50, 4 * cfg.ppo.n_steps // 4)
-        one, two = env_only(cfg, 1, steps), env_only(cfg, 2, steps)
+        rates = env_only(cfg, args.env_seconds)
+        one, two = rates[1], rates[2]
         res = {
             "n_envs": cfg.env.n_envs,
             "preset_workers": cfg.env.n_workers,
