@@ -5,8 +5,10 @@ kind: body
 # PD targets around the standing pose: zero action then stands (62 % of 10 s episodes vs a
 # deep crouch that falls in 0.6 s around the limit centres), so the little exploration a CPU
 # budget affords starts from balance. Library reference-state initialisation as the paper.
-# 16 envs in this process: with two runs sharing two cores, worker processes only add IPC.
-env: {id: "hoi_envs:BodyPrior-v0", kwargs: {init_qpos: library, pd_reference: standing}, n_envs: 16, vec_env: dummy}
+# 16 envs on two workers (this process and one worker process, MultiEnvSubprocVecEnv), one per
+# core: benchmarks/train_throughput.py env-only 1.37-1.48x of one worker on a busy machine.
+# Two runs sharing the two cores: env.n_workers=1.
+env: {id: "hoi_envs:BodyPrior-v0", kwargs: {init_qpos: library, pd_reference: standing}, n_envs: 16, n_workers: 2}
 # Small nets and 1k-sample updates fit the CPU. The policy's sigma is small (0.055) on 57
 # actions, so the per-update KL is steep in the lr: at 1e-4 it sat at 0.25-0.36 with ~64 % of
 # the ratios clipped and episodes stayed at ~51 steps for 0.8M steps; at 3e-5 it is ~0.04

@@ -1,8 +1,10 @@
 # A 2-core CPU machine, ~1 h: overrides of the paper defaults, with the reason per group.
 name: hand_cpu
 kind: hand
-# 16 envs in this process: with two runs sharing two cores, worker processes only add IPC.
-env: {id: "hoi_envs:HandPrior-v0", n_envs: 16, vec_env: dummy}
+# 16 envs on two workers (this process and one worker process, MultiEnvSubprocVecEnv), one per
+# core: benchmarks/train_throughput.py env-only 1.00-1.33x of one worker on a busy machine.
+# Two runs sharing the two cores: env.n_workers=1.
+env: {id: "hoi_envs:HandPrior-v0", n_envs: 16, n_workers: 2}
 # Small nets and 1k-sample updates fit the CPU; lr 1e-4 moves within an hour where the
 # paper's 2e-5 (tuned for 262k-sample batches) barely does.
 ppo:
