@@ -44,11 +44,9 @@ class SharedStepArrays:
 
     def __init__(self, n_envs: int, observation_space: spaces.Space, name: str | None = None):
         keys, shapes, dtypes = obs_space_info(observation_space)
-        fields = [(k, (n_envs, *shapes[k]), np.dtype(dtypes[k])) for k in keys]
-        fields += [
-            ("rewards", (n_envs,), np.dtype(np.float32)),
-            ("dones", (n_envs,), np.dtype(bool)),
-        ]
+        fields = [(("obs", k), (n_envs, *shapes[k]), np.dtype(dtypes[k])) for k in keys]
+        fields += [(("rewards", None), (n_envs,), np.dtype(np.float32)),
+                   (("dones", None), (n_envs,), np.dtype(bool))]  # fmt: skip
         offsets, size = [], 0
         for _, shape, dtype in fields:
             offsets.append(size)
@@ -56,12 +54,12 @@ class SharedStepArrays:
         self.owner = name is None
         self.shm = SharedMemory(name=name, create=self.owner, size=max(size, 1))
         views = {
-            k: np.ndarray(shape, dtype, buffer=self.shm.buf, offset=off)
-            for (k, shape, dtype), off in zip(fields, offsets, strict=True)
+            field: np.ndarray(shape, dtype, buffer=self.shm.buf, offset=off)
+            for (field, shape, dtype), off in zip(fields, offsets, strict=True)
         }
-        self.rewards: np.ndarray = views.pop("rewards")
-        self.dones: np.ndarray = views.pop("dones")
-        self.obs: dict[Any, np.ndarray] = views
+        self.rewards: np.ndarray = views.pop(("rewards", None))
+        self.dones: np.ndarray = views.pop(("dones", None))
+        self.obs: dict[Any, np.ndarray] = {k: views[("obs", k)] for k in keys}
         self.n_envs = n_envs
         self.observation_space = observation_space
 
@@ -72,13 +70,10 @@ class SharedStepArrays:
 
     def write(self, rows: range, obs: Any, rewards: np.ndarray, dones: np.ndarray) -> None:
         """Store a worker's step results (``DummyVecEnv`` output) in rows ``rows``."""
-        parts = (
-            obs
-            if isinstance(obs, dict)
-            else dict(enumerate(obs))
-            if isinstance(obs, tuple)
-            else {None: obs}
-        )
+        if isinstance(obs, tuple):
+            parts = dict(enumerate(obs))
+        else:
+            parts = obs if isinstance(obs, dict) else {None: obs}
         for key, array in self.obs.items():
             array[rows.start : rows.stop] = parts[key]
         self.rewards[rows.start : rows.stop] = rewards

@@ -233,15 +233,15 @@ def test_close_frees_the_shared_arrays():
 
 
 def test_shared_arrays_lay_out_dict_observations():
-    space = spaces.Dict({"a": spaces.Box(-1, 1, (2, 3)), "b": spaces.Discrete(4)})
+    space = spaces.Dict({"a": spaces.Box(-1, 1, (2, 3)), "rewards": spaces.Discrete(4)})
     owner = SharedStepArrays(5, space)
     other = SharedStepArrays(5, space, name=owner.name)
     try:
-        obs = {"a": np.ones((2, 2, 3), np.float32), "b": np.array([3, 1])}
+        obs = {"a": np.ones((2, 2, 3), np.float32), "rewards": np.array([3, 1])}
         other.write(range(3, 5), obs, np.array([0.5, 1.5]), np.array([True, False]))
         np.testing.assert_array_equal(owner.obs["a"][3:], obs["a"])
-        np.testing.assert_array_equal(owner.obs["b"][3:], [3, 1])
-        assert owner.obs["b"].dtype == np.int64 and owner.rewards.dtype == np.float32
+        np.testing.assert_array_equal(owner.obs["rewards"][3:], [3, 1])  # not the rewards
+        assert owner.obs["rewards"].dtype == np.int64 and owner.rewards.dtype == np.float32
         np.testing.assert_array_equal(owner.rewards, [0, 0, 0, 0.5, 1.5])
         np.testing.assert_array_equal(owner.dones, [False] * 3 + [True, False])
         assert all(a.ctypes.data % 64 == 0 for a in (*owner.obs.values(), owner.rewards))
