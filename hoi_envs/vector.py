@@ -46,6 +46,14 @@ from stable_baselines3.common.vec_env.util import dict_to_obs
 from hoi_envs.vector_link import Channel, SharedStepArrays
 from hoi_envs.vector_worker import Failure, LocalWorker, WorkerError, serve
 
+SPIN_S: float = 1e-3
+"""Default polling time of :class:`MultiEnvSubprocVecEnv` before a wait sleeps. Sleeping and
+being woken costs tens of microseconds per message on each side (more on a busy machine);
+polling for up to 1 ms catches a lock-step reply or the next step's command awake. Measured
+with 8 envs on a busy 2-core machine, in the same runs: 2 workers / 1 (HandPrior-v0) 1.39
+and 1.12 at 1 ms, 1.27 and 1.03 at 0.3 ms, 1.35 and 1.07 at 3 ms; BodyPrior-v0 1.53 and
+1.38 at 1 ms, 1.39 and 1.15 without polling."""
+
 VEC_ENV_CLASSES: tuple[str, ...] = ("auto", "dummy", "multi", "subproc")
 """``vec_env_cls`` choices of :func:`make_vec_env`:
 
@@ -86,6 +94,9 @@ class MultiEnvSubprocVecEnv(VecEnv):
         start_method: ``multiprocessing`` start method; ``"forkserver"`` where available,
             else ``"spawn"`` (as SB3).
         local_worker: Run the first worker in this process (default).
+        spin_s: Seconds each end polls for a message (this process for a step's results,
+            a worker for its next command) before sleeping until it comes (default
+            :data:`SPIN_S`; 0 sleeps at once).
 
     Raises:
         ValueError: ``n_workers`` out of range.
@@ -97,6 +108,7 @@ class MultiEnvSubprocVecEnv(VecEnv):
         n_workers: int = 2,
         start_method: str | None = None,
         local_worker: bool = True,
+        spin_s: float = SPIN_S,
     ) -> None:
         n_envs = len(env_fns)
         if not 1 <= n_workers <= n_envs:
@@ -118,12 +130,12 @@ class MultiEnvSubprocVecEnv(VecEnv):
                 continue
             conn, work_conn = ctx.Pipe()
             commands, replies = ctx.Semaphore(0), ctx.Semaphore(0)
-            args = (work_conn, conn, commands, replies, CloudpickleWrapper(fns))
+            args = (work_conn, conn, commands, replies, CloudpickleWrapper(fns), spin_s)
             proc = ctx.Process(target=serve, args=args, daemon=True)
             proc.start()
             self.processes.append(proc)
             work_conn.close()
-            self.remotes.append(Channel(conn, replies, commands, proc.is_alive))
+            self.remotes.append(Channel(conn, replies, commands, proc.is_alive, spin_s))
         self._local = self.remotes[0] if local_worker else None
         # NOTE: the local worker (index 0) computes on send: message it last when stepping.
         self._order = [*range(1, n_workers), 0]
@@ -323,4 +335,4 @@ def make_vec_env(
                             vec_env_cls=cls, vec_env_kwargs=vec_kwargs)  # fmt: skip
 
 
-__all__ = ["VEC_ENV_CLASSES", "MultiEnvSubprocVecEnv", "make_vec_env"]
+__all__ = ["SPIN_S", "VEC_ENV_CLASSES", "MultiEnvSubprocVecEnv", "make_vec_env"]

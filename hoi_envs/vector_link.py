@@ -16,6 +16,7 @@ on the semaphore, never waits on the pipe.
 from __future__ import annotations
 
 import pickle
+import time
 from collections.abc import Callable
 from multiprocessing.shared_memory import SharedMemory
 from multiprocessing.synchronize import Semaphore
@@ -104,14 +105,18 @@ class Channel:
         incoming: Released by the other end after each message it sends here.
         outgoing: Released here after each message sent to the other end.
         peer_alive: Whether the other end still runs (asked every :data:`POLL_S` of waiting).
+        spin_s: Seconds to poll for a message before sleeping until it comes (0: sleep at
+            once). A sleeping process is woken in tens of microseconds; polling spends
+            the core meanwhile.
     """
 
     def __init__(self, conn: Any, incoming: Semaphore, outgoing: Semaphore,
-                 peer_alive: Callable[[], bool]) -> None:  # fmt: skip
+                 peer_alive: Callable[[], bool], spin_s: float = 0.0) -> None:  # fmt: skip
         self.conn = conn
         self.incoming = incoming
         self.outgoing = outgoing
         self.peer_alive = peer_alive
+        self.spin_s = spin_s
 
     def send(self, obj: Any) -> None:
         """Send ``obj`` (pickled)."""
@@ -129,6 +134,13 @@ class Channel:
         Raises:
             EOFError: The other end stopped before sending one.
         """
+        if self.spin_s > 0:
+            deadline = time.perf_counter() + self.spin_s
+            while not self.incoming.acquire(False):
+                if time.perf_counter() > deadline:
+                    break
+            else:
+                return pickle.loads(self.conn.recv_bytes())
         while not self.incoming.acquire(timeout=POLL_S):
             if not self.peer_alive():
                 raise EOFError("the other end of the channel is gone")

@@ -107,7 +107,7 @@ class Failure:
 
 
 def serve(conn: Any, parent_conn: Any, commands: Semaphore, replies: Semaphore,
-          env_fns: CloudpickleWrapper) -> None:  # fmt: skip
+          env_fns: CloudpickleWrapper, spin_s: float = 0.0) -> None:  # fmt: skip
     """Serve one worker's envs until ``close`` or the parent's end (a worker process's target).
 
     ``("attach", (block name, n_envs, rows))`` must come before the first ``reset`` or
@@ -120,10 +120,15 @@ def serve(conn: Any, parent_conn: Any, commands: Semaphore, replies: Semaphore,
         commands: Released by the parent after each command.
         replies: Released here after each reply.
         env_fns: The constructors of the worker's envs.
+        spin_s: Seconds to poll for the next command before sleeping (see ``Channel``).
     """
     parent_conn.close()
     parent = mp.parent_process()
-    remote = Channel(conn, commands, replies, lambda: parent is None or parent.is_alive())
+
+    def parent_alive() -> bool:
+        return parent is None or parent.is_alive()
+
+    remote = Channel(conn, commands, replies, parent_alive, spin_s)
     venv = worker_vec_env(env_fns.var)
     arrays, rows = None, range(0)
     try:

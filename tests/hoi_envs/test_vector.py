@@ -151,14 +151,18 @@ def _assert_same_infos(got: list[dict], expected: list[dict]) -> None:
 
 
 @pytest.mark.parametrize("env_id", [f"hoi_envs:{e}" for e in hoi_envs.ENV_IDS])
-@pytest.mark.parametrize("local_worker", [True, False], ids=["local", "remote"])
-def test_rollout_with_episode_ends_is_dummys(env_id, local_worker):
+@pytest.mark.parametrize(
+    ("local_worker", "spin_s"),
+    [(True, 1e-3), (False, 0.0)],
+    ids=["local-polling", "remote-sleeping"],
+)
+def test_rollout_with_episode_ends_is_dummys(env_id, local_worker, spin_s):
     # Episodes of 3 steps end (and reset) twice in 7 steps. The infos of every step are
     # compared after the whole rollout, so an info array changed by a later step would fail.
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 
     kwargs = {"env_kwargs": {"max_episode_steps": 3}, "seed": 3}
-    vec_kwargs = {"n_workers": 2, "local_worker": local_worker}
+    vec_kwargs = {"n_workers": 2, "local_worker": local_worker, "spin_s": spin_s}
     multi = sb3_make_vec_env(env_id, n_envs=3, vec_env_cls=MultiEnvSubprocVecEnv, **kwargs,
                              vec_env_kwargs=vec_kwargs)  # fmt: skip
     try:
