@@ -6,7 +6,7 @@ kind: body
 # deep crouch that falls in 0.6 s around the limit centres), so the little exploration a CPU
 # budget affords starts from balance. Library reference-state initialisation as the paper.
 # 16 envs on two workers (this process and one worker process, MultiEnvSubprocVecEnv), one per
-# core: benchmarks/train_throughput.py env-only 1.37-1.48x of one worker on a busy machine.
+# core: end to end +16-24 % samples/s over one worker (busy machine, same runs).
 # Two runs sharing the two cores: env.n_workers=1.
 env: {id: "hoi_envs:BodyPrior-v0", kwargs: {init_qpos: library, pd_reference: standing}, n_envs: 16, n_workers: 2}
 # Small nets and 1k-sample updates fit the CPU. The policy's sigma is small (0.055) on 57

@@ -2,7 +2,7 @@
 name: hand_cpu
 kind: hand
 # 16 envs on two workers (this process and one worker process, MultiEnvSubprocVecEnv), one per
-# core: benchmarks/train_throughput.py env-only 1.00-1.33x of one worker on a busy machine.
+# core: end to end +13-22 % samples/s over one worker (busy machine, same runs).
 # Two runs sharing the two cores: env.n_workers=1.
 env: {id: "hoi_envs:HandPrior-v0", n_envs: 16, n_workers: 2}
 # Small nets and 1k-sample updates fit the CPU; lr 1e-4 moves within an hour where the
