@@ -239,7 +239,8 @@ class FullBodyGraspEnv(HumanoidEnv):
     the pre-grasp's distance back from the grasp uniformly, so that the approach is practised
     from along its way);
     ``reached_start`` tells which. With ``grasp_start=p`` (ours, for stage 2; standing
-    starts only) a share ``p`` begins with the object in the right hand: the arm posed by
+    starts only) a share ``p`` begins with the object in the right hand: at the grasp
+    stance with the object at the reference's reach yaw (no noise), the arm posed by
     the reach IK at the reference, the fingers at its hinge angles, the object moved into
     the hand and the table moved to meet the object's lowest point
     (:mod:`hoi_envs.envs.grasped_start`; ``grasped_start`` tells which; a rejected pose falls

@@ -1,13 +1,17 @@
 """Grasped starts of FullBodyGrasp-v0: the episode begins with the object in the right hand.
 
 A training curriculum for stage 2 (ours; the paper always starts standing away from the
-table). A share of the episodes begins with the spine and right arm posed by the reach IK
+table). A share of the episodes begins at the grasp stance (the object
+``GRASP_STANCE_DISTANCE`` in front of the humanoid at the reference's reach yaw, without the
+start's position and yaw noise: with noise the IK turns the hand further off and more
+starts fail the tilt test), the spine and right arm posed by the reach IK
 (:class:`~hoi_envs.envs.reach_start.ReachStart`, no retreat) so that the hand sits at the
 episode's grasp reference, the fingers at the reference's hinge angles, and the object
 moved into the hand: the pose that puts the reference's wrist at the hand's actual wrist
-(the IK leaves the hand 1-3 cm off the reference, so the object moves, and turns a few
-degrees, to the hand instead). The table is moved to meet the object's lowest point, so the
-object rests on it and lifting it is still the task. Stage 2 then sees holding, lifting and
+(the IK leaves the hand 1-3 cm off the reference, so the object moves to the hand instead,
+and turns with the hand's orientation error: up to :data:`GRASPED_MAX_TILT` is kept). The
+table is moved to meet the object's lowest point, so the object rests on it and lifting it
+is still the task. Stage 2 then sees holding, lifting and
 carrying from the first updates on, instead of only after a grasp of the free object was
 made by chance -- with positive per-step rewards a policy that has never held the free
 object learns to keep away from it (measured on two stage-2 runs from standing starts).
@@ -16,15 +20,17 @@ Why the hand is posed at the reference's hinges, penetration included: the synth
 stores a reference pose half-way between the settled finger angles and the squeezing
 targets (:data:`~hoi_envs.grasp.candidate.REFERENCE_SQUEEZE_FRACTION`), so its replay starts
 with the fingertips 5-13 mm inside the object and that penetration is the grip. Placed this
-way in the humanoid's hand (PD targets = the current pose, the table taken away), the
-references of the cylinder and the library box held for 0.5 s with 2-5 mm of slip (7 of 7
-starts, measured); a start backed off to remove the penetration lost the grip.
+way in the humanoid's hand (PD targets = the current pose, the table taken away), the object
+stayed in the hand for 0.5 s with 1-5 mm of slip in 44 of 44 accepted starts of the box,
+cylinder, sphere and procedural mug (measured); a start backed off to remove the
+penetration lost the grip.
 
 A pose is rejected (the episode starts plainly standing) when the wrist ends farther than
 :data:`~hoi_envs.envs.reach_start.REACH_TOLERANCE` from the reference, fewer than
 :data:`GRASPED_MIN_CONTACTS` hand bodies touch the object, or a humanoid body other than
 the hand penetrates the object by more than
-:data:`~hoi_envs.envs.reach_start.PENETRATION_TOLERANCE` (the forearm, say).
+:data:`~hoi_envs.envs.reach_start.PENETRATION_TOLERANCE` (the forearm, say), or the object
+tilts by more than :data:`GRASPED_MAX_TILT`.
 """
 
 from __future__ import annotations
