@@ -22,13 +22,16 @@ from hoi_envs.envs.frame import FrameProduct, StateFrame
 from hoi_envs.envs.grasped_start import (
     GRASPED_MAX_TILT,
     GRASPED_MIN_CONTACTS,
-    body_penetrates,
-    hull_points,
     lowest_point,
     object_pose_in_hand,
     tilt,
 )
-from hoi_envs.envs.reach_start import PRE_GRASP_RETREAT, ReachStart, minimise_over_yaw
+from hoi_envs.envs.reach_start import (
+    PRE_GRASP_RETREAT,
+    ReachStart,
+    bodies_penetrate,
+    minimise_over_yaw,
+)
 from hoi_envs.envs.step_features import BodyRows, HandRows, joint_batches
 from hoi_envs.grasp.cache import load_grasps
 from hoi_envs.grasp.reference import GraspReference, load_references
@@ -453,7 +456,8 @@ class FullBodyGraspEnv(HumanoidEnv):
                     or reference_reach is not None)  # fmt: skip
         self._table_top = TABLE_HEIGHT
         if self.grasp_start > 0.0:
-            self._object_points = hull_points(obj.load_mesh().vertices)
+            # The hull's vertices bound the object from below in any orientation.
+            self._object_points = np.asarray(obj.load_mesh().convex_hull.vertices, dtype=float)
             root = m.body_rootid[self._body_ids[0]]
             hand = [m.body(j).id for j in HAND_JOINTS]
             self._arm_bodies = np.setdiff1d(np.flatnonzero(m.body_rootid == root), hand)
@@ -625,16 +629,19 @@ class FullBodyGraspEnv(HumanoidEnv):
         return self._reach.reach_error(q, points)
 
     def _place_object(self, q: np.ndarray, obj_xy: np.ndarray, yaw: float) -> None:
-        """Write the object's free joint into ``q``: on the table at ``obj_xy``, turned ``yaw``.
+        """Write the object's free joint into ``q``: on the table at ``obj_xy``, turned ``yaw``."""
+        z = TABLE_HEIGHT - self._object_bottom + OBJECT_TABLE_GAP
+        q[self._obj_qadr : self._obj_qadr + 3] = [obj_xy[0], obj_xy[1], z]
+        q[self._obj_qadr + 3 : self._obj_qadr + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
 
-        The table (a mocap body) is moved under it, ``OBJECT_EDGE_OFFSET`` from its near edge.
+    def _place_table(self, obj_xy: np.ndarray) -> None:
+        """Move the table (a mocap body) under an object at ``obj_xy``.
+
+        Its top at ``TABLE_HEIGHT``, the object ``OBJECT_EDGE_OFFSET`` from its near edge.
         """
         hy = TABLE_HALF_SIZE[1]
         self.data.mocap_pos[self._table_mocap] = [obj_xy[0], obj_xy[1] - (hy - OBJECT_EDGE_OFFSET),
                                                   TABLE_HEIGHT - TABLE_HALF_SIZE[2]]  # fmt: skip
-        z = TABLE_HEIGHT - self._object_bottom + OBJECT_TABLE_GAP
-        q[self._obj_qadr : self._obj_qadr + 3] = [obj_xy[0], obj_xy[1], z]
-        q[self._obj_qadr + 3 : self._obj_qadr + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
 
     def _usable_references(self, refs: list[GraspReference], name: str) -> list[GraspReference]:
         """References whose wrist starts above the table (with ``REFERENCE_NOISE`` to spare).
@@ -711,6 +718,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             obj_xy += rng.uniform(-OBJECT_POS_NOISE, OBJECT_POS_NOISE, 2)
             turn = REACH_YAW_NOISE if self.object_yaw == "reach" else OBJECT_YAW_NOISE
             yaw += rng.uniform(-turn, turn)
+        self._place_table(obj_xy)
         self._place_object(q, obj_xy, yaw)
         d.qpos[:] = q
         d.qvel[:] = 0.0
@@ -773,6 +781,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         d, m = self.data, self.model
         plain, table0 = q.copy(), d.mocap_pos[self._table_mocap].copy()
         q = self._stance_qpos(self.reference_yaws[self.ref_index])
+        self._place_table(q[self._obj_qadr : self._obj_qadr + 2])
         d.qpos[:] = q
         mujoco.mj_kinematics(m, d)
         pos, rot = self._object_pose()
@@ -795,7 +804,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         mujoco.mj_fwdPosition(m, d)
         touching = int(np.count_nonzero(self.hand_object_contacts()))
         if (touching < GRASPED_MIN_CONTACTS or tilt(obj_rot) > GRASPED_MAX_TILT
-                or body_penetrates(m, d, self._arm_bodies, self._object_body)):  # fmt: skip
+                or bodies_penetrate(m, d, self._arm_bodies, [self._object_body])):  # fmt: skip
             self._restore_start(plain, table0)
             return
         d.ctrl[:] = self._clip_ctrl(d.qpos[self._act_qpos])

@@ -38,11 +38,8 @@ from __future__ import annotations
 import math
 from typing import Final
 
-import mujoco
 import numpy as np
-import trimesh
 
-from hoi_envs.envs.reach_start import PENETRATION_TOLERANCE
 from hoi_envs.grasp.reference import GraspReference
 
 GRASPED_MIN_CONTACTS: Final[int] = 2
@@ -87,29 +84,3 @@ def object_pose_in_hand(
 def lowest_point(points_obj: np.ndarray, pos: np.ndarray, rot: np.ndarray) -> float:
     """Lowest world height (m) of the object points ``points_obj`` (N, 3) at pose ``pos, rot``."""
     return float(np.min(points_obj @ np.asarray(rot)[2]) + pos[2])
-
-
-def hull_points(vertices: np.ndarray) -> np.ndarray:
-    """The vertices of the convex hull of ``vertices`` (N, 3).
-
-    They bound the object from below in any orientation, with far fewer points than the mesh.
-    """
-    return np.asarray(trimesh.convex.convex_hull(np.asarray(vertices)).vertices, dtype=float)
-
-
-def body_penetrates(
-    model: mujoco.MjModel, data: mujoco.MjData, bodies: np.ndarray, obstacle: int
-) -> bool:
-    """Whether a geom of ``bodies`` is inside body ``obstacle`` by more than the tolerance.
-
-    ``data`` must hold the contacts of its state (after ``mj_fwdPosition`` or a step); the
-    tolerance is :data:`~hoi_envs.envs.reach_start.PENETRATION_TOLERANCE`.
-    """
-    n = data.ncon
-    if n == 0:
-        return False
-    b = model.geom_bodyid[data.contact.geom[:n]]
-    ours = np.isin(b, bodies)
-    other = b == obstacle
-    pair = (ours[:, 0] & other[:, 1]) | (ours[:, 1] & other[:, 0])
-    return bool(np.any(pair & (data.contact.dist[:n] < -PENETRATION_TOLERANCE)))

@@ -190,19 +190,26 @@ class ReachStart:
         return out
 
     def penetrates(self, d: mujoco.MjData) -> bool:
-        """Whether a humanoid geom is inside an obstacle body (``d``'s contacts).
+        """Whether a humanoid geom is inside an obstacle body (:func:`bodies_penetrate`)."""
+        return bodies_penetrate(self.model, d, self._humanoid, self._obstacles)
 
-        ``d`` must hold the contacts of its state (after ``mj_fwdPosition`` or a step).
-        """
-        m = self.model
-        if d.ncon == 0:
-            return False
-        b = m.geom_bodyid[d.contact.geom]
-        dist = d.contact.dist
-        human = np.isin(b, self._humanoid)
-        obstacle = np.isin(b, self._obstacles)
-        pair = (human[:, 0] & obstacle[:, 1]) | (human[:, 1] & obstacle[:, 0])
-        return bool(np.any(pair & (dist < -PENETRATION_TOLERANCE)))
+
+def bodies_penetrate(
+    model: mujoco.MjModel, data: mujoco.MjData, bodies: np.ndarray, obstacles: np.ndarray
+) -> bool:
+    """Whether a geom of ``bodies`` is inside one of ``obstacles`` (body ids).
+
+    Inside means deeper than :data:`PENETRATION_TOLERANCE` in ``data``'s contacts; ``data``
+    must hold the contacts of its state (after ``mj_fwdPosition`` or a step).
+    """
+    n = data.ncon
+    if n == 0:
+        return False
+    b = model.geom_bodyid[data.contact.geom[:n]]
+    ours = np.isin(b, bodies)
+    other = np.isin(b, obstacles)
+    pair = (ours[:, 0] & other[:, 1]) | (ours[:, 1] & other[:, 0])
+    return bool(np.any(pair & (data.contact.dist[:n] < -PENETRATION_TOLERANCE)))
 
 
 def minimise_over_yaw(
