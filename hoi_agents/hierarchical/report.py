@@ -3,12 +3,13 @@
 Usage::
 
     python -m hoi_agents.hierarchical.report POLICY_DIR [--objects box cylinder sphere
-        mug_procedural] [--episodes 10] [--seed 10000] [--out POLICY_DIR/report.json]
+        mug_procedural] [--episodes 10] [--seed 10000] [--grasped-start]
+        [--out POLICY_DIR/report.json]
 
 For every object, on held-out reset seeds (``seed``, ``seed + 1``, ...; training resets use
 ``config.seed + env rank``) and for the policy, the zero action and uniform random actions
 of the env's joint space (the baselines without any policy, under the same env settings),
-and uniform random actions of the policy's own action space (:data:`POLICIES`):
+and zero and uniform random actions of the policy's own action space (:data:`POLICIES`):
 
 * ``stage1_grasp_rate`` -- stage-1 episodes (object fixed) in which the hand reached the
   reference (wrist within 5 cm, at least half of the target contacts);
@@ -19,6 +20,13 @@ and uniform random actions of the policy's own action space (:data:`POLICIES`):
 * ``episode_s`` -- mean episode length (s) in stage 2 (falls and drops end an episode);
 * ``samples_per_s`` -- high-level env steps per second of the evaluation rollouts (the
   training throughput is ``train_samples_per_s``, from the run's logs);
+* with ``--grasped-start``, from stage-2 episodes that start with the object in the hand
+  (``grasp_start=1``: what lifting and carrying alone achieve, without the approach):
+  ``grasped_success_rate``, ``grasped_ttr``, ``grasped_carry_s`` (mean longest stretch with
+  the object :data:`~hoi_agents.hierarchical.rollout.CARRY_HEIGHT` above its start in the
+  hand) and ``grasped_carry_rate`` (episodes where that stretch lasts the grasp hold time,
+  0.5 s). There a hand held still already scores grasp successes (hand and arm settle and
+  raise the object by a few cm), which the ``zero_policy_actions`` row shows;
 * ``error`` (instead of the figures) -- the env cannot be built for the object (e.g. no
   usable grasp reference);
 * ``failed_resets`` -- episodes the env could not start (e.g. a grasp reference below the
@@ -48,6 +56,7 @@ from hoi_agents.hierarchical.rollout import (
     zero_policy,
 )
 from hoi_agents.hierarchical.trainer import with_body_pd_reference
+from hoi_envs.metrics import GRASP_HOLD_S
 from hoi_envs.util.cli import make_parser
 from hoi_envs.util.io import json_safe, write_json
 
@@ -57,10 +66,15 @@ DEFAULT_EPISODES: Final[int] = 10
 """Held-out episodes per object and stage."""
 DEFAULT_EVAL_SEED: Final[int] = 10_000
 """First held-out reset seed (far from the training seeds ``config.seed + rank``)."""
-POLICIES: Final[tuple[str, ...]] = ("policy", "zero", "random", "random_policy_actions")
-"""The trained policy; zero and random joint-space actions (no policy, no priors); random
-actions in the policy's own action space (for a latent policy: the priors driven by random
-skills, i.e. what the high-level policy adds over its priors)."""
+POLICIES: Final[tuple[str, ...]] = ("policy", "zero", "random", "zero_policy_actions",
+                                    "random_policy_actions")  # fmt: skip
+"""The trained policy; zero and random joint-space actions (no policy, no priors); zero and
+random actions in the policy's own action space (for a latent policy: the priors driven by
+zero or random skills, residuals zero or random, i.e. what the high-level policy adds over
+its priors; with ``residual_mode: hold`` zero holds the residual joints still)."""
+GRASPED_KEYS: Final[tuple[str, ...]] = ("grasped_success_rate", "grasped_ttr",
+                                        "grasped_carry_s", "grasped_carry_rate")  # fmt: skip
+"""Figures from grasped starts (``--grasped-start``)."""
 
 
 def _mean(values: Sequence[float]) -> float | None:
@@ -71,7 +85,7 @@ def _mean(values: Sequence[float]) -> float | None:
 def _policy_for(name: str, pol: HOIPolicy, env: Any, seed: int) -> Any:
     if name == "policy":
         return pol
-    return zero_policy(env) if name == "zero" else random_policy(env, seed)
+    return zero_policy(env) if name.startswith("zero") else random_policy(env, seed)
 
 
 def row_env_config(name: str, pol: HOIPolicy) -> Any:
@@ -80,7 +94,7 @@ def row_env_config(name: str, pol: HOIPolicy) -> Any:
     Joint mode has no latents, so the policy's ``residual_joints`` and ``finger_blend`` are
     dropped there (the baselines act on all 105 PD residuals directly).
     """
-    if name in ("policy", "random_policy_actions"):
+    if name in ("policy", "zero_policy_actions", "random_policy_actions"):
         return None
     return joint_mode(pol.config.policy)
 
@@ -100,16 +114,24 @@ def baseline_env(pol: HOIPolicy) -> dict[str, Any]:
                       "llc_steps": cfg.policy.llc_steps})  # fmt: skip
 
 
-def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) -> dict[str, Any]:
+#: The episode sets of a row: (label, stage, extra env kwargs).
+_PLAIN_SETS = (("stage 1", 1, {}), ("stage 2", 2, {}))
+_GRASPED_SET = ("grasped", 2, {"grasp_start": 1.0})
+
+
+def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int,
+                    grasped_start: bool = False) -> dict[str, Any]:  # fmt: skip
     """The report's figures for one object (module docstring)."""
     out: dict[str, Any] = {}
+    sets = _PLAIN_SETS + ((_GRASPED_SET,) if grasped_start else ())
     for name in POLICIES:
-        row: dict[str, list[Any]] = {"stage1": [], "success": [], "ttr": [], "len": []}
+        row: dict[str, list[Any]] = {}
         steps = wall = 0.0
         failed: list[str] = []
-        for stage in (1, 2):
+        for label, stage, extra in sets:
             try:
-                env = pol.make_env(row_env_config(name, pol), object_name=object_name, stage=stage)
+                env = pol.make_env(row_env_config(name, pol), object_name=object_name,
+                                   stage=stage, **extra)  # fmt: skip
             except ValueError as exc:  # e.g. no grasp reference the env can start from
                 return {"error": str(exc)}
             try:
@@ -118,23 +140,33 @@ def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int) 
                     try:
                         run = rollout(env, act, seed + k)
                     except ValueError as exc:  # an episode the env cannot start
-                        failed.append(f"stage {stage} seed {seed + k}: {exc}")
+                        failed.append(f"{label} seed {seed + k}: {exc}")
                         continue
                     steps, wall = steps + run.policy_steps, wall + run.wall_s
-                    if stage == 1:
-                        row["stage1"].append(run.grasp_reached)
-                    else:
-                        row["success"].append(run.grasp_success)
-                        row["ttr"].append(run.ttr())
-                        row["len"].append(run.n_frames / run.fps)
+                    for key, value in _episode_figures(label, run).items():
+                        row.setdefault(key, []).append(value)
             finally:
                 env.close()
-        out[name] = {"stage1_grasp_rate": _mean(row["stage1"]),
-                     "grasp_success_rate": _mean(row["success"]), "ttr": _mean(row["ttr"]),
-                     "episode_s": _mean(row["len"]), "episodes": episodes,
-                     "failed_resets": failed,
-                     "samples_per_s": steps / wall if wall else None}  # fmt: skip
+        figures = {"stage1_grasp_rate": _mean(row.get("stage1", [])),
+                   "grasp_success_rate": _mean(row.get("success", [])),
+                   "ttr": _mean(row.get("ttr", [])), "episode_s": _mean(row.get("len", [])),
+                   "episodes": episodes, "failed_resets": failed,
+                   "samples_per_s": steps / wall if wall else None}  # fmt: skip
+        if grasped_start:
+            figures.update({k: _mean(row.get(k, [])) for k in GRASPED_KEYS})
+        out[name] = figures
     return out
+
+
+def _episode_figures(label: str, run: Any) -> dict[str, Any]:
+    """What one episode of an episode set adds to its row."""
+    if label == "stage 1":
+        return {"stage1": run.grasp_reached}
+    if label == "stage 2":
+        return {"success": run.grasp_success, "ttr": run.ttr(), "len": run.n_frames / run.fps}
+    carry = run.carry_seconds()
+    return {"grasped_success_rate": run.grasp_success, "grasped_ttr": run.ttr(),
+            "grasped_carry_s": carry, "grasped_carry_rate": carry >= GRASP_HOLD_S}  # fmt: skip
 
 
 def train_samples_per_s(run_dir: Path) -> float | None:
@@ -147,26 +179,28 @@ def train_samples_per_s(run_dir: Path) -> float | None:
 
 
 def build_report(folder: str | Path, objects: Sequence[str] = DEFAULT_OBJECTS,
-                 episodes: int = DEFAULT_EPISODES,
-                 seed: int = DEFAULT_EVAL_SEED) -> dict[str, Any]:  # fmt: skip
-    """The report of a policy folder over ``objects``."""
+                 episodes: int = DEFAULT_EPISODES, seed: int = DEFAULT_EVAL_SEED,
+                 grasped_start: bool = False) -> dict[str, Any]:  # fmt: skip
+    """The report of a policy folder over ``objects``.
+
+    ``grasped_start`` adds the :data:`GRASPED_KEYS` figures.
+    """
     pol = HOIPolicy(folder)
     cfg = pol.config
     assert isinstance(cfg.policy, LatentEnvConfig)
-    per_object = {name: evaluate_object(pol, name, episodes, seed) for name in objects}
+    per_object = {name: evaluate_object(pol, name, episodes, seed, grasped_start)
+                  for name in objects}  # fmt: skip
     usable = [o for o in objects if "error" not in per_object[o]]
-    overall = {
-        p: {key: _mean([per_object[o][p][key] for o in usable])
-            for key in ("stage1_grasp_rate", "grasp_success_rate", "ttr", "episode_s",
-                        "samples_per_s")}
-        for p in POLICIES
-    }  # fmt: skip
+    keys = ("stage1_grasp_rate", "grasp_success_rate", "ttr", "episode_s", "samples_per_s")
+    keys += GRASPED_KEYS if grasped_start else ()
+    overall = {p: {key: _mean([per_object[o][p][key] for o in usable]) for key in keys}
+               for p in POLICIES}  # fmt: skip
     return {"policy": str(folder), "num_timesteps": int(pol.model.num_timesteps),
             "action_mode": cfg.policy.action_mode, "target_guidance": cfg.policy.target_guidance,
             "two_stage": cfg.stages.two_stage, "eval_seeds": [seed, seed + episodes - 1],
             "train_samples_per_s": train_samples_per_s(Path(folder)),
-            "baseline_env": baseline_env(pol), "per_object": per_object,
-            "overall": overall}  # fmt: skip
+            "grasped_start": grasped_start, "baseline_env": baseline_env(pol),
+            "per_object": per_object, "overall": overall}  # fmt: skip
 
 
 def report_markdown(report: dict[str, Any]) -> str:
@@ -175,17 +209,21 @@ def report_markdown(report: dict[str, Any]) -> str:
     def f(v: Any) -> str:
         return "-" if v is None else f"{v:.2f}"
 
-    lines = ["| object | policy | stage-1 grasp | grasp success | TTR | episode (s) | samples/s |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    grasped = report.get("grasped_start", False)
+    head = ["object", "policy", "stage-1 grasp", "grasp success", "TTR", "episode (s)",
+            "samples/s"]  # fmt: skip
+    keys = ["stage1_grasp_rate", "grasp_success_rate", "ttr", "episode_s", "samples_per_s"]
+    if grasped:
+        head += ["grasped: success", "grasped: TTR", "grasped: carry (s)", "grasped: carry rate"]
+        keys += list(GRASPED_KEYS)
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     rows = {**report["per_object"], "all": report["overall"]}
     for obj, by_policy in rows.items():
         if "error" in by_policy:
-            lines.append(f"| {obj} | (not evaluated: {by_policy['error']}) | | | | | |")
+            lines.append(f"| {obj} | (not evaluated: {by_policy['error']}) |" + " |" * len(keys))
             continue
         for name, r in by_policy.items():
-            lines.append(f"| {obj} | {name} | {f(r['stage1_grasp_rate'])} | "
-                         f"{f(r['grasp_success_rate'])} | {f(r['ttr'])} | {f(r['episode_s'])} | "
-                         f"{f(r['samples_per_s'])} |")  # fmt: skip
+            lines.append(f"| {obj} | {name} | " + " | ".join(f(r[k]) for k in keys) + " |")
     return "\n".join(lines)
 
 
@@ -199,6 +237,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="held-out episodes per object and stage")  # fmt: skip
     p.add_argument("--seed", type=int, default=DEFAULT_EVAL_SEED,
                    help="first held-out seed (one per episode)")  # fmt: skip
+    p.add_argument(
+        "--grasped-start",
+        action="store_true",
+        help="also evaluate stage 2 from starts with the object in the hand",
+    )
     p.add_argument("--out", type=Path, default=None, help="JSON path (default POLICY/report.json)")
     return p
 
@@ -213,7 +256,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     th.set_num_threads(1)
     try:
-        report = build_report(args.policy, args.objects, args.episodes, args.seed)
+        report = build_report(args.policy, args.objects, args.episodes, args.seed,
+                              args.grasped_start)  # fmt: skip
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

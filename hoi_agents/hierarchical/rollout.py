@@ -37,6 +37,14 @@ EVAL_ENV_KWARGS: Final[Mapping[str, Any]] = MappingProxyType(
 the plain standing start (training's reach-start and grasped-start curricula off), and a drop
 of the object ends the episode (as the metrics read it) even where training let it go on."""
 
+CARRY_HEIGHT: Final[float] = 0.10
+"""Height (m) above its start at which the object counts as carried (with the hand on it).
+
+Ours, for figures from grasped starts: there a hand held still raises the object by 2-7 cm
+as hand and arm settle under their PD targets (measured on the four default objects), enough
+for the 1 cm lift of a grasp success, and random actions fling it up to 8 cm without
+holding it; 10 cm with hand contact is a lift neither does."""
+
 Policy = Callable[[np.ndarray], np.ndarray]
 """``obs -> action`` of a :class:`LatentGraspEnv`."""
 
@@ -140,6 +148,8 @@ class Rollout:
         phase: ``(T,)`` task phase eta.
         wrist: ``(T, 3)`` right-wrist positions.
         target_index: ``(T,)`` active trajectory target.
+        object_z: ``(T,)`` object heights (world z of its centre).
+        hand_contact: ``(T,)`` whether any hand body touches the object.
         wrist_targets: ``(n, 3)`` the episode's wrist targets.
         table_pos: ``(3,)`` table body position.
         fps: Frame rate (Hz).
@@ -156,6 +166,8 @@ class Rollout:
     phase: np.ndarray
     wrist: np.ndarray
     target_index: np.ndarray
+    object_z: np.ndarray
+    hand_contact: np.ndarray
     wrist_targets: np.ndarray
     table_pos: np.ndarray
     fps: float
@@ -181,6 +193,22 @@ class Rollout:
                 out[k] = int(hit[0])
         return out
 
+    def carry_seconds(self, height: float = CARRY_HEIGHT) -> float:
+        """Longest stretch (s) in which the object was ``height`` above its start, in hand.
+
+        The start is the object's height in the first frame (the reset state).
+        """
+        carried = (self.object_z - self.object_z[0] > height) & self.hand_contact
+        best = run = 0
+        for c in carried.tolist():
+            run = run + 1 if c else 0
+            best = max(best, run)
+        return best / self.fps
+
+    def max_rise(self) -> float:
+        """Highest rise (m) of the object above its start (hand contact or not)."""
+        return float(np.max(self.object_z - self.object_z[0]))
+
     def ttr(self) -> float:
         """Trajectory targets reached (paper C.1) over the targets after the grasp target.
 
@@ -201,7 +229,8 @@ class Rollout:
         return {"frames": self.n_frames, "seconds": self.n_frames / self.fps,
                 "policy_steps": self.policy_steps, "stage1_grasp": self.grasp_reached,
                 "stage1_grasp_frame": self.grasp_frame, "grasp_success": self.grasp_success,
-                "ttr": None if np.isnan(ttr) else ttr,
+                "ttr": None if np.isnan(ttr) else ttr, "carry_s": self.carry_seconds(),
+                "max_rise_m": self.max_rise(),
                 "targets_reached": int(self.target_index[-1]), "targets": len(self.wrist_targets),
                 "terminated": self.terminated, "wall_s": self.wall_s}  # fmt: skip
 
@@ -230,13 +259,17 @@ def rollout(
     """
     base = env.unwrapped
     qpos, phase, wrist, target, frames = [], [], [], [], []
+    object_z, contact = [], []
     wrist_id = base.model.body("right_wrist").id
+    object_id = base.model.body("object").id
 
     def record(info: dict[str, Any]) -> None:
         qpos.append(base.data.qpos.copy())
         phase.append(float(info.get("phase", 0.0)))
         wrist.append(base.data.xpos[wrist_id].copy())
         target.append(int(info.get("target_index", 0)))
+        object_z.append(float(base.data.xpos[object_id, 2]))
+        contact.append(bool(base.hand_object_contacts().any()))
         if on_frame is not None:
             frame = on_frame(env)
             if frame is not None:
@@ -267,7 +300,9 @@ def rollout(
     table = base.data.mocap_pos[mocap].copy() if mocap >= 0 else base.model.body("table").pos
     return Rollout(
         qpos=np.array(qpos), phase=np.array(phase), wrist=np.array(wrist),
-        target_index=np.array(target), wrist_targets=np.asarray(base.trajectory.wrist_targets),
+        target_index=np.array(target), object_z=np.array(object_z),
+        hand_contact=np.array(contact, dtype=bool),
+        wrist_targets=np.asarray(base.trajectory.wrist_targets),
         table_pos=np.asarray(table, dtype=float), fps=float(base.metadata.get("render_fps", 30)),
         grasp_reached=bool(info["grasp_reached"]), grasp_frame=grasp_frame,
         grasp_success=bool(info["grasp_success"]), terminated=bool(terminated),

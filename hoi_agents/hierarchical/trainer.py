@@ -27,6 +27,7 @@ from hoi_agents.training.checkpoint import latest_checkpoint, new_run_dir
 from hoi_agents.training.config import config_to_dict, dump_config, load_config
 from hoi_agents.training.hoi_config import HOIRunConfig
 from hoi_agents.training.prior import load_prior
+from hoi_envs.vector import MultiEnvSubprocVecEnv
 
 #: Curves of ``learning_curves.png`` for HOI runs: (title, logger keys).
 HOI_CURVES = (
@@ -108,13 +109,34 @@ def _env_fns(cfg: HOIRunConfig, n_envs: int, seed: int) -> list[Callable[[], gym
     return [make(k) for k in range(n_envs)]
 
 
+def _vectorise(fns: list[Callable[[], gym.Env]], vec_env: str, n_workers: int) -> VecEnv:
+    """The env thunks stepped as ``vec_env`` says (the ``env.vec_env`` choices).
+
+    ``dummy`` steps all in this process, ``subproc`` one process per env (SB3), ``multi``
+    ``n_workers`` processes with several envs each (this process is one of them); ``auto``
+    is ``dummy`` for one worker, else ``multi``. The frozen priors are loaded once per
+    process, so ``multi`` also holds fewer copies of them.
+
+    Raises:
+        ValueError: ``n_workers`` above the number of envs.
+    """
+    if vec_env == "auto":
+        vec_env = "dummy" if n_workers == 1 else "multi"
+    if vec_env == "dummy":
+        return DummyVecEnv(fns)
+    if vec_env == "subproc":
+        return SubprocVecEnv(fns)
+    if not 1 <= n_workers <= len(fns):
+        raise ValueError(f"env.n_workers must be in [1, n_envs={len(fns)}], got {n_workers}")
+    return MultiEnvSubprocVecEnv(fns, n_workers=n_workers)
+
+
 def build_vec_env(cfg: HOIRunConfig, n_envs: int | None = None, seed: int | None = None) -> VecEnv:
     """The run's vectorised env (Monitor per env; ``VecNormalize`` of observations if set)."""
     n = cfg.env.n_envs if n_envs is None else n_envs
     s = cfg.seed if seed is None else seed
     set_random_seed(s)
-    cls = DummyVecEnv if cfg.env.vec_env == "dummy" else SubprocVecEnv
-    venv: VecEnv = cls(_env_fns(cfg, n, s))
+    venv = _vectorise(_env_fns(cfg, n, s), cfg.env.vec_env, cfg.env.n_workers)
     venv.seed(s)
     if cfg.normalize_obs:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=False, clip_obs=cfg.obs_clip,

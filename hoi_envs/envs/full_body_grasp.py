@@ -938,7 +938,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             object_weight=self._weight, root_pos=snap.root_pos, wrist_pos=snap.wrist_pos,
             root_target=root_t, wrist_target=wrist_t, n_success=snap.n_success,
             object_linvel=snap.object_linvel, wrist_history=self._wrist_hist,
-            dt=1.0 / POLICY_HZ, config=self.reward_config,
+            dt=1.0 / POLICY_HZ, config=self.reward_config, object_fixed=self.stage == 1,
         )  # fmt: skip
 
     def _after_reward(self, snap: GraspSnapshot) -> None:

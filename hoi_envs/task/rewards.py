@@ -69,6 +69,11 @@ CONTACT_FORCE_SCALE: Final[float] = 1.0
 on the object sum to ``m g``, so their magnitudes sum to at least ``m g``)."""
 GRAVITY: Final[float] = 9.81
 """Gravitational acceleration (m/s^2)."""
+TRAJECTORY_GATES: Final[tuple[str, ...]] = ("none", "carried")
+"""``HOIRewardConfig.trajectory_gate`` choices: ``"none"`` pays the trajectory terms as the
+paper states them; ``"carried"`` (ours) scales them, while the object is free, by the share of
+its weight the hand carries (:func:`carried_share`), so that following the targets without
+the object pays nothing."""
 
 
 BODY_PRIOR_REWARD_KEYS: Final[tuple[str, ...]] = (
@@ -157,6 +162,17 @@ class HOIRewardConfig:
     """Gravity (m/s^2) for the object's weight ``m g``."""
     root_xy_only: bool = False
     """Root trajectory distance on the ground plane only (ours: 3D, as A.4.2 says)."""
+    trajectory_gate: str = "none"
+    """``"none"`` (the paper's form) or ``"carried"``: the trajectory terms (root, wrist and
+    targets reached) times :func:`carried_share` while the object is free (ours; with the
+    object fixed to the table they are paid in full). Measured on the cpu budget: with the
+    ungated terms a policy learned to follow the targets with its wrist and leave the object
+    on the table (targets reached 0.43 against 0.17 for zero action, object never lifted)."""
+
+    def __post_init__(self) -> None:
+        if self.trajectory_gate not in TRAJECTORY_GATES:
+            raise ValueError(f"trajectory_gate must be one of {TRAJECTORY_GATES}, got "
+                             f"{self.trajectory_gate!r}")  # fmt: skip
 
 
 _Config = TypeVar("_Config")
@@ -373,6 +389,27 @@ def contact_force_reward(
     return _out(_force(f, c_bar, k * np.asarray(object_mass, dtype=np.float64) * gravity))
 
 
+def carried_share(
+    contacts: ArrayLike, table_force: ArrayLike, object_mass: ArrayLike, gravity: float = GRAVITY
+) -> float | FloatArray:
+    """Share of the object's weight the hand carries: ``any(c) * (1 - clip(f_tab / (m g), 0, 1))``.
+
+    0 while the table carries the object or the hand does not touch it, 1 once the object is
+    off the table in the hand's contact; the factor of the ``"carried"`` trajectory gate
+    (equal to :func:`table_contact_reward`, which pays the same quantity as a grasp term).
+
+    Args:
+        contacts: Current hand contacts ``c (..., 16)``.
+        table_force: Net contact force magnitude on the table ``(...)`` in N.
+        object_mass: Object mass in kg ``(...)``.
+        gravity: ``g`` in m/s^2.
+
+    Returns:
+        The share in ``[0, 1]``.
+    """
+    return table_contact_reward(contacts, table_force, object_mass, gravity)
+
+
 def table_contact_reward(
     contacts: ArrayLike, table_force: ArrayLike, object_mass: ArrayLike, gravity: float = GRAVITY
 ) -> float | FloatArray:
@@ -457,6 +494,7 @@ def hoi_task_reward(
     wrist_history: ArrayLike,
     dt: float,
     config: HOIRewardConfig | None = None,
+    object_fixed: ArrayLike = False,
 ) -> tuple[float | FloatArray, dict[str, float | FloatArray]]:
     """Hand-object task reward ``r_T`` (appendix A.4), as a total and its terms.
 
@@ -472,6 +510,9 @@ def hoi_task_reward(
     * ``reward_trajectory_success = w_xi alpha_s N_success``,
     * ``reward_object_velocity = -w_reg w_obj_vel |t_dot_o|^2``,
     * ``reward_jerk = -w_reg w_jerk |jerk_h|^2`` (:func:`wrist_jerk`).
+
+    With ``config.trajectory_gate == "carried"`` the three trajectory terms are multiplied by
+    :func:`carried_share` unless ``object_fixed``.
 
     Args:
         joint_pos: Current positions ``(..., J, 3)`` of the joints in ``r_x`` (wrist first;
@@ -494,6 +535,8 @@ def hoi_task_reward(
         wrist_history: Last 4 wrist positions ``(..., 4, 3)``, oldest first.
         dt: Policy time step in s.
         config: Constants and weights; :class:`HOIRewardConfig` defaults if ``None``.
+        object_fixed: Whether the object is fixed to the table (stage 1) ``(...)``: the
+            ``"carried"`` gate is open then.
 
     Returns:
         ``(total, terms)`` with ``total == sum(terms.values())``.
@@ -517,13 +560,16 @@ def hoi_task_reward(
     if c.root_xy_only:
         d_root = d_root[..., :2]
     d_wrist = rel_target - rel_wrist
+    table = _table(c_now, np.asarray(table_force, dtype=np.float64), weight)
     w_xi = c.w_xi
+    if c.trajectory_gate == "carried":
+        w_xi = w_xi * np.where(np.asarray(object_fixed, dtype=bool), 1.0, table)
     values = (
         c.w_x * position_reward(joint_pos, ref_joint_pos, c.beta_x),
         c.w_theta * orient,
         _out(c.w_c * _mask(c_bar, c_now, c_prev)),
         _out(c.w_c * _force(f, c_bar, c.contact_force_scale * weight)),
-        _out(c.w_c * _table(c_now, np.asarray(table_force, dtype=np.float64), weight)),
+        _out(c.w_c * table),
         _out(w_xi * c.alpha_b * np.exp(-(d_root * d_root).sum(-1) / c.beta_b)),
         _out(w_xi * c.alpha_h * np.exp(-(d_wrist * d_wrist).sum(-1) / c.beta_h)),
         _out(w_xi * c.alpha_s * np.asarray(n_success, dtype=np.float64)),

@@ -75,6 +75,7 @@ def hoi_step_reward(
     wrist_history: Sequence[Sequence[float]],
     dt: float,
     config: HOIRewardConfig,
+    object_fixed: bool = False,
 ) -> tuple[float, dict[str, float]]:
     """``(r_T, terms)`` of one state; see :func:`~hoi_envs.task.rewards.hoi_task_reward`.
 
@@ -101,6 +102,8 @@ def hoi_step_reward(
         wrist_history: The last 4 wrist positions (3 floats each), oldest first.
         dt: Policy time step (s).
         config: Constants and weights (its ``gravity`` is in ``object_weight``).
+        object_fixed: Whether the object is fixed to the table (the ``"carried"``
+            trajectory gate is open then).
 
     Returns:
         ``(total, terms)`` with ``total == sum(terms.values())``.
@@ -121,15 +124,18 @@ def hoi_step_reward(
     dt3 = dt**3
     jx, jy, jz = ((c3 - 3.0 * c2 + 3.0 * c1 - c0) / dt3 for c0, c1, c2, c3 in zip(h0, h1, h2, h3))
     vx, vy, vz = object_linvel
+    w_xi = c.w_xi
+    if c.trajectory_gate == "carried" and not object_fixed:
+        w_xi *= table  # carried_share()
     values = (
         c.w_x * r_x,
         c.w_theta * r_theta,
         c.w_c * mask,
         c.w_c * force,
         c.w_c * table,
-        c.w_xi * c.alpha_b * math.exp(-d_root2 / c.beta_b),
-        c.w_xi * c.alpha_h * math.exp(-(x * x + y * y + z * z) / c.beta_h),
-        c.w_xi * c.alpha_s * float(n_success),
+        w_xi * c.alpha_b * math.exp(-d_root2 / c.beta_b),
+        w_xi * c.alpha_h * math.exp(-(x * x + y * y + z * z) / c.beta_h),
+        w_xi * c.alpha_s * float(n_success),
         -c.w_reg * c.w_obj_vel * (vx * vx + vy * vy + vz * vz),
         -c.w_reg * c.w_jerk * (jx * jx + jy * jy + jz * jz),
     )

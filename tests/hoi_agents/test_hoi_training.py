@@ -194,3 +194,29 @@ def test_init_from_copies_the_policy_and_extends_its_actions(smoke_run, tmp_path
             build_model(missing, venv)
         finally:
             venv.close()
+
+
+def test_multi_worker_vec_env_steps_as_the_in_process_one():
+    from hoi_agents.hierarchical.trainer import build_vec_env
+    from hoi_envs.vector import MultiEnvSubprocVecEnv
+
+    cfg = load_config("hoi_smoke").replace(normalize_obs=False)
+    multi_cfg = cfg.replace(env={**vars(cfg.env), "vec_env": "multi", "n_workers": 2})
+    dummy, multi = build_vec_env(cfg.replace(env={**vars(cfg.env), "vec_env": "dummy"})), None
+    try:
+        multi = build_vec_env(multi_cfg)
+        assert isinstance(multi, MultiEnvSubprocVecEnv) and multi.n_workers == 2
+        np.testing.assert_array_equal(dummy.reset(), multi.reset())
+        rng = np.random.default_rng(0)
+        for _ in range(3):
+            a = rng.uniform(-1, 1, (2, *dummy.action_space.shape)).astype(np.float32)
+            (o1, r1, d1, _), (o2, r2, d2, _) = dummy.step(a), multi.step(a)
+            np.testing.assert_array_equal(o1, o2)
+            np.testing.assert_array_equal(r1, r2)
+            np.testing.assert_array_equal(d1, d2)
+    finally:
+        dummy.close()
+        if multi is not None:
+            multi.close()
+    with pytest.raises(ValueError, match="n_workers must be in"):
+        build_vec_env(cfg.replace(env={**vars(cfg.env), "vec_env": "multi", "n_workers": 3}))

@@ -125,10 +125,26 @@ def test_trajectory_file_is_used(policy, tmp_path):
 def test_report_has_policy_and_baselines(policy):
     report = build_report(policy, objects=["sphere"], episodes=1)
     row = report["per_object"]["sphere"]
-    assert set(row) == {"policy", "zero", "random", "random_policy_actions"}
+    assert set(row) == {"policy", "zero", "random", "zero_policy_actions",
+                        "random_policy_actions"}  # fmt: skip
     for r in row.values():
         assert 0.0 <= r["stage1_grasp_rate"] <= 1.0 and r["samples_per_s"] > 0
+        assert "grasped_carry_s" not in r
     assert "| sphere | zero |" in report_markdown(report)
+    assert "grasped" not in report_markdown(report) and not report["grasped_start"]
+
+
+def test_report_from_grasped_starts(policy):
+    from hoi_agents.hierarchical.report import GRASPED_KEYS
+
+    report = build_report(policy, objects=["sphere"], episodes=1, grasped_start=True)
+    assert report["grasped_start"]
+    for r in (*report["per_object"]["sphere"].values(), *report["overall"].values()):
+        assert set(GRASPED_KEYS) <= set(r)
+        assert 0.0 <= r["grasped_success_rate"] <= 1.0 and r["grasped_carry_s"] >= 0.0
+        assert r["grasped_carry_rate"] in (0.0, 1.0)
+    md = report_markdown(report)
+    assert "grasped: carry (s)" in md and md.count("| sphere |") == 5
 
 
 def test_export_makes_a_self_contained_policy_folder(policy, tmp_path):

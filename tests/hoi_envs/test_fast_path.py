@@ -190,6 +190,7 @@ def _grasp_checker():
                 root_pos=pos[0], wrist_pos=pos[hand[0]], root_target=root_t,
                 wrist_target=wrist_t, n_success=env.n_success, object_linvel=v[:3],
                 wrist_history=hist, dt=1.0 / POLICY_HZ, config=env.reward_config,
+                object_fixed=env.stage == 1,
             )  # fmt: skip
             _close(_terms(info, HOI_REWARD_KEYS), _terms(terms, HOI_REWARD_KEYS))
             assert reward == pytest.approx(total, abs=TOL)
@@ -257,3 +258,11 @@ def test_reset_forward_stages_give_the_same_rollout_as_mj_forward(env_id):
                 out.append(obs)
         runs.append(np.concatenate(out))
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize("stage", [1, 2])
+def test_full_body_grasp_fast_path_with_carried_trajectory_gate(stage):
+    _, state = _rollout("hoi_envs:FullBodyGrasp-v0", _grasp_checker(), steps=40,
+                        between=_object_in_hand, scale=0.1, stage=stage,
+                        reward_config={"trajectory_gate": "carried"})  # fmt: skip
+    assert state["contact_steps"] >= 10

@@ -295,3 +295,52 @@ def test_body_prior_env_takes_reward_fields_from_a_mapping():
     env = BodyPriorEnv(reward_config={"beta_h": 0.05})
     assert env.reward_config.beta_h == 0.05
     env.close()
+
+
+def test_carried_share_is_the_weight_off_the_table():
+    w = M * rw.GRAVITY
+    c = contacts(0, 1)
+    assert rw.carried_share(c, 0.0, M) == 1.0
+    assert rw.carried_share(c, w, M) == 0.0
+    assert rw.carried_share(c, 2.0 * w, M) == 0.0  # pressed into the table
+    assert rw.carried_share(c, 0.25 * w, M) == pytest.approx(0.75)
+    assert rw.carried_share(np.zeros(16, bool), 0.0, M) == 0.0  # falling, not held
+
+
+TRAJECTORY_KEYS = ("reward_trajectory_root", "reward_trajectory_wrist",
+                   "reward_trajectory_success")  # fmt: skip
+
+
+def test_carried_gate_scales_only_the_trajectory_terms_while_the_object_is_free():
+    gated = HOIRewardConfig(trajectory_gate="carried")
+    w = M * rw.GRAVITY
+    _, plain = rw.hoi_task_reward(**hoi_args(table_force=0.4 * w))
+    _, half = rw.hoi_task_reward(**hoi_args(table_force=0.4 * w, config=gated))
+    for k in plain:
+        want = plain[k] * (0.6 if k in TRAJECTORY_KEYS else 1.0)
+        assert half[k] == pytest.approx(want), k
+    _, lifted = rw.hoi_task_reward(**hoi_args(config=gated))
+    assert lifted == rw.hoi_task_reward(**hoi_args())[1]
+    _, on_table = rw.hoi_task_reward(**hoi_args(table_force=w, config=gated))
+    assert all(on_table[k] == 0.0 for k in TRAJECTORY_KEYS)
+    _, fixed = rw.hoi_task_reward(**hoi_args(table_force=w, config=gated, object_fixed=True))
+    assert fixed == rw.hoi_task_reward(**hoi_args(table_force=w))[1]
+    _, away = rw.hoi_task_reward(**hoi_args(contacts=np.zeros(16, bool), config=gated))
+    assert all(away[k] == 0.0 for k in TRAJECTORY_KEYS)
+
+
+def test_carried_gate_batched_per_state():
+    gated = HOIRewardConfig(trajectory_gate="carried")
+    w = M * rw.GRAVITY
+    _, terms = rw.hoi_task_reward(**hoi_args(
+        table_force=np.array([0.0, w, w]), object_fixed=np.array([False, False, True]),
+        root_pos=np.tile([0.0, 0.0, 0.9], (3, 1)), config=gated,
+    ))  # fmt: skip
+    np.testing.assert_allclose(terms["reward_trajectory_root"], [1.25, 0.0, 1.25])
+
+
+def test_trajectory_gate_default_and_bad_value():
+    assert HOIRewardConfig().trajectory_gate == "none"
+    assert rw.TRAJECTORY_GATES == ("none", "carried")
+    with pytest.raises(ValueError, match="trajectory_gate must be one of"):
+        HOIRewardConfig(trajectory_gate="held")

@@ -16,8 +16,10 @@ kind: hoi
 # mug, procedural mug and sphere). Half of the training episodes start with spine
 # and arm posed by IK at a pre-grasp 6 cm back from the reference (reach_start; a loaded
 # policy is always evaluated from the plain standing start), so that the grasp is seen from
-# the first updates on. One worker process per env keeps both cores busy (the frozen priors
-# run in each env's process).
+# the first updates on. The 8 envs run on two workers (this process and one worker process,
+# 4 envs each, MultiEnvSubprocVecEnv; the frozen priors are loaded once per process): 8
+# latent envs with random latents stepped 488-531 steps/s against 329-373 with one process
+# per env (SubprocVecEnv), same run.
 # The object is turned so that the reference faces the right arm (object_yaw: reach, the
 # env's default; with any turn about half of the synthesised references turned the hand in
 # ways the arm's joint limits do not allow, 7-13 cm off after IK, measured). Only the
@@ -27,7 +29,8 @@ kind: hoi
 # it ending the episode a stage-2 try learned to keep its hand off the object.
 env:
   n_envs: 8
-  vec_env: subproc
+  vec_env: multi
+  n_workers: 2
   kwargs: {init_distance: [0.3, 0.45], reach_start: 0.5, reach_retreat: [0.06, 0.25],
            reference_reach: 0.05, terminate_on_drop: false}
 objects: [box, cylinder, sphere, mug_procedural]
