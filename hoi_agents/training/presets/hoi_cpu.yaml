@@ -1,6 +1,6 @@
-# Fits a 2-core CPU machine (330-340 high-level samples/s end to end with 8 worker processes
-# on the 2 cores and nothing else running; the priors run through NumPy copies of their
-# nets): small nets, two simulation steps per latent (the priors run closed-loop in between),
+# Fits a 2-core CPU machine (160-340 high-level samples/s end to end on the 2 cores with
+# nothing else running, depending on how often episodes reset; the priors run through NumPy
+# copies of their nets): small nets, two simulation steps per latent (the priors run closed-loop in between),
 # learning rate 2e-5 (the paper's 1e-4 clipped 62 % of the PPO ratios, measured). Stage 2 once
 # half of the last 100 training episodes reach the stage-1 grasp, at 2 M steps at the latest:
 # on this budget the stage-1 grasp is what is still being learned (the reach and contact terms
@@ -17,9 +17,12 @@ kind: hoi
 # and arm posed by IK at a pre-grasp 6 cm back from the reference (reach_start; a loaded
 # policy is always evaluated from the plain standing start), so that the grasp is seen from
 # the first updates on. The 8 envs run on two workers (this process and one worker process,
-# 4 envs each, MultiEnvSubprocVecEnv; the frozen priors are loaded once per process): 8
-# latent envs with random latents stepped 488-531 steps/s against 329-373 with one process
-# per env (SubprocVecEnv), same run.
+# 4 envs each, MultiEnvSubprocVecEnv; the frozen priors are loaded once per process, 2 copies
+# instead of 8): random latents stepped 488-531 env steps/s against 329-373 with one process
+# per env (SubprocVecEnv), same run; end to end (PPO from scratch, 3 x 1024 samples, nothing
+# else running) 284 and 191 samples/s against 288 and 163 in two runs: the rollout takes
+# 84-87 % of the time there, the PPO update 8-10 %. All envs in worker processes
+# (local_worker off) measured 180 (2 workers) and 153 (4).
 # The object is turned so that the reference faces the right arm (object_yaw: reach, the
 # env's default; with any turn about half of the synthesised references turned the hand in
 # ways the arm's joint limits do not allow, 7-13 cm off after IK, measured). Only the
