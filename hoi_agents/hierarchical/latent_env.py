@@ -22,7 +22,15 @@ from hoi_agents.hierarchical.grasp_status import (
     stage1_grasp,
 )
 from hoi_agents.hierarchical.priors import Prior
+from hoi_agents.hierarchical.wrist_control import (
+    WRIST_SPEED,
+    WRIST_TURN_SPEED,
+    hinge_dofs,
+    twist_step,
+    wrist_jacobian,
+)
 from hoi_envs.grasp.hand_sim import CLOSED_POSE
+from hoi_envs.task.features.fused import heading_frame
 from smplx_assets.humanoid.skeleton import HAND_JOINTS
 
 ACTION_MODES: Final[tuple[str, ...]] = ("latent", "joint")
@@ -95,6 +103,20 @@ class LatentEnvConfig:
     finger_blend_squeeze: float = FINGER_BLEND_SQUEEZE
     """The blend target: the reference pose moved this far (rad, per hinge, at most) towards
     the closed hand."""
+    wrist_control: bool = False
+    """Append six action values, a twist of the right wrist in the humanoid's heading frame
+    (linear velocity ``wrist_speed`` and angular velocity ``wrist_turn_speed`` per unit), that
+    move the residual hinges' held PD targets by the damped-least-squares step realising it
+    over the decision (:mod:`hoi_agents.hierarchical.wrist_control`; at most
+    ``residual_scale`` per hinge), on top of the residuals' own steps. Needs
+    ``residual_mode="hold"`` (ours, not the paper's: lifting an object is one command here,
+    "up", where the residuals need a coordinated step of 21 hinges; with it a scripted lift
+    at 10 cm/s carried the box 2.7-3.6 s and the cylinder 1.4-1.6 s off the table from
+    grasped starts, zero latents, fingers at the reference)."""
+    wrist_speed: float = WRIST_SPEED
+    """Wrist speed (m/s) per unit of the linear twist actions."""
+    wrist_turn_speed: float = WRIST_TURN_SPEED
+    """Wrist turn rate (rad/s) per unit of the angular twist actions."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "residual_joints", tuple(self.residual_joints))
@@ -112,6 +134,12 @@ class LatentEnvConfig:
         if self.residual_mode not in RESIDUAL_MODES:
             raise ValueError(f"residual_mode must be one of {RESIDUAL_MODES}, got "
                              f"{self.residual_mode!r}")  # fmt: skip
+        if self.wrist_control and (self.residual_mode != "hold" or not self.residual_joints):
+            raise ValueError("wrist_control needs residual_mode 'hold' and residual_joints "
+                             "(the hinges it moves)")  # fmt: skip
+        for name in ("wrist_speed", "wrist_turn_speed"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {getattr(self, name)}")
         if not 0.0 < self.residual_scale <= 1.0:
             raise ValueError(f"residual_scale must lie in (0, 1], got {self.residual_scale}")
         if self.llc_steps < 1:
@@ -189,7 +217,8 @@ class LatentGraspEnv(gym.Wrapper):
 
     With ``residual_joints`` (ours) the action goes on with one value per hinge of those
     joints, added (times ``residual_scale``, clipped to [-1, 1]) to the prior's action for
-    them; with ``finger_blend`` (ours) it ends with the finger blend value (config).
+    them; with ``finger_blend`` (ours) the finger blend value follows, and with
+    ``wrist_control`` (ours) six twist values end it (config).
 
     ``action_mode="joint"`` is the ablation without priors: the action is the env's own 105 PD
     residuals (same reward, same decision rate), the baseline that shows what the priors buy.
@@ -262,9 +291,13 @@ class LatentGraspEnv(gym.Wrapper):
                              "(reference_finger_hinges)")  # fmt: skip
         self._blend_target = self.finger_blend_target() if self.config.finger_blend else None
         """:meth:`finger_blend_target` of the current episode (renewed at every reset)."""
+        if self.config.wrist_control:
+            self._twist_dofs = hinge_dofs(base.model, self.residual_index)
+            self._wrist_body = base.model.body("right_wrist").id
+            self._pelvis_body = base.model.body("pelvis").id
         if self.config.action_mode == "latent":
             n = (body_prior.latent_dim + hand_prior.latent_dim + len(self.residual_index)
-                 + int(self.config.finger_blend))  # fmt: skip
+                 + int(self.config.finger_blend) + 6 * int(self.config.wrist_control))  # fmt: skip
             self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         else:
             self.action_space = base.action_space
@@ -315,22 +348,27 @@ class LatentGraspEnv(gym.Wrapper):
         return np.where(self._is_finger, np.clip(a, -1.0, 1.0), converted)
 
     def _action_parts(self, action: np.ndarray) -> tuple[Any, ...]:
-        """``(z_b, z_h, scaled residuals, blend weight)`` of a latent action.
+        """``(z_b, z_h, scaled residuals, blend weight, twist)`` of a latent action.
 
-        Fixed over the action's llc steps; the blend weight is None without ``finger_blend``.
+        Fixed over the action's llc steps; the blend weight is None without ``finger_blend``,
+        the twist (6 values in [-1, 1]) None without ``wrist_control``.
         """
         z_b, z_h = self.split_latents(action)
         a = np.asarray(action, dtype=np.float64)
         n_z = self.body_prior.latent_dim + self.hand_prior.latent_dim
         n_res = len(self.residual_index)
         res = self.config.residual_scale * np.clip(a[n_z : n_z + n_res], -1.0, 1.0)
-        w = None
+        w = twist = None
+        k = n_z + n_res
         if self.config.finger_blend:
-            w = 0.5 * (float(np.clip(a[n_z + n_res], -1.0, 1.0)) + 1.0)
-        return z_b, z_h, res, w
+            w = 0.5 * (float(np.clip(a[k], -1.0, 1.0)) + 1.0)
+            k += 1
+        if self.config.wrist_control:
+            twist = np.clip(a[k : k + 6], -1.0, 1.0)
+        return z_b, z_h, res, w, twist
 
     def _decode_parts(self, obs: np.ndarray, parts: tuple[Any, ...]) -> np.ndarray:
-        z_b, z_h, res, w = parts
+        z_b, z_h, res, w, _twist = parts
         body_obs, hand_obs = self.prior_observations(obs)
         low = np.zeros(len(self._half))
         low[self.body_index] = self.body_prior(body_obs, z_b)
@@ -354,9 +392,28 @@ class LatentGraspEnv(gym.Wrapper):
         q = b.data.qpos[b._act_qpos[idx]]
         self._held = np.clip((q - self._env_offset[idx]) / self._half[idx], -1.0, 1.0)
 
-    def _move_held_targets(self, res: np.ndarray) -> None:
-        """``residual_mode="hold"``: one decision's step of the held PD targets."""
-        self._held = np.clip(self._held + res, -1.0, 1.0)
+    def _move_held_targets(self, res: np.ndarray, twist: np.ndarray | None = None) -> None:
+        """``residual_mode="hold"``: one decision's step of the held PD targets.
+
+        With a ``twist`` (``wrist_control``) its hinge step (:meth:`twist_step`) is added.
+        """
+        step = res if twist is None else res + self.twist_step(twist)
+        self._held = np.clip(self._held + step, -1.0, 1.0)
+
+    def twist_step(self, twist: np.ndarray) -> np.ndarray:
+        """Step of the residual hinges' PD targets (env action units) for a wrist twist.
+
+        :func:`~hoi_agents.hierarchical.wrist_control.twist_step` at the current state: the
+        wrist's Jacobian over the residual hinges, the pelvis heading, the decision's
+        duration (``llc_steps`` policy steps), at most ``residual_scale`` per hinge.
+        """
+        b, cfg = self._base, self.config
+        J = wrist_jacobian(b.model, b.data, self._wrist_body, self._twist_dofs)
+        R = b.data.xmat[self._pelvis_body]
+        heading = heading_frame(float(R[0]), float(R[3]))
+        dt = cfg.llc_steps / float(b.metadata.get("render_fps", 30))
+        return twist_step(J, heading, twist, dt, self._half[self.residual_index],
+                          cfg.residual_scale, cfg.wrist_speed, cfg.wrist_turn_speed)  # fmt: skip
 
     def finger_blend_target(self) -> np.ndarray:
         """``(45,)`` finger hinge angles the blend drives towards (``finger_blend_squeeze``).
@@ -453,7 +510,7 @@ class LatentGraspEnv(gym.Wrapper):
         latent = cfg.action_mode == "latent"
         parts = self._action_parts(a) if latent else None
         if latent and cfg.residual_mode == "hold":
-            self._move_held_targets(parts[2])
+            self._move_held_targets(parts[2], parts[4])
         joint = None if latent else np.clip(a, -1.0, 1.0)
         for _ in range(cfg.llc_steps):
             low = self._decode_parts(obs, parts) if latent else joint

@@ -1,0 +1,87 @@
+"""Wrist twist commands as joint steps: damped least squares over the arm's and spine's hinges.
+
+The ``wrist_control`` actions of :class:`~hoi_agents.hierarchical.latent_env.LatentGraspEnv`
+(ours, not the paper's) ask for a twist of the right wrist (a linear and an angular velocity in
+the humanoid's heading frame); :func:`twist_step` turns it into the hinge step that realises
+it over one decision, to first order, from the wrist's Jacobian over the residual hinges:
+``dq = J^T (J J^T + lambda^2 I)^-1 dx`` (damped least squares, which stays bounded near the
+arm's singular stretched pose). The paper's body prior moves the wrist to the target it is
+given; a body prior that balances but does not reach (the cpu one) leaves that to the policy,
+and a twist is a 6-value command where the same motion through the hinges' own residuals is a
+coordinated 21-value one.
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+import mujoco
+import numpy as np
+
+WRIST_SPEED: Final[float] = 0.3
+"""Wrist speed (m/s) per unit action (ours: a 10 cm lift in a third of a second at full
+action; exploration noise of 0.2 moves the wrist by about 4 mm per 2-step decision)."""
+WRIST_TURN_SPEED: Final[float] = 1.0
+"""Wrist turn rate (rad/s) per unit action (ours: a quarter turn in 1.6 s)."""
+DLS_DAMPING: Final[float] = 0.01
+"""``lambda`` of the damped least squares (m and rad alike; ours, the value with which a
+scripted lift of 10 cm/s carried the box 2.7-3.6 s off the table from grasped starts)."""
+
+
+def hinge_dofs(model: mujoco.MjModel, actuators: np.ndarray) -> np.ndarray:
+    """The dof index of each hinge actuator (``actuators``: actuator ids)."""
+    joints = model.actuator_trnid[np.asarray(actuators, dtype=np.int64), 0]
+    return np.asarray(model.jnt_dofadr[joints], dtype=np.int64)
+
+
+def wrist_jacobian(model: mujoco.MjModel, data: mujoco.MjData, body: int,
+                   dofs: np.ndarray) -> np.ndarray:  # fmt: skip
+    """``(6, len(dofs))``: the body's linear (rows 0-2) and angular (3-5) world Jacobian."""
+    jacp = np.zeros((3, model.nv))
+    jacr = np.zeros((3, model.nv))
+    mujoco.mj_jacBody(model, data, jacp, jacr, body)
+    return np.concatenate((jacp[:, dofs], jacr[:, dofs]))
+
+
+def dls_step(jacobian: np.ndarray, dx: np.ndarray, damping: float = DLS_DAMPING) -> np.ndarray:
+    """``J^T (J J^T + damping^2 I)^-1 dx``: the joint step towards the task step ``dx``."""
+    J = np.asarray(jacobian, dtype=np.float64)
+    A = J @ J.T + damping * damping * np.eye(J.shape[0])
+    return J.T @ np.linalg.solve(A, np.asarray(dx, dtype=np.float64))
+
+
+def twist_step(
+    jacobian: np.ndarray,
+    heading: np.ndarray,
+    command: np.ndarray,
+    dt: float,
+    half_range: np.ndarray,
+    cap: float,
+    speed: float = WRIST_SPEED,
+    turn_speed: float = WRIST_TURN_SPEED,
+    damping: float = DLS_DAMPING,
+) -> np.ndarray:
+    """The hinge step (in half-range units) that moves the wrist by one decision's twist.
+
+    Args:
+        jacobian: ``(6, n)`` world Jacobian of the wrist over the hinges
+            (:func:`wrist_jacobian`).
+        heading: ``(3, 3)`` heading frame (yaw of the pelvis) the command is given in.
+        command: ``(6,)`` actions in [-1, 1]: linear (times ``speed``), then angular (times
+            ``turn_speed``) velocity.
+        dt: Duration of the decision (s).
+        half_range: ``(n,)`` half ranges of the hinges (rad): the unit of the returned step.
+        cap: Largest step of any hinge (half-range units); a larger step is scaled down as a
+            whole, keeping its direction.
+        speed: m/s per unit linear command.
+        turn_speed: rad/s per unit angular command.
+        damping: ``lambda`` of :func:`dls_step`.
+
+    Returns:
+        ``(n,)`` step of the hinges' PD targets, in half-range units.
+    """
+    c = np.clip(np.asarray(command, dtype=np.float64), -1.0, 1.0)
+    dx = np.concatenate((heading @ (speed * c[:3]), heading @ (turn_speed * c[3:]))) * dt
+    step = dls_step(jacobian, dx, damping) / np.asarray(half_range, dtype=np.float64)
+    peak = float(np.max(np.abs(step))) if step.size else 0.0
+    return step * (cap / peak) if peak > cap else step

@@ -1,0 +1,130 @@
+"""Wrist twist commands: the damped-least-squares step, and the latent env's wrist_control."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+from hoi_agents.hierarchical import wrist_control as wc
+from hoi_agents.hierarchical.latent_env import LatentEnvConfig, LatentGraspEnv
+from hoi_agents.training.prior import load_prior
+
+ARM = ("spine1", "spine2", "spine3", "right_collar", "right_shoulder", "right_elbow",
+       "right_wrist")  # fmt: skip
+
+
+def test_dls_step_solves_a_full_rank_system_and_stays_bounded_when_singular():
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(6, 21))
+    dx = rng.normal(scale=0.01, size=6)
+    np.testing.assert_allclose(J @ wc.dls_step(J, dx, damping=1e-6), dx, atol=1e-9)
+    # Minimum norm: no component in J's null space.
+    dq = wc.dls_step(J, dx, damping=1e-6)
+    null = np.linalg.svd(J)[2][6:]
+    np.testing.assert_allclose(null @ dq, 0.0, atol=1e-9)
+    # A singular Jacobian (one direction unreachable): the step stays finite and small.
+    J1 = np.zeros((3, 2))
+    J1[0, 0] = 1.0
+    step = wc.dls_step(J1, np.array([0.0, 1.0, 0.0]), damping=0.01)
+    np.testing.assert_allclose(step, 0.0)
+
+
+def test_twist_step_frames_units_and_cap():
+    J = np.block([[np.eye(3), np.zeros((3, 3))], [np.zeros((3, 3)), np.eye(3)]])
+    quarter = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # facing +y
+    half = np.full(6, 2.0)
+    cmd = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.5])
+    step = wc.twist_step(J, quarter, cmd, dt=0.1, half_range=half, cap=1.0, damping=1e-9)
+    # Forward in the heading frame is +y in the world; units of half ranges.
+    np.testing.assert_allclose(step, [0.0, 0.3 * 0.1 / 2, 0.0, 0.0, 0.0, 0.5 * 0.1 / 2],
+                               atol=1e-9)  # fmt: skip
+    capped = wc.twist_step(J, quarter, cmd, dt=0.1, half_range=half, cap=0.005, damping=1e-9)
+    np.testing.assert_allclose(capped, step * (0.005 / 0.025), atol=1e-12)  # the peak: 0.025
+    clipped = wc.twist_step(J, np.eye(3), 3 * cmd, dt=0.1, half_range=half, cap=1.0)
+    np.testing.assert_allclose(
+        clipped,
+        wc.twist_step(J, np.eye(3), np.clip(3 * cmd, -1, 1), dt=0.1, half_range=half, cap=1.0),
+    )
+
+
+def test_twist_constants():
+    assert wc.WRIST_SPEED == 0.3 and wc.WRIST_TURN_SPEED == 1.0 and wc.DLS_DAMPING == 0.01
+
+
+@pytest.fixture(scope="module")
+def priors():
+    return load_prior("body"), load_prior("hand")
+
+
+def make(priors, **cfg):
+    config = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", residual_scale=0.1,
+                             finger_blend=True, **cfg)  # fmt: skip
+    return LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere"), *priors,
+                          config)  # fmt: skip
+
+
+def test_wrist_control_appends_six_actions_and_zero_twist_is_plain_hold(priors):
+    on, off = make(priors, wrist_control=True), make(priors)
+    try:
+        assert on.action_space.shape[0] == off.action_space.shape[0] + 6
+        o1, _ = on.reset(seed=3)
+        o2, _ = off.reset(seed=3)
+        np.testing.assert_array_equal(o1, o2)
+        rng = np.random.default_rng(1)
+        for _ in range(3):
+            a = rng.uniform(-1, 1, off.action_space.shape)
+            o1, r1, *_ = on.step(np.concatenate([a, np.zeros(6)]))
+            o2, r2, *_ = off.step(a)
+            np.testing.assert_array_equal(o1, o2)
+            assert r1 == r2
+    finally:
+        on.close()
+        off.close()
+
+
+def test_a_twist_moves_the_held_targets_by_its_dls_step_and_the_wrist_that_way(priors):
+    env = make(priors, wrist_control=True)
+    try:
+        env.reset(seed=0)
+        base = env.unwrapped
+        wrist = base.model.body("right_wrist").id
+        n = env.action_space.shape[0]
+        up = np.zeros(n)
+        up[-4] = 0.5  # linear z: 0.15 m/s
+        before = env._held.copy()
+        expect = env.twist_step(up[-6:])
+        J = wc.wrist_jacobian(base.model, base.data, wrist, env._twist_dofs)
+        dq = expect * env._half[env.residual_index]
+        dt = env.config.llc_steps / 30.0
+        np.testing.assert_allclose((J @ dq)[:3], [0.0, 0.0, 0.15 * dt], atol=2e-4)
+        env.step(up)
+        np.testing.assert_allclose(env._held, np.clip(before + expect, -1, 1), atol=1e-12)
+        z0 = base.data.xpos[wrist, 2]
+        for _ in range(15):
+            env.step(up)
+        assert base.data.xpos[wrist, 2] - z0 > 0.05  # 1 s at 15 cm/s, PD lag included
+    finally:
+        env.close()
+
+
+def test_wrist_control_config_errors():
+    with pytest.raises(ValueError, match="wrist_control needs residual_mode 'hold'"):
+        LatentEnvConfig(residual_joints=ARM, wrist_control=True)
+    with pytest.raises(ValueError, match="wrist_control needs"):
+        LatentEnvConfig(residual_mode="hold", wrist_control=True)
+    with pytest.raises(ValueError, match="wrist_speed"):
+        LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_control=True,
+                        wrist_speed=0.0)  # fmt: skip
+
+
+def test_hinge_dofs_are_the_actuated_joints_dofs():
+    env = gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere").unwrapped
+    m = env.model
+    ids = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n)
+                    for n in ("right_elbow_y", "spine1_x")])  # fmt: skip
+    dofs = wc.hinge_dofs(m, ids)
+    for i, d in zip(ids, dofs, strict=True):
+        assert m.jnt_dofadr[m.actuator_trnid[i, 0]] == d
+    env.close()
