@@ -3,7 +3,8 @@
 Usage::
 
     python -m hoi_agents.synthesize --object NAME|MESH_PATH [--trajectory KIND|PATH]
-        [--seed N] [--policy DIR] --out DIR [--seconds S] [--width W] [--height H]
+        [--seed N] [--policy DIR] [--grasp-start] --out DIR [--seconds S] [--width W]
+        [--height H]
 
 The policy (default: the shipped ``cpu`` policy, ``hoi_agents/training/pretrained/hoi_cpu``)
 approaches the table, grasps the object with the right hand and carries it along a target
@@ -13,7 +14,11 @@ sphere, mug_procedural, mug, ...) or a mesh file (.obj/.stl/.ply); grasp referen
 synthesised on first use and cached. ``--trajectory`` is a procedural kind (``lift``,
 ``lift_line``, ``lift_arc``, ``lift_line_place``, ``lift_arc_place``) or a trajectory
 ``.npz`` (:meth:`hoi_envs.task.trajectories.Trajectory.to_npz`, world frame); default: the
-env's own draw for the seed.
+env's own draw for the seed. ``--grasp-start`` starts with the object already in the right
+hand (``FullBodyGrasp-v0(grasp_start=1)``: arm posed by IK at the episode's grasp reference,
+fingers at its hinges, table under the object): lifting and carrying without the approach.
+Where the env rejects that pose for the seed it starts from the standing pose;
+``metrics.json`` says which (``start``).
 
 Writes into ``DIR`` (a new ``DIR/synth-NNN`` when ``DIR`` exists: nothing is overwritten;
 the folder appears only once everything is written, and not at all on an error):
@@ -143,6 +148,7 @@ def synthesize(
     render: bool = True,
     paper_metrics: bool = True,
     progress_bar: bool = True,
+    grasp_start: bool = False,
 ) -> tuple[Path, dict[str, Any]]:
     """Synthesise, render, export and evaluate one rollout (module docstring).
 
@@ -170,6 +176,8 @@ def synthesize(
     except (ValueError, FileNotFoundError) as exc:
         raise SynthesisError(f"--policy: {exc}") from exc
     overrides: dict[str, Any] = {"object_name": str(object_spec), "stage": 2}
+    if grasp_start:
+        overrides.update(grasp_start=1.0, reach_start=0.0)
     if traj is not None:
         overrides["trajectory"] = traj
     print(f"object {asset.name}: preparing the scene (grasp references are synthesised on "
@@ -249,7 +257,8 @@ def _run(env: Any, pol: Any, asset: Any, tmp: Path, kind: str | None, seed: int,
         wrist_target_frames=starts[seen], table_pos=run.table_pos,
     )  # fmt: skip
     save_smplx_npz(tmp / "motion.npz", record)
-    metrics: dict[str, Any] = {"rollout": run.summary(), "fps": fps}
+    start = "grasped" if getattr(base, "grasped_start", False) else "standing"
+    metrics: dict[str, Any] = {"rollout": run.summary(), "fps": fps, "start": start}
     if run.frames:
         metrics["video_codec"] = write_video(run.frames, tmp / "synthesis.mp4", fps=fps)
         write_png(contact_sheet(run.frames, fps), tmp / "contact_sheet.png")
@@ -265,10 +274,11 @@ def format_metrics(metrics: dict[str, Any]) -> str:
     r = metrics["rollout"]
     ended = "by a fall/drop" if r["terminated"] else "at the time limit"
     lines = [f"object {metrics['object']}  seed {metrics['seed']}  {r['seconds']:.1f} s "
-             f"({r['frames']} frames)",
+             f"({r['frames']} frames, {metrics.get('start', 'standing')} start)",
              f"  stage-1 grasp      {r['stage1_grasp']} (frame {r['stage1_grasp_frame']})",
              f"  grasp success      {r['grasp_success']}",
              f"  TTR                {r['ttr']}  ({r['targets_reached']}/{r['targets']} targets)",
+             f"  carried (10 cm up) {r['carry_s']:.2f} s  (highest rise {r['max_rise_m']:.3f} m)",
              f"  episode ended      {ended}"]  # fmt: skip
     for phase, values in metrics.get("paper_metrics", {}).items():
         if phase == "info" or not isinstance(values, dict):
@@ -286,6 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="scene and episode seed")
     p.add_argument("--policy", type=Path, default=None,
                    help="HOI policy folder (default: the shipped cpu policy)")  # fmt: skip
+    p.add_argument("--grasp-start", action="store_true",
+                   help="start with the object in the right hand (no approach)")  # fmt: skip
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--seconds", type=float, default=DEFAULT_SECONDS,
                    help="length of the synthesised sequence (s)")  # fmt: skip
@@ -310,7 +322,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.object, args.out, trajectory=args.trajectory, seed=args.seed,
             policy=args.policy, seconds=args.seconds, width=args.width, height=args.height,
             render=not args.no_video, paper_metrics=not args.no_paper_metrics,
-            progress_bar=not args.no_progress_bar,
+            progress_bar=not args.no_progress_bar, grasp_start=args.grasp_start,
         )  # fmt: skip
     except SynthesisError as exc:
         print(f"error: {exc}", file=sys.stderr)

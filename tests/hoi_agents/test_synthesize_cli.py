@@ -38,6 +38,7 @@ def test_synthesize_writes_video_motion_sheet_and_metrics(policy, tmp_path, caps
     metrics = json.loads((out / "metrics.json").read_text())
     frames = metrics["rollout"]["frames"]
     assert 2 <= frames <= 10 and metrics["object"] == "sphere" and metrics["seed"] == 0
+    assert metrics["start"] == "standing" and metrics["rollout"]["carry_s"] == 0.0
     assert set(metrics["paper_metrics"]["approach"]) >= {"gd", "fs", "iv", "id", "cr"}
     record = load_smplx_npz(out / "motion.npz")
     assert record.n_frames == frames and record.has_object and record.object_name == "sphere"
@@ -193,3 +194,13 @@ def test_export_drops_the_warm_start_source_from_the_config(policy, tmp_path):
     info = export_policy(run, tmp_path / "shipped")
     assert info["init_from"].endswith(policy.name)
     assert HOIPolicy(tmp_path / "shipped").config.init_from == ""
+
+
+def test_synthesize_from_a_grasped_start(policy, tmp_path, capsys):
+    out = tmp_path / "held"
+    assert main(["--object", "box", "--policy", str(policy), "--out", str(out), "--grasp-start",
+                 "--no-video", "--no-paper-metrics", *TINY]) == 0  # fmt: skip
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["start"] == "grasped" and "grasped start" in capsys.readouterr().out
+    record = load_smplx_npz(out / "motion.npz")
+    assert record.has_object
