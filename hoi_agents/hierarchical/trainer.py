@@ -168,7 +168,20 @@ def build_model(cfg: HOIRunConfig, venv: VecEnv) -> PPO:
         from hoi_agents.hierarchical.warm_start import warm_start
 
         warm_start(model, cfg.init_from, venv)
+    _set_held_log_std(model, cfg)
     return model
+
+
+def _set_held_log_std(model: PPO, cfg: HOIRunConfig) -> None:
+    """``ppo.log_std_held`` on the held-target actions' rows (after any warm start)."""
+    from hoi_agents.hierarchical.warm_start import held_rows
+
+    value = cfg.ppo.log_std_held
+    rows = held_rows(config_to_dict(cfg), model.action_space.shape[0])
+    if value is None or not rows or not hasattr(model.policy, "log_std"):
+        return
+    with th.no_grad():
+        model.policy.log_std[rows] = float(value)
 
 
 def attach_normalizer(model: PPO, venv: VecEnv) -> None:

@@ -64,19 +64,40 @@ def copy_policy_weights(source: PPO, target: PPO) -> list[str]:
     return extended  # state_dict() tensors share the parameters' storage: copied in place
 
 
+def _tail(policy: dict) -> int:
+    """Actions after the residuals: the finger blend and the wrist twist (if on)."""
+    return int(bool(policy.get("finger_blend", False))) + 6 * int(
+        bool(policy.get("wrist_control", False))
+    )
+
+
 def residual_rows(run_config: dict) -> slice:
     """The residual joints' rows of a latent HOI policy's action (``run_config``: config dict).
 
-    The latent action is ``(z_b, z_h, residuals, blend)``: three hinges per residual joint,
-    the finger blend (if on) last.
+    The latent action is ``(z_b, z_h, residuals, blend, twist)``: three hinges per residual
+    joint, then the finger blend and the six wrist-twist values (each if on).
     """
     policy = run_config.get("policy", {})
     n_res = 3 * len(policy.get("residual_joints", ()))
     if not n_res:
         return slice(0, 0)
-    if policy.get("finger_blend", False):
-        return slice(-1 - n_res, -1)
-    return slice(-n_res, None)
+    tail = _tail(policy)
+    return slice(-tail - n_res, -tail if tail else None)
+
+
+def held_rows(run_config: dict, n_actions: int) -> list[int]:
+    """Rows of the actions that step held PD targets (``residual_mode: hold``), else none.
+
+    The residual hinges' steps and the wrist twist: their exploration noise accumulates, as a
+    random walk of the targets, over an episode.
+    """
+    policy = run_config.get("policy", {})
+    if policy.get("residual_mode", "prior") != "hold":
+        return []
+    rows = list(range(n_actions))[residual_rows(run_config)]
+    if policy.get("wrist_control", False):
+        rows += list(range(n_actions - 6, n_actions))
+    return rows
 
 
 def zero_action_rows(model: PPO, rows: slice) -> None:

@@ -71,6 +71,12 @@ class HOIPPOConfig(PPOConfig):
     """Adam learning rate (paper 3.3: 2e-5)."""
     log_std_init: float = -1.6
     """Constant log sigma of the latent actions (ours: sigma 0.2 on [-1, 1] latents)."""
+    log_std_held: float | None = None
+    """Log sigma of the actions that step held PD targets (``policy.residual_mode: hold``:
+    the residual hinges and the wrist twist); None: ``log_std_init``. Ours: their noise
+    accumulates as a random walk of the arm's targets. Measured from grasped starts (box,
+    arm held still, fingers at the reference): task reward 5.6-7.4 per step without noise,
+    0.4-3.4 with sigma 0.2 on those actions, 4.4-6.8 with 0.05."""
     pi_net_arch: tuple[int, ...] = (1024, 512)
     """Actor hidden widths (paper: 3 layers; widths ours)."""
     vf_net_arch: tuple[int, ...] = (1024, 512)

@@ -220,3 +220,44 @@ def test_multi_worker_vec_env_steps_as_the_in_process_one():
             multi.close()
     with pytest.raises(ValueError, match="n_workers must be in"):
         build_vec_env(cfg.replace(env={**vars(cfg.env), "vec_env": "multi", "n_workers": 3}))
+
+
+def test_residual_and_held_rows_with_blend_and_wrist_twist():
+    from hoi_agents.hierarchical.warm_start import held_rows, residual_rows
+
+    full = {"residual_joints": ("a", "b"), "finger_blend": True, "wrist_control": True,
+            "residual_mode": "hold"}  # fmt: skip
+    # (z: 10, residuals: 6, blend: 1, twist: 6) = 23 actions
+    assert residual_rows({"policy": full}) == slice(-13, -7)
+    assert held_rows({"policy": full}, 23) == [*range(10, 16), *range(17, 23)]
+    assert held_rows({"policy": {**full, "finger_blend": False}}, 22) == [*range(10, 22)]
+    assert held_rows({"policy": {**full, "residual_mode": "prior", "wrist_control": False}},
+                     17) == []  # fmt: skip
+
+
+def test_log_std_held_sets_only_the_held_rows(tmp_path):
+    from hoi_agents.hierarchical.trainer import build_model, build_vec_env
+    from hoi_agents.hierarchical.warm_start import held_rows
+    from hoi_agents.training.config import config_to_dict
+
+    cfg = load_config("hoi_smoke").replace(
+        policy={"residual_joints": ("right_elbow",), "residual_mode": "hold",
+                "finger_blend": True, "wrist_control": True},
+        ppo={"log_std_init": -1.6, "log_std_held": -3.0},
+    )  # fmt: skip
+    venv = build_vec_env(cfg, n_envs=1)
+    try:
+        model = build_model(cfg, venv)
+        model.save(tmp_path / "source.zip")
+        warm = build_model(cfg.replace(init_from=str(tmp_path / "source.zip"),
+                                       ppo={"log_std_held": -2.5}), venv)  # fmt: skip
+    finally:
+        venv.close()
+    n = model.action_space.shape[0]
+    rows = held_rows(config_to_dict(cfg), n)
+    assert len(rows) == 3 + 6
+    log_std = model.policy.log_std.detach().numpy()
+    np.testing.assert_allclose(log_std[rows], -3.0)
+    np.testing.assert_allclose(np.delete(log_std, rows), -1.6)
+    # After a warm start the run's own value wins over the copied one.
+    np.testing.assert_allclose(warm.policy.log_std.detach().numpy()[rows], -2.5)
