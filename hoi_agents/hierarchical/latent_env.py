@@ -152,11 +152,11 @@ class LatentEnvConfig:
 def joint_mode(config: LatentEnvConfig) -> LatentEnvConfig:
     """``config`` acting on the 105 PD residuals directly (no priors).
 
-    The latent-only additions (``residual_joints``, ``finger_blend``) are dropped; decision
-    rate, guidance and reward weights are kept.
+    The latent-only additions (``residual_joints``, ``finger_blend``, ``wrist_control``) are
+    dropped; decision rate, guidance and reward weights are kept.
     """
     return dataclasses.replace(config, action_mode="joint", residual_joints=(),
-                               finger_blend=False)  # fmt: skip
+                               finger_blend=False, wrist_control=False)  # fmt: skip
 
 
 def _actuator_index(names: tuple[str, ...], wanted: tuple[str, ...], who: str) -> np.ndarray:

@@ -128,3 +128,11 @@ def test_hinge_dofs_are_the_actuated_joints_dofs():
     for i, d in zip(ids, dofs, strict=True):
         assert m.jnt_dofadr[m.actuator_trnid[i, 0]] == d
     env.close()
+
+
+def test_joint_mode_drops_the_wrist_control():
+    from hoi_agents.hierarchical.latent_env import joint_mode
+
+    cfg = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_control=True)
+    joint = joint_mode(cfg)
+    assert joint.action_mode == "joint" and not joint.wrist_control and not joint.residual_joints
