@@ -25,8 +25,10 @@ and zero and uniform random actions of the policy's own action space (:data:`POL
   ``grasped_success_rate``, ``grasped_ttr``, ``grasped_carry_s`` (mean longest stretch with
   the object :data:`~hoi_agents.hierarchical.rollout.CARRY_HEIGHT` above its start in the
   hand) and ``grasped_carry_rate`` (episodes where that stretch lasts the grasp hold time,
-  0.5 s). There a hand held still already scores grasp successes (hand and arm settle and
-  raise the object by a few cm), which the ``zero_policy_actions`` row shows;
+  0.5 s), over the episodes that did start grasped; ``grasped_start_rate`` is their share
+  (the env falls back to the standing start where it rejects the grasped pose). There a
+  hand held still already scores grasp successes (hand and arm settle and raise the object
+  by a few cm), which the ``zero_policy_actions`` row shows;
 * ``error`` (instead of the figures) -- the env cannot be built for the object (e.g. no
   usable grasp reference);
 * ``failed_resets`` -- episodes the env could not start (e.g. a grasp reference below the
@@ -72,8 +74,9 @@ POLICIES: Final[tuple[str, ...]] = ("policy", "zero", "random", "zero_policy_act
 random actions in the policy's own action space (for a latent policy: the priors driven by
 zero or random skills, residuals zero or random, i.e. what the high-level policy adds over
 its priors; with ``residual_mode: hold`` zero holds the residual joints still)."""
-GRASPED_KEYS: Final[tuple[str, ...]] = ("grasped_success_rate", "grasped_ttr",
-                                        "grasped_carry_s", "grasped_carry_rate")  # fmt: skip
+GRASPED_KEYS: Final[tuple[str, ...]] = ("grasped_start_rate", "grasped_success_rate",
+                                        "grasped_ttr", "grasped_carry_s",
+                                        "grasped_carry_rate")  # fmt: skip
 """Figures from grasped starts (``--grasped-start``)."""
 
 
@@ -143,7 +146,8 @@ def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int,
                         failed.append(f"{label} seed {seed + k}: {exc}")
                         continue
                     steps, wall = steps + run.policy_steps, wall + run.wall_s
-                    for key, value in _episode_figures(label, run).items():
+                    held = bool(getattr(env.unwrapped, "grasped_start", False))
+                    for key, value in _episode_figures(label, run, held).items():
                         row.setdefault(key, []).append(value)
             finally:
                 env.close()
@@ -158,14 +162,21 @@ def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int,
     return out
 
 
-def _episode_figures(label: str, run: Any) -> dict[str, Any]:
-    """What one episode of an episode set adds to its row."""
+def _episode_figures(label: str, run: Any, started_grasped: bool) -> dict[str, Any]:
+    """What one episode of an episode set adds to its row.
+
+    An episode of the grasped set whose grasped pose the env rejected (it started standing)
+    adds only to ``grasped_start_rate``.
+    """
     if label == "stage 1":
         return {"stage1": run.grasp_reached}
     if label == "stage 2":
         return {"success": run.grasp_success, "ttr": run.ttr(), "len": run.n_frames / run.fps}
+    if not started_grasped:
+        return {"grasped_start_rate": False}
     carry = run.carry_seconds()
-    return {"grasped_success_rate": run.grasp_success, "grasped_ttr": run.ttr(),
+    return {"grasped_start_rate": True, "grasped_success_rate": run.grasp_success,
+            "grasped_ttr": run.ttr(),
             "grasped_carry_s": carry, "grasped_carry_rate": carry >= GRASP_HOLD_S}  # fmt: skip
 
 
@@ -214,7 +225,8 @@ def report_markdown(report: dict[str, Any]) -> str:
             "samples/s"]  # fmt: skip
     keys = ["stage1_grasp_rate", "grasp_success_rate", "ttr", "episode_s", "samples_per_s"]
     if grasped:
-        head += ["grasped: success", "grasped: TTR", "grasped: carry (s)", "grasped: carry rate"]
+        head += ["grasped: started", "grasped: success", "grasped: TTR", "grasped: carry (s)",
+                 "grasped: carry rate"]  # fmt: skip
         keys += list(GRASPED_KEYS)
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     rows = {**report["per_object"], "all": report["overall"]}

@@ -142,8 +142,12 @@ def test_report_from_grasped_starts(policy):
     assert report["grasped_start"]
     for r in (*report["per_object"]["sphere"].values(), *report["overall"].values()):
         assert set(GRASPED_KEYS) <= set(r)
-        assert 0.0 <= r["grasped_success_rate"] <= 1.0 and r["grasped_carry_s"] >= 0.0
-        assert r["grasped_carry_rate"] in (0.0, 1.0)
+        assert r["grasped_start_rate"] in (0.0, 1.0)
+        if r["grasped_start_rate"]:
+            assert 0.0 <= r["grasped_success_rate"] <= 1.0 and r["grasped_carry_s"] >= 0.0
+            assert r["grasped_carry_rate"] in (0.0, 1.0)
+        else:  # started standing: no grasped figures
+            assert r["grasped_carry_s"] is None
     md = report_markdown(report)
     assert "grasped: carry (s)" in md and md.count("| sphere |") == 5
 
