@@ -168,8 +168,23 @@ def build_model(cfg: HOIRunConfig, venv: VecEnv) -> PPO:
         from hoi_agents.hierarchical.warm_start import warm_start
 
         warm_start(model, cfg.init_from, venv)
+    if cfg.init_hold_still:
+        _start_holding_still(model, cfg)
     _set_held_log_std(model, cfg)
     return model
+
+
+def _start_holding_still(model: PPO, cfg: HOIRunConfig) -> None:
+    """``init_hold_still``: held-target rows at zero, the finger blend's at +1."""
+    from hoi_agents.hierarchical.warm_start import held_rows, zero_action_rows
+
+    n = model.action_space.shape[0]
+    rows = held_rows(config_to_dict(cfg), n)
+    zero_action_rows(model, rows)
+    blend = n - 1 - 6 * int(cfg.policy.wrist_control)
+    zero_action_rows(model, [blend])
+    with th.no_grad():
+        model.policy.action_net.bias[blend] = 1.0
 
 
 def _set_held_log_std(model: PPO, cfg: HOIRunConfig) -> None:

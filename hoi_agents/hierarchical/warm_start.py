@@ -100,7 +100,7 @@ def held_rows(run_config: dict, n_actions: int) -> list[int]:
     return rows
 
 
-def zero_action_rows(model: PPO, rows: slice) -> None:
+def zero_action_rows(model: PPO, rows: slice | list[int]) -> None:
     """Set the action head's ``rows`` (weights and bias) to zero: mean action 0 there."""
     net = model.policy.action_net
     with th.no_grad():

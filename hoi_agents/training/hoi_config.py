@@ -129,6 +129,14 @@ class HOIRunConfig:
     """A trained HOI policy (checkpoint zip, run folder or shipped folder) whose weights and
     observation normaliser initialise the new run's policy; its actions may be a leading part
     of the new ones (:mod:`hoi_agents.hierarchical.warm_start`). Empty: a fresh policy."""
+    init_hold_still: bool = False
+    """Start the policy holding still with the grasp closed (ours): after ``init_from`` (or
+    on a fresh policy) the action head's rows of the held-target actions (residual hinges,
+    wrist twist) start at zero and the finger blend's at +1 (fingers at the reference), all
+    other rows as they are. Needs ``policy.residual_mode: hold`` and ``policy.finger_blend``.
+    Measured from grasped starts (box): a policy's own latents with the arm held and the
+    fingers at the reference scored 5.6-7.4 task reward per step against 1.7-2.4 for its
+    learned residuals and blend; a leg started so learned to lift and carry."""
     seed: int = 0
     """Seed of SB3 and the envs."""
     device: str = "cpu"
@@ -144,6 +152,10 @@ class HOIRunConfig:
                                                           "policy"))  # fmt: skip
         if not isinstance(self.policy, LatentEnvConfig):
             raise ValueError(f"policy must be a LatentEnvConfig mapping, got {self.policy!r}")
+        if self.init_hold_still and not (self.policy.residual_mode == "hold"
+                                         and self.policy.finger_blend):  # fmt: skip
+            raise ValueError("init_hold_still needs policy.residual_mode 'hold' and "
+                             "policy.finger_blend")  # fmt: skip
         if self.total_steps < 1 or self.checkpoint_every < 0 or self.obs_clip <= 0:
             raise ValueError(
                 f"need total_steps >= 1, checkpoint_every >= 0, obs_clip > 0, got "

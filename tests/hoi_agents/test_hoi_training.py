@@ -261,3 +261,34 @@ def test_log_std_held_sets_only_the_held_rows(tmp_path):
     np.testing.assert_allclose(np.delete(log_std, rows), -1.6)
     # After a warm start the run's own value wins over the copied one.
     np.testing.assert_allclose(warm.policy.log_std.detach().numpy()[rows], -2.5)
+
+
+def test_init_hold_still_starts_holding_with_the_grasp_closed(tmp_path):
+    import torch as th
+
+    from hoi_agents.hierarchical.trainer import build_model, build_vec_env
+
+    policy = {"residual_joints": ("right_elbow",), "residual_mode": "hold", "finger_blend": True,
+              "wrist_control": True}  # fmt: skip
+    cfg = load_config("hoi_smoke").replace(policy=policy)
+    venv = build_vec_env(cfg, n_envs=1)
+    try:
+        source = build_model(cfg, venv)
+        with th.no_grad():  # a head whose every row moves the mean
+            source.policy.action_net.bias.fill_(0.3)
+        source.save(tmp_path / "source.zip")
+        still = build_model(cfg.replace(init_from=str(tmp_path / "source.zip"),
+                                        init_hold_still=True), venv)  # fmt: skip
+        obs = th.as_tensor(np.random.default_rng(0).normal(size=(4, *venv.observation_space.shape)))
+        with th.no_grad():
+            mean = still.policy.get_distribution(obs.float()).distribution.mean.numpy()
+            old = source.policy.get_distribution(obs.float()).distribution.mean.numpy()
+    finally:
+        venv.close()
+    n = mean.shape[1]
+    held = [*range(n - 10, n - 7), *range(n - 6, n)]  # elbow hinges, then the twist
+    np.testing.assert_array_equal(mean[:, held], 0.0)
+    np.testing.assert_allclose(mean[:, n - 7], 1.0)  # the blend: fingers at the reference
+    np.testing.assert_allclose(mean[:, : n - 10], old[:, : n - 10], atol=1e-6)  # latents kept
+    with pytest.raises(ValueError, match="init_hold_still needs"):
+        load_config("hoi_smoke").replace(init_hold_still=True)
