@@ -312,6 +312,21 @@ def make_vec_env(
     Raises:
         ValueError: Bad ``n_envs``, ``n_workers`` or ``vec_env_cls``.
     """
+    cls, vec_kwargs = vec_env_class(vec_env_cls, n_envs, n_workers)
+    return sb3_make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
+                            vec_env_cls=cls, vec_env_kwargs=vec_kwargs)  # fmt: skip
+
+
+def vec_env_class(
+    vec_env_cls: str, n_envs: int, n_workers: int
+) -> tuple[type[VecEnv], dict[str, Any] | None]:
+    """The ``VecEnv`` class of a :data:`VEC_ENV_CLASSES` choice and its extra kwargs.
+
+    ``cls(env_fns, **(kwargs or {}))`` steps ``n_envs`` thunks as :func:`make_vec_env` does.
+
+    Raises:
+        ValueError: Bad ``n_envs``, ``n_workers`` or ``vec_env_cls``.
+    """
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
     if not 1 <= n_workers <= n_envs:
@@ -330,9 +345,7 @@ def make_vec_env(
                          f"got {n_workers}")  # fmt: skip
     cls: type[VecEnv] = {"dummy": DummyVecEnv, "subproc": SubprocVecEnv,
                          "multi": MultiEnvSubprocVecEnv}[vec_env_cls]  # fmt: skip
-    vec_kwargs = {"n_workers": n_workers} if cls is MultiEnvSubprocVecEnv else None
-    return sb3_make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
-                            vec_env_cls=cls, vec_env_kwargs=vec_kwargs)  # fmt: skip
+    return cls, ({"n_workers": n_workers} if cls is MultiEnvSubprocVecEnv else None)
 
 
-__all__ = ["SPIN_S", "VEC_ENV_CLASSES", "MultiEnvSubprocVecEnv", "make_vec_env"]
+__all__ = ["SPIN_S", "VEC_ENV_CLASSES", "MultiEnvSubprocVecEnv", "make_vec_env", "vec_env_class"]

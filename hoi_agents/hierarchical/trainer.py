@@ -19,7 +19,7 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import set_random_seed
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from hoi_agents.hierarchical.callbacks import HOILogger, StageSchedule
 from hoi_agents.hierarchical.latent_env import LatentGraspEnv
@@ -27,7 +27,7 @@ from hoi_agents.training.checkpoint import latest_checkpoint, new_run_dir
 from hoi_agents.training.config import config_to_dict, dump_config, load_config
 from hoi_agents.training.hoi_config import HOIRunConfig
 from hoi_agents.training.prior import load_prior
-from hoi_envs.vector import MultiEnvSubprocVecEnv
+from hoi_envs.vector import vec_env_class
 
 #: Curves of ``learning_curves.png`` for HOI runs: (title, logger keys).
 HOI_CURVES = (
@@ -109,34 +109,18 @@ def _env_fns(cfg: HOIRunConfig, n_envs: int, seed: int) -> list[Callable[[], gym
     return [make(k) for k in range(n_envs)]
 
 
-def _vectorise(fns: list[Callable[[], gym.Env]], vec_env: str, n_workers: int) -> VecEnv:
-    """The env thunks stepped as ``vec_env`` says (the ``env.vec_env`` choices).
-
-    ``dummy`` steps all in this process, ``subproc`` one process per env (SB3), ``multi``
-    ``n_workers`` processes with several envs each (this process is one of them); ``auto``
-    is ``dummy`` for one worker, else ``multi``. The frozen priors are loaded once per
-    process, so ``multi`` also holds fewer copies of them.
-
-    Raises:
-        ValueError: ``n_workers`` above the number of envs.
-    """
-    if vec_env == "auto":
-        vec_env = "dummy" if n_workers == 1 else "multi"
-    if vec_env == "dummy":
-        return DummyVecEnv(fns)
-    if vec_env == "subproc":
-        return SubprocVecEnv(fns)
-    if not 1 <= n_workers <= len(fns):
-        raise ValueError(f"env.n_workers must be in [1, n_envs={len(fns)}], got {n_workers}")
-    return MultiEnvSubprocVecEnv(fns, n_workers=n_workers)
-
-
 def build_vec_env(cfg: HOIRunConfig, n_envs: int | None = None, seed: int | None = None) -> VecEnv:
-    """The run's vectorised env (Monitor per env; ``VecNormalize`` of observations if set)."""
+    """The run's vectorised env (Monitor per env; ``VecNormalize`` of observations if set).
+
+    ``env.vec_env`` / ``env.n_workers`` as :func:`hoi_envs.vector.make_vec_env` reads them;
+    with fewer ``n_envs`` than the config's, at most one worker per env.
+    """
     n = cfg.env.n_envs if n_envs is None else n_envs
     s = cfg.seed if seed is None else seed
     set_random_seed(s)
-    venv = _vectorise(_env_fns(cfg, n, s), cfg.env.vec_env, cfg.env.n_workers)
+    workers = cfg.env.n_workers if n_envs is None else min(cfg.env.n_workers, n)
+    cls, vec_kwargs = vec_env_class(cfg.env.vec_env, n, workers)
+    venv: VecEnv = cls(_env_fns(cfg, n, s), **(vec_kwargs or {}))
     venv.seed(s)
     if cfg.normalize_obs:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=False, clip_obs=cfg.obs_clip,
@@ -176,13 +160,12 @@ def build_model(cfg: HOIRunConfig, venv: VecEnv) -> PPO:
 
 def _start_holding_still(model: PPO, cfg: HOIRunConfig) -> None:
     """``init_hold_still``: held-target rows at zero, the finger blend's at +1."""
-    from hoi_agents.hierarchical.warm_start import held_rows, zero_action_rows
+    from hoi_agents.hierarchical.warm_start import blend_row, held_rows, zero_action_rows
 
-    n = model.action_space.shape[0]
-    rows = held_rows(config_to_dict(cfg), n)
-    zero_action_rows(model, rows)
-    blend = n - 1 - 6 * int(cfg.policy.wrist_control)
-    zero_action_rows(model, [blend])
+    n, run = model.action_space.shape[0], config_to_dict(cfg)
+    blend = blend_row(run, n)
+    assert blend is not None  # HOIRunConfig checks init_hold_still needs the finger blend
+    zero_action_rows(model, [*held_rows(run, n), blend])
     with th.no_grad():
         model.policy.action_net.bias[blend] = 1.0
 

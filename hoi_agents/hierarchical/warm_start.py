@@ -85,6 +85,17 @@ def residual_rows(run_config: dict) -> slice:
     return slice(-tail - n_res, -tail if tail else None)
 
 
+def blend_row(run_config: dict, n_actions: int) -> int | None:
+    """Row of the finger blend in a latent HOI policy's action (None without ``finger_blend``).
+
+    It follows the residuals, before the six wrist-twist values (if on).
+    """
+    policy = run_config.get("policy", {})
+    if not policy.get("finger_blend", False):
+        return None
+    return n_actions - 1 - 6 * int(bool(policy.get("wrist_control", False)))
+
+
 def held_rows(run_config: dict, n_actions: int) -> list[int]:
     """Rows of the actions that step held PD targets (``residual_mode: hold``), else none.
 

@@ -72,8 +72,9 @@ GRAVITY: Final[float] = 9.81
 TRAJECTORY_GATES: Final[tuple[str, ...]] = ("none", "carried")
 """``HOIRewardConfig.trajectory_gate`` choices: ``"none"`` pays the trajectory terms as the
 paper states them; ``"carried"`` (ours) scales them, while the object is free, by the share of
-its weight the hand carries (:func:`carried_share`), so that following the targets without
-the object pays nothing."""
+its weight the hand carries (the value of :func:`table_contact_reward`: 0 while the table
+carries it or the hand does not touch it, 1 once it is off the table in the hand), so that
+following the targets without the object pays nothing."""
 
 
 BODY_PRIOR_REWARD_KEYS: Final[tuple[str, ...]] = (
@@ -164,8 +165,9 @@ class HOIRewardConfig:
     """Root trajectory distance on the ground plane only (ours: 3D, as A.4.2 says)."""
     trajectory_gate: str = "none"
     """``"none"`` (the paper's form) or ``"carried"``: the trajectory terms (root, wrist and
-    targets reached) times :func:`carried_share` while the object is free (ours; with the
-    object fixed to the table they are paid in full). Measured on the cpu budget: with the
+    targets reached) times :func:`table_contact_reward`'s value, the share of the object's
+    weight the hand carries, while the object is free (ours; with the object fixed to the
+    table they are paid in full). Measured on the cpu budget: with the
     ungated terms a policy learned to follow the targets with its wrist and leave the object
     on the table (targets reached 0.43 against 0.17 for zero action, object never lifted)."""
 
@@ -389,27 +391,6 @@ def contact_force_reward(
     return _out(_force(f, c_bar, k * np.asarray(object_mass, dtype=np.float64) * gravity))
 
 
-def carried_share(
-    contacts: ArrayLike, table_force: ArrayLike, object_mass: ArrayLike, gravity: float = GRAVITY
-) -> float | FloatArray:
-    """Share of the object's weight the hand carries: ``any(c) * (1 - clip(f_tab / (m g), 0, 1))``.
-
-    0 while the table carries the object or the hand does not touch it, 1 once the object is
-    off the table in the hand's contact; the factor of the ``"carried"`` trajectory gate
-    (equal to :func:`table_contact_reward`, which pays the same quantity as a grasp term).
-
-    Args:
-        contacts: Current hand contacts ``c (..., 16)``.
-        table_force: Net contact force magnitude on the table ``(...)`` in N.
-        object_mass: Object mass in kg ``(...)``.
-        gravity: ``g`` in m/s^2.
-
-    Returns:
-        The share in ``[0, 1]``.
-    """
-    return table_contact_reward(contacts, table_force, object_mass, gravity)
-
-
 def table_contact_reward(
     contacts: ArrayLike, table_force: ArrayLike, object_mass: ArrayLike, gravity: float = GRAVITY
 ) -> float | FloatArray:
@@ -512,7 +493,8 @@ def hoi_task_reward(
     * ``reward_jerk = -w_reg w_jerk |jerk_h|^2`` (:func:`wrist_jerk`).
 
     With ``config.trajectory_gate == "carried"`` the three trajectory terms are multiplied by
-    :func:`carried_share` unless ``object_fixed``.
+    :func:`table_contact_reward`'s value (the share of the object's weight the hand carries)
+    unless ``object_fixed``.
 
     Args:
         joint_pos: Current positions ``(..., J, 3)`` of the joints in ``r_x`` (wrist first;

@@ -126,7 +126,7 @@ def hoi_step_reward(
     vx, vy, vz = object_linvel
     w_xi = c.w_xi
     if c.trajectory_gate == "carried" and not object_fixed:
-        w_xi *= table  # carried_share()
+        w_xi *= table  # the share of the weight the hand carries
     values = (
         c.w_x * r_x,
         c.w_theta * r_theta,

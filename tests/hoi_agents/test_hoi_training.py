@@ -117,6 +117,19 @@ def test_bad_hoi_configs(tmp_path):
         load_hoi_run_config(tmp_path)
 
 
+def _saved_source(cfg, venv, path):
+    """A fresh model of ``cfg`` whose every action row has mean 0.3 in its bias, saved."""
+    import torch as th
+
+    from hoi_agents.hierarchical.trainer import build_model
+
+    source = build_model(cfg, venv)
+    with th.no_grad():  # a head whose every row moves the mean
+        source.policy.action_net.bias.fill_(0.3)
+    source.save(path)
+    return source
+
+
 def test_init_from_zeroes_the_residual_rows_when_the_residual_mode_changes(tmp_path):
     import torch as th
 
@@ -128,10 +141,7 @@ def test_init_from_zeroes_the_residual_rows_when_the_residual_mode_changes(tmp_p
     src_cfg = cfg.replace(policy=policy)
     venv = build_vec_env(src_cfg, n_envs=1)
     try:
-        source = build_model(src_cfg, venv)
-        with th.no_grad():  # a head whose every row moves the mean
-            source.policy.action_net.bias.fill_(0.3)
-        source.save(tmp_path / "source.zip")
+        source = _saved_source(src_cfg, venv, tmp_path / "source.zip")
         hold = cfg.replace(policy={**policy, "residual_mode": "hold"},
                            init_from=str(tmp_path / "source.zip"))  # fmt: skip
         same = cfg.replace(policy=policy, init_from=str(tmp_path / "source.zip"))
@@ -223,7 +233,7 @@ def test_multi_worker_vec_env_steps_as_the_in_process_one():
 
 
 def test_residual_and_held_rows_with_blend_and_wrist_twist():
-    from hoi_agents.hierarchical.warm_start import held_rows, residual_rows
+    from hoi_agents.hierarchical.warm_start import blend_row, held_rows, residual_rows
 
     full = {"residual_joints": ("a", "b"), "finger_blend": True, "wrist_control": True,
             "residual_mode": "hold"}  # fmt: skip
@@ -233,6 +243,9 @@ def test_residual_and_held_rows_with_blend_and_wrist_twist():
     assert held_rows({"policy": {**full, "finger_blend": False}}, 22) == [*range(10, 22)]
     assert held_rows({"policy": {**full, "residual_mode": "prior", "wrist_control": False}},
                      17) == []  # fmt: skip
+    assert blend_row({"policy": full}, 23) == 16
+    assert blend_row({"policy": {**full, "wrist_control": False}}, 17) == 16
+    assert blend_row({"policy": {**full, "finger_blend": False}}, 22) is None
 
 
 def test_log_std_held_sets_only_the_held_rows(tmp_path):
@@ -273,10 +286,7 @@ def test_init_hold_still_starts_holding_with_the_grasp_closed(tmp_path):
     cfg = load_config("hoi_smoke").replace(policy=policy)
     venv = build_vec_env(cfg, n_envs=1)
     try:
-        source = build_model(cfg, venv)
-        with th.no_grad():  # a head whose every row moves the mean
-            source.policy.action_net.bias.fill_(0.3)
-        source.save(tmp_path / "source.zip")
+        source = _saved_source(cfg, venv, tmp_path / "source.zip")
         still = build_model(cfg.replace(init_from=str(tmp_path / "source.zip"),
                                         init_hold_still=True), venv)  # fmt: skip
         obs = th.as_tensor(np.random.default_rng(0).normal(size=(4, *venv.observation_space.shape)))

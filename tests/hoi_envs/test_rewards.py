@@ -297,14 +297,14 @@ def test_body_prior_env_takes_reward_fields_from_a_mapping():
     env.close()
 
 
-def test_carried_share_is_the_weight_off_the_table():
+def test_table_contact_reward_is_the_share_of_the_weight_off_the_table():
     w = M * rw.GRAVITY
     c = contacts(0, 1)
-    assert rw.carried_share(c, 0.0, M) == 1.0
-    assert rw.carried_share(c, w, M) == 0.0
-    assert rw.carried_share(c, 2.0 * w, M) == 0.0  # pressed into the table
-    assert rw.carried_share(c, 0.25 * w, M) == pytest.approx(0.75)
-    assert rw.carried_share(np.zeros(16, bool), 0.0, M) == 0.0  # falling, not held
+    assert rw.table_contact_reward(c, 0.0, M) == 1.0
+    assert rw.table_contact_reward(c, w, M) == 0.0
+    assert rw.table_contact_reward(c, 2.0 * w, M) == 0.0  # pressed into the table
+    assert rw.table_contact_reward(c, 0.25 * w, M) == pytest.approx(0.75)
+    assert rw.table_contact_reward(np.zeros(16, bool), 0.0, M) == 0.0  # falling, not held
 
 
 TRAJECTORY_KEYS = ("reward_trajectory_root", "reward_trajectory_wrist",
