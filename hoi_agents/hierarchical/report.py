@@ -3,7 +3,7 @@
 Usage::
 
     python -m hoi_agents.hierarchical.report POLICY_DIR [--objects box cylinder sphere
-        mug_procedural] [--episodes 10] [--seed 10000] [--grasped-start]
+        mug_procedural] [--episodes 10] [--seed 10000] [--grasped-start] [--scripted]
         [--out POLICY_DIR/report.json]
 
 For every object, on held-out reset seeds (``seed``, ``seed + 1``, ...; training resets use
@@ -29,6 +29,11 @@ and zero and uniform random actions of the policy's own action space (:data:`POL
   (the env falls back to the standing start where it rejects the grasped pose). There a
   hand held still already scores grasp successes (hand and arm settle and raise the object
   by a few cm), which the ``zero_policy_actions`` row shows;
+* with ``--scripted``, the ``scripted_grasp`` row: the same figures for a hand-written
+  controller in the policy's action space (:mod:`hoi_agents.hierarchical.scripted`: zero
+  latents, the wrist steered by the twist actions to a pre-grasp and the reference, fingers
+  closed by the blend, a lift in stage 2), what reaching by wrist twist allows without
+  learning;
 * ``error`` (instead of the figures) -- the env cannot be built for the object (e.g. no
   usable grasp reference);
 * ``failed_resets`` -- episodes the env could not start (e.g. a grasp reference below the
@@ -57,6 +62,7 @@ from hoi_agents.hierarchical.rollout import (
     rollout,
     zero_policy,
 )
+from hoi_agents.hierarchical.scripted import ScriptedGrasp, check_scripted_config
 from hoi_agents.hierarchical.trainer import with_body_pd_reference
 from hoi_envs.metrics import GRASP_HOLD_S
 from hoi_envs.util.cli import make_parser
@@ -78,6 +84,9 @@ GRASPED_KEYS: Final[tuple[str, ...]] = ("grasped_start_rate", "grasped_success_r
                                         "grasped_ttr", "grasped_carry_s",
                                         "grasped_carry_rate")  # fmt: skip
 """Figures from grasped starts (``--grasped-start``)."""
+SCRIPTED: Final[str] = "scripted_grasp"
+"""The row of :class:`~hoi_agents.hierarchical.scripted.ScriptedGrasp` (``--scripted``): a
+hand-written approach, close and lift in the policy's own action space."""
 
 
 def _mean(values: Sequence[float]) -> float | None:
@@ -88,6 +97,8 @@ def _mean(values: Sequence[float]) -> float | None:
 def _policy_for(name: str, pol: HOIPolicy, env: Any, seed: int) -> Any:
     if name == "policy":
         return pol
+    if name == SCRIPTED:
+        return ScriptedGrasp(env)
     return zero_policy(env) if name.startswith("zero") else random_policy(env, seed)
 
 
@@ -97,7 +108,7 @@ def row_env_config(name: str, pol: HOIPolicy) -> Any:
     Joint mode has no latents, so the policy's ``residual_joints`` and ``finger_blend`` are
     dropped there (the baselines act on all 105 PD residuals directly).
     """
-    if name in ("policy", "zero_policy_actions", "random_policy_actions"):
+    if name in ("policy", "zero_policy_actions", "random_policy_actions", SCRIPTED):
         return None
     return joint_mode(pol.config.policy)
 
@@ -122,12 +133,18 @@ _PLAIN_SETS = (("stage 1", 1, {}), ("stage 2", 2, {}))
 _GRASPED_SET = ("grasped", 2, {"grasp_start": 1.0})
 
 
+def report_rows(scripted: bool = False) -> tuple[str, ...]:
+    """The report's rows: :data:`POLICIES`, and :data:`SCRIPTED` with ``scripted``."""
+    return POLICIES + ((SCRIPTED,) if scripted else ())
+
+
 def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int,
-                    grasped_start: bool = False) -> dict[str, Any]:  # fmt: skip
+                    grasped_start: bool = False,
+                    scripted: bool = False) -> dict[str, Any]:  # fmt: skip
     """The report's figures for one object (module docstring)."""
     out: dict[str, Any] = {}
     sets = _PLAIN_SETS + ((_GRASPED_SET,) if grasped_start else ())
-    for name in POLICIES:
+    for name in report_rows(scripted):
         row: dict[str, list[Any]] = {}
         steps = wall = 0.0
         failed: list[str] = []
@@ -191,21 +208,26 @@ def train_samples_per_s(run_dir: Path) -> float | None:
 
 def build_report(folder: str | Path, objects: Sequence[str] = DEFAULT_OBJECTS,
                  episodes: int = DEFAULT_EPISODES, seed: int = DEFAULT_EVAL_SEED,
-                 grasped_start: bool = False) -> dict[str, Any]:  # fmt: skip
+                 grasped_start: bool = False,
+                 scripted: bool = False) -> dict[str, Any]:  # fmt: skip
     """The report of a policy folder over ``objects``.
 
-    ``grasped_start`` adds the :data:`GRASPED_KEYS` figures.
+    ``grasped_start`` adds the :data:`GRASPED_KEYS` figures, ``scripted`` the
+    :data:`SCRIPTED` row (the policy's env needs ``wrist_control``, ``finger_blend`` and
+    ``residual_mode: hold``; ``ValueError`` otherwise, before any rollout).
     """
     pol = HOIPolicy(folder)
     cfg = pol.config
     assert isinstance(cfg.policy, LatentEnvConfig)
-    per_object = {name: evaluate_object(pol, name, episodes, seed, grasped_start)
+    if scripted:
+        check_scripted_config(cfg.policy)
+    per_object = {name: evaluate_object(pol, name, episodes, seed, grasped_start, scripted)
                   for name in objects}  # fmt: skip
     usable = [o for o in objects if "error" not in per_object[o]]
     keys = ("stage1_grasp_rate", "grasp_success_rate", "ttr", "episode_s", "samples_per_s")
     keys += GRASPED_KEYS if grasped_start else ()
     overall = {p: {key: _mean([per_object[o][p][key] for o in usable]) for key in keys}
-               for p in POLICIES}  # fmt: skip
+               for p in report_rows(scripted)}  # fmt: skip
     return {"policy": str(folder), "num_timesteps": int(pol.model.num_timesteps),
             "action_mode": cfg.policy.action_mode, "target_guidance": cfg.policy.target_guidance,
             "two_stage": cfg.stages.two_stage, "eval_seeds": [seed, seed + episodes - 1],
@@ -254,6 +276,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also evaluate stage 2 from starts with the object in the hand",
     )
+    p.add_argument(
+        "--scripted",
+        action="store_true",
+        help="add the scripted_grasp row: a hand-written approach, close and lift by wrist "
+        "twist (needs wrist_control, finger_blend and residual_mode hold)",
+    )
     p.add_argument("--out", type=Path, default=None, help="JSON path (default POLICY/report.json)")
     return p
 
@@ -269,7 +297,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     th.set_num_threads(1)
     try:
         report = build_report(args.policy, args.objects, args.episodes, args.seed,
-                              args.grasped_start)  # fmt: skip
+                              args.grasped_start, args.scripted)  # fmt: skip
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -692,8 +692,13 @@ class FullBodyGraspEnv(HumanoidEnv):
         b = self._object_body
         return self.data.xpos[b].copy(), self.data.xmat[b].reshape(3, 3).copy()
 
-    def _reference_world(self) -> tuple[np.ndarray, np.ndarray]:
-        """(21, 3) reference joint + fingertip positions and (16, 3, 3) rotations, world."""
+    def reference_world(self) -> tuple[np.ndarray, np.ndarray]:
+        """The episode's grasp reference in the world, at the object's current pose.
+
+        Returns:
+            ``(21, 3)`` positions of the 16 hand joints (wrist first, in ``HAND_JOINTS`` order)
+            and the 5 fingertips, and the ``(16, 3, 3)`` joint rotations.
+        """
         pos, rot = self._object_pose()
         local = self._ref_points_obj[self.ref_index] + self._ref_noise
         return reference_in_world(local, pos, rot), rot @ self._ref_rot_obj[self.ref_index]

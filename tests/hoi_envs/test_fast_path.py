@@ -134,7 +134,7 @@ def _grasp_checker():
         pos, rot, linvel, angvel = _kin(env)
         obj_pos, obj_rot = env._object_pose()
         v = env.data.qvel[env._obj_vadr : env._obj_vadr + 6]
-        ref_pos, ref_rot = env._reference_world()
+        ref_pos, ref_rot = env.reference_world()
         forces = env.contact_forces()
         contacts = env.hand_object_contacts()
         ref = env.references[env.ref_index]

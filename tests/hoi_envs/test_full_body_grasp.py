@@ -42,7 +42,7 @@ def test_object_on_table_in_front_and_table_moves_with_it(env):
 def test_reference_follows_the_object(env):
     env.noise = False
     env.reset(seed=0)
-    ref_pos, ref_rot = env._reference_world()
+    ref_pos, ref_rot = env.reference_world()
     ref = env.references[env.ref_index]
     obj_pos, obj_rot = env._object_pose()
     np.testing.assert_allclose(ref_pos[0], obj_rot @ ref.wrist_pos_obj + obj_pos, atol=1e-12)

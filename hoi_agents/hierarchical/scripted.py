@@ -1,0 +1,174 @@
+"""A scripted grasp in the latent env's own action space: what reaching by wrist twist can do.
+
+:class:`ScriptedGrasp` is a hand-written controller (ours, not the paper's) for a
+:class:`~hoi_agents.hierarchical.latent_env.LatentGraspEnv` with ``wrist_control``,
+``finger_blend`` and ``residual_mode="hold"``. It reads the episode's grasp reference from the
+simulation (privileged: the reference's world pose, which a learned policy only sees through
+its goal observations) and steers the wrist with the twist actions in three phases:
+
+1. **approach** a pre-grasp :data:`PRE_GRASP_RETREAT` back from the reference, away from the
+   object's centre in the horizontal plane, with the fingers left to the hand prior;
+2. **align** to the reference wrist pose; within :data:`CLOSE_DISTANCE` the finger blend
+   goes to +1 (fingers to the reference grasp pose);
+3. **lift** (stage 2 only), :data:`SETTLE_DECISIONS` decisions after the stage-1 grasp
+   condition first holds: the wrist target rises :data:`LIFT_HEIGHT` over :data:`LIFT_S`.
+
+The latents and the residual actions stay zero (the priors' zero skills; the held hinges move
+by the twist alone). It is a diagnostic baseline for the report (``--scripted``): it separates
+what the action space and the physics allow from what a trained policy has learned.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Final
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hoi_agents.hierarchical.grasp_status import obs_block, stage1_grasp
+from hoi_envs.envs.reach_start import PRE_GRASP_RETREAT
+from hoi_envs.task.features.fused import heading_frame
+
+TIME_CONSTANT_S: Final[float] = 0.4
+"""Time constant (s) of the proportional wrist steering: the twist asks for the remaining
+error divided by it (ours: faster steering, 0.3 s, left the wrist 4-9 cm off on the sphere)."""
+PRE_GRASP_TOLERANCE: Final[float] = 0.02
+"""Distance (m) to the pre-grasp at which the approach turns to the reference."""
+CLOSE_DISTANCE: Final[float] = 0.03
+"""Wrist-to-reference distance (m) below which the fingers close (finger blend +1)."""
+SETTLE_DECISIONS: Final[int] = 8
+"""Decisions between the first stage-1 grasp and the start of the lift."""
+LIFT_HEIGHT: Final[float] = 0.25
+"""Height (m) the wrist target rises in stage 2."""
+LIFT_S: Final[float] = 2.5
+"""Duration (s) of the rise (10 cm/s, the speed of the scripted lift that carried the box from
+grasped starts)."""
+
+
+def wrist_twist(pos: np.ndarray, rot: np.ndarray, target_pos: np.ndarray,
+                target_rot: np.ndarray, heading: np.ndarray, speed: float, turn_speed: float,
+                time_constant: float = TIME_CONSTANT_S) -> np.ndarray:  # fmt: skip
+    """The twist action (``(6,)``, in [-1, 1]) that steers a wrist pose towards a target.
+
+    Args:
+        pos: ``(3,)`` wrist position (world).
+        rot: ``(3, 3)`` wrist rotation (world).
+        target_pos: ``(3,)`` target position (world).
+        target_rot: ``(3, 3)`` target rotation (world).
+        heading: ``(3, 3)`` heading frame the twist actions are given in.
+        speed: m/s per unit linear action (``wrist_speed``).
+        turn_speed: rad/s per unit angular action (``wrist_turn_speed``).
+        time_constant: The error is asked to close at ``error / time_constant``.
+
+    Returns:
+        Linear then angular action, each clipped to [-1, 1].
+    """
+    H = np.asarray(heading, dtype=np.float64)
+    err = np.asarray(target_pos, dtype=np.float64) - np.asarray(pos, dtype=np.float64)
+    turn = Rotation.from_matrix(np.asarray(target_rot) @ np.asarray(rot).T).as_rotvec()
+    lin = H.T @ err / (time_constant * speed)
+    ang = H.T @ turn / (time_constant * turn_speed)
+    return np.clip(np.concatenate((lin, ang)), -1.0, 1.0)
+
+
+def pre_grasp_point(reference_wrist: np.ndarray, object_pos: np.ndarray,
+                    retreat: float = PRE_GRASP_RETREAT) -> np.ndarray:  # fmt: skip
+    """The reference wrist moved ``retreat`` away from the object's centre, horizontally."""
+    ref = np.asarray(reference_wrist, dtype=np.float64)
+    away = ref - np.asarray(object_pos, dtype=np.float64)
+    away[2] = 0.0
+    n = float(np.linalg.norm(away))
+    return ref.copy() if n < 1e-9 else ref + retreat * away / n
+
+
+def check_scripted_config(config: Any) -> None:
+    """Raise ``ValueError`` unless ``config`` (a ``LatentEnvConfig``) can run the script.
+
+    It needs ``action_mode: latent``, ``wrist_control``, ``finger_blend`` and
+    ``residual_mode: hold``; the message names what is missing.
+    """
+    missing = [name for name, ok in (("action_mode: latent", config.action_mode == "latent"),
+                                     ("wrist_control", config.wrist_control),
+                                     ("finger_blend", config.finger_blend),
+                                     ("residual_mode: hold", config.residual_mode == "hold"))
+               if not ok]  # fmt: skip
+    if missing:
+        raise ValueError(
+            f"the scripted grasp needs a latent env with wrist_control, "
+            f"finger_blend and residual_mode 'hold'; missing: {', '.join(missing)}"
+        )
+
+
+class ScriptedGrasp:
+    """Approach, close and (stage 2) lift by wrist twist; one instance per episode.
+
+    Args:
+        env: The latent env (``wrist_control``, ``finger_blend``, ``residual_mode="hold"``).
+
+    Raises:
+        ValueError: When the env lacks one of those switches (named in the message).
+    """
+
+    def __init__(self, env: Any) -> None:
+        cfg = env.config
+        check_scripted_config(cfg)
+        self.env = env
+        base = env.unwrapped
+        self._base = base
+        self._wrist = base.model.body("right_wrist").id
+        self._pelvis = base.model.body("pelvis").id
+        self._object = base.model.body("object").id
+        n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
+        self._blend = n_z + len(env.residual_index)
+        self._decision_s = cfg.llc_steps / float(base.metadata.get("render_fps", 30))
+        self.phase = "approach"
+        self.grasped_at: int | None = None
+        self._lift_from: np.ndarray | None = None
+        self._k = 0
+
+    def _targets(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """Wrist target position, rotation and the current distance to the reference."""
+        d = self._base.data
+        points, rots = self._base.reference_world()
+        ref_pos, ref_rot = points[0], rots[0]
+        dist = float(np.linalg.norm(ref_pos - d.xpos[self._wrist]))
+        if self.phase == "approach":
+            pre = pre_grasp_point(ref_pos, d.xpos[self._object])
+            if np.linalg.norm(pre - d.xpos[self._wrist]) > PRE_GRASP_TOLERANCE:
+                return pre, ref_rot, dist
+            self.phase = "align"
+        if self.phase == "lift":
+            assert self._lift_from is not None and self.grasped_at is not None
+            t = (self._k - self.grasped_at - SETTLE_DECISIONS) * self._decision_s
+            rise = LIFT_HEIGHT * min(1.0, max(0.0, t / LIFT_S))
+            return self._lift_from + np.array([0.0, 0.0, rise]), ref_rot, dist
+        return ref_pos, ref_rot, dist
+
+    def _update_phase(self, grasped: bool) -> None:
+        if grasped and self.grasped_at is None:
+            self.grasped_at = self._k
+        if (self.phase != "lift" and self.grasped_at is not None and self.env.stage == 2
+                and self._k - self.grasped_at >= SETTLE_DECISIONS):  # fmt: skip
+            self.phase = "lift"
+            self._lift_from = self._base.reference_world()[0][0].copy()
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """The next action for the env's current state (``obs``: its raw observation)."""
+        env, d = self.env, self._base.data
+        s = env.structure
+        grasped = stage1_grasp(obs_block(obs, s, "goal_position"),
+                               obs_block(obs, s, "target_contacts"),
+                               obs_block(obs, s, "achieved_contacts"))  # fmt: skip
+        self._update_phase(grasped)
+        target_pos, target_rot, dist = self._targets()
+        R = d.xmat[self._pelvis]
+        heading = heading_frame(float(R[0]), float(R[3]))
+        a = np.zeros(env.action_space.shape, dtype=np.float64)
+        close = self.phase == "lift" or (self.phase == "align" and dist < CLOSE_DISTANCE)
+        a[self._blend] = 1.0 if close else -1.0
+        wrist_rot = d.xmat[self._wrist].reshape(3, 3)
+        a[self._blend + 1 :] = wrist_twist(d.xpos[self._wrist], wrist_rot, target_pos, target_rot,
+                                           heading, env.config.wrist_speed,
+                                           env.config.wrist_turn_speed)  # fmt: skip
+        self._k += 1
+        return a.astype(np.float32)

@@ -1,0 +1,98 @@
+"""The scripted grasp: its steering law, the pre-grasp, its config check and a short episode."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from hoi_agents.hierarchical import scripted as sc
+from hoi_agents.hierarchical.latent_env import LatentEnvConfig, LatentGraspEnv
+from hoi_agents.hierarchical.report import POLICIES, SCRIPTED, report_rows
+from hoi_agents.training.prior import load_prior
+
+ARM = ("spine1", "spine2", "spine3", "right_collar", "right_shoulder", "right_elbow",
+       "right_wrist")  # fmt: skip
+
+
+def test_constants():
+    assert sc.TIME_CONSTANT_S == 0.4 and sc.PRE_GRASP_TOLERANCE == 0.02
+    assert sc.CLOSE_DISTANCE == 0.03 and sc.SETTLE_DECISIONS == 8
+    assert sc.LIFT_HEIGHT == 0.25 and sc.LIFT_S == 2.5
+
+
+def test_wrist_twist_is_the_error_over_the_time_constant_in_the_heading_frame():
+    eye = np.eye(3)
+    np.testing.assert_allclose(sc.wrist_twist(np.zeros(3), eye, np.zeros(3), eye, eye, 0.3, 1.0),
+                               0.0, atol=1e-12)  # fmt: skip
+    quarter = Rotation.from_euler("z", 90, degrees=True).as_matrix()  # heading: facing +y
+    target_rot = Rotation.from_euler("z", 0.1).as_matrix()
+    a = sc.wrist_twist(np.zeros(3), eye, np.array([0.0, 0.012, 0.0]), target_rot, quarter,
+                       speed=0.3, turn_speed=1.0, time_constant=0.4)  # fmt: skip
+    # +y in the world is forward (+x) in that heading frame; 1.2 cm / 0.4 s = 0.03 m/s = 0.1.
+    np.testing.assert_allclose(a, [0.1, 0.0, 0.0, 0.0, 0.0, 0.25], atol=1e-12)
+    far = sc.wrist_twist(np.zeros(3), eye, np.array([0.0, 0.0, -5.0]), eye, eye, 0.3, 1.0)
+    np.testing.assert_allclose(far, [0.0, 0.0, -1.0, 0.0, 0.0, 0.0])  # clipped
+
+
+def test_pre_grasp_point_retreats_horizontally_from_the_object():
+    ref, obj = np.array([0.1, 0.0, 1.0]), np.array([0.0, 0.0, 0.8])
+    np.testing.assert_allclose(sc.pre_grasp_point(ref, obj, 0.06), [0.16, 0.0, 1.0])
+    above = obj + np.array([0.0, 0.0, 0.1])
+    np.testing.assert_allclose(sc.pre_grasp_point(above, obj, 0.06), above)
+    assert sc.PRE_GRASP_RETREAT == 0.06
+
+
+def test_config_check_names_what_is_missing():
+    sc.check_scripted_config(LatentEnvConfig(residual_joints=ARM, residual_mode="hold",
+                                             finger_blend=True, wrist_control=True))  # fmt: skip
+    with pytest.raises(ValueError, match="missing: wrist_control, finger_blend"):
+        sc.check_scripted_config(LatentEnvConfig(residual_joints=ARM, residual_mode="hold"))
+    with pytest.raises(ValueError, match="action_mode: latent"):
+        sc.check_scripted_config(LatentEnvConfig(action_mode="joint"))
+
+
+def test_the_scripted_row_is_opt_in():
+    assert report_rows() == POLICIES and report_rows(scripted=True) == (*POLICIES, SCRIPTED)
+
+
+@pytest.fixture(scope="module")
+def env():
+    config = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", residual_scale=0.1,
+                             finger_blend=True, wrist_control=True)  # fmt: skip
+    e = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere",
+                                init_distance=(0.3, 0.45)),
+                       load_prior("body"), load_prior("hand"), config)  # fmt: skip
+    yield e
+    e.close()
+
+
+def test_scripted_grasp_steers_only_the_twist_and_blend_and_closes_the_distance(env):
+    obs, _ = env.reset(seed=0)
+    base = env.unwrapped
+    wrist = base.model.body("right_wrist").id
+    ctrl = sc.ScriptedGrasp(env)
+    ref = base.reference_world()[0][0]
+    pre = sc.pre_grasp_point(ref, base.data.xpos[base.model.body("object").id])
+    d0 = np.linalg.norm(pre - base.data.xpos[wrist])
+    n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
+    blend = n_z + len(env.residual_index)
+    for _ in range(20):
+        a = ctrl(obs)
+        assert a.shape == env.action_space.shape and np.all(np.abs(a) <= 1.0)
+        np.testing.assert_array_equal(a[:blend], 0.0)  # zero latents, zero residuals
+        obs, _, terminated, truncated, _ = env.step(a)
+        assert not (terminated or truncated)
+    assert ctrl.phase in ("approach", "align")
+    pre = sc.pre_grasp_point(base.reference_world()[0][0],
+                             base.data.xpos[base.model.body("object").id])  # fmt: skip
+    assert np.linalg.norm(pre - base.data.xpos[wrist]) < 0.5 * d0  # measured: 0.39 -> 0.12 m
+
+
+def test_scripted_grasp_refuses_an_env_without_the_twist():
+    class Fake:
+        config = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", finger_blend=True)
+
+    with pytest.raises(ValueError, match="missing: wrist_control"):
+        sc.ScriptedGrasp(Fake())
