@@ -113,6 +113,13 @@ class LatentEnvConfig:
     "up", where the residuals need a coordinated step of 21 hinges; with it a scripted lift
     at 10 cm/s carried the box 2.7-3.6 s and the cylinder 1.4-1.6 s off the table from
     grasped starts, zero latents, fingers at the reference)."""
+    twist_joint_weights: dict[str, float] = dataclasses.field(default_factory=dict)
+    """Weights of residual joints in the twist's damped least squares (``joint: weight``, the
+    others 1): a joint of weight ``w`` is ``1 / w`` times as dear to move per radian
+    (:func:`~hoi_agents.hierarchical.wrist_control.dls_step`). Ours: with all weights 1 the
+    twist bends the trunk most (the spine moves the whole arm), and a scripted reach from the
+    standing start fell within 2-5 s in most episodes; with the spine at 0.01 the box episodes
+    ran their full 10 s (4 of 4)."""
     wrist_speed: float = WRIST_SPEED
     """Wrist speed (m/s) per unit of the linear twist actions."""
     wrist_turn_speed: float = WRIST_TURN_SPEED
@@ -137,6 +144,13 @@ class LatentEnvConfig:
         if self.wrist_control and (self.residual_mode != "hold" or not self.residual_joints):
             raise ValueError("wrist_control needs residual_mode 'hold' and residual_joints "
                              "(the hinges it moves)")  # fmt: skip
+        object.__setattr__(self, "twist_joint_weights", dict(self.twist_joint_weights))
+        bad = {j: w for j, w in self.twist_joint_weights.items()
+               if j not in self.residual_joints or not (np.isfinite(w) and w > 0)}  # fmt: skip
+        if bad:
+            raise ValueError(f"twist_joint_weights {bad}: each key must be one of the "
+                             f"residual_joints {self.residual_joints} and each weight a finite "
+                             f"number > 0")  # fmt: skip
         for name in ("wrist_speed", "wrist_turn_speed"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {getattr(self, name)}")
@@ -293,6 +307,9 @@ class LatentGraspEnv(gym.Wrapper):
         """:meth:`finger_blend_target` of the current episode (renewed at every reset)."""
         if self.config.wrist_control:
             self._twist_dofs = hinge_dofs(base.model, self.residual_index)
+            w = self.config.twist_joint_weights
+            self._twist_weights = np.array([w.get(names[i][:-2], 1.0)
+                                            for i in self.residual_index])  # fmt: skip
             self._wrist_body = base.model.body("right_wrist").id
             self._pelvis_body = base.model.body("pelvis").id
         if self.config.action_mode == "latent":
@@ -413,7 +430,8 @@ class LatentGraspEnv(gym.Wrapper):
         heading = heading_frame(float(R[0]), float(R[3]))
         dt = cfg.llc_steps / float(b.metadata.get("render_fps", 30))
         return twist_step(J, heading, twist, dt, self._half[self.residual_index],
-                          cfg.residual_scale, cfg.wrist_speed, cfg.wrist_turn_speed)  # fmt: skip
+                          cfg.residual_scale, cfg.wrist_speed, cfg.wrist_turn_speed,
+                          weights=self._twist_weights)  # fmt: skip
 
     def finger_blend_target(self) -> np.ndarray:
         """``(45,)`` finger hinge angles the blend drives towards (``finger_blend_squeeze``).

@@ -7,7 +7,9 @@ simulation (privileged: the reference's world pose, which a learned policy only 
 its goal observations) and steers the wrist with the twist actions in three phases:
 
 1. **approach** a pre-grasp :data:`PRE_GRASP_RETREAT` back from the reference, away from the
-   object's centre in the horizontal plane, with the fingers left to the hand prior;
+   object's centre in the horizontal plane, with the fingers left to the hand prior (skipped
+   when the episode starts with the wrist nearer than that to the reference, cut short when
+   it stalls, :data:`STALL_DECISIONS`);
 2. **align** to the reference wrist pose; within :data:`CLOSE_DISTANCE` the finger blend
    goes to +1 (fingers to the reference grasp pose);
 3. **lift** (stage 2 only), :data:`SETTLE_DECISIONS` decisions after the stage-1 grasp
@@ -34,6 +36,12 @@ TIME_CONSTANT_S: Final[float] = 0.4
 error divided by it (ours: faster steering, 0.3 s, left the wrist 4-9 cm off on the sphere)."""
 PRE_GRASP_TOLERANCE: Final[float] = 0.02
 """Distance (m) to the pre-grasp at which the approach turns to the reference."""
+STALL_DECISIONS: Final[int] = 10
+"""An approach that has not come :data:`STALL_PROGRESS` nearer the pre-grasp in this many
+decisions turns to the reference (a pre-grasp the arm cannot reach, measured on the
+procedural mug and the cylinder, must not end the script)."""
+STALL_PROGRESS: Final[float] = 0.005
+"""Progress (m) towards the pre-grasp that counts against a stall."""
 CLOSE_DISTANCE: Final[float] = 0.03
 """Wrist-to-reference distance (m) below which the fingers close (finger blend +1)."""
 SETTLE_DECISIONS: Final[int] = 8
@@ -125,6 +133,7 @@ class ScriptedGrasp:
         self.grasped_at: int | None = None
         self._lift_from: np.ndarray | None = None
         self._k = 0
+        self._best, self._best_k = np.inf, 0  # nearest approach to the pre-grasp, and when
 
     def _targets(self) -> tuple[np.ndarray, np.ndarray, float]:
         """Wrist target position, rotation and the current distance to the reference."""
@@ -132,9 +141,15 @@ class ScriptedGrasp:
         points, rots = self._base.reference_world()
         ref_pos, ref_rot = points[0], rots[0]
         dist = float(np.linalg.norm(ref_pos - d.xpos[self._wrist]))
+        if self._k == 0 and dist < PRE_GRASP_RETREAT:  # e.g. a grasped start: no approach
+            self.phase = "align"
         if self.phase == "approach":
             pre = pre_grasp_point(ref_pos, d.xpos[self._object])
-            if np.linalg.norm(pre - d.xpos[self._wrist]) > PRE_GRASP_TOLERANCE:
+            to_pre = float(np.linalg.norm(pre - d.xpos[self._wrist]))
+            if to_pre < self._best - STALL_PROGRESS:
+                self._best, self._best_k = to_pre, self._k
+            stalled = self._k - self._best_k >= STALL_DECISIONS
+            if to_pre > PRE_GRASP_TOLERANCE and not stalled:
                 return pre, ref_rot, dist
             self.phase = "align"
         if self.phase == "lift":

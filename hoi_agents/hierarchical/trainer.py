@@ -27,6 +27,7 @@ from hoi_agents.training.checkpoint import latest_checkpoint, new_run_dir
 from hoi_agents.training.config import config_to_dict, dump_config, load_config
 from hoi_agents.training.hoi_config import HOIRunConfig
 from hoi_agents.training.prior import load_prior
+from hoi_envs.util.io import write_json
 from hoi_envs.vector import vec_env_class
 
 #: Curves of ``learning_curves.png`` for HOI runs: (title, logger keys).
@@ -224,6 +225,10 @@ def run_hoi_training(cfg: HOIRunConfig, out: str | Path = "runs",
     venv = build_vec_env(cfg)
     try:
         model = build_model(cfg, venv)
+        if cfg.imitate_episodes:
+            from hoi_agents.hierarchical.imitate import imitate_scripted
+
+            write_json(run_dir / "imitation.json", imitate_scripted(model, cfg, venv), indent=2)
         _learn(model, cfg, run_dir, resumed=False, progress_bar=progress_bar,
                extra_callbacks=_callbacks(cfg, run_dir), curves=HOI_CURVES)  # fmt: skip
     finally:

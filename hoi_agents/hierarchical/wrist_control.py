@@ -43,11 +43,17 @@ def wrist_jacobian(model: mujoco.MjModel, data: mujoco.MjData, body: int,
     return np.concatenate((jacp[:, dofs], jacr[:, dofs]))
 
 
-def dls_step(jacobian: np.ndarray, dx: np.ndarray, damping: float = DLS_DAMPING) -> np.ndarray:
-    """``J^T (J J^T + damping^2 I)^-1 dx``: the joint step towards the task step ``dx``."""
+def dls_step(jacobian: np.ndarray, dx: np.ndarray, damping: float = DLS_DAMPING,
+             weights: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    """``W J^T (J W J^T + damping^2 I)^-1 dx``: the joint step towards the task step ``dx``.
+
+    ``weights`` (``W``'s diagonal, default all 1) make a hinge cheaper (> 1) or dearer
+    (< 1) to move: the step minimises ``sum dq_i^2 / w_i`` (weighted minimum norm).
+    """
     J = np.asarray(jacobian, dtype=np.float64)
-    A = J @ J.T + damping * damping * np.eye(J.shape[0])
-    return J.T @ np.linalg.solve(A, np.asarray(dx, dtype=np.float64))
+    JW = J if weights is None else J * np.asarray(weights, dtype=np.float64)
+    A = JW @ J.T + damping * damping * np.eye(J.shape[0])
+    return JW.T @ np.linalg.solve(A, np.asarray(dx, dtype=np.float64))
 
 
 def twist_step(
@@ -60,6 +66,7 @@ def twist_step(
     speed: float = WRIST_SPEED,
     turn_speed: float = WRIST_TURN_SPEED,
     damping: float = DLS_DAMPING,
+    weights: np.ndarray | None = None,
 ) -> np.ndarray:
     """The hinge step (in half-range units) that moves the wrist by one decision's twist.
 
@@ -76,12 +83,13 @@ def twist_step(
         speed: m/s per unit linear command.
         turn_speed: rad/s per unit angular command.
         damping: ``lambda`` of :func:`dls_step`.
+        weights: ``(n,)`` hinge weights of :func:`dls_step` (default all 1).
 
     Returns:
         ``(n,)`` step of the hinges' PD targets, in half-range units.
     """
     c = np.clip(np.asarray(command, dtype=np.float64), -1.0, 1.0)
     dx = np.concatenate((heading @ (speed * c[:3]), heading @ (turn_speed * c[3:]))) * dt
-    step = dls_step(jacobian, dx, damping) / np.asarray(half_range, dtype=np.float64)
+    step = dls_step(jacobian, dx, damping, weights) / np.asarray(half_range, dtype=np.float64)
     peak = float(np.max(np.abs(step))) if step.size else 0.0
     return step * (cap / peak) if peak > cap else step

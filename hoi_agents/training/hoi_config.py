@@ -137,6 +137,14 @@ class HOIRunConfig:
     Measured from grasped starts (box): a policy's own latents with the arm held and the
     fingers at the reference scored 5.6-7.4 task reward per step against 1.7-2.4 for its
     learned residuals and blend; a leg started so learned to lift and carry."""
+    imitate_episodes: int = 0
+    """Episodes of the scripted grasp (:mod:`hoi_agents.hierarchical.scripted`) that a fresh
+    run clones before PPO starts (:mod:`hoi_agents.hierarchical.imitate`; ours): the policy's
+    mean action is fitted to the teacher's actions, its value to the teacher's returns, the
+    observation normaliser to its observations. 0: no cloning. Needs ``policy`` with
+    ``wrist_control``, ``finger_blend`` and ``residual_mode: hold``."""
+    imitate_epochs: int = 30
+    """Passes over the teacher's transitions in the clone's fit."""
     seed: int = 0
     """Seed of SB3 and the envs."""
     device: str = "cpu"
@@ -156,6 +164,13 @@ class HOIRunConfig:
                                          and self.policy.finger_blend):  # fmt: skip
             raise ValueError("init_hold_still needs policy.residual_mode 'hold' and "
                              "policy.finger_blend")  # fmt: skip
+        if self.imitate_episodes < 0 or self.imitate_epochs < 1:
+            raise ValueError(f"need imitate_episodes >= 0 and imitate_epochs >= 1, got "
+                             f"{self.imitate_episodes}/{self.imitate_epochs}")  # fmt: skip
+        if self.imitate_episodes:
+            from hoi_agents.hierarchical.scripted import check_scripted_config
+
+            check_scripted_config(self.policy)
         if self.total_steps < 1 or self.checkpoint_every < 0 or self.obs_clip <= 0:
             raise ValueError(
                 f"need total_steps >= 1, checkpoint_every >= 0, obs_clip > 0, got "

@@ -136,3 +136,42 @@ def test_joint_mode_drops_the_wrist_control():
     cfg = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_control=True)
     joint = joint_mode(cfg)
     assert joint.action_mode == "joint" and not joint.wrist_control and not joint.residual_joints
+
+
+def test_weighted_dls_step_is_the_weighted_minimum_norm_step():
+    rng = np.random.default_rng(2)
+    J = rng.normal(size=(3, 6))
+    dx = rng.normal(scale=0.01, size=3)
+    np.testing.assert_allclose(wc.dls_step(J, dx, weights=np.ones(6)), wc.dls_step(J, dx))
+    w = np.array([1e-4, 1.0, 1.0, 2.0, 1.0, 1.0])
+    dq = wc.dls_step(J, dx, damping=1e-6, weights=w)
+    np.testing.assert_allclose(J @ dq, dx, atol=1e-9)  # still solves the task
+    # Weighted minimum norm: W^-1/2 dq has no component in the null space of J W^1/2.
+    s = np.sqrt(w)
+    null = np.linalg.svd(J * s)[2][3:]
+    np.testing.assert_allclose(null @ (dq / s), 0.0, atol=1e-8)
+    assert abs(dq[0]) < 1e-3 * np.abs(dq[1:]).max()  # the dear hinge barely moves
+
+
+def test_twist_joint_weights_reach_the_twist_step_and_are_checked(priors):
+    env = make(priors, wrist_control=True, twist_joint_weights={"spine1": 0.01})
+    try:
+        env.reset(seed=0)
+        np.testing.assert_allclose(env._twist_weights[:3], 0.01)
+        np.testing.assert_allclose(env._twist_weights[3:], 1.0)
+        twist = np.array([0.5, 0.0, 0.5, 0.0, 0.0, 0.0])
+        base = env.unwrapped
+        J = wc.wrist_jacobian(base.model, base.data, env._wrist_body, env._twist_dofs)
+        dq = env.twist_step(twist) * env._half[env.residual_index]
+        expect = wc.dls_step(J, np.concatenate((np.eye(3) @ [0.15, 0, 0.15], np.zeros(3))),
+                             weights=env._twist_weights)  # fmt: skip
+        assert np.abs(dq[:3]).max() < 0.2 * np.abs(dq[3:]).max()
+        assert expect.shape == dq.shape
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="twist_joint_weights"):
+        LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_control=True,
+                        twist_joint_weights={"left_knee": 0.5})  # fmt: skip
+    with pytest.raises(ValueError, match="twist_joint_weights"):
+        LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_control=True,
+                        twist_joint_weights={"spine1": 0.0})  # fmt: skip

@@ -1,0 +1,71 @@
+"""Behaviour cloning of the scripted grasp: returns, the fit, the run option and its checks."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch as th
+
+from hoi_agents.hierarchical import imitate
+from hoi_agents.hierarchical.trainer import build_model, build_vec_env, run_hoi_training
+from hoi_agents.training.config import load_config
+
+pytestmark = pytest.mark.xdist_group("hoi_training")
+
+POLICY = {"residual_joints": ("right_elbow",), "residual_mode": "hold", "finger_blend": True,
+          "wrist_control": True}  # fmt: skip
+
+
+def test_discounted_returns():
+    np.testing.assert_allclose(imitate.discounted_returns(np.array([1.0, 0.0, 2.0]), 0.5),
+                               [1.5, 1.0, 2.0])  # fmt: skip
+    assert imitate.discounted_returns(np.array([]), 0.9).shape == (0,)
+
+
+def test_constants():
+    assert imitate.BC_BATCH_SIZE == 256 and imitate.BC_LEARNING_RATE == 1e-3
+
+
+def test_fit_clone_fits_mean_and_value_and_leaves_log_std():
+    cfg = load_config("hoi_smoke").replace(policy=POLICY)
+    venv = build_vec_env(cfg, n_envs=1)
+    try:
+        model = build_model(cfg, venv)
+    finally:
+        venv.close()
+    rng = np.random.default_rng(0)
+    n_obs, n_act = model.observation_space.shape[0], model.action_space.shape[0]
+    obs = rng.normal(size=(512, n_obs)).astype(np.float32)
+    proj = rng.normal(size=(4, n_act)) / 2.0
+    actions = np.tanh(obs[:, :4] @ proj).astype(np.float32)  # a function of four inputs
+    returns = (obs[:, 0] * 2.0 + 1.0).astype(np.float32)
+    log_std = model.policy.log_std.detach().clone()
+    out = imitate.fit_clone(model, obs, actions, returns, epochs=40)
+    assert out["action_mse"] < 0.5 * out["action_mse_first"]
+    assert out["value_mse"] < 0.5 * out["value_mse_first"]
+    th.testing.assert_close(model.policy.log_std.detach(), log_std)
+    with th.no_grad():
+        mean = model.policy.get_distribution(th.as_tensor(obs)).distribution.mean.numpy()
+    assert np.mean((mean - actions) ** 2) == pytest.approx(out["action_mse"], rel=0.5)
+
+
+def test_a_run_clones_the_teacher_first_and_records_it(tmp_path):
+    cfg = load_config("hoi_smoke").replace(
+        policy=POLICY, imitate_episodes=1, imitate_epochs=2,
+        env={"kwargs": {"init_distance": [0.3, 0.45]}},
+    )  # fmt: skip
+    _, run_dir = run_hoi_training(cfg, tmp_path, progress_bar=False)
+    info = json.loads((run_dir / "imitation.json").read_text())
+    assert info["episodes"] == 1 and info["transitions"] > 0
+    assert {"action_mse", "value_mse", "teacher_grasp_reached"} <= set(info)
+
+
+def test_imitation_config_errors():
+    with pytest.raises(ValueError, match="the scripted grasp needs"):
+        load_config("hoi_smoke").replace(imitate_episodes=2)
+    with pytest.raises(ValueError, match="imitate_episodes >= 0"):
+        load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=-1)
+    with pytest.raises(ValueError, match="imitate_epochs >= 1"):
+        load_config("hoi_smoke").replace(policy=POLICY, imitate_epochs=0)
