@@ -149,7 +149,7 @@ def fit_clone(model: PPO, obs: np.ndarray, actions: np.ndarray, returns: np.ndar
             opt_a.step()
             opt_v.step()
             n = len(idx) / len(x)
-            la, lv = la + float(loss_a) * n, lv + float(loss_v) * n
+            la, lv = la + loss_a.item() * n, lv + loss_v.item() * n
         history.append((la, lv))
     pol.set_training_mode(False)
     return {"action_mse_first": history[0][0], "action_mse": history[-1][0],

@@ -208,3 +208,9 @@ def test_synthesize_from_a_grasped_start(policy, tmp_path, capsys):
     assert metrics["start"] == "grasped" and "grasped start" in capsys.readouterr().out
     record = load_smplx_npz(out / "motion.npz")
     assert record.has_object
+
+
+def test_report_scripted_row_needs_the_wrist_twist(policy):
+    # The smoke policy has no wrist_control: refused before any rollout, the switch named.
+    with pytest.raises(ValueError, match="missing: wrist_control"):
+        build_report(policy, objects=["sphere"], episodes=1, scripted=True)
