@@ -13,6 +13,9 @@ and zero and uniform random actions of the policy's own action space (:data:`POL
 
 * ``stage1_grasp_rate`` -- stage-1 episodes (object fixed) in which the hand reached the
   reference (wrist within 5 cm, at least half of the target contacts);
+* ``stage1_hold_s`` -- the longest stretch (s) of consecutive decisions in a stage-1 episode
+  after which that condition held, mean over the episodes (0 where it never held): a hand
+  that stays at the reference against one that sweeps through it;
 * ``grasp_success_rate`` -- stage-2 episodes (free object) in which the object was held off
   the table for 0.5 s;
 * ``ttr`` -- trajectory targets reached (paper C.1) in stage 2, mean over the episodes where a
@@ -169,6 +172,7 @@ def evaluate_object(pol: HOIPolicy, object_name: str, episodes: int, seed: int,
             finally:
                 env.close()
         figures = {"stage1_grasp_rate": _mean(row.get("stage1", [])),
+                   "stage1_hold_s": _mean(row.get("stage1_hold", [])),
                    "grasp_success_rate": _mean(row.get("success", [])),
                    "ttr": _mean(row.get("ttr", [])), "episode_s": _mean(row.get("len", [])),
                    "episodes": episodes, "failed_resets": failed,
@@ -186,7 +190,7 @@ def _episode_figures(label: str, run: Any, started_grasped: bool) -> dict[str, A
     adds only to ``grasped_start_rate``.
     """
     if label == "stage 1":
-        return {"stage1": run.grasp_reached}
+        return {"stage1": run.grasp_reached, "stage1_hold": run.stage1_hold_seconds()}
     if label == "stage 2":
         return {"success": run.grasp_success, "ttr": run.ttr(), "len": run.n_frames / run.fps}
     if not started_grasped:
@@ -224,7 +228,8 @@ def build_report(folder: str | Path, objects: Sequence[str] = DEFAULT_OBJECTS,
     per_object = {name: evaluate_object(pol, name, episodes, seed, grasped_start, scripted)
                   for name in objects}  # fmt: skip
     usable = [o for o in objects if "error" not in per_object[o]]
-    keys = ("stage1_grasp_rate", "grasp_success_rate", "ttr", "episode_s", "samples_per_s")
+    keys = ("stage1_grasp_rate", "stage1_hold_s", "grasp_success_rate", "ttr", "episode_s",
+            "samples_per_s")  # fmt: skip
     keys += GRASPED_KEYS if grasped_start else ()
     overall = {p: {key: _mean([per_object[o][p][key] for o in usable]) for key in keys}
                for p in report_rows(scripted)}  # fmt: skip
@@ -243,9 +248,10 @@ def report_markdown(report: dict[str, Any]) -> str:
         return "-" if v is None else f"{v:.2f}"
 
     grasped = report.get("grasped_start", False)
-    head = ["object", "policy", "stage-1 grasp", "grasp success", "TTR", "episode (s)",
-            "samples/s"]  # fmt: skip
-    keys = ["stage1_grasp_rate", "grasp_success_rate", "ttr", "episode_s", "samples_per_s"]
+    head = ["object", "policy", "stage-1 grasp", "stage-1 hold (s)", "grasp success", "TTR",
+            "episode (s)", "samples/s"]  # fmt: skip
+    keys = ["stage1_grasp_rate", "stage1_hold_s", "grasp_success_rate", "ttr", "episode_s",
+            "samples_per_s"]  # fmt: skip
     if grasped:
         head += ["grasped: started", "grasped: success", "grasped: TTR", "grasped: carry (s)",
                  "grasped: carry rate"]  # fmt: skip
@@ -257,7 +263,7 @@ def report_markdown(report: dict[str, Any]) -> str:
             lines.append(f"| {obj} | (not evaluated: {by_policy['error']}) |" + " |" * len(keys))
             continue
         for name, r in by_policy.items():
-            lines.append(f"| {obj} | {name} | " + " | ".join(f(r[k]) for k in keys) + " |")
+            lines.append(f"| {obj} | {name} | " + " | ".join(f(r.get(k)) for k in keys) + " |")
     return "\n".join(lines)
 
 

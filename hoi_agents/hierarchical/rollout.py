@@ -160,6 +160,9 @@ class Rollout:
         policy_steps: High-level decisions taken.
         wall_s: Wall time of the rollout (s).
         frames: Rendered RGB frames (when a frame hook rendered them).
+        stage1: ``(policy_steps,)`` whether the stage-1 grasp condition held after each
+            decision.
+        decision_s: Duration (s) of one decision (``llc_steps`` frames).
     """
 
     qpos: np.ndarray
@@ -178,6 +181,8 @@ class Rollout:
     policy_steps: int
     wall_s: float
     frames: list[np.ndarray] = field(default_factory=list)
+    stage1: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    decision_s: float = 0.0
 
     @property
     def n_frames(self) -> int:
@@ -205,6 +210,18 @@ class Rollout:
             best = max(best, run)
         return best / self.fps
 
+    def stage1_hold_seconds(self) -> float:
+        """Longest stretch (s) of consecutive decisions after which the stage-1 grasp held.
+
+        Tells a hand that stays at the reference with its contacts from one that sweeps
+        through the condition (``grasp_reached`` counts both).
+        """
+        best = run = 0
+        for c in np.asarray(self.stage1, dtype=bool).tolist():
+            run = run + 1 if c else 0
+            best = max(best, run)
+        return best * self.decision_s
+
     def max_rise(self) -> float:
         """Highest rise (m) of the object above its start (hand contact or not)."""
         return float(np.max(self.object_z - self.object_z[0]))
@@ -228,7 +245,8 @@ class Rollout:
         ttr = self.ttr()
         return {"frames": self.n_frames, "seconds": self.n_frames / self.fps,
                 "policy_steps": self.policy_steps, "stage1_grasp": self.grasp_reached,
-                "stage1_grasp_frame": self.grasp_frame, "grasp_success": self.grasp_success,
+                "stage1_grasp_frame": self.grasp_frame,
+                "stage1_hold_s": self.stage1_hold_seconds(), "grasp_success": self.grasp_success,
                 "ttr": None if np.isnan(ttr) else ttr, "carry_s": self.carry_seconds(),
                 "max_rise_m": self.max_rise(),
                 "targets_reached": int(self.target_index[-1]), "targets": len(self.wrist_targets),
@@ -284,10 +302,12 @@ def rollout(
             obs = obs if new_obs is None else new_obs
         grasp_frame = 0 if info["stage1_grasp"] else -1
         steps, terminated = 0, False
+        stage1: list[bool] = []
         while True:
             before = len(qpos)
             obs, _r, terminated, truncated, info = env.step(policy(obs))
             steps += 1
+            stage1.append(bool(info["stage1_grasp"]))
             if grasp_frame < 0 and info["stage1_grasp"]:
                 grasp_frame = len(qpos) - 1
             if progress is not None:
@@ -296,6 +316,7 @@ def rollout(
                 break
     finally:
         env.substep_hook = None
+    fps = float(base.metadata.get("render_fps", 30))
     mocap = base.model.body("table").mocapid[0]
     table = base.data.mocap_pos[mocap].copy() if mocap >= 0 else base.model.body("table").pos
     return Rollout(
@@ -303,8 +324,9 @@ def rollout(
         target_index=np.array(target), object_z=np.array(object_z),
         hand_contact=np.array(contact, dtype=bool),
         wrist_targets=np.asarray(base.trajectory.wrist_targets),
-        table_pos=np.asarray(table, dtype=float), fps=float(base.metadata.get("render_fps", 30)),
+        table_pos=np.asarray(table, dtype=float), fps=fps,
         grasp_reached=bool(info["grasp_reached"]), grasp_frame=grasp_frame,
         grasp_success=bool(info["grasp_success"]), terminated=bool(terminated),
         policy_steps=steps, wall_s=time.perf_counter() - t0, frames=frames,
+        stage1=np.array(stage1, dtype=bool), decision_s=env.config.llc_steps / fps,
     )  # fmt: skip

@@ -1,4 +1,4 @@
-"""What a recorded rollout measures: carried stretches and the object's rise."""
+"""What a recorded rollout measures: carried stretches, the object's rise, stage-1 holds."""
 
 from __future__ import annotations
 
@@ -38,3 +38,12 @@ def test_carry_seconds_is_the_longest_stretch_high_and_in_hand():
 
 def test_carry_height_is_ten_centimetres():
     assert CARRY_HEIGHT == 0.10
+
+
+def test_stage1_hold_seconds_is_the_longest_run_of_held_decisions():
+    run = _run([0.8] * 4, [False] * 4)
+    assert run.stage1_hold_seconds() == 0.0  # nothing recorded
+    run.stage1 = np.array([True, False, True, True, True, False, True, True])
+    run.decision_s = 2 / 30
+    assert run.stage1_hold_seconds() == pytest.approx(3 * 2 / 30)
+    assert run.summary()["stage1_hold_s"] == pytest.approx(0.2)
