@@ -166,10 +166,11 @@ class LatentEnvConfig:
 def joint_mode(config: LatentEnvConfig) -> LatentEnvConfig:
     """``config`` acting on the 105 PD residuals directly (no priors).
 
-    The latent-only additions (``residual_joints``, ``finger_blend``, ``wrist_control``) are
-    dropped; decision rate, guidance and reward weights are kept.
+    The latent-only additions (``residual_joints``, ``finger_blend``, ``wrist_control``,
+    ``twist_joint_weights``) are dropped; decision rate, guidance and reward weights are kept.
     """
     return dataclasses.replace(config, action_mode="joint", residual_joints=(),
+                               twist_joint_weights={},
                                finger_blend=False, wrist_control=False)  # fmt: skip
 
 

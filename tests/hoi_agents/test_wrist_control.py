@@ -133,9 +133,11 @@ def test_hinge_dofs_are_the_actuated_joints_dofs():
 def test_joint_mode_drops_the_wrist_control():
     from hoi_agents.hierarchical.latent_env import joint_mode
 
-    cfg = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_control=True)
+    cfg = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_control=True,
+                          twist_joint_weights={"spine1": 0.01})  # fmt: skip
     joint = joint_mode(cfg)
     assert joint.action_mode == "joint" and not joint.wrist_control and not joint.residual_joints
+    assert joint.twist_joint_weights == {}
 
 
 def test_weighted_dls_step_is_the_weighted_minimum_norm_step():
