@@ -220,6 +220,10 @@ def run_hoi_training(cfg: HOIRunConfig, out: str | Path = "runs",
     """Start a new HOI run under ``out``; returns the model and the run directory."""
     from hoi_agents.cli.train import _learn
 
+    if cfg.imitate_episodes:  # before anything is written
+        from hoi_agents.hierarchical.scripted import check_scripted_config
+
+        check_scripted_config(cfg.policy)
     run_dir = new_run_dir(out, cfg.name)
     dump_config(cfg, run_dir / "config.yaml")
     venv = build_vec_env(cfg)

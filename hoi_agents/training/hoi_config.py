@@ -142,7 +142,8 @@ class HOIRunConfig:
     run clones before PPO starts (:mod:`hoi_agents.hierarchical.imitate`; ours): the policy's
     mean action is fitted to the teacher's actions, its value to the teacher's returns, the
     observation normaliser to its observations. 0: no cloning. Needs ``policy`` with
-    ``wrist_control``, ``finger_blend`` and ``residual_mode: hold``."""
+    ``wrist_control``, ``finger_blend`` and ``residual_mode: hold`` (checked when the run
+    starts: a loaded policy's baselines swap in other policy settings)."""
     imitate_epochs: int = 30
     """Passes over the teacher's transitions in the clone's fit."""
     seed: int = 0
@@ -167,10 +168,6 @@ class HOIRunConfig:
         if self.imitate_episodes < 0 or self.imitate_epochs < 1:
             raise ValueError(f"need imitate_episodes >= 0 and imitate_epochs >= 1, got "
                              f"{self.imitate_episodes}/{self.imitate_epochs}")  # fmt: skip
-        if self.imitate_episodes:
-            from hoi_agents.hierarchical.scripted import check_scripted_config
-
-            check_scripted_config(self.policy)
         if self.total_steps < 1 or self.checkpoint_every < 0 or self.obs_clip <= 0:
             raise ValueError(
                 f"need total_steps >= 1, checkpoint_every >= 0, obs_clip > 0, got "

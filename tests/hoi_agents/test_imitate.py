@@ -62,10 +62,23 @@ def test_a_run_clones_the_teacher_first_and_records_it(tmp_path):
     assert {"action_mse", "value_mse", "teacher_grasp_reached"} <= set(info)
 
 
-def test_imitation_config_errors():
+def test_imitation_config_errors(tmp_path):
+    cfg = load_config("hoi_smoke").replace(imitate_episodes=2)  # a loaded policy's baselines
+    assert cfg.replace(policy={"action_mode": "joint"}).imitate_episodes == 2  # swap settings
     with pytest.raises(ValueError, match="the scripted grasp needs"):
-        load_config("hoi_smoke").replace(imitate_episodes=2)
+        run_hoi_training(cfg, tmp_path / "runs", progress_bar=False)
+    assert not (tmp_path / "runs").exists()  # refused before anything was written
     with pytest.raises(ValueError, match="imitate_episodes >= 0"):
         load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=-1)
     with pytest.raises(ValueError, match="imitate_epochs >= 1"):
         load_config("hoi_smoke").replace(policy=POLICY, imitate_epochs=0)
+
+
+def test_a_cloned_run_config_takes_the_baselines_joint_mode():
+    from hoi_agents.hierarchical.latent_env import joint_mode
+
+    cfg = load_config("hoi_smoke").replace(
+        policy={**POLICY, "twist_joint_weights": {"right_elbow": 0.5}}, imitate_episodes=3
+    )
+    joint = cfg.replace(policy=joint_mode(cfg.policy))  # what the report's zero/random rows run
+    assert joint.policy.action_mode == "joint" and joint.imitate_episodes == 3
