@@ -91,6 +91,15 @@ class LatentEnvConfig:
     within one decision and the hand loses the object (0 of 16 starts held it 2 decisions);
     with the spine and right arm held where they start, the same latents kept it in the hand
     for 2-6 s, until the body fell (box, sphere, procedural mug)."""
+    residual_actions: bool = True
+    """One action per residual hinge (the default). ``False`` (ours; needs
+    ``residual_mode="hold"``): the residual joints take no actions of their own, their PD
+    targets stay where the episode starts them and move only by the wrist twist (with
+    ``wrist_control``). Measured: with per-hinge actions in ``hold`` mode PPO gave those rows
+    mean actions of 0.03-0.08 within 130k-270k steps (a per-hinge gradient that grows with
+    1 / sigma^2 at their small noise), a steady drift of the held targets, and a policy cloned
+    from the scripted grasp that reached the grasp from 6 of 16 standing starts fell within
+    3.5 s in all 16 after that training."""
     finger_blend: bool = False
     """Append one action value ``b`` in [-1, 1] that blends the hand prior's finger actions
     with the ones that move the fingers to the episode's reference grasp pose (optionally
@@ -141,6 +150,9 @@ class LatentEnvConfig:
         if self.residual_mode not in RESIDUAL_MODES:
             raise ValueError(f"residual_mode must be one of {RESIDUAL_MODES}, got "
                              f"{self.residual_mode!r}")  # fmt: skip
+        if not self.residual_actions and self.residual_mode != "hold":
+            raise ValueError("residual_actions false needs residual_mode 'hold' (the joints' "
+                             "targets are held, moved by the wrist twist only)")  # fmt: skip
         if self.wrist_control and (self.residual_mode != "hold" or not self.residual_joints):
             raise ValueError("wrist_control needs residual_mode 'hold' and residual_joints "
                              "(the hinges it moves)")  # fmt: skip
@@ -170,7 +182,7 @@ def joint_mode(config: LatentEnvConfig) -> LatentEnvConfig:
     ``twist_joint_weights``) are dropped; decision rate, guidance and reward weights are kept.
     """
     return dataclasses.replace(config, action_mode="joint", residual_joints=(),
-                               twist_joint_weights={},
+                               twist_joint_weights={}, residual_actions=True,
                                finger_blend=False, wrist_control=False)  # fmt: skip
 
 
@@ -232,8 +244,8 @@ class LatentGraspEnv(gym.Wrapper):
 
     With ``residual_joints`` (ours) the action goes on with one value per hinge of those
     joints, added (times ``residual_scale``, clipped to [-1, 1]) to the prior's action for
-    them; with ``finger_blend`` (ours) the finger blend value follows, and with
-    ``wrist_control`` (ours) six twist values end it (config).
+    them (none with ``residual_actions=False``); with ``finger_blend`` (ours) the finger blend
+    value follows, and with ``wrist_control`` (ours) six twist values end it (config).
 
     ``action_mode="joint"`` is the ablation without priors: the action is the env's own 105 PD
     residuals (same reward, same decision rate), the baseline that shows what the priors buy.
@@ -313,8 +325,10 @@ class LatentGraspEnv(gym.Wrapper):
                                             for i in self.residual_index])  # fmt: skip
             self._wrist_body = base.model.body("right_wrist").id
             self._pelvis_body = base.model.body("pelvis").id
+        self.n_residual_actions = len(self.residual_index) if self.config.residual_actions else 0
+        """Actions of the residual hinges (0 with ``residual_actions=False``)."""
         if self.config.action_mode == "latent":
-            n = (body_prior.latent_dim + hand_prior.latent_dim + len(self.residual_index)
+            n = (body_prior.latent_dim + hand_prior.latent_dim + self.n_residual_actions
                  + int(self.config.finger_blend) + 6 * int(self.config.wrist_control))  # fmt: skip
             self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         else:
@@ -374,8 +388,10 @@ class LatentGraspEnv(gym.Wrapper):
         z_b, z_h = self.split_latents(action)
         a = np.asarray(action, dtype=np.float64)
         n_z = self.body_prior.latent_dim + self.hand_prior.latent_dim
-        n_res = len(self.residual_index)
+        n_res = self.n_residual_actions
         res = self.config.residual_scale * np.clip(a[n_z : n_z + n_res], -1.0, 1.0)
+        if not n_res:
+            res = np.zeros(len(self.residual_index))
         w = twist = None
         k = n_z + n_res
         if self.config.finger_blend:

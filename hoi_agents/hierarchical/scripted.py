@@ -127,7 +127,7 @@ class ScriptedGrasp:
         self._pelvis = base.model.body("pelvis").id
         self._object = base.model.body("object").id
         n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
-        self._blend = n_z + len(env.residual_index)
+        self._blend = n_z + env.n_residual_actions
         self._decision_s = cfg.llc_steps / float(base.metadata.get("render_fps", 30))
         self.phase = "approach"
         self.grasped_at: int | None = None

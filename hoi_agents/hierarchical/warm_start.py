@@ -75,10 +75,13 @@ def residual_rows(run_config: dict) -> slice:
     """The residual joints' rows of a latent HOI policy's action (``run_config``: config dict).
 
     The latent action is ``(z_b, z_h, residuals, blend, twist)``: three hinges per residual
-    joint, then the finger blend and the six wrist-twist values (each if on).
+    joint (none with ``residual_actions: false``), then the finger blend and the six
+    wrist-twist values (each if on).
     """
     policy = run_config.get("policy", {})
     n_res = 3 * len(policy.get("residual_joints", ()))
+    if not policy.get("residual_actions", True):
+        n_res = 0
     if not n_res:
         return slice(0, 0)
     tail = _tail(policy)

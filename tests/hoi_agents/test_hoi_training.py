@@ -232,6 +232,23 @@ def test_multi_worker_vec_env_steps_as_the_in_process_one():
         build_vec_env(cfg.replace(env={**vars(cfg.env), "vec_env": "multi", "n_workers": 3}))
 
 
+def test_residual_and_held_rows_without_residual_actions():
+    from hoi_agents.hierarchical.warm_start import blend_row, held_rows, residual_rows
+
+    run = {
+        "policy": {
+            "residual_joints": ("a", "b"),
+            "residual_actions": False,
+            "residual_mode": "hold",
+            "finger_blend": True,
+            "wrist_control": True,
+        }
+    }
+    assert residual_rows(run) == slice(0, 0)
+    assert held_rows(run, 12) == [6, 7, 8, 9, 10, 11]  # the twist only
+    assert blend_row(run, 12) == 5
+
+
 def test_residual_and_held_rows_with_blend_and_wrist_twist():
     from hoi_agents.hierarchical.warm_start import blend_row, held_rows, residual_rows
 

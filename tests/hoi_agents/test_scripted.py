@@ -78,7 +78,7 @@ def test_scripted_grasp_steers_only_the_twist_and_blend_and_closes_the_distance(
     pre = sc.pre_grasp_point(ref, base.data.xpos[base.model.body("object").id])
     d0 = np.linalg.norm(pre - base.data.xpos[wrist])
     n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
-    blend = n_z + len(env.residual_index)
+    blend = n_z + env.n_residual_actions
     for _ in range(20):
         a = ctrl(obs)
         assert a.shape == env.action_space.shape and np.all(np.abs(a) <= 1.0)

@@ -177,3 +177,25 @@ def test_twist_joint_weights_reach_the_twist_step_and_are_checked(priors):
     with pytest.raises(ValueError, match="twist_joint_weights"):
         LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_control=True,
                         twist_joint_weights={"spine1": 0.0})  # fmt: skip
+
+
+def test_without_residual_actions_only_the_twist_moves_the_held_targets(priors):
+    on, off = make(priors, wrist_control=True), make(priors, wrist_control=True,
+                                                     residual_actions=False)  # fmt: skip
+    try:
+        assert off.n_residual_actions == 0 and on.n_residual_actions == 3 * len(ARM)
+        assert off.action_space.shape[0] == on.action_space.shape[0] - 3 * len(ARM)
+        off.reset(seed=0)
+        held = off._held.copy()
+        off.step(np.zeros(off.action_space.shape))
+        np.testing.assert_array_equal(off._held, held)  # zero action: held where they start
+        up = np.zeros(off.action_space.shape)
+        up[-4] = 0.5
+        expect = off.twist_step(up[-6:])
+        off.step(up)
+        np.testing.assert_allclose(off._held, np.clip(held + expect, -1, 1), atol=1e-12)
+    finally:
+        on.close()
+        off.close()
+    with pytest.raises(ValueError, match="residual_actions false needs residual_mode 'hold'"):
+        LatentEnvConfig(residual_joints=ARM, residual_actions=False)
