@@ -22,7 +22,7 @@ from hoi_agents.training.hoi_config import HOI_KIND, HOIRunConfig
 def test_all_presets_load():
     assert set(preset_names()) == {
         f"{k}_{lvl}" for k in ("hand", "body", "hoi") for lvl in ("smoke", "cpu", "paper")
-    }
+    } | {"hoi_cpu_clone"}
     for name in preset_names():
         cfg = load_config(name)
         assert cfg.name == name and cfg.kind == name.split("_")[0]

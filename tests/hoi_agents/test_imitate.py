@@ -82,3 +82,15 @@ def test_a_cloned_run_config_takes_the_baselines_joint_mode():
     )
     joint = cfg.replace(policy=joint_mode(cfg.policy))  # what the report's zero/random rows run
     assert joint.policy.action_mode == "joint" and joint.imitate_episodes == 3
+
+
+def test_clone_preset_holds_legs_and_clones_the_scripted_grasp():
+    from hoi_agents.hierarchical.scripted import check_scripted_config
+
+    cfg = load_config("hoi_cpu_clone")
+    p = cfg.policy
+    check_scripted_config(p)
+    assert not p.residual_actions and p.residual_mode == "hold" and cfg.imitate_episodes == 240
+    assert {"left_knee", "right_ankle"} <= set(p.residual_joints)
+    assert p.twist_joint_weights["spine1"] == 0.1 and p.twist_joint_weights["left_hip"] < 1e-5
+    assert cfg.ppo.log_std_init == -2.3 and cfg.ppo.log_std_held == -3.0

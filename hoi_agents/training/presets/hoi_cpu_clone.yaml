@@ -1,0 +1,51 @@
+# The hoi_cpu settings with the approach cloned from a scripted grasp before PPO (2-core CPU).
+# The policy holds the spine, the right arm and the legs at the pose an episode starts them in
+# (residual_mode hold, no per-hinge actions) and moves the spine and arm only by a wrist twist
+# (wrist_control; damped least squares with the spine 10x dearer and the legs out of it). The
+# legs are held because the cpu body prior, trained to balance with its own arms, falls when
+# another controller bends the trunk and reaches: a scripted reach from the standing start
+# reached the stage-1 grasp in 3 of 24 episodes with the prior on the legs, 15 of 24 with them
+# held (box, sphere, procedural mug, cylinder; measured). Without per-hinge actions, because
+# in hold mode PPO biased those rows into a drift of the held targets that made the humanoid
+# fall within 3.5 s. The body prior still drives the left arm, neck and head, the hand prior
+# the fingers through the blend. Before PPO, 240 episodes of the scripted grasp
+# (hoi_agents.hierarchical.scripted) are cloned into the policy (imitate_episodes), its
+# value net and its observation normaliser. Exploration noise: sigma e^-2.3 on the latents and
+# the blend, e^-3 on the twist (noise on a held target is a random walk of the arm).
+name: hoi_cpu_clone
+kind: hoi
+env:
+  n_envs: 8
+  vec_env: multi
+  n_workers: 2
+  kwargs: {init_distance: [0.3, 0.45], reach_start: 0.3, grasp_start: 0.2,
+           reach_retreat: [0.06, 0.25], reference_reach: 0.05, terminate_on_drop: false}
+objects: [box, cylinder, sphere, mug_procedural]
+task_reward: {w_jerk: 1.0e-7, trajectory_gate: carried}
+policy:
+  llc_steps: 2
+  residual_joints: [spine1, spine2, spine3, right_collar, right_shoulder, right_elbow,
+                    right_wrist, left_hip, right_hip, left_knee, right_knee, left_ankle,
+                    right_ankle]
+  residual_scale: 0.1
+  residual_mode: hold
+  residual_actions: false
+  finger_blend: true
+  wrist_control: true
+  twist_joint_weights: {spine1: 0.1, spine2: 0.1, spine3: 0.1, left_hip: 1.0e-6,
+                        right_hip: 1.0e-6, left_knee: 1.0e-6, right_knee: 1.0e-6,
+                        left_ankle: 1.0e-6, right_ankle: 1.0e-6}
+stages: {switch_steps: 600000, fixed_share: 0.25}
+ppo:
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 5
+  learning_rate: 5.0e-5
+  target_kl: 0.03
+  log_std_init: -2.3
+  log_std_held: -3.0
+  pi_net_arch: [256, 256]
+  vf_net_arch: [256, 256]
+imitate_episodes: 240
+total_steps: 3000000
+checkpoint_every: 10
