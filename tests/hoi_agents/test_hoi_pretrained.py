@@ -31,7 +31,7 @@ def test_report_rows_use_the_policy_config_or_plain_joint_mode():
     from hoi_agents.hierarchical.report import row_env_config
 
     pol = HOIPolicy()
-    # The hoi_cpu preset's finger blend, like its residuals, exists in latent mode only.
+    # The finger blend, like the residuals, exists in latent mode only.
     pol.config = pol.config.replace(policy={"finger_blend": True})
     assert row_env_config("policy", pol) is None
     assert row_env_config("random_policy_actions", pol) is None
@@ -69,7 +69,7 @@ def test_baseline_env_is_the_env_the_baselines_run_in():
     pol = HOIPolicy()
     setting = baseline_env(pol)
     kwargs = pol.config.env.kwargs
-    assert kwargs["reach_start"] == 0.5 and "pd_reference" not in kwargs
+    assert kwargs["reach_start"] == 0.3 and "pd_reference" not in kwargs
     # Evaluated from the plain start, with the body prior's PD reference.
     assert setting == {"id": pol.config.env.id,
                        "kwargs": {**kwargs, "init_distance": list(kwargs["init_distance"]),
@@ -83,7 +83,7 @@ def test_baseline_env_is_the_env_the_baselines_run_in():
     finally:
         env.close()
     # What a joint-space row does not use leaves the setting as it is; the decision rate not.
-    pol.config = pol.config.replace(policy={"target_guidance": False, "residual_joints": ()})
+    pol.config = pol.config.replace(policy={"target_guidance": False, "finger_blend": False})
     assert baseline_env(pol) == setting
     centre = {**kwargs, "pd_reference": "limits_centre"}
     pol.config = pol.config.replace(policy={"llc_steps": 1}, env={"kwargs": centre})

@@ -1,4 +1,4 @@
-name: hoi_cpu_curric
+name: hoi_cpu_clone
 kind: hoi
 env:
   id: hoi_envs:FullBodyGrasp-v0
@@ -6,16 +6,19 @@ env:
     init_distance:
     - 0.3
     - 0.45
-    reach_start: 0.5
+    reach_start: 0.3
+    grasp_start: 0.2
     reach_retreat:
     - 0.06
     - 0.25
     reference_reach: 0.05
+    terminate_on_drop: false
   n_envs: 8
-  vec_env: subproc
-  n_workers: 1
+  vec_env: multi
+  n_workers: 2
 task_reward:
   w_jerk: 1.0e-07
+  trajectory_gate: carried
 objects:
 - box
 - cylinder
@@ -39,26 +42,48 @@ policy:
   - right_shoulder
   - right_elbow
   - right_wrist
-  residual_scale: 1.0
+  - left_hip
+  - right_hip
+  - left_knee
+  - right_knee
+  - left_ankle
+  - right_ankle
+  residual_scale: 0.1
+  residual_mode: hold
+  residual_actions: false
   finger_blend: true
   finger_blend_squeeze: 0.0
+  wrist_control: true
+  twist_joint_weights:
+    spine1: 0.1
+    spine2: 0.1
+    spine3: 0.1
+    left_hip: 1.0e-06
+    right_hip: 1.0e-06
+    left_knee: 1.0e-06
+    right_knee: 1.0e-06
+    left_ankle: 1.0e-06
+    right_ankle: 1.0e-06
+  wrist_speed: 0.3
+  wrist_turn_speed: 1.0
 stages:
   two_stage: true
-  switch_steps: 1000000
+  switch_steps: 600000
   switch_grasp_rate: 0.5
   window: 100
+  fixed_share: 0.25
 ppo:
   n_steps: 128
   batch_size: 256
   n_epochs: 5
-  learning_rate: 2.0e-05
+  learning_rate: 5.0e-05
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 1.0
-  log_std_init: -1.6
+  log_std_init: -2.3
   fixed_log_std: true
   pi_net_arch:
   - 256
@@ -66,11 +91,15 @@ ppo:
   vf_net_arch:
   - 256
   - 256
-  target_kl: null
+  target_kl: 0.03
+  log_std_held: -3.0
 normalize_obs: true
 obs_clip: 10.0
-total_steps: 2500000
-checkpoint_every: 20
+total_steps: 3000000
+checkpoint_every: 10
 init_from: ''
+init_hold_still: false
+imitate_episodes: 240
+imitate_epochs: 30
 seed: 0
 device: cpu
