@@ -98,8 +98,8 @@ class LatentEnvConfig:
     ``wrist_control``). Measured: with per-hinge actions in ``hold`` mode PPO gave those rows
     mean actions of 0.03-0.08 within 130k-270k steps (a per-hinge gradient that grows with
     1 / sigma^2 at their small noise), a steady drift of the held targets, and a policy cloned
-    from the scripted grasp that reached the grasp from 6 of 16 standing starts fell within
-    3.5 s in all 16 after that training."""
+    from the scripted grasp that reached the grasp from 6 of 16 standing starts fell in all
+    16 at 3.0-3.9 s after 266k steps of that training."""
     finger_blend: bool = False
     """Append one action value ``b`` in [-1, 1] that blends the hand prior's finger actions
     with the ones that move the fingers to the episode's reference grasp pose (optionally

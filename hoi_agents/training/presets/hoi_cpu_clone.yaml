@@ -7,7 +7,7 @@
 # reached the stage-1 grasp in 3 of 24 episodes with the prior on the legs, 15 of 24 with them
 # held (box, sphere, procedural mug, cylinder; measured). Without per-hinge actions, because
 # in hold mode PPO biased those rows into a drift of the held targets that made the humanoid
-# fall within 3.5 s. The body prior still drives the left arm, neck and head, the hand prior
+# fall within 4 s. The body prior still drives the left arm, neck and head, the hand prior
 # the fingers through the blend. Before PPO, 240 episodes of the scripted grasp
 # (hoi_agents.hierarchical.scripted) are cloned into the policy (imitate_episodes), its
 # value net and its observation normaliser. Exploration noise: sigma e^-2.3 on the latents and
