@@ -389,8 +389,9 @@ class LatentGraspEnv(gym.Wrapper):
         a = np.asarray(action, dtype=np.float64)
         n_z = self.body_prior.latent_dim + self.hand_prior.latent_dim
         n_res = self.n_residual_actions
-        res = self.config.residual_scale * np.clip(a[n_z : n_z + n_res], -1.0, 1.0)
-        if not n_res:
+        if n_res:
+            res = self.config.residual_scale * np.clip(a[n_z : n_z + n_res], -1.0, 1.0)
+        else:  # no per-hinge actions (or no residual joints): the held targets stay
             res = np.zeros(len(self.residual_index))
         w = twist = None
         k = n_z + n_res
@@ -434,6 +435,11 @@ class LatentGraspEnv(gym.Wrapper):
         step = res if twist is None else res + self.twist_step(twist)
         self._held = np.clip(self._held + step, -1.0, 1.0)
 
+    def heading(self) -> np.ndarray:
+        """``(3, 3)`` heading frame of the pelvis: the twist actions' frame (``wrist_control``)."""
+        R = self._base.data.xmat[self._pelvis_body]
+        return heading_frame(float(R[0]), float(R[3]))
+
     def twist_step(self, twist: np.ndarray) -> np.ndarray:
         """Step of the residual hinges' PD targets (env action units) for a wrist twist.
 
@@ -443,10 +449,8 @@ class LatentGraspEnv(gym.Wrapper):
         """
         b, cfg = self._base, self.config
         J = wrist_jacobian(b.model, b.data, self._wrist_body, self._twist_dofs)
-        R = b.data.xmat[self._pelvis_body]
-        heading = heading_frame(float(R[0]), float(R[3]))
         dt = cfg.llc_steps / float(b.metadata.get("render_fps", 30))
-        return twist_step(J, heading, twist, dt, self._half[self.residual_index],
+        return twist_step(J, self.heading(), twist, dt, self._half[self.residual_index],
                           cfg.residual_scale, cfg.wrist_speed, cfg.wrist_turn_speed,
                           weights=self._twist_weights)  # fmt: skip
 

@@ -139,6 +139,15 @@ def random_policy(env: LatentGraspEnv, seed: int) -> Policy:
     return lambda _obs: rng.uniform(lo, hi).astype(np.float32)
 
 
+def longest_run(mask: np.ndarray) -> int:
+    """Length of the longest stretch of consecutive ``True`` in ``mask`` (0 when none)."""
+    best = run = 0
+    for c in np.asarray(mask, dtype=bool).tolist():
+        run = run + 1 if c else 0
+        best = max(best, run)
+    return best
+
+
 @dataclass
 class Rollout:
     """One episode, recorded at the simulation's policy rate.
@@ -204,11 +213,7 @@ class Rollout:
         The start is the object's height in the first frame (the reset state).
         """
         carried = (self.object_z - self.object_z[0] > height) & self.hand_contact
-        best = run = 0
-        for c in carried.tolist():
-            run = run + 1 if c else 0
-            best = max(best, run)
-        return best / self.fps
+        return longest_run(carried) / self.fps
 
     def stage1_hold_seconds(self) -> float:
         """Longest stretch (s) of consecutive decisions after which the stage-1 grasp held.
@@ -216,11 +221,7 @@ class Rollout:
         Tells a hand that stays at the reference with its contacts from one that sweeps
         through the condition (``grasp_reached`` counts both).
         """
-        best = run = 0
-        for c in np.asarray(self.stage1, dtype=bool).tolist():
-            run = run + 1 if c else 0
-            best = max(best, run)
-        return best * self.decision_s
+        return longest_run(self.stage1) * self.decision_s
 
     def max_rise(self) -> float:
         """Highest rise (m) of the object above its start (hand contact or not)."""

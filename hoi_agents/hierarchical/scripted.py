@@ -29,7 +29,6 @@ from scipy.spatial.transform import Rotation
 
 from hoi_agents.hierarchical.grasp_status import obs_block, stage1_grasp
 from hoi_envs.envs.reach_start import PRE_GRASP_RETREAT
-from hoi_envs.task.features.fused import heading_frame
 
 TIME_CONSTANT_S: Final[float] = 0.4
 """Time constant (s) of the proportional wrist steering: the twist asks for the remaining
@@ -124,7 +123,6 @@ class ScriptedGrasp:
         base = env.unwrapped
         self._base = base
         self._wrist = base.model.body("right_wrist").id
-        self._pelvis = base.model.body("pelvis").id
         self._object = base.model.body("object").id
         n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
         self._blend = n_z + env.n_residual_actions
@@ -176,8 +174,7 @@ class ScriptedGrasp:
                                obs_block(obs, s, "achieved_contacts"))  # fmt: skip
         self._update_phase(grasped)
         target_pos, target_rot, dist = self._targets()
-        R = d.xmat[self._pelvis]
-        heading = heading_frame(float(R[0]), float(R[3]))
+        heading = env.heading()
         a = np.zeros(env.action_space.shape, dtype=np.float64)
         close = self.phase == "lift" or (self.phase == "align" and dist < CLOSE_DISTANCE)
         a[self._blend] = 1.0 if close else -1.0

@@ -47,3 +47,11 @@ def test_stage1_hold_seconds_is_the_longest_run_of_held_decisions():
     run.decision_s = 2 / 30
     assert run.stage1_hold_seconds() == pytest.approx(3 * 2 / 30)
     assert run.summary()["stage1_hold_s"] == pytest.approx(0.2)
+
+
+def test_longest_run():
+    from hoi_agents.hierarchical.rollout import longest_run
+
+    assert longest_run(np.array([], dtype=bool)) == 0
+    assert longest_run(np.array([False, True, True, False, True])) == 2
+    assert longest_run(np.ones(5, dtype=bool)) == 5
