@@ -35,6 +35,8 @@ from smplx_assets.humanoid.skeleton import HAND_JOINTS
 
 ACTION_MODES: Final[tuple[str, ...]] = ("latent", "joint")
 RESIDUAL_MODES: Final[tuple[str, ...]] = ("prior", "hold")
+FINGER_BLEND_OPEN: Final[tuple[str, ...]] = ("prior", "preshape")
+"""What the finger blend's open end can be (``LatentEnvConfig.finger_blend_open``)."""
 """How the residual joints' actions act (``residual_mode``): ``prior``, added to the prior's
 action; ``hold``, moving the joints' own PD targets from where they are."""
 FINGER_BLEND_SQUEEZE: Final[float] = 0.0
@@ -112,6 +114,14 @@ class LatentEnvConfig:
     finger_blend_squeeze: float = FINGER_BLEND_SQUEEZE
     """The blend target: the reference pose moved this far (rad, per hinge, at most) towards
     the closed hand."""
+    finger_blend_open: str = "prior"
+    """What the blend's ``b = -1`` end drives the fingers to: ``"prior"``, the hand prior's
+    finger actions, or ``"preshape"``, the pre-shape of the grip that made the episode's
+    reference (``FullBodyGrasp-v0.reference_preshape_hinges``; ours). With the pre-shape the
+    hand opens as the synthesiser's hand did before closing on the object, and a blend ramp
+    closes it as the synthesiser's check on the free object does: a scripted grasp from the
+    standing start lifted the free object in 6 of 24 episodes (box 5 of 6) with the pre-shape
+    and in none with the prior's fingers (measured; ``hoi_agents.hierarchical.scripted``)."""
     wrist_control: bool = False
     """Append six action values, a twist of the right wrist in the humanoid's heading frame
     (linear velocity ``wrist_speed`` and angular velocity ``wrist_turn_speed`` per unit), that
@@ -144,6 +154,9 @@ class LatentEnvConfig:
             raise ValueError("residual_joints need action_mode 'latent'")
         if self.finger_blend and self.action_mode != "latent":
             raise ValueError("finger_blend needs action_mode 'latent'")
+        if self.finger_blend_open not in FINGER_BLEND_OPEN:
+            raise ValueError(f"finger_blend_open must be one of {FINGER_BLEND_OPEN}, got "
+                             f"{self.finger_blend_open!r}")  # fmt: skip
         if not 0.0 <= self.finger_blend_squeeze <= np.pi:
             raise ValueError(f"finger_blend_squeeze must lie in [0, pi] rad, got "
                              f"{self.finger_blend_squeeze}")  # fmt: skip
@@ -183,7 +196,8 @@ def joint_mode(config: LatentEnvConfig) -> LatentEnvConfig:
     """
     return dataclasses.replace(config, action_mode="joint", residual_joints=(),
                                twist_joint_weights={}, residual_actions=True,
-                               finger_blend=False, wrist_control=False)  # fmt: skip
+                               finger_blend=False, finger_blend_open="prior",
+                               wrist_control=False)  # fmt: skip
 
 
 def _actuator_index(names: tuple[str, ...], wanted: tuple[str, ...], who: str) -> np.ndarray:
@@ -318,6 +332,8 @@ class LatentGraspEnv(gym.Wrapper):
                              "(reference_finger_hinges)")  # fmt: skip
         self._blend_target = self.finger_blend_target() if self.config.finger_blend else None
         """:meth:`finger_blend_target` of the current episode (renewed at every reset)."""
+        self._preshape = self._preshape_target() if self.config.finger_blend else None
+        """The blend's open end with ``finger_blend_open="preshape"`` (renewed at every reset)."""
         if self.config.wrist_control:
             self._twist_dofs = hinge_dofs(base.model, self.residual_index)
             w = self.config.twist_joint_weights
@@ -414,6 +430,8 @@ class LatentGraspEnv(gym.Wrapper):
         if w is not None:
             f = self.finger_index
             to_ref = self._base.finger_action_to(self._blend_target)
+            if self.config.finger_blend_open == "preshape":
+                low[f] = self._base.finger_action_to(self._preshape)
             low[f] = (1.0 - w) * low[f] + w * to_ref
         out = self.to_env_actions(low)
         if hold and len(self.residual_index):
@@ -463,6 +481,12 @@ class LatentGraspEnv(gym.Wrapper):
         ref = self._base.reference_finger_hinges
         sq = self.config.finger_blend_squeeze
         return ref + np.clip(self._closed - ref, -sq, sq)
+
+    def _preshape_target(self) -> np.ndarray | None:
+        """The episode's pre-shape hinges with ``finger_blend_open="preshape"``, else None."""
+        if self.config.finger_blend_open != "preshape":
+            return None
+        return np.asarray(self._base.reference_preshape_hinges, dtype=np.float64)
 
     def decode(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         """The env action (105 residuals) the priors produce for a latent action at ``obs``."""
@@ -525,6 +549,7 @@ class LatentGraspEnv(gym.Wrapper):
         self._reset_history(info)
         if self.config.finger_blend:  # the episode's reference is fixed until the next reset
             self._blend_target = self.finger_blend_target()
+            self._preshape = self._preshape_target()
         if self.config.residual_mode == "hold":
             self._start_held_targets()
         self._episode = {"object_z0": self._object_z(), "held_frames": 0,

@@ -6,12 +6,15 @@
 simulation (privileged: the reference's world pose, which a learned policy only sees through
 its goal observations) and steers the wrist with the twist actions in three phases:
 
-1. **approach** a pre-grasp :data:`PRE_GRASP_RETREAT` back from the reference, away from the
-   object's centre in the horizontal plane, with the fingers left to the hand prior (skipped
-   when the episode starts with the wrist nearer than that to the reference, cut short when
-   it stalls, :data:`STALL_DECISIONS`);
+1. **approach** a pre-grasp :data:`PRE_GRASP_RETREAT` back from the reference along its
+   approach direction (the direction the synthesiser's hand came in from, the wrist's ``y``
+   axis: the palm faces ``-y``), the finger blend at -1 (the hand prior's fingers, or the
+   grip's pre-shape with ``finger_blend_open="preshape"``); skipped when the episode starts
+   with the wrist nearer than that to the reference, cut short when it stalls
+   (:data:`STALL_DECISIONS`);
 2. **align** to the reference wrist pose; within :data:`CLOSE_DISTANCE` the finger blend
-   goes to +1 (fingers to the reference grasp pose);
+   ramps from -1 to +1 over :data:`CLOSE_RAMP_S` (fingers to the reference grasp pose) and
+   stays closing from then on;
 3. **lift** (stage 2 only), :data:`SETTLE_DECISIONS` decisions after the stage-1 grasp
    condition first holds: the wrist target rises :data:`LIFT_HEIGHT` over :data:`LIFT_S`.
 
@@ -29,6 +32,7 @@ from scipy.spatial.transform import Rotation
 
 from hoi_agents.hierarchical.grasp_status import obs_block, stage1_grasp
 from hoi_envs.envs.reach_start import PRE_GRASP_RETREAT
+from hoi_envs.grasp.hand_sim import CLOSE_S
 
 TIME_CONSTANT_S: Final[float] = 0.4
 """Time constant (s) of the proportional wrist steering: the twist asks for the remaining
@@ -42,7 +46,15 @@ procedural mug and the cylinder, must not end the script)."""
 STALL_PROGRESS: Final[float] = 0.005
 """Progress (m) towards the pre-grasp that counts against a stall."""
 CLOSE_DISTANCE: Final[float] = 0.03
-"""Wrist-to-reference distance (m) below which the fingers close (finger blend +1)."""
+"""Wrist-to-reference distance (m) below which the fingers start closing."""
+CLOSE_RAMP_S: Final[float] = CLOSE_S
+"""Duration (s) of the blend's ramp from -1 to +1: the synthesiser's closing time. A blend
+that jumps to +1 closes every finger at its PD speed, the first to touch pushing the free
+object away; the ramp closes them together, as the synthesiser's check on the free object
+(:func:`hoi_envs.grasp.verify.close_lift`). With the pre-shape and the approach along the
+reference's approach direction, the scripted grasp lifted the free object from the standing
+start in 6 of 24 episodes (box 5, sphere 1, procedural mug 0, cylinder 0 of 6; seeds
+10000-10005); with a horizontal pre-grasp 3 of 24, with the jump 0 (measured)."""
 SETTLE_DECISIONS: Final[int] = 8
 """Decisions between the first stage-1 grasp and the start of the lift."""
 LIFT_HEIGHT: Final[float] = 0.25
@@ -78,14 +90,15 @@ def wrist_twist(pos: np.ndarray, rot: np.ndarray, target_pos: np.ndarray,
     return np.clip(np.concatenate((lin, ang)), -1.0, 1.0)
 
 
-def pre_grasp_point(reference_wrist: np.ndarray, object_pos: np.ndarray,
+def pre_grasp_point(reference_wrist: np.ndarray, reference_rot: np.ndarray,
                     retreat: float = PRE_GRASP_RETREAT) -> np.ndarray:  # fmt: skip
-    """The reference wrist moved ``retreat`` away from the object's centre, horizontally."""
+    """The reference wrist moved ``retreat`` back along the reference's approach direction.
+
+    The approach direction is the wrist's ``y`` axis (``reference_rot[:, 1]``, world): the
+    synthesiser's hand came in along ``-y`` with the palm facing the object.
+    """
     ref = np.asarray(reference_wrist, dtype=np.float64)
-    away = ref - np.asarray(object_pos, dtype=np.float64)
-    away[2] = 0.0
-    n = float(np.linalg.norm(away))
-    return ref.copy() if n < 1e-9 else ref + retreat * away / n
+    return ref + retreat * np.asarray(reference_rot, dtype=np.float64)[:, 1]
 
 
 def check_scripted_config(config: Any) -> None:
@@ -123,12 +136,12 @@ class ScriptedGrasp:
         base = env.unwrapped
         self._base = base
         self._wrist = base.model.body("right_wrist").id
-        self._object = base.model.body("object").id
         n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
         self._blend = n_z + env.n_residual_actions
         self._decision_s = cfg.llc_steps / float(base.metadata.get("render_fps", 30))
         self.phase = "approach"
         self.grasped_at: int | None = None
+        self._closing_from: int | None = None  # the decision the blend's ramp began
         self._lift_from: np.ndarray | None = None
         self._k = 0
         self._best, self._best_k = np.inf, 0  # nearest approach to the pre-grasp, and when
@@ -142,7 +155,7 @@ class ScriptedGrasp:
         if self._k == 0 and dist < PRE_GRASP_RETREAT:  # e.g. a grasped start: no approach
             self.phase = "align"
         if self.phase == "approach":
-            pre = pre_grasp_point(ref_pos, d.xpos[self._object])
+            pre = pre_grasp_point(ref_pos, ref_rot)
             to_pre = float(np.linalg.norm(pre - d.xpos[self._wrist]))
             if to_pre < self._best - STALL_PROGRESS:
                 self._best, self._best_k = to_pre, self._k
@@ -177,7 +190,12 @@ class ScriptedGrasp:
         heading = env.heading()
         a = np.zeros(env.action_space.shape, dtype=np.float64)
         close = self.phase == "lift" or (self.phase == "align" and dist < CLOSE_DISTANCE)
-        a[self._blend] = 1.0 if close else -1.0
+        if close and self._closing_from is None:
+            self._closing_from = self._k
+        a[self._blend] = -1.0
+        if self._closing_from is not None:
+            ramp = (self._k - self._closing_from + 1) * self._decision_s / CLOSE_RAMP_S
+            a[self._blend] = min(1.0, -1.0 + 2.0 * ramp)
         wrist_rot = d.xmat[self._wrist].reshape(3, 3)
         a[self._blend + 1 :] = wrist_twist(d.xpos[self._wrist], wrist_rot, target_pos, target_rot,
                                            heading, env.config.wrist_speed,

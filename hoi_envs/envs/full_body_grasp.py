@@ -34,6 +34,8 @@ from hoi_envs.envs.reach_start import (
 )
 from hoi_envs.envs.step_features import BodyRows, HandRows, joint_batches
 from hoi_envs.grasp.cache import load_grasps
+from hoi_envs.grasp.grips import grip_for
+from hoi_envs.grasp.hand_sim import hand_grips
 from hoi_envs.grasp.reference import GraspReference, load_references
 from hoi_envs.metrics.grasp import SUPPORT_TOLERANCE
 from hoi_envs.task.features import (
@@ -62,6 +64,7 @@ from hoi_envs.task.step_reward import hoi_step_reward
 from hoi_envs.task.trajectories import TARGET_NOISE_M, Trajectory, add_noise, procedural_trajectory
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from hoi_envs.util.rotations import axis_angle_to_matrix, matrix_to_quat, rot_z
+from smplx_assets.humanoid.body import neutral_body
 from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS, HUMANOID_PARENTS
 from smplx_assets.objects.library import load_object
 from smplx_assets.scene import TABLE_HALF_SIZE, TABLE_HEIGHT, SceneConfig
@@ -482,6 +485,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._ref_finger_cols = np.array(
             [hand_hinges.index(self.actuator_names[i]) for i in self.finger_actuators]
         )
+        self._grips: tuple | None = None  # the synthesiser's grips, on first use
         self._set_reference(0, np.zeros((N_REFERENCE_POINTS, 3)))
         self._init_episode_state()
 
@@ -686,6 +690,22 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.reference_finger_hinges = self.references[index].hand_qpos[self._ref_finger_cols]
         """``(45,)`` finger hinge angles (rad) of the episode's reference, in
         :attr:`finger_actuators` order."""
+
+    @property
+    def reference_preshape_hinges(self) -> np.ndarray:
+        """``(45,)`` finger hinge angles (rad) of the episode's reference's pre-shape.
+
+        The open-hand targets of the synthesiser's grip that made the reference
+        (:func:`~hoi_envs.grasp.grips.grip_for` of its ``approach``: the tripod's opened
+        pinch, or the power grip's open hand, also for references that name no grip), in
+        :attr:`finger_actuators` order. The grips are built on first use (the tripod's pinch
+        solve runs once per hand in a process).
+        """
+        if self._grips is None:
+            body = self._scene.body or neutral_body()
+            self._grips = hand_grips(body)
+        grip = grip_for(self._grips, self.references[self.ref_index].approach)
+        return grip.open_ctrl[self._ref_finger_cols]
 
     def _object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Object world position and rotation (from the kinematics of the current state)."""

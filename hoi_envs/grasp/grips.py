@@ -22,6 +22,7 @@ The tripod grip's thumb meets the fingers instead, so their forces oppose across
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Final
 
@@ -77,6 +78,18 @@ class Grip:
     on_surface: bool
     offsets: tuple[float, ...]
     n_rolls: int
+
+
+def grip_for(grips: Sequence[Grip], approach: str) -> Grip:
+    """The grip named in a reference's ``approach`` (e.g. ``table_tripod_dir01_roll1_aim1``).
+
+    References from elsewhere (imported GRAB grasps) name no grip: they get the first one,
+    the power grip, whose pre-shape is the open hand.
+    """
+    for grip in grips:
+        if f"_{grip.name}_" in f"_{approach}_":
+            return grip
+    return grips[0]
 
 
 def _tip_positions(model: mujoco.MjModel, data: mujoco.MjData, ids: dict, q: np.ndarray):

@@ -224,6 +224,27 @@ def synthesis_model(obj: ObjectAsset, body: BodySpec) -> GraspSim:
     )
 
 
+def hand_grips(body: BodySpec) -> tuple[Grip, ...]:
+    """The grips of :func:`synthesis_model` (power, tripod) for ``body``'s hand, no object.
+
+    What an env needs to pre-shape the hand for a reference (``Grip.open_ctrl``, hand
+    actuator order); the tripod's pinch solve runs once per hand in a process.
+    """
+    model = compile_model(
+        scene_mjcf(SceneConfig(variant="hand", body=body, object=None, table=False, floor=False))
+    )
+
+    def bid(name: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+
+    tips = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, t) for t in FINGERTIPS])
+    act_qpos = model.jnt_qposadr[model.actuator_trnid[:, 0]].copy()
+    return (
+        _power_grip(model, body),
+        _tripod_grip(model, act_qpos, bid(HAND_JOINTS[0]), tips, bid("hand_mount")),
+    )
+
+
 def _power_grip(model: mujoco.MjModel, body: BodySpec) -> Grip:
     """Fist closing; aim points on the palm surface (box geom of the wrist, mount frame)."""
     (palm,) = body.geoms["right_wrist"]
@@ -408,33 +429,58 @@ def restart(sim: GraspSim, qpos: np.ndarray, ctrl: np.ndarray, offset: float) ->
     mujoco.mj_forward(m, d)
 
 
+SHAKE_AXIS: Final[tuple[float, float, float]] = (
+    0.3 / math.hypot(0.3, 1.0),
+    0.0,
+    1.0 / math.hypot(0.3, 1.0),
+)
+"""Direction of the shake's translation: the vertical tilted towards world x."""
+
+
+def shake_gravity(t: float) -> np.ndarray:
+    """Gravity in the frame of a mount shaken for ``t`` seconds (the shake test's load).
+
+    The mount moves by ``SHAKE_AMPLITUDE_M * sin(w t)`` along :data:`SHAKE_AXIS` and tilts by
+    ``SHAKE_ANGLE_RAD * sin(w t)`` about world x (``w = 2 pi SHAKE_FREQ_HZ``). In its frame the
+    object feels gravity minus the mount's acceleration, turned by the tilt:
+    ``R(t)^T (g - a(t))``. The rotation's centrifugal and Euler terms (below 0.4 m/s^2 at
+    10 cm from the wrist) are left out.
+
+    NOTE: why a load and not a moved mount: the mount is a mocap body, and MuJoCo gives a
+    mocap body no velocity, so friction with it never drags the object along (measured: a box
+    resting on a mocap plate moved 10 cm at 10 cm/s stays where it was). Shaking the mount
+    itself tested only the grip's normal forces, and a grasp whose object stayed behind
+    passed with a slip of the shake's amplitude.
+    """
+    w = 2.0 * math.pi * SHAKE_FREQ_HZ
+    s = math.sin(w * t)
+    acc = -SHAKE_AMPLITUDE_M * w * w * s * np.asarray(SHAKE_AXIS)
+    c, sn = math.cos(SHAKE_ANGLE_RAD * s), math.sin(SHAKE_ANGLE_RAD * s)
+    tilt = np.array([[1.0, 0.0, 0.0], [0.0, c, -sn], [0.0, sn, c]])
+    return tilt.T @ (np.asarray(GRAVITY) - acc)
+
+
 def hold(sim: GraspSim, n_steps: int, shake: bool = False) -> float:
     """Step with the current targets; the largest object displacement relative to the wrist.
 
-    Returns the displacement (m), stopping early beyond :data:`MAX_SLIP_M`. ``shake`` moves
-    the mount sinusoidally (:data:`SHAKE_AMPLITUDE_M` along a tilted vertical,
-    :data:`SHAKE_ANGLE_RAD` about the world x axis, :data:`SHAKE_FREQ_HZ`) and puts it back
-    at the end.
+    Returns the displacement (m), stopping early beyond :data:`MAX_SLIP_M`. ``shake`` loads
+    the grasp as a shaken mount would (:func:`shake_gravity`: :data:`SHAKE_AMPLITUDE_M`
+    along a tilted vertical, :data:`SHAKE_ANGLE_RAD` about the world x axis,
+    :data:`SHAKE_FREQ_HZ`); gravity is :data:`GRAVITY` again at the end.
     """
     m, d = sim.model, sim.data
     mujoco.mj_forward(m, d)
     rel0 = object_in_wrist(sim)
-    base_pos = d.mocap_pos[sim.mocap].copy()
-    base_R = quat_to_matrix(d.mocap_quat[sim.mocap])
-    axis = np.array([0.3, 0.0, 1.0]) / math.hypot(0.3, 1.0)
     slip = 0.0
-    for i in range(n_steps):
+    try:
+        for i in range(n_steps):
+            if shake:
+                m.opt.gravity[:] = shake_gravity((i + 1) * m.opt.timestep)
+            mujoco.mj_step(m, d)
+            slip = max(slip, float(np.linalg.norm(object_in_wrist(sim) - rel0)))
+            if slip > MAX_SLIP_M:
+                break
+    finally:
         if shake:
-            s = math.sin(2.0 * math.pi * SHAKE_FREQ_HZ * (i + 1) * m.opt.timestep)
-            d.mocap_pos[sim.mocap] = base_pos + SHAKE_AMPLITUDE_M * s * axis
-            c, sn = math.cos(SHAKE_ANGLE_RAD * s), math.sin(SHAKE_ANGLE_RAD * s)
-            tilt = np.array([[1.0, 0.0, 0.0], [0.0, c, -sn], [0.0, sn, c]])
-            d.mocap_quat[sim.mocap] = matrix_to_quat(tilt @ base_R)
-        mujoco.mj_step(m, d)
-        slip = max(slip, float(np.linalg.norm(object_in_wrist(sim) - rel0)))
-        if slip > MAX_SLIP_M:
-            break
-    if shake:
-        d.mocap_pos[sim.mocap] = base_pos
-        d.mocap_quat[sim.mocap] = matrix_to_quat(base_R)
+            m.opt.gravity[:] = GRAVITY
     return slip

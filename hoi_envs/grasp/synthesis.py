@@ -35,14 +35,21 @@ Procedure (one MuJoCo model: the detached ``hand`` variant with finger self-coll
 5. **Replay test.** As a user of Ψ would: fresh simulation state, the object upright at its
    initial pose with the hand placed by Ψ, velocities zero, PD targets = the reference pose,
    gravity on, no table, ``hold_s`` again (also with the object 1 mm lower,
-   :data:`REPLAY_OFFSETS_M`), then a shake of the mount
-   (:data:`SHAKE_AMPLITUDE_M`, :data:`SHAKE_ANGLE_RAD`, :data:`SHAKE_FREQ_HZ`, :data:`SHAKE_S`).
-   Ψ (hinges, wrist pose and hand-object contacts in the object frame) is read at the start
-   of this replay.
-6. **Keep.** Holding grasps with at least two contact bodies, one of them the thumb or the
-   palm, are ranked: those whose wrist starts :data:`START_CLEARANCE_M` above the object's
-   lowest point first, then by :func:`grasp_score`; the first ``n_keep`` distinct ones are
-   returned.
+   :data:`REPLAY_OFFSETS_M`), then a shake (:data:`SHAKE_AMPLITUDE_M`, :data:`SHAKE_ANGLE_RAD`,
+   :data:`SHAKE_FREQ_HZ`, :data:`SHAKE_S`) applied as the inertial load of a shaken mount
+   (:func:`~hoi_envs.grasp.hand_sim.shake_gravity`: a moved mocap mount drags nothing by
+   friction). Ψ (hinges, wrist pose and hand-object contacts in the object frame) is read at
+   the start of this replay.
+6. **Formed on the free object.** Each holding grasp is checked as ``FullBodyGrasp-v0``
+   needs it (:func:`~hoi_envs.grasp.verify.close_lift`): the object free on a table, the hand
+   approaching in the grip's pre-shape, the fingers ramped to Ψ, then a 10 cm lift. Closing
+   on the pinned object says nothing about this: with the object free, the first touching
+   finger pushes it away, and of the holding grasps of the sphere, the procedural mug and
+   the cylinder only 4 of 9, 1 of 21 and 6 of 11 close and lift (12 directions, seed 0).
+7. **Keep.** The grasps formed in step 6 (all holding grasps when none is), with at least
+   two contact bodies, one of them the thumb or the palm, are ranked: those whose wrist
+   starts :data:`START_CLEARANCE_M` above the object's lowest point first, then by
+   :func:`grasp_score`; the first ``n_keep`` distinct ones are returned.
 
 Two tiers: the search above keeps the hand above the table (``table_clear``). Only if no
 candidate of it holds is it repeated without the virtual table, over the whole sphere of
@@ -63,6 +70,7 @@ import numpy as np
 from hoi_envs.grasp.candidate import Outcome, run_candidate
 from hoi_envs.grasp.hand_sim import THUMB_BODIES, GraspSim, synthesis_model
 from hoi_envs.grasp.reference import GraspReference
+from hoi_envs.grasp.verify import close_lift
 from hoi_envs.util.rotations import matrix_to_axis_angle
 from smplx_assets.humanoid.body import BodySpec, neutral_body
 from smplx_assets.humanoid.pose import PoseConverter
@@ -77,10 +85,11 @@ __all__ = [
     "synthesize_grasps",
 ]
 
-SYNTHESIZER_VERSION: Final[int] = 3
+SYNTHESIZER_VERSION: Final[int] = 4
 """Bump when the procedure changes: it is part of the cache key (2: references whose wrist
 starts above the support kept first; 3: the tripod grip with thumb opposition, pre-shaped
-hands, squeezed reference hinges)."""
+hands, squeezed reference hinges; 4: the shake as an inertial load, references that close
+on the free object kept before the others)."""
 
 START_CLEARANCE_M: Final[float] = 0.02
 """References whose wrist lies at least this far above the object's lowest point are kept
@@ -206,41 +215,52 @@ def _simulate(
         if results:
             break
     bottom = float(obj.bounds[0][2])
+    refs = [_reference(obj, sim, conv, score, approach, out) for score, approach, out in results]
+    formed = [close_lift(sim, ref).held for ref in refs]
+    if any(formed):
+        keep = [k for k, ok in enumerate(formed) if ok]
+    else:
+        keep = list(range(len(refs)))
 
-    def rank(item: tuple[float, str, Outcome]) -> tuple[bool, float, str]:
-        low = item[2].wrist_pos_obj[2] - bottom < START_CLEARANCE_M
-        return (low, -item[0], item[1])
+    def rank(k: int) -> tuple[bool, float, str]:
+        score, approach, out = results[k]
+        low = out.wrist_pos_obj[2] - bottom < START_CLEARANCE_M
+        return (low, -score, approach)
 
-    results.sort(key=rank)
-    kept: list[tuple[float, str, Outcome]] = []
-    for item in results:
+    kept: list[int] = []
+    for k in sorted(keep, key=rank):
         if len(kept) == n_keep:
             break
-        if _distinct(item[2], [k[2] for k in kept]):
-            kept.append(item)
-    refs = []
-    for score, approach, out in kept:
-        qpos = sim.model.qpos0.copy()
-        qpos[sim.act_qpos] = out.hand_qpos
-        fingers = conv.to_smplx(qpos)["right_hand_pose"]
-        aa = np.vstack([matrix_to_axis_angle(out.wrist_rot_obj)[None], fingers])
-        refs.append(
-            GraspReference(
-                object_name=obj.name,
-                hand_qpos=out.hand_qpos,
-                hand_pose_aa=aa,
-                wrist_pos_obj=out.wrist_pos_obj,
-                wrist_rot_obj=out.wrist_rot_obj,
-                joint_pos_obj=out.joint_pos_obj,
-                fingertip_pos_obj=out.fingertip_pos_obj,
-                target_contacts=out.contacts,
-                object_pose=np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]),
-                score=score,
-                approach=approach,
-                table_clear=approach.startswith("table"),
-            )
-        )
-    return refs, failures
+        if _distinct(results[k][2], [results[c][2] for c in kept]):
+            kept.append(k)
+    if refs:
+        failures["not formed on the free object"] = len(refs) - sum(formed)
+    return [refs[k] for k in kept], failures
+
+
+def _reference(
+    obj: ObjectAsset, sim: GraspSim, conv: PoseConverter, score: float, approach: str,
+    out: Outcome,
+) -> GraspReference:  # fmt: skip
+    """The :class:`GraspReference` of a holding candidate."""
+    qpos = sim.model.qpos0.copy()
+    qpos[sim.act_qpos] = out.hand_qpos
+    fingers = conv.to_smplx(qpos)["right_hand_pose"]
+    aa = np.vstack([matrix_to_axis_angle(out.wrist_rot_obj)[None], fingers])
+    return GraspReference(
+        object_name=obj.name,
+        hand_qpos=out.hand_qpos,
+        hand_pose_aa=aa,
+        wrist_pos_obj=out.wrist_pos_obj,
+        wrist_rot_obj=out.wrist_rot_obj,
+        joint_pos_obj=out.joint_pos_obj,
+        fingertip_pos_obj=out.fingertip_pos_obj,
+        target_contacts=out.contacts,
+        object_pose=np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]),
+        score=score,
+        approach=approach,
+        table_clear=approach.startswith("table"),
+    )
 
 
 def check_arguments(n_keep: int, n_directions: int, hold_s: float) -> None:

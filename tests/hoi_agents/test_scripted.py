@@ -21,6 +21,7 @@ def test_constants():
     assert sc.CLOSE_DISTANCE == 0.03 and sc.SETTLE_DECISIONS == 8
     assert sc.LIFT_HEIGHT == 0.25 and sc.LIFT_S == 2.5
     assert sc.STALL_DECISIONS == 10 and sc.STALL_PROGRESS == 0.005
+    assert sc.CLOSE_RAMP_S == 0.4  # the synthesiser's closing time (hand_sim.CLOSE_S)
 
 
 def test_wrist_twist_is_the_error_over_the_time_constant_in_the_heading_frame():
@@ -37,11 +38,11 @@ def test_wrist_twist_is_the_error_over_the_time_constant_in_the_heading_frame():
     np.testing.assert_allclose(far, [0.0, 0.0, -1.0, 0.0, 0.0, 0.0])  # clipped
 
 
-def test_pre_grasp_point_retreats_horizontally_from_the_object():
-    ref, obj = np.array([0.1, 0.0, 1.0]), np.array([0.0, 0.0, 0.8])
-    np.testing.assert_allclose(sc.pre_grasp_point(ref, obj, 0.06), [0.16, 0.0, 1.0])
-    above = obj + np.array([0.0, 0.0, 0.1])
-    np.testing.assert_allclose(sc.pre_grasp_point(above, obj, 0.06), above)
+def test_pre_grasp_point_retreats_along_the_approach_direction():
+    ref = np.array([0.1, 0.0, 1.0])
+    np.testing.assert_allclose(sc.pre_grasp_point(ref, np.eye(3), 0.06), [0.1, 0.06, 1.0])
+    top = Rotation.from_euler("x", 90, degrees=True).as_matrix()  # wrist y up: from above
+    np.testing.assert_allclose(sc.pre_grasp_point(ref, top, 0.06), [0.1, 0.0, 1.06], atol=1e-12)
     assert sc.PRE_GRASP_RETREAT == 0.06
 
 
@@ -75,20 +76,19 @@ def test_scripted_grasp_steers_only_the_twist_and_blend_and_closes_the_distance(
     wrist = base.model.body("right_wrist").id
     ctrl = sc.ScriptedGrasp(env)
     ref = base.reference_world()[0][0]
-    pre = sc.pre_grasp_point(ref, base.data.xpos[base.model.body("object").id])
+    pre = sc.pre_grasp_point(ref, base.reference_world()[1][0])
     d0 = np.linalg.norm(pre - base.data.xpos[wrist])
     n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
     blend = n_z + env.n_residual_actions
-    for _ in range(20):
+    for _ in range(30):
         a = ctrl(obs)
         assert a.shape == env.action_space.shape and np.all(np.abs(a) <= 1.0)
         np.testing.assert_array_equal(a[:blend], 0.0)  # zero latents, zero residuals
         obs, _, terminated, truncated, _ = env.step(a)
         assert not (terminated or truncated)
     assert ctrl.phase in ("approach", "align")
-    pre = sc.pre_grasp_point(base.reference_world()[0][0],
-                             base.data.xpos[base.model.body("object").id])  # fmt: skip
-    assert np.linalg.norm(pre - base.data.xpos[wrist]) < 0.5 * d0  # measured: 0.39 -> 0.12 m
+    pre = sc.pre_grasp_point(*(x[0] for x in base.reference_world()))
+    assert np.linalg.norm(pre - base.data.xpos[wrist]) < 0.5 * d0  # measured: 0.42 -> 0.18 m
 
 
 def test_scripted_grasp_refuses_an_env_without_the_twist():

@@ -274,7 +274,7 @@ def test_object_yaw_reach_turns_each_reference_to_its_best_reach():
 
     assert (REACH_YAW_NOISE, OBJECT_YAW_NOISE) == (np.pi / 6, np.pi)
     assert (GRASP_STANCE_DISTANCE, DEFAULT_OBJECT) == (0.375, "mug_procedural")
-    kw = {"object_name": "sphere", "init_distance": (0.3, 0.45), "stage": 1}
+    kw = {"object_name": "cylinder", "init_distance": (0.3, 0.45), "stage": 1}
     reach = FullBodyGraspEnv(noise=False, **kw)
     unturned = FullBodyGraspEnv(object_yaw="uniform", reference_reach=10.0, **kw)
     assert unturned.reference_yaws == [0.0] * len(unturned.references)
@@ -283,7 +283,7 @@ def test_object_yaw_reach_turns_each_reference_to_its_best_reach():
         assert err == pytest.approx(reach._stance_reach_error(i, yaw))
         assert err <= min(reach._stance_reach_error(i, y) for y in grid) + 1e-12
         assert err <= unturned.reference_reach_errors[i] + 1e-12
-    # Measured: some of the sphere's references are out of reach unturned, none turned.
+    # Measured: some of the cylinder's references are out of reach unturned, none turned.
     assert max(reach.reference_reach_errors) < REFERENCE_REACH_TOLERANCE
     assert max(unturned.reference_reach_errors) > REFERENCE_REACH_TOLERANCE
     for seed in range(4):  # no noise: exactly the reference's yaw
