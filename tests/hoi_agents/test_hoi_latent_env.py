@@ -375,11 +375,44 @@ def test_finger_blend_mixes_the_hand_prior_with_the_reference_pose(priors, rng):
     plain.close()
 
 
+def test_finger_blend_opens_to_the_references_preshape(priors, rng):
+    from hoi_envs.grasp.grips import grip_for
+    from hoi_envs.grasp.hand_sim import hand_grips
+    from smplx_assets.humanoid.body import neutral_body
+
+    body, hand = priors
+    e = make(priors, finger_blend=True, finger_blend_open="preshape")
+    n_z = body.latent_dim + hand.latent_dim
+    grips = hand_grips(neutral_body())
+    seen = set()
+    for seed in range(4):
+        obs, _ = e.reset(seed=seed)
+        base = e.unwrapped
+        ref = base.references[base.ref_index]
+        seen.add(ref.approach)
+        want = grip_for(grips, ref.approach).open_ctrl[base._ref_finger_cols]
+        np.testing.assert_allclose(base.reference_preshape_hinges, want, atol=1e-9)
+        f = e.finger_index
+        z = rng.normal(size=n_z)
+        to_pre = base.finger_action_to(want)
+        to_ref = base.finger_action_to(e.finger_blend_target())
+        # b = -1: the pre-shape (the hand prior's fingers unused); +1: the reference; 0: halfway
+        for b, w in ((-1.0, 0.0), (0.0, 0.5), (1.0, 1.0)):
+            got = e.decode(obs, np.append(z, b))[f]
+            np.testing.assert_allclose(got, (1 - w) * to_pre + w * to_ref, atol=1e-6)
+    assert len(seen) > 1  # each episode's own reference and grip
+    e.close()
+    with pytest.raises(ValueError, match="finger_blend_open"):
+        LatentEnvConfig(finger_blend=True, finger_blend_open="fist")
+
+
 def test_joint_mode_drops_the_latent_only_additions():
     from hoi_agents.hierarchical.latent_env import joint_mode
 
     cfg = LatentEnvConfig(llc_steps=2, target_guidance=False, residual_joints=("right_wrist",),
-                          finger_blend=True, style_weight=0.1)  # fmt: skip
+                          finger_blend=True, finger_blend_open="preshape",
+                          style_weight=0.1)  # fmt: skip
     joint = joint_mode(cfg)
+    assert joint.finger_blend_open == "prior"
     assert (joint.action_mode, joint.residual_joints, joint.finger_blend) == ("joint", (), False)
     assert (joint.llc_steps, joint.target_guidance, joint.style_weight) == (2, False, 0.1)
