@@ -119,9 +119,10 @@ class LatentEnvConfig:
     finger actions, or ``"preshape"``, the pre-shape of the grip that made the episode's
     reference (``FullBodyGrasp-v0.reference_preshape_hinges``; ours). With the pre-shape the
     hand opens as the synthesiser's hand did before closing on the object, and a blend ramp
-    closes it as the synthesiser's check on the free object does: a scripted grasp from the
-    standing start lifted the free object in 6 of 24 episodes (box 5 of 6) with the pre-shape
-    and in none with the prior's fingers (measured; ``hoi_agents.hierarchical.scripted``)."""
+    closes it as the synthesiser's check on the free object does: the scripted grasp
+    (``hoi_agents.hierarchical.scripted``) from the standing start lifted the free object in
+    7 of 24 episodes (box 5, sphere 2 of 6; seeds 10000-10005) with the pre-shape and in 1
+    with the prior's fingers (measured)."""
     wrist_control: bool = False
     """Append six action values, a twist of the right wrist in the humanoid's heading frame
     (linear velocity ``wrist_speed`` and angular velocity ``wrist_turn_speed`` per unit), that

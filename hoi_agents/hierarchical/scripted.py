@@ -32,7 +32,6 @@ from scipy.spatial.transform import Rotation
 
 from hoi_agents.hierarchical.grasp_status import obs_block, stage1_grasp
 from hoi_envs.envs.reach_start import PRE_GRASP_RETREAT
-from hoi_envs.grasp.hand_sim import CLOSE_S
 
 TIME_CONSTANT_S: Final[float] = 0.4
 """Time constant (s) of the proportional wrist steering: the twist asks for the remaining
@@ -45,16 +44,20 @@ decisions turns to the reference (a pre-grasp the arm cannot reach, measured on 
 procedural mug and the cylinder, must not end the script)."""
 STALL_PROGRESS: Final[float] = 0.005
 """Progress (m) towards the pre-grasp that counts against a stall."""
-CLOSE_DISTANCE: Final[float] = 0.03
+CLOSE_DISTANCE: Final[float] = 0.02
 """Wrist-to-reference distance (m) below which the fingers start closing."""
-CLOSE_RAMP_S: Final[float] = CLOSE_S
-"""Duration (s) of the blend's ramp from -1 to +1: the synthesiser's closing time. A blend
-that jumps to +1 closes every finger at its PD speed, the first to touch pushing the free
-object away; the ramp closes them together, as the synthesiser's check on the free object
-(:func:`hoi_envs.grasp.verify.close_lift`). With the pre-shape and the approach along the
-reference's approach direction, the scripted grasp lifted the free object from the standing
-start in 6 of 24 episodes (box 5, sphere 1, procedural mug 0, cylinder 0 of 6; seeds
-10000-10005); with a horizontal pre-grasp 3 of 24, with the jump 0 (measured)."""
+CLOSE_RAMP_S: Final[float] = 1.2
+"""Duration (s) of the blend's ramp from -1 to +1. A blend that jumps to +1 closes every
+finger at its PD speed, the first to touch pushing the free object away; the ramp closes
+them together, as the synthesiser's check on the free object does
+(:func:`hoi_envs.grasp.verify.close_lift`, 0.4 s there with a rigid mount). The arm gives way
+to the closing fingers, so the ramp is slower here. Measured from the standing start, free
+object, pre-shape, approach along the reference's approach direction (box, sphere,
+procedural mug, cylinder; seeds 10000-10013, 56 episodes): ramp 0.4 s and closing within
+3 cm: stage-1 grasp 16, lifted 10 (box 10 of 14); ramp 1.2 s within 2 cm: 23 and 12 (box
+10, sphere 2). With the 0.4 s ramp on seeds 10000-10005 (24 episodes): 6 lifts; with a
+horizontal pre-grasp 3; with the hand prior's fingers instead of the pre-shape 0; the
+earlier script (horizontal pre-grasp, the prior's fingers, the blend jumping to +1) 0."""
 SETTLE_DECISIONS: Final[int] = 8
 """Decisions between the first stage-1 grasp and the start of the lift."""
 LIFT_HEIGHT: Final[float] = 0.25
