@@ -114,6 +114,17 @@ class LatentEnvConfig:
     finger_blend_squeeze: float = FINGER_BLEND_SQUEEZE
     """The blend target: the reference pose moved this far (rad, per hinge, at most) towards
     the closed hand."""
+    finger_blend_ramp_s: float = 0.0
+    """With ``finger_blend``, the time (s) the blend weight ``w`` takes at least from 0 to 1:
+    each decision it moves towards the action's weight by at most the decision's duration
+    over this (0: it follows the action at once). It starts every episode at 0, or at 1 from
+    a grasped start (the fingers already at the reference). Ours: a blend that jumps to the
+    reference closes every finger at its PD speed, and the first to touch pushes a free
+    object away; ramped, the fingers close together, as the synthesiser's check on the free
+    object does (:func:`hoi_envs.grasp.verify.close_lift`, 0.4 s there with a rigid mount; the
+    arm gives way here). The ramp lives in the env, not in the policy, so that a policy
+    (and the scripted grasp it is cloned from) decides only when to close, a step in its
+    action rather than a timed ramp it cannot observe."""
     finger_blend_open: str = "prior"
     """What the blend's ``b = -1`` end drives the fingers to: ``"prior"``, the hand prior's
     finger actions, or ``"preshape"``, the pre-shape of the grip that made the episode's
@@ -158,6 +169,9 @@ class LatentEnvConfig:
         if self.finger_blend_open not in FINGER_BLEND_OPEN:
             raise ValueError(f"finger_blend_open must be one of {FINGER_BLEND_OPEN}, got "
                              f"{self.finger_blend_open!r}")  # fmt: skip
+        if not (np.isfinite(self.finger_blend_ramp_s) and self.finger_blend_ramp_s >= 0.0):
+            raise ValueError(f"finger_blend_ramp_s must be a finite number >= 0 (s), got "
+                             f"{self.finger_blend_ramp_s!r}")  # fmt: skip
         if not 0.0 <= self.finger_blend_squeeze <= np.pi:
             raise ValueError(f"finger_blend_squeeze must lie in [0, pi] rad, got "
                              f"{self.finger_blend_squeeze}")  # fmt: skip
@@ -324,6 +338,8 @@ class LatentGraspEnv(gym.Wrapper):
             raise ValueError("body and hand priors must drive every env actuator exactly once")
         self.residual_index = self._residual_index(names)
         self._held = np.zeros(len(self.residual_index))
+        self._blend_w = 0.0
+        """The finger blend's weight of the last decision (``finger_blend_ramp_s``)."""
         """``residual_mode="hold"``: the residual hinges' PD targets (env action units)."""
         self.finger_index = np.flatnonzero(self._is_finger)
         self._closed = np.array([CLOSED_POSE[names[i][:-2]]["xyz".index(names[i][-1])]
@@ -419,6 +435,16 @@ class LatentGraspEnv(gym.Wrapper):
             twist = np.clip(a[k : k + 6], -1.0, 1.0)
         return z_b, z_h, res, w, twist
 
+    def _ramp_blend(self, parts: tuple[Any, ...]) -> tuple[Any, ...]:
+        """``parts`` with the blend weight moved from the last one by at most one ramp step."""
+        ramp = self.config.finger_blend_ramp_s
+        w = parts[3]
+        if ramp > 0.0:
+            step = self.config.llc_steps / float(self._base.metadata.get("render_fps", 30)) / ramp
+            w = self._blend_w + float(np.clip(w - self._blend_w, -step, step))
+        self._blend_w = w
+        return (*parts[:3], w, parts[4])
+
     def _decode_parts(self, obs: np.ndarray, parts: tuple[Any, ...]) -> np.ndarray:
         z_b, z_h, res, w, _twist = parts
         body_obs, hand_obs = self.prior_observations(obs)
@@ -490,7 +516,10 @@ class LatentGraspEnv(gym.Wrapper):
         return np.asarray(self._base.reference_preshape_hinges, dtype=np.float64)
 
     def decode(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
-        """The env action (105 residuals) the priors produce for a latent action at ``obs``."""
+        """The env action (105 residuals) the priors produce for a latent action at ``obs``.
+
+        The blend weight is the action's own (``finger_blend_ramp_s`` acts in :meth:`step`).
+        """
         return self._decode_parts(obs, self._action_parts(action))
 
     # ------------------------------------------------------------------ rewards
@@ -553,6 +582,7 @@ class LatentGraspEnv(gym.Wrapper):
             self._preshape = self._preshape_target()
         if self.config.residual_mode == "hold":
             self._start_held_targets()
+        self._blend_w = 1.0 if getattr(self._base, "grasped_start", False) else 0.0
         self._episode = {"object_z0": self._object_z(), "held_frames": 0,
                          "grasp_reached": False, "grasp_success": False}  # fmt: skip
         return obs, {**info, **self._grasp_status(obs)}
@@ -574,6 +604,8 @@ class LatentGraspEnv(gym.Wrapper):
         obs = self._obs
         latent = cfg.action_mode == "latent"
         parts = self._action_parts(a) if latent else None
+        if latent and cfg.finger_blend:
+            parts = self._ramp_blend(parts)
         if latent and cfg.residual_mode == "hold":
             self._move_held_targets(parts[2], parts[4])
         joint = None if latent else np.clip(a, -1.0, 1.0)

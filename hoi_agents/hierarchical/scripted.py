@@ -13,8 +13,8 @@ its goal observations) and steers the wrist with the twist actions in three phas
    with the wrist nearer than that to the reference, cut short when it stalls
    (:data:`STALL_DECISIONS`);
 2. **align** to the reference wrist pose; within :data:`CLOSE_DISTANCE` the finger blend
-   ramps from -1 to +1 over :data:`CLOSE_RAMP_S` (fingers to the reference grasp pose) and
-   stays closing from then on;
+   goes to +1 (fingers to the reference grasp pose, at the env's ``finger_blend_ramp_s``)
+   and stays there;
 3. **lift** (stage 2 only), :data:`SETTLE_DECISIONS` decisions after the stage-1 grasp
    condition first holds: the wrist target rises :data:`LIFT_HEIGHT` over :data:`LIFT_S`.
 
@@ -45,19 +45,14 @@ procedural mug and the cylinder, must not end the script)."""
 STALL_PROGRESS: Final[float] = 0.005
 """Progress (m) towards the pre-grasp that counts against a stall."""
 CLOSE_DISTANCE: Final[float] = 0.02
-"""Wrist-to-reference distance (m) below which the fingers start closing."""
-CLOSE_RAMP_S: Final[float] = 1.2
-"""Duration (s) of the blend's ramp from -1 to +1. A blend that jumps to +1 closes every
-finger at its PD speed, the first to touch pushing the free object away; the ramp closes
-them together, as the synthesiser's check on the free object does
-(:func:`hoi_envs.grasp.verify.close_lift`, 0.4 s there with a rigid mount). The arm gives way
-to the closing fingers, so the ramp is slower here. Measured from the standing start, free
-object, pre-shape, approach along the reference's approach direction (box, sphere,
-procedural mug, cylinder; seeds 10000-10013, 56 episodes): ramp 0.4 s and closing within
-3 cm: stage-1 grasp 16, lifted 10 (box 10 of 14); ramp 1.2 s within 2 cm: 23 and 12 (box
-10, sphere 2). With the 0.4 s ramp on seeds 10000-10005 (24 episodes): 6 lifts; with a
-horizontal pre-grasp 3; with the hand prior's fingers instead of the pre-shape 0; the
-earlier script (horizontal pre-grasp, the prior's fingers, the blend jumping to +1) 0."""
+"""Wrist-to-reference distance (m) below which the fingers start closing. Measured from the
+standing start, free object, pre-shape, approach along the reference's approach direction,
+the blend ramped (box, sphere, procedural mug, cylinder; seeds 10000-10013, 56 episodes):
+ramp 0.4 s and closing within 3 cm: stage-1 grasp 16, lifted 10 (box 10 of 14); ramp 1.2 s
+within 2 cm: 23 and 12 (box 10, sphere 2). With the 0.4 s ramp on seeds 10000-10005 (24
+episodes): 6 lifts; with a horizontal pre-grasp 3; with the hand prior's fingers instead of
+the pre-shape 0; the earlier script (horizontal pre-grasp, the prior's fingers, the blend
+jumping to +1 at once) 0."""
 SETTLE_DECISIONS: Final[int] = 8
 """Decisions between the first stage-1 grasp and the start of the lift."""
 LIFT_HEIGHT: Final[float] = 0.25
@@ -195,10 +190,7 @@ class ScriptedGrasp:
         close = self.phase == "lift" or (self.phase == "align" and dist < CLOSE_DISTANCE)
         if close and self._closing_from is None:
             self._closing_from = self._k
-        a[self._blend] = -1.0
-        if self._closing_from is not None:
-            ramp = (self._k - self._closing_from + 1) * self._decision_s / CLOSE_RAMP_S
-            a[self._blend] = min(1.0, -1.0 + 2.0 * ramp)
+        a[self._blend] = -1.0 if self._closing_from is None else 1.0
         wrist_rot = d.xmat[self._wrist].reshape(3, 3)
         a[self._blend + 1 :] = wrist_twist(d.xpos[self._wrist], wrist_rot, target_pos, target_rot,
                                            heading, env.config.wrist_speed,

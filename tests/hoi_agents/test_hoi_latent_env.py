@@ -406,6 +406,29 @@ def test_finger_blend_opens_to_the_references_preshape(priors, rng):
         LatentEnvConfig(finger_blend=True, finger_blend_open="fist")
 
 
+def test_finger_blend_ramp_limits_the_weights_change_per_decision(priors):
+    body, hand = priors
+    n_z = body.latent_dim + hand.latent_dim
+    e = make(priors, finger_blend=True, finger_blend_ramp_s=0.2, llc_steps=2)
+    e.reset(seed=0)
+    assert e._blend_w == 0.0  # a standing start: open
+    step = 2 / 30 / 0.2  # two 30 Hz steps per decision over 0.2 s: a third per decision
+    seen = []
+    for b in (1.0, 1.0, 1.0, 1.0, -1.0, 0.0):
+        e.step(np.append(np.zeros(n_z), b))
+        seen.append(e._blend_w)
+    np.testing.assert_allclose(seen, [step, 2 * step, 1.0, 1.0, 1.0 - step, 0.5], atol=1e-12)
+    e.close()
+    now = make(priors, finger_blend=True)  # 0: the action's weight at once
+    now.reset(seed=0)
+    now.step(np.append(np.zeros(n_z), 0.5))
+    assert now._blend_w == 0.75
+    now.close()
+    for bad in (-0.1, float("nan")):
+        with pytest.raises(ValueError, match="finger_blend_ramp_s"):
+            LatentEnvConfig(finger_blend=True, finger_blend_ramp_s=bad)
+
+
 def test_joint_mode_drops_the_latent_only_additions():
     from hoi_agents.hierarchical.latent_env import joint_mode
 

@@ -21,7 +21,6 @@ def test_constants():
     assert sc.CLOSE_DISTANCE == 0.02 and sc.SETTLE_DECISIONS == 8
     assert sc.LIFT_HEIGHT == 0.25 and sc.LIFT_S == 2.5
     assert sc.STALL_DECISIONS == 10 and sc.STALL_PROGRESS == 0.005
-    assert sc.CLOSE_RAMP_S == 1.2
 
 
 def test_wrist_twist_is_the_error_over_the_time_constant_in_the_heading_frame():
