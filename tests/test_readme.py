@@ -102,6 +102,10 @@ VARIANTS: dict[str, str] = dict(
             f"{MAKE} render POLICY={{T}}/runs/body_smoke-000 OUT={{T}}/out",
         ),
         (f"{PY} -m hoi_envs.motion list", f"{PY} -m hoi_envs.motion list"),
+        (
+            f"{PY} -m hoi_envs.grasp verify mug_procedural --json out/verify_mug.json",
+            f"{PY} -m hoi_envs.grasp verify mug_procedural --json {{T}}/verify_mug.json",
+        ),
         ("make train-hoi", f"{MAKE} train-hoi {SMOKE}"),
         (
             "make ablate-hoi",

@@ -10,7 +10,8 @@ the hand closing on it from the grip's pre-shape, each followed by a 10 cm lift 
 table) on the object's synthesised references (cached; synthesised on first use) or on
 ``--references`` (an ``.npz`` of :func:`~hoi_envs.grasp.reference.save_references`, e.g.
 imported GRAB references), prints one row per reference and, with ``--json``, writes them.
-Exit status 2 on a bad object, reference file or output path, with a message naming it.
+Exit status 2 on a bad object, reference file or output path, with a message naming it
+(the output's folder is created).
 """
 
 from __future__ import annotations
@@ -67,10 +68,6 @@ def main(argv: list[str] | None = None) -> int:
     except ObjectError as e:
         print(f"error: object {args.object!r}: {e}", file=sys.stderr)
         return 2
-    if args.json is not None and not args.json.parent.is_dir():
-        print(f"error: --json {args.json}: folder {args.json.parent} does not exist",
-              file=sys.stderr)  # fmt: skip
-        return 2
     if args.references is not None:
         try:
             refs = load_references(args.references)
@@ -82,7 +79,12 @@ def main(argv: list[str] | None = None) -> int:
         checks = verify_references(obj, load_grasps(obj))
     print(format_table(checks))
     if args.json is not None:
-        write_json(args.json, {"object": obj.name, "checks": [c.to_dict() for c in checks]})
+        try:
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            write_json(args.json, {"object": obj.name, "checks": [c.to_dict() for c in checks]})
+        except OSError as e:
+            print(f"error: --json {args.json}: {e}", file=sys.stderr)
+            return 2
     return 0
 
 

@@ -195,12 +195,18 @@ def test_synthesis_keeps_only_formed_references_when_any(monkeypatch):
 def test_cli_verify_prints_and_writes_json(tmp_path, capsys, sphere_refs):
     path = tmp_path / "refs.npz"
     save_references(path, sphere_refs[:1])
-    out = tmp_path / "checks.json"
+    out = tmp_path / "new" / "checks.json"  # the folder is created
     assert main(["verify", "sphere", "--references", str(path), "--json", str(out)]) == 0
     text = capsys.readouterr().out
     assert sphere_refs[0].approach in text and "held: replay" in text
     data = json.loads(out.read_text())
     assert data["object"] == "sphere" and len(data["checks"]) == 1
+
+
+def path_of(tmp_path, refs):
+    path = tmp_path / "one.npz"
+    save_references(path, refs[:1])
+    return path
 
 
 def test_cli_errors_name_the_bad_input(tmp_path, capsys, sphere_refs):
@@ -214,5 +220,8 @@ def test_cli_errors_name_the_bad_input(tmp_path, capsys, sphere_refs):
     save_references(other, sphere_refs[:1])
     assert main(["verify", "cylinder", "--references", str(other)]) == 2
     assert "cylinder" in capsys.readouterr().err
-    assert main(["verify", "sphere", "--json", str(tmp_path / "nope" / "x.json")]) == 2
-    assert "does not exist" in capsys.readouterr().err
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["verify", "sphere", "--references", str(path_of(tmp_path, sphere_refs)),
+                 "--json", str(blocker / "x.json")]) == 2  # fmt: skip
+    assert str(blocker / "x.json") in capsys.readouterr().err
