@@ -12,14 +12,19 @@ iteration:
    advantages are recomputed. Only then does the user's ``on_rollout_end`` run.
 3. *Training*: the PPO update with the ASE diversity and action-bounds terms inside every
    minibatch's loss (:func:`~hoi_agents.adversarial.ppo_update.ppo_update`), then the
-   policy's observation statistics, then discriminator and encoder steps (each with its own
-   Adam).
+   policy's observation statistics; the discriminator and encoder steps (each with its own
+   Adam) run in a second thread meanwhile (``concurrent_updates``), on the second core. The
+   two updates share no parameters and the diversity term's latents are drawn before the
+   discriminator's samples, so the random stream and the results are those of running them
+   one after the other.
 """
 
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -36,7 +41,7 @@ from hoi_agents.adversarial.discriminator import (
     discriminator_loss,
     encoder_loss,
 )
-from hoi_agents.adversarial.latents import LatentVecEnvWrapper
+from hoi_agents.adversarial.latents import LatentVecEnvWrapper, sample_latents
 from hoi_agents.adversarial.policy_inputs import LatentPolicyInput
 from hoi_agents.adversarial.policy_losses import bounds_loss, diversity_bonus
 from hoi_agents.adversarial.ppo_update import ppo_update
@@ -104,6 +109,11 @@ class AdversarialPPO(PPO):
             or one reset) or the demo source when None.
         fixed_log_std: Keep the policy's log σ constant (paper: constant variance).
         run_config: Resolved run config (plain dict) stored with checkpoints.
+        concurrent_updates: Run the discriminator and encoder update in a second thread
+            while the PPO update runs (torch releases the GIL in its kernels, so each takes
+            a core). The results equal the sequential order's bit for bit (a test pins it).
+            Without ``target_kl=None`` (a PPO update that may stop early) the updates run
+            one after the other.
         **kwargs: Passed to :class:`stable_baselines3.PPO`. Unless ``policy_kwargs`` names
             a ``features_extractor_class``, the policy input is
             :class:`~hoi_agents.adversarial.policy_inputs.LatentPolicyInput` set up from
@@ -119,6 +129,7 @@ class AdversarialPPO(PPO):
         disc_obs_dim: int | None = None,
         fixed_log_std: bool = False,
         run_config: dict[str, Any] | None = None,
+        concurrent_updates: bool = True,
         **kwargs: Any,
     ) -> None:
         # NOTE: set before super().__init__, which calls _setup_model().
@@ -127,6 +138,7 @@ class AdversarialPPO(PPO):
         self.disc_obs_dim = disc_obs_dim
         self.fixed_log_std = fixed_log_std
         self.run_config = run_config
+        self.concurrent_updates = concurrent_updates
         self.disc_input_mask: np.ndarray | None = None
         self.adaptive_lr: float | None = None
         pcfg = self.adversarial.policy
@@ -201,6 +213,8 @@ class AdversarialPPO(PPO):
         )  # fmt: skip
         self._latent_env: LatentVecEnvWrapper | None = None
         self._rollout: dict[str, np.ndarray] | None = None
+        self._alt_latents: deque[np.ndarray] | None = None
+        self._update_pool: ThreadPoolExecutor | None = None
 
     def _infer_disc_obs_dim(self) -> int:
         history = self.adversarial.disc.history_len
@@ -242,6 +256,8 @@ class AdversarialPPO(PPO):
             "_collector",
             "_latent_env",
             "_rollout",
+            "_alt_latents",
+            "_update_pool",
             "time_totals",
         ]
 
@@ -393,27 +409,75 @@ class AdversarialPPO(PPO):
     def train(self) -> None:
         """PPO update (diversity and bounds terms inside), observation statistics, discriminator.
 
-        Wall times of each part are logged (``time/ppo_update_s``, ``time/disc_update_s``;
-        the rollout's own in ``time/rollout_s``) so the split between simulation and
-        network updates can be read off the run.
+        Wall times of each part are logged (``time/ppo_update_s``, ``time/disc_update_s``,
+        both parts together ``time/update_s``; the rollout's own in ``time/rollout_s``) so
+        the split between simulation and network updates can be read off the run. With
+        concurrent updates the two parts overlap and ``update_s`` is less than their sum.
         """
         t0 = time.perf_counter()
         pcfg = self.adversarial.policy
         kl = None
         if pcfg.kl_adaptive_target is not None:
             kl = (pcfg.kl_adaptive_target, pcfg.lr_min, pcfg.lr_max)
-        ppo_update(self, self._policy_extra_loss, kl)
+        train_disc = self._trains_discriminator()
+        disc_job = None
+        if train_disc and self.concurrent_updates and self.target_kl is None:
+            # The PPO update's random draws come first in the sequential order: draw them
+            # all now, then the discriminator thread may use the generator.
+            self._alt_latents = deque(self._draw_alt_latents())
+            if self._update_pool is None:
+                self._update_pool = ThreadPoolExecutor(1, thread_name_prefix="disc-update")
+            disc_job = self._update_pool.submit(self._timed_disc_update)
+        try:
+            ppo_update(self, self._policy_extra_loss, kl)
+        except BaseException:
+            if disc_job is not None:
+                disc_job.exception()  # waits: no thread is left updating the model
+            raise
+        finally:
+            self._alt_latents = None
         extractor = self.policy.features_extractor
         if isinstance(extractor, LatentPolicyInput):
             # NOTE: after the update, so the rollout and the update that use these
             # statistics see the same ones (old log-probs stay consistent).
             extractor.update_obs_stats(th.as_tensor(self.rollout_buffer.observations))
-        t1 = time.perf_counter()
-        self._time("ppo_update_s", t1 - t0)
-        if self.adversarial.rewards.task_reward_only or self._rollout is None:
+        self._time("ppo_update_s", time.perf_counter() - t0)
+        if not train_disc:
             return
-        self._train_discriminator()
-        self._time("disc_update_s", time.perf_counter() - t1)
+        stats, seconds = disc_job.result() if disc_job is not None else self._timed_disc_update()
+        for key, value in stats.items():
+            self.logger.record(key, value)
+        self._time("disc_update_s", seconds)
+        self._time("update_s", time.perf_counter() - t0)
+
+    def _trains_discriminator(self) -> bool:
+        """Whether :meth:`train` steps the discriminator and encoder this iteration."""
+        return (
+            not self.adversarial.rewards.task_reward_only
+            and self._rollout is not None
+            and self.adversarial.disc.minibatches > 0
+        )
+
+    def _draw_alt_latents(self) -> list[np.ndarray]:
+        """The diversity term's alternate latents of every minibatch of the coming update.
+
+        Drawn in the order :func:`ppo_update` consumes them (epochs, then minibatches of
+        ``batch_size`` rows, the last one short), so they equal the draws it would make.
+        """
+        if self.adversarial.diversity.weight <= 0 or self.adversarial.rewards.task_reward_only:
+            return []
+        rows = self.rollout_buffer.buffer_size * self.rollout_buffer.n_envs
+        sizes = [min(self.batch_size, rows - start) for start in range(0, rows, self.batch_size)]
+        dim = self.adversarial.latent.dim
+        return [sample_latents(n, dim, self._adv_rng) for _ in range(self.n_epochs) for n in sizes]
+
+    def _timed_disc_update(self) -> tuple[dict[str, float], float]:
+        """:meth:`_train_discriminator` and its wall time in seconds."""
+        # NOTE: flush-to-zero is a flag of the CPU thread that computes: set it here too.
+        th.set_flush_denormal(True)
+        t0 = time.perf_counter()
+        stats = self._train_discriminator()
+        return stats, time.perf_counter() - t0
 
     def _policy_extra_loss(self, obs: th.Tensor, dist: Any) -> tuple[th.Tensor, dict[str, float]]:
         """ASE diversity and action-bounds terms of one PPO minibatch."""
@@ -426,9 +490,18 @@ class AdversarialPPO(PPO):
             loss = loss + pcfg.bounds_coef * b
             stats["bounds_loss"] = float(b.detach())
         if dcfg.weight > 0 and not self.adversarial.rewards.task_reward_only:
-            bonus = diversity_bonus(
-                self.policy, obs, mu, self.adversarial.latent.dim, self._adv_rng
-            )
+            dim = self.adversarial.latent.dim
+            if self._alt_latents is None:
+                bonus = diversity_bonus(self.policy, obs, mu, dim, self._adv_rng)
+            elif self._alt_latents:
+                bonus = diversity_bonus(
+                    self.policy, obs, mu, dim, alt_latents=self._alt_latents.popleft()
+                )
+            else:
+                raise RuntimeError(
+                    "the PPO update ran more minibatches than the alternate latents drawn "
+                    "for it (rollout buffer or batch size changed during the update)"
+                )
             div = (dcfg.target - bonus).square().mean()
             loss = loss + dcfg.weight * div
             stats["diversity_loss"] = float(div.detach())
@@ -451,10 +524,10 @@ class AdversarialPPO(PPO):
             )
         return th.as_tensor(x, device=self.device)
 
-    def _train_discriminator(self) -> None:
+    def _train_discriminator(self) -> dict[str, float]:
+        """Discriminator and encoder steps on the last rollout; returns the values to log."""
         dcfg = self.adversarial.disc
-        if dcfg.minibatches == 0:
-            return
+        assert dcfg.minibatches > 0
         assert self._rollout is not None
         disc, rng = self.discriminator, self._adv_rng
         agent_np = self._rollout["transitions"]
@@ -499,10 +572,10 @@ class AdversarialPPO(PPO):
                 sums[k] = sums.get(k, 0.0) + v
         self._agent_replay.add(agent_np, rng)
         n = dcfg.minibatches
-        for k in ("loss", "bce", "grad_penalty", "logit_reg", "agent_acc", "demo_acc"):
-            self.logger.record(f"disc/{k}", sums[k] / n)
-        self.logger.record("disc/agent_logit", sums["agent_logit"] / n)
-        self.logger.record("disc/demo_logit", sums["demo_logit"] / n)
-        self.logger.record("disc/replay_size", len(self._agent_replay))
-        self.logger.record("enc/loss", sums["enc_loss"] / n)
-        self.logger.record("enc/alignment", sums["enc_alignment"] / n)
+        keys = ("loss", "bce", "grad_penalty", "logit_reg", "agent_acc", "demo_acc",
+                "agent_logit", "demo_logit")  # fmt: skip
+        out = {f"disc/{k}": sums[k] / n for k in keys}
+        out["disc/replay_size"] = len(self._agent_replay)
+        out["enc/loss"] = sums["enc_loss"] / n
+        out["enc/alignment"] = sums["enc_alignment"] / n
+        return out

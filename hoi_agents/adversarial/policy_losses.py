@@ -24,11 +24,13 @@ def diversity_bonus(
     obs: th.Tensor,
     mu: th.Tensor,
     latent_dim: int,
-    rng: np.random.Generator,
+    rng: np.random.Generator | None = None,
+    alt_latents: np.ndarray | None = None,
 ) -> th.Tensor:
     """ASE diversity bonus per sample ``(n,)`` for observations ``obs`` (``z`` in the last dims).
 
-    With an alternate latent ``z'`` drawn on the sphere,
+    With an alternate latent ``z'`` drawn on the sphere (``sample_latents(n, latent_dim, rng)``,
+    or ``alt_latents`` drawn so beforehand),
     ``bonus = mean_a((clip(μ(s,z)) − clip(μ(s,z')))²) / ((1 − z·z')/2 + 1e-5)``
     (ASE ``_diversity_loss``); ``mu`` is ``μ(s, z)`` from the PPO forward pass.
 
@@ -36,8 +38,16 @@ def diversity_bonus(
     itself, so a policy that ignores ``z`` sits at a stationary point of this objective:
     the bonus only grows once ``z`` moves the actions (see ``latent_scale``/``latent_embed``).
     """
+    if (rng is None) == (alt_latents is None):
+        raise ValueError("diversity_bonus needs exactly one of rng and alt_latents")
+    if alt_latents is None:
+        alt_latents = sample_latents(obs.shape[0], latent_dim, rng)
+    elif alt_latents.shape != (obs.shape[0], latent_dim):
+        raise ValueError(
+            f"alt_latents has shape {alt_latents.shape}, expected {(obs.shape[0], latent_dim)}"
+        )
     z = obs[:, -latent_dim:]
-    z_new = th.as_tensor(sample_latents(obs.shape[0], latent_dim, rng), dtype=obs.dtype)
+    z_new = th.as_tensor(alt_latents, dtype=obs.dtype)
     z_new = z_new.to(obs.device)
     mu_new = policy.get_distribution(th.cat([obs[:, :-latent_dim], z_new], -1)).distribution.mean
     a_diff = (th.clamp(mu, -1.0, 1.0) - th.clamp(mu_new, -1.0, 1.0)).square().mean(-1)

@@ -185,6 +185,48 @@ def test_diversity_bonus_and_its_gradient_vanish_when_policy_ignores_latent():
     )
 
 
+def test_diversity_bonus_with_drawn_alternate_latents_equals_its_own_draw():
+    model = make_model(make_env())
+    rng = np.random.default_rng(0)
+    obs = np.concatenate([rng.normal(size=(8, 4)), sample_latents(8, DIM, rng)], 1)
+    obs = th.as_tensor(obs, dtype=th.float32)
+    mu = model.policy.get_distribution(obs).distribution.mean
+    own = diversity_bonus(model.policy, obs, mu, DIM, np.random.default_rng(3))
+    alt = sample_latents(8, DIM, np.random.default_rng(3))
+    assert th.equal(own, diversity_bonus(model.policy, obs, mu, DIM, alt_latents=alt))
+    with pytest.raises(ValueError, match="exactly one"):
+        diversity_bonus(model.policy, obs, mu, DIM)
+    with pytest.raises(ValueError, match="shape"):
+        diversity_bonus(model.policy, obs, mu, DIM, alt_latents=alt[:4])
+
+
+def _trained_three_updates(concurrent: bool):
+    model = make_model(make_env(reward="neg_dist", max_steps=7), diversity=0.5)
+    model.concurrent_updates = concurrent
+    model.batch_size, model.n_epochs = 12, 2  # minibatches of 12, 12 and 8 rows
+    model.set_logger(configure(None, []))
+    model.learn(3 * model.n_steps * model.n_envs)
+    return model
+
+
+def test_concurrent_updates_equal_sequential_updates_bitwise():
+    seq = _trained_three_updates(concurrent=False)
+    con = _trained_three_updates(concurrent=True)
+    assert seq._update_pool is None and con._update_pool is not None
+    for name in ("policy", "discriminator"):
+        _assert_same(getattr(seq, name).state_dict(), getattr(con, name).state_dict(), name)
+    for name in ("disc_optimizer", "enc_optimizer"):
+        _assert_same(getattr(seq, name).state_dict(), getattr(con, name).state_dict(), name)
+    _assert_same(seq.policy.optimizer.state_dict(), con.policy.optimizer.state_dict())
+    assert np.array_equal(seq._agent_replay.oldest_first(), con._agent_replay.oldest_first())
+    assert seq._adv_rng.bit_generator.state == con._adv_rng.bit_generator.state
+    logged_seq, logged_con = seq.logger.name_to_value, con.logger.name_to_value
+    assert "disc/loss" in logged_con and "train/diversity_bonus" in logged_con
+    assert {k: v for k, v in logged_seq.items() if not k.startswith("time/")} == {
+        k: v for k, v in logged_con.items() if not k.startswith("time/")
+    }
+
+
 def test_bounds_loss_analytic():
     mu = th.tensor([[0.5, -0.2], [1.5, -3.0]])
     assert float(bounds_loss(mu)) == pytest.approx((0.0 + 0.25 + 4.0) / 2)
