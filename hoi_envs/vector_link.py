@@ -15,6 +15,7 @@ on the semaphore, never waits on the pipe.
 
 from __future__ import annotations
 
+import os
 import pickle
 import time
 from collections.abc import Callable
@@ -107,7 +108,7 @@ class Channel:
         peer_alive: Whether the other end still runs (asked every :data:`POLL_S` of waiting).
         spin_s: Seconds to poll for a message before sleeping until it comes (0: sleep at
             once). A sleeping process is woken in tens of microseconds; polling spends
-            the core meanwhile.
+            the core meanwhile, yielding it to any other process that is ready to run.
     """
 
     def __init__(self, conn: Any, incoming: Semaphore, outgoing: Semaphore,
@@ -139,6 +140,10 @@ class Channel:
             while not self.incoming.acquire(False):
                 if time.perf_counter() > deadline:
                     break
+                # NOTE: a busy machine (another process on one of two cores) runs the peer
+                # on this core: yielding lets it run. Pure polling made 2 workers 0.37-0.61x
+                # one there, yielding 0.68-0.92x (same runs); an idle core returns at once.
+                os.sched_yield()
             else:
                 return pickle.loads(self.conn.recv_bytes())
         while not self.incoming.acquire(timeout=POLL_S):
