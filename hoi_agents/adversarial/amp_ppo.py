@@ -442,12 +442,12 @@ class AdversarialPPO(PPO):
             # statistics see the same ones (old log-probs stay consistent).
             extractor.update_obs_stats(th.as_tensor(self.rollout_buffer.observations))
         self._time("ppo_update_s", time.perf_counter() - t0)
-        if not train_disc:
-            return
-        stats, seconds = disc_job.result() if disc_job is not None else self._timed_disc_update()
-        for key, value in stats.items():
-            self.logger.record(key, value)
-        self._time("disc_update_s", seconds)
+        if train_disc:
+            job = disc_job.result() if disc_job is not None else self._timed_disc_update()
+            stats, seconds = job
+            for key, value in stats.items():
+                self.logger.record(key, value)
+            self._time("disc_update_s", seconds)
         self._time("update_s", time.perf_counter() - t0)
 
     def _trains_discriminator(self) -> bool:

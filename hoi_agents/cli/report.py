@@ -287,8 +287,12 @@ def training_log_figures(run_dir: Path) -> dict[str, Any]:
     steps = col("time/total_timesteps")
     out["steps"] = int(steps[-1]) if steps.size else None
     parts = {k: col(f"time/{k}") for k in ("rollout_s", "ppo_update_s", "disc_update_s",
-                                             "relabel_s")}  # fmt: skip
-    total = sum(float(v.sum()) for v in parts.values() if v.size)
+                                             "relabel_s", "update_s")}  # fmt: skip
+    # Shares of the trainer's wall time. NOTE: concurrent PPO and discriminator updates
+    # overlap; `update_s` (both together) is their wall time where every row logs it.
+    updates = ["update_s"] if parts["update_s"].size == parts["ppo_update_s"].size else [
+        "ppo_update_s", "disc_update_s"]  # fmt: skip
+    total = sum(float(parts[k].sum()) for k in ("rollout_s", "relabel_s", *updates))
     if total > 0:
         out["time_split"] = {k: float(v.sum()) / total for k, v in parts.items() if v.size}
     for key in TREND_KEYS:
