@@ -109,7 +109,11 @@ def make_demo_source(cfg: RunConfig) -> DemoSource | None:
 def build_model(
     cfg: RunConfig, env: LatentVecEnvWrapper, demo_source: DemoSource | None
 ) -> AdversarialPPO:
-    """A fresh :class:`AdversarialPPO` from the config."""
+    """A fresh :class:`AdversarialPPO` from the config.
+
+    The discriminator update runs beside the PPO update (a second thread) when the env has
+    more than one worker: ``n_workers`` is the number of cores the run may use.
+    """
     p = cfg.ppo
     return AdversarialPPO(
         "MlpPolicy",
@@ -118,6 +122,7 @@ def build_model(
         demo_source=demo_source,
         fixed_log_std=p.fixed_log_std,
         run_config=config_to_dict(cfg),
+        concurrent_updates=cfg.env.n_workers > 1,
         n_steps=p.n_steps,
         batch_size=p.batch_size,
         n_epochs=p.n_epochs,

@@ -38,7 +38,8 @@ class EnvConfig:
     (``n_workers`` processes, several envs each) or ``auto`` (``dummy`` for one worker, else
     ``multi``)."""
     n_workers: int = 1
-    """Processes stepping the envs (``n_envs`` split evenly over them)."""
+    """Processes stepping the envs (``n_envs`` split evenly over them), i.e. the cores the run
+    may use: with more than one, the discriminator update also runs beside the PPO update."""
 
     def __post_init__(self) -> None:
         if self.n_envs < 1 or self.n_workers < 1:

@@ -227,6 +227,22 @@ def test_concurrent_updates_equal_sequential_updates_bitwise():
     }
 
 
+def test_built_models_update_concurrently_with_more_than_one_worker():
+    from hoi_agents.cli.train import build_env, build_model
+    from hoi_agents.training.config import load_config
+
+    cfg = load_config("hand_smoke").replace(
+        rewards={"task_reward_only": True}, env={"n_envs": 2, "n_workers": 1}
+    )
+    env = build_env(cfg)
+    try:
+        for workers in (1, 2):
+            model = build_model(cfg.replace(env={"n_workers": workers}), env, None)
+            assert model.concurrent_updates == (workers > 1)
+    finally:
+        env.close()
+
+
 def test_bounds_loss_analytic():
     mu = th.tensor([[0.5, -0.2], [1.5, -3.0]])
     assert float(bounds_loss(mu)) == pytest.approx((0.0 + 0.25 + 4.0) / 2)
