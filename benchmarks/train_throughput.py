@@ -14,6 +14,9 @@ preset's (they change what is learned), each alternating with the preset in its 
 machine's other load hits all figures alike. Prints JSON::
 
     python benchmarks/train_throughput.py [--updates 6] [--kinds hand body] [--options epochs2]
+
+Run from the repository root with ``PYTHONPATH=.`` to measure the working tree (the script's
+own folder comes first on ``sys.path``, so an editable install elsewhere would be imported).
 """
 
 from __future__ import annotations
