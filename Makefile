@@ -51,10 +51,14 @@ format: install
 
 # The shipped hand-object policy synthesises a grasp motion for DEMO_OBJECT into out/demo/
 # (mp4, SMPL-X motion .npz, contact sheet, metrics); any object: python -m hoi_agents.synthesize
-DEMO_OBJECT ?= sphere
+# DEMO_SEED: a held-out episode in which the shipped policy grasps and lifts the free box (it
+# does so in 6 of the 10 held-out box episodes of its report; seed 0 reaches the box and lets
+# it slip back onto the table).
+DEMO_OBJECT ?= box
+DEMO_SEED ?= 10003
 DEMO_ARGS ?=
 demo: install
-	$(PY) -m hoi_agents.synthesize --object $(DEMO_OBJECT) --out $(OUT)/demo $(DEMO_ARGS)
+	$(PY) -m hoi_agents.synthesize --object $(DEMO_OBJECT) --seed $(DEMO_SEED) --out $(OUT)/demo $(DEMO_ARGS)
 
 # Skill priors (CPU presets: under an hour each on 2 cores). A killed run resumes with
 #   $(PY) -m hoi_agents.train hand --resume runs/hand_cpu-000

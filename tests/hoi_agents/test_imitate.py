@@ -90,7 +90,10 @@ def test_clone_preset_holds_legs_and_clones_the_scripted_grasp():
     cfg = load_config("hoi_cpu_clone")
     p = cfg.policy
     check_scripted_config(p)
-    assert not p.residual_actions and p.residual_mode == "hold" and cfg.imitate_episodes == 240
+    assert not p.residual_actions and p.residual_mode == "hold" and cfg.imitate_episodes == 600
+    assert (p.finger_blend_open, p.finger_blend_ramp_s) == ("preshape", 1.2)
+    assert not cfg.stages.two_stage and cfg.stages.fixed_share == 0.25
+    assert cfg.ppo.learning_rate == 1.0e-5
     assert {"left_knee", "right_ankle"} <= set(p.residual_joints)
     assert p.twist_joint_weights["spine1"] == 0.1 and p.twist_joint_weights["left_hip"] < 1e-5
     assert cfg.ppo.log_std_init == -2.3 and cfg.ppo.log_std_held == -3.0

@@ -7,11 +7,18 @@
 # reached the stage-1 grasp in 3 of 24 episodes with the prior on the legs, 15 of 24 with them
 # held (box, sphere, procedural mug, cylinder; measured). Without per-hinge actions, because
 # in hold mode PPO biased those rows into a drift of the held targets that made the humanoid
-# fall within 4 s. The body prior still drives the left arm, neck and head, the hand prior
-# the fingers through the blend. Before PPO, 240 episodes of the scripted grasp
-# (hoi_agents.hierarchical.scripted) are cloned into the policy (imitate_episodes), its
-# value net and its observation normaliser. Exploration noise: sigma e^-2.3 on the latents and
-# the blend, e^-3 on the twist (noise on a held target is a random walk of the arm).
+# fall within 4 s. The body prior still drives the left arm, neck and head; the fingers follow
+# the finger blend between the pre-shape of the reference's grip (finger_blend_open) and the
+# reference grasp, its weight ramped over 1.2 s (finger_blend_ramp_s): with the hand prior's
+# fingers and an unramped blend the scripted grasp lifted the free object in none of 24
+# standing starts, with these in 7 of 24. Before PPO, 600 episodes of the scripted grasp
+# (hoi_agents.hierarchical.scripted) are cloned into the policy, its value net and its
+# observation normaliser. One stage (the object free from the start, a quarter of the envs with
+# it fixed): the scripted grasp lifts the free object, so the clone learns the lift too. PPO at
+# lr 1e-5: at 5e-5 the clone's standing-start grasp success (box 6 of 10) was gone after 61k
+# steps (the approach got quicker and sloppier and pushed the object away). Exploration
+# noise: sigma e^-2.3 on the latents and the blend, e^-3 on the twist (noise on a held target is
+# a random walk of the arm).
 name: hoi_cpu_clone
 kind: hoi
 env:
@@ -31,21 +38,23 @@ policy:
   residual_mode: hold
   residual_actions: false
   finger_blend: true
+  finger_blend_open: preshape
+  finger_blend_ramp_s: 1.2
   wrist_control: true
   twist_joint_weights: {spine1: 0.1, spine2: 0.1, spine3: 0.1, left_hip: 1.0e-6,
                         right_hip: 1.0e-6, left_knee: 1.0e-6, right_knee: 1.0e-6,
                         left_ankle: 1.0e-6, right_ankle: 1.0e-6}
-stages: {switch_steps: 600000, fixed_share: 0.25}
+stages: {two_stage: false, fixed_share: 0.25}
 ppo:
   n_steps: 128
   batch_size: 256
   n_epochs: 5
-  learning_rate: 5.0e-5
+  learning_rate: 1.0e-5
   target_kl: 0.03
   log_std_init: -2.3
   log_std_held: -3.0
   pi_net_arch: [256, 256]
   vf_net_arch: [256, 256]
-imitate_episodes: 240
+imitate_episodes: 600
 total_steps: 3000000
 checkpoint_every: 10

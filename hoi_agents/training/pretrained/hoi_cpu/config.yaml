@@ -53,6 +53,8 @@ policy:
   residual_actions: false
   finger_blend: true
   finger_blend_squeeze: 0.0
+  finger_blend_ramp_s: 1.2
+  finger_blend_open: preshape
   wrist_control: true
   twist_joint_weights:
     spine1: 0.1
@@ -67,8 +69,8 @@ policy:
   wrist_speed: 0.3
   wrist_turn_speed: 1.0
 stages:
-  two_stage: true
-  switch_steps: 600000
+  two_stage: false
+  switch_steps: 0
   switch_grasp_rate: 0.5
   window: 100
   fixed_share: 0.25
@@ -76,7 +78,7 @@ ppo:
   n_steps: 128
   batch_size: 256
   n_epochs: 5
-  learning_rate: 5.0e-05
+  learning_rate: 1.0e-05
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
@@ -99,7 +101,7 @@ total_steps: 3000000
 checkpoint_every: 10
 init_from: ''
 init_hold_still: false
-imitate_episodes: 240
+imitate_episodes: 600
 imitate_epochs: 30
 seed: 0
 device: cpu
