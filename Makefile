@@ -86,8 +86,11 @@ ablate-hoi: install
 	$(PY) -m hoi_agents.ablate hoi --preset $(PRESET) --out $(OUT)/ablation $(ABLATE_ARGS)
 
 # Hand-object policy over the shipped priors; resume: python -m hoi_agents.train hoi --resume RUN
+# At PRESET=cpu it trains hoi_cpu_clone, the preset of the shipped policy (the plain hoi_cpu,
+# the paper's latent policy with residuals, stays the ablation runner's base: --config cpu).
+HOI_PRESET ?= $(if $(filter cpu,$(PRESET)),hoi_cpu_clone,$(PRESET))
 train-hoi: install
-	$(PY) -m hoi_agents.train hoi --config $(PRESET) --out $(RUNS)
+	$(PY) -m hoi_agents.train hoi --config $(HOI_PRESET) --out $(RUNS)
 
 # Figures of a trained prior: make report RUN=runs/hand_cpu-000 [REPORT_ARGS="--latents 8"]
 REPORT_ARGS ?=

@@ -113,7 +113,7 @@ VARIANTS: dict[str, str] = dict(
             "ABLATE_ARGS='--steps 32 --episodes 1 --objects sphere --variants full'",
         ),
         (
-            f"{PY} -m hoi_agents.train hoi --resume runs/hoi_cpu-000",
+            f"{PY} -m hoi_agents.train hoi --resume runs/hoi_cpu_clone-000",
             f"{PY} -m hoi_agents.train hoi --resume {{T}}/runs/hoi_smoke-000 --no-progress-bar",
         ),
         (
@@ -128,12 +128,12 @@ VARIANTS: dict[str, str] = dict(
             f"{SYNTH_FAST}",
         ),
         (
-            f"{PY} -m hoi_agents.hierarchical.report runs/hoi_cpu-000",
+            f"{PY} -m hoi_agents.hierarchical.report runs/hoi_cpu_clone-000",
             f"{PY} -m hoi_agents.hierarchical.report {{T}}/runs/hoi_smoke-000 "
             "--objects box --episodes 1",
         ),
         (
-            f"{PY} -m hoi_agents.hierarchical.export runs/hoi_cpu-000 my_policy",
+            f"{PY} -m hoi_agents.hierarchical.export runs/hoi_cpu_clone-000 my_policy",
             f"{PY} -m hoi_agents.hierarchical.export {{T}}/runs/hoi_smoke-000 {{T}}/my_policy",
         ),
         # lint/format rewrite files and bench runs for minutes: check the recipes instead.
