@@ -73,7 +73,7 @@ __all__ = [
 ]
 
 LIFT_M: Final[float] = 0.10
-"""Height (m) the mount rises in a check."""
+"""Height (m) a check lifts the object by relative to the table (:func:`lift`)."""
 LIFT_S: Final[float] = 1.0
 """Duration (s) of the rise: 10 cm/s, the speed of the scripted lift in ``FullBodyGrasp-v0``
 (:data:`hoi_agents.hierarchical.scripted.LIFT_HEIGHT` over ``LIFT_S`` there)."""
