@@ -10,6 +10,10 @@ ScriptedGrasp` in the run's own env settings (objects cycled, the run's seed), t
 * the value net to the teacher episodes' discounted returns of the run's reward (so that
   PPO's first advantages do not come from an untrained critic and undo the clone).
 
+With ``imitate_dagger_episodes > 0`` one DAgger round follows: the fitted policy acts for
+that many episodes while the teacher labels every state it visits, and the fit is repeated on
+both sets of transitions.
+
 The teacher reads the grasp reference's world pose from the simulation; the policy sees it
 only through its goal observations, and the teacher's phase (approach or align) is not in the
 observation, so the clone is an average of the teacher where the phases overlap. PPO then
@@ -20,6 +24,7 @@ after every leg), while the teacher reaches it in some episodes.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -58,11 +63,18 @@ def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
     return out
 
 
-def collect_scripted(cfg: Any, episodes: int, seed: int) -> Demonstrations:
+Actor = Callable[[np.ndarray], np.ndarray]
+"""Raw observation -> action."""
+
+
+def collect_scripted(cfg: Any, episodes: int, seed: int,
+                     actor: Actor | None = None) -> Demonstrations:  # fmt: skip
     """Roll out the scripted grasp for ``episodes`` episodes in the run's env settings.
 
     Objects are cycled as over the run's envs; episode ``k`` resets with ``seed + k`` at the
-    stage the run starts in (1 with ``stages.two_stage``, else 2).
+    stage the run starts in (1 with ``stages.two_stage``, else 2). With an ``actor``
+    (raw observation -> action) the actor's actions are stepped and the teacher, called on
+    every state as if it acted, only labels them (DAgger); the returns are then the actor's.
     """
     from hoi_agents.hierarchical.trainer import make_hoi_env
     from hoi_agents.training.prior import load_prior
@@ -89,6 +101,8 @@ def collect_scripted(cfg: Any, episodes: int, seed: int) -> Demonstrations:
                 a = np.clip(teacher(obs), lo, hi)
                 obs_l.append(obs)
                 act_l.append(a)
+                if actor is not None:
+                    a = np.clip(actor(obs), lo, hi)
                 obs, r, terminated, truncated, info = env.step(a)
                 rewards.append(r)
                 if terminated or truncated:
@@ -169,6 +183,22 @@ def imitate_scripted(model: PPO, cfg: Any, venv: VecEnv) -> dict[str, Any]:
         model.obs_rms = venv.obs_rms
     losses = fit_clone(model, _normalise(venv, demos.obs), demos.actions, demos.returns,
                        cfg.imitate_epochs, cfg.seed)  # fmt: skip
-    return {"episodes": demos.episodes, "transitions": len(demos.obs),
-            "teacher_grasp_reached": demos.grasp_reached,
-            "teacher_grasp_success": demos.grasp_success, **losses}  # fmt: skip
+    out = {"episodes": demos.episodes, "transitions": len(demos.obs),
+           "teacher_grasp_reached": demos.grasp_reached,
+           "teacher_grasp_success": demos.grasp_success, **losses}  # fmt: skip
+    if cfg.imitate_dagger_episodes:
+
+        def actor(obs: np.ndarray) -> np.ndarray:
+            action, _ = model.predict(_normalise(venv, obs[None]), deterministic=True)
+            return action[0]
+
+        own = collect_scripted(cfg, cfg.imitate_dagger_episodes, cfg.seed + 2_000_000, actor)
+        obs = np.concatenate([demos.obs, own.obs])
+        actions = np.concatenate([demos.actions, own.actions])
+        returns = np.concatenate([demos.returns, own.returns])
+        losses = fit_clone(model, _normalise(venv, obs), actions, returns, cfg.imitate_epochs,
+                           cfg.seed + 1)  # fmt: skip
+        out["dagger"] = {"episodes": own.episodes, "transitions": len(own.obs),
+                         "clone_grasp_reached": own.grasp_reached,
+                         "clone_grasp_success": own.grasp_success, **losses}  # fmt: skip
+    return out

@@ -146,6 +146,12 @@ class HOIRunConfig:
     starts: a loaded policy's baselines swap in other policy settings)."""
     imitate_epochs: int = 30
     """Passes over the teacher's transitions in the clone's fit."""
+    imitate_dagger_episodes: int = 0
+    """After the clone's fit, episodes in which the fitted policy acts and the scripted grasp
+    labels every state it visits (DAgger, one round; ours); the fit is repeated on the
+    teacher's and these transitions together. A clone drifts off the teacher's states and has
+    no label there: in the states its own mistakes lead to, the round asks the teacher.
+    0: no round."""
     seed: int = 0
     """Seed of SB3 and the envs."""
     device: str = "cpu"
@@ -168,6 +174,11 @@ class HOIRunConfig:
         if self.imitate_episodes < 0 or self.imitate_epochs < 1:
             raise ValueError(f"need imitate_episodes >= 0 and imitate_epochs >= 1, got "
                              f"{self.imitate_episodes}/{self.imitate_epochs}")  # fmt: skip
+        if self.imitate_dagger_episodes < 0 or (self.imitate_dagger_episodes
+                                                 and not self.imitate_episodes):  # fmt: skip
+            raise ValueError(f"imitate_dagger_episodes must be >= 0 and needs imitate_episodes "
+                             f"> 0, got {self.imitate_dagger_episodes}/"
+                             f"{self.imitate_episodes}")  # fmt: skip
         if self.total_steps < 1 or self.checkpoint_every < 0 or self.obs_clip <= 0:
             raise ValueError(
                 f"need total_steps >= 1, checkpoint_every >= 0, obs_clip > 0, got "

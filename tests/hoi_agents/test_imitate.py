@@ -51,15 +51,39 @@ def test_fit_clone_fits_mean_and_value_and_leaves_log_std():
     assert np.mean((mean - actions) ** 2) == pytest.approx(out["action_mse"], rel=0.5)
 
 
+def test_dagger_steps_the_actor_and_keeps_the_teachers_labels():
+    near = {"kwargs": {"init_distance": [0.3, 0.45]}}
+    cfg = load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=1, env=near)
+    teacher = imitate.collect_scripted(cfg, 1, seed=7)
+    seen = []
+
+    def still(obs):
+        seen.append(obs.copy())
+        return np.zeros(teacher.actions.shape[1], dtype=np.float32)
+
+    own = imitate.collect_scripted(cfg, 1, seed=7, actor=still)
+    np.testing.assert_array_equal(np.asarray(seen, np.float32), own.obs)  # every visited state
+    np.testing.assert_array_equal(own.obs[0], teacher.obs[0])  # the same start
+    assert np.abs(own.actions).max() > 0.1  # the labels are the teacher's, not the zeros
+    assert not np.allclose(own.obs[5], teacher.obs[5])  # but the zero actions were stepped
+    with pytest.raises(ValueError, match="imitate_dagger_episodes"):
+        load_config("hoi_smoke").replace(policy=POLICY, imitate_dagger_episodes=2)
+    with pytest.raises(ValueError, match="imitate_dagger_episodes"):
+        load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=1,
+                                         imitate_dagger_episodes=-1)  # fmt: skip
+
+
 def test_a_run_clones_the_teacher_first_and_records_it(tmp_path):
     cfg = load_config("hoi_smoke").replace(
-        policy=POLICY, imitate_episodes=1, imitate_epochs=2,
+        policy=POLICY, imitate_episodes=1, imitate_epochs=2, imitate_dagger_episodes=1,
         env={"kwargs": {"init_distance": [0.3, 0.45]}},
     )  # fmt: skip
     _, run_dir = run_hoi_training(cfg, tmp_path, progress_bar=False)
     info = json.loads((run_dir / "imitation.json").read_text())
     assert info["episodes"] == 1 and info["transitions"] > 0
     assert {"action_mse", "value_mse", "teacher_grasp_reached"} <= set(info)
+    assert info["dagger"]["episodes"] == 1 and info["dagger"]["transitions"] > 0
+    assert {"action_mse", "clone_grasp_reached"} <= set(info["dagger"])
 
 
 def test_imitation_config_errors(tmp_path):
