@@ -419,6 +419,17 @@ def test_finger_blend_ramp_limits_the_weights_change_per_decision(priors):
         seen.append(e._blend_w)
     np.testing.assert_allclose(seen, [step, 2 * step, 1.0, 1.0, 1.0 - step, 0.5], atol=1e-12)
     e.close()
+    held = LatentGraspEnv(
+        gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere", stage=2, grasp_start=1.0),
+        *priors, LatentEnvConfig(finger_blend=True, finger_blend_ramp_s=0.2),
+    )  # fmt: skip
+    starts = []
+    for seed in range(3):
+        held.reset(seed=seed)
+        starts.append((held.unwrapped.grasped_start, held._blend_w))
+    assert any(g for g, _ in starts)  # the object in the hand: the blend starts closed
+    assert all(w == (1.0 if g else 0.0) for g, w in starts)
+    held.close()
     now = make(priors, finger_blend=True)  # 0: the action's weight at once
     now.reset(seed=0)
     now.step(np.append(np.zeros(n_z), 0.5))
