@@ -440,7 +440,7 @@ class LatentGraspEnv(gym.Wrapper):
         ramp = self.config.finger_blend_ramp_s
         w = parts[3]
         if ramp > 0.0:
-            step = self.config.llc_steps / float(self._base.metadata.get("render_fps", 30)) / ramp
+            step = self.decision_s / ramp
             w = self._blend_w + float(np.clip(w - self._blend_w, -step, step))
         self._blend_w = w
         return (*parts[:3], w, parts[4])
@@ -480,6 +480,11 @@ class LatentGraspEnv(gym.Wrapper):
         step = res if twist is None else res + self.twist_step(twist)
         self._held = np.clip(self._held + step, -1.0, 1.0)
 
+    @property
+    def decision_s(self) -> float:
+        """Duration (s) of one decision: ``llc_steps`` env steps at the env's rate."""
+        return self.config.llc_steps / float(self._base.metadata.get("render_fps", 30))
+
     def heading(self) -> np.ndarray:
         """``(3, 3)`` heading frame of the pelvis: the twist actions' frame (``wrist_control``)."""
         R = self._base.data.xmat[self._pelvis_body]
@@ -494,10 +499,9 @@ class LatentGraspEnv(gym.Wrapper):
         """
         b, cfg = self._base, self.config
         J = wrist_jacobian(b.model, b.data, self._wrist_body, self._twist_dofs)
-        dt = cfg.llc_steps / float(b.metadata.get("render_fps", 30))
-        return twist_step(J, self.heading(), twist, dt, self._half[self.residual_index],
-                          cfg.residual_scale, cfg.wrist_speed, cfg.wrist_turn_speed,
-                          weights=self._twist_weights)  # fmt: skip
+        return twist_step(J, self.heading(), twist, self.decision_s,
+                          self._half[self.residual_index], cfg.residual_scale, cfg.wrist_speed,
+                          cfg.wrist_turn_speed, weights=self._twist_weights)  # fmt: skip
 
     def finger_blend_target(self) -> np.ndarray:
         """``(45,)`` finger hinge angles the blend drives towards (``finger_blend_squeeze``).

@@ -136,10 +136,10 @@ class ScriptedGrasp:
         self._wrist = base.model.body("right_wrist").id
         n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
         self._blend = n_z + env.n_residual_actions
-        self._decision_s = cfg.llc_steps / float(base.metadata.get("render_fps", 30))
+        self._decision_s = env.decision_s
         self.phase = "approach"
         self.grasped_at: int | None = None
-        self._closing_from: int | None = None  # the decision the blend's ramp began
+        self._closing = False  # latched once the fingers start closing
         self._lift_from: np.ndarray | None = None
         self._k = 0
         self._best, self._best_k = np.inf, 0  # nearest approach to the pre-grasp, and when
@@ -188,9 +188,8 @@ class ScriptedGrasp:
         heading = env.heading()
         a = np.zeros(env.action_space.shape, dtype=np.float64)
         close = self.phase == "lift" or (self.phase == "align" and dist < CLOSE_DISTANCE)
-        if close and self._closing_from is None:
-            self._closing_from = self._k
-        a[self._blend] = -1.0 if self._closing_from is None else 1.0
+        self._closing = self._closing or close
+        a[self._blend] = 1.0 if self._closing else -1.0
         wrist_rot = d.xmat[self._wrist].reshape(3, 3)
         a[self._blend + 1 :] = wrist_twist(d.xpos[self._wrist], wrist_rot, target_pos, target_rot,
                                            heading, env.config.wrist_speed,

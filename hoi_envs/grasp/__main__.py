@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 from hoi_envs.grasp.verify import ReferenceCheck
+from hoi_envs.util.cli import add_command, make_parser
 
 __all__ = ["format_table", "main"]
 
@@ -43,10 +44,9 @@ def format_table(checks: list[ReferenceCheck]) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m hoi_envs.grasp", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = make_parser("python -m hoi_envs.grasp", __doc__)
     sub = p.add_subparsers(dest="command", required=True)
-    v = sub.add_parser("verify", help="check that references lift the free object")
+    v = add_command(sub, "verify", "check that references lift the free object")
     v.add_argument("object", help="library object name or mesh file")
     v.add_argument("--references", type=Path, help=".npz of references (default: synthesised)")
     v.add_argument("--json", type=Path, help="also write the checks to this JSON file")

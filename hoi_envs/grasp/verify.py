@@ -214,10 +214,6 @@ def lift(sim: GraspSim, step: Step = mujoco.mj_step) -> tuple[float, float]:
     return rise, slip
 
 
-def _contacts(sim: GraspSim) -> int:
-    return int(contact_bodies(sim).sum())
-
-
 def replay_lift(sim: GraspSim, ref: GraspReference) -> LiftResult:
     """The reference replayed on the free object resting on the table, then lifted."""
     m, d = sim.model, sim.data
@@ -227,7 +223,7 @@ def replay_lift(sim: GraspSim, ref: GraspReference) -> LiftResult:
         for _ in range(round(SETTLE_S / m.opt.timestep)):
             mujoco.mj_step(m, d)
         push = float(np.linalg.norm(d.xpos[sim.obj_body] - p0))
-        contacts = _contacts(sim)
+        contacts = int(contact_bodies(sim).sum())
         rise, slip = lift(sim)
     return LiftResult(push=push, rise=rise, slip=slip, contacts=contacts)
 
@@ -273,7 +269,7 @@ def close_lift(sim: GraspSim, ref: GraspReference, grip: Grip | None = None) -> 
             mujoco.mj_step(m, d)
         close_to(sim, open_ctrl, ref.hand_qpos)
         push = float(np.linalg.norm(d.xpos[sim.obj_body] - p0))
-        contacts = _contacts(sim)
+        contacts = int(contact_bodies(sim).sum())
         rise, slip = lift(sim)
     return LiftResult(push=push, rise=rise, slip=slip, contacts=contacts)
 
