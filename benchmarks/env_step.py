@@ -9,6 +9,13 @@ work) and ``vs_raw = raw time / env time`` is the share of an env step spent in 
 stepping: 1.0 would be zero Python cost. Chunks of env and raw steps alternate so machine
 noise hits both alike.
 
+Floor (``floor_vs_raw``): the same states and controls stepped through the least a Python env
+step can do -- clip the control into the actuator ranges, ``mj_step x frame_skip``, return a
+``qpos, qvel`` observation, a reward and an empty info -- timed the same way. It is the
+``vs_raw`` of an env with no features, rewards or checks at all: the most any env on this
+model and binding can reach (the call into MuJoCo, the array copies and the cache misses
+between steps count against it as against the real env).
+
 Vectorised (``speedup_2``): env steps/s of :func:`hoi_envs.vector.make_vec_env` with
 ``n_envs`` envs on 1 worker (in-process ``DummyVecEnv``) and on 2 worker processes
 (``MultiEnvSubprocVecEnv``), wall time, alternating runs; needs two free cores to reach 2x.
@@ -33,8 +40,29 @@ import numpy as np
 import hoi_envs
 
 
-def _chunk(env, raw, n: int, rng) -> tuple[float, float]:
-    """``n`` env steps (timed, states recorded), then ``n`` raw steps from those states."""
+class _FloorStep:
+    """The least a Python env step does (module docstring, floor) on its own ``MjData``."""
+
+    def __init__(self, model: mujoco.MjModel, frame_skip: int) -> None:
+        self.model, self.data, self.frame_skip = model, mujoco.MjData(model), frame_skip
+        self.lo, self.hi = model.actuator_ctrlrange.T.copy()
+
+    def step(self, ctrl: np.ndarray) -> tuple:
+        d = self.data
+        d.ctrl[:] = np.clip(ctrl, self.lo, self.hi)
+        mujoco.mj_step(self.model, d, nstep=self.frame_skip)
+        return np.concatenate((d.qpos, d.qvel)), 0.0, False, False, {}
+
+
+def _set_state(d: mujoco.MjData, state: tuple) -> None:
+    """Write a recorded ``(qpos, qvel, warm start, mocap pos, mocap quat, eq flags)``."""
+    qpos, qvel, warm, mocap_pos, mocap_quat, eq = state
+    d.qpos[:], d.qvel[:], d.qacc_warmstart[:] = qpos, qvel, warm
+    d.mocap_pos[:], d.mocap_quat[:], d.eq_active[:] = mocap_pos, mocap_quat, eq
+
+
+def _chunk(env, raw, n: int, rng, floor: _FloorStep | None = None) -> tuple[float, float, float]:
+    """``n`` env steps (timed, states recorded), then ``n`` raw (and floor) steps from them."""
     d = env.data
     states = []
     t_env = 0.0
@@ -49,32 +77,39 @@ def _chunk(env, raw, n: int, rng) -> tuple[float, float]:
         t_env += time.process_time() - t0
         states.append((pre, d.ctrl.copy()))
     m, r = env.model, raw
-    t_raw = 0.0
-    for (qpos, qvel, warm, mpos, mquat, eq), ctrl in states:
-        r.qpos[:], r.qvel[:], r.qacc_warmstart[:] = qpos, qvel, warm
-        r.mocap_pos[:], r.mocap_quat[:], r.eq_active[:] = mpos, mquat, eq
+    t_raw = t_floor = 0.0
+    for pre, ctrl in states:
+        _set_state(r, pre)
         r.ctrl[:] = ctrl
         t0 = time.process_time()
         mujoco.mj_step(m, r, nstep=env.frame_skip)
         t_raw += time.process_time() - t0
-    return t_env, t_raw
+    if floor is not None:
+        for pre, ctrl in states:
+            _set_state(floor.data, pre)
+            t0 = time.process_time()
+            floor.step(ctrl)
+            t_floor += time.process_time() - t0
+    return t_env, t_raw, t_floor
 
 
 def single_core(env_id: str, seconds: float) -> dict:
-    """Env and raw steps/s on one core and their ratio ``vs_raw``."""
+    """Env, raw and floor steps/s on one core; ``vs_raw`` and ``floor_vs_raw``."""
     env = gym.make(env_id).unwrapped
     env.reset(seed=0)
     raw = mujoco.MjData(env.model)
+    floor = _FloorStep(env.model, env.frame_skip)
     rng = np.random.default_rng(0)
-    t_env = t_raw = 0.0
+    t_env = t_raw = t_floor = 0.0
     n = 0
     deadline = time.perf_counter() + seconds
     while time.perf_counter() < deadline:
-        a, b = _chunk(env, raw, 60, rng)
-        t_env, t_raw, n = t_env + a, t_raw + b, n + 60
+        a, b, c = _chunk(env, raw, 60, rng, floor)
+        t_env, t_raw, t_floor, n = t_env + a, t_raw + b, t_floor + c, n + 60
     env.close()
     return {"env_steps_per_s": n / t_env, "raw_steps_per_s": n / t_raw, "vs_raw": t_raw / t_env,
-            "env_step_us": 1e6 * t_env / n, "raw_step_us": 1e6 * t_raw / n}  # fmt: skip
+            "env_step_us": 1e6 * t_env / n, "raw_step_us": 1e6 * t_raw / n,
+            "floor_step_us": 1e6 * t_floor / n, "floor_vs_raw": t_raw / t_floor}  # fmt: skip
 
 
 def vec_scaling(env_id: str, seconds: float, n_envs: int) -> dict:
