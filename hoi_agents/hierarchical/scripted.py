@@ -12,9 +12,13 @@ its goal observations) and steers the wrist with the twist actions in three phas
    grip's pre-shape with ``finger_blend_open="preshape"``); skipped when the episode starts
    with the wrist nearer than that to the reference, cut short when it stalls
    (:data:`STALL_DECISIONS`);
-2. **align** to the reference wrist pose; within :data:`CLOSE_DISTANCE` the finger blend
-   goes to +1 (fingers to the reference grasp pose, at the env's ``finger_blend_ramp_s``)
-   and stays there;
+2. **align** to the reference wrist pose through a funnel: the target stays on the approach
+   axis at the wrist's own distance along it until the wrist is within
+   :data:`FUNNEL_LATERAL` of the axis and :data:`FUNNEL_ANGLE_DEG` of the reference
+   orientation, and then moves in by :data:`FUNNEL_STEP` a decision; within
+   :data:`CLOSE_DISTANCE` the finger blend goes to +1 (fingers to the reference grasp pose, at
+   the env's ``finger_blend_ramp_s``) and stays there, and the wrist target stays where the
+   reference was when the closing began (:data:`FREEZE_ON_CLOSE`);
 3. **lift** (stage 2 only), :data:`SETTLE_DECISIONS` decisions after the stage-1 grasp
    condition first holds: the wrist target rises :data:`LIFT_HEIGHT` over :data:`LIFT_S`.
 
@@ -53,6 +57,23 @@ within 2 cm: 23 and 12 (box 10, sphere 2). With the 0.4 s ramp on seeds 10000-10
 episodes): 6 lifts; with a horizontal pre-grasp 3; with the hand prior's fingers instead of
 the pre-shape 0; the earlier script (horizontal pre-grasp, the prior's fingers, the blend
 jumping to +1 at once) 0."""
+FUNNEL_LATERAL: Final[float] = 0.02
+"""Distance (m) from the approach axis within which the align phase moves in along it."""
+FUNNEL_ANGLE_DEG: Final[float] = 10.0
+"""Wrist orientation error (deg) within which the align phase moves in along the axis."""
+FUNNEL_STEP: Final[float] = 0.01
+"""How far (m) the align target lies ahead of the wrist along the approach axis once inside
+the funnel. Measured with the freeze below, from the standing start, free object, seeds
+10020-10049 (box, sphere, procedural mug; 90 episodes): the funnel lifted the box in 23 of 30
+against 19 without it (the pre-shaped fingers coming down off the axis pushed and turned the
+box), the sphere in 2 against 0, the mug in 1 against 0 (with a 1 cm / 5 deg funnel: box 15 of
+20, seeds 10000-10019)."""
+FREEZE_ON_CLOSE: Final[bool] = True
+"""Whether the wrist target stops following the reference once the fingers start closing.
+The reference lives in the object frame: a mug tipped by the closing thumb, or a sphere
+rolled by it, turned the reference 60-150 deg within 0.5 s, and the wrist chasing it threw
+the object off (procedural mug, 3 episodes traced; the stage-1 grasp on the mug, 20 seeds:
+12 frozen, 6 following)."""
 SETTLE_DECISIONS: Final[int] = 8
 """Decisions between the first stage-1 grasp and the start of the lift."""
 LIFT_HEIGHT: Final[float] = 0.25
@@ -99,6 +120,35 @@ def pre_grasp_point(reference_wrist: np.ndarray, reference_rot: np.ndarray,
     return ref + retreat * np.asarray(reference_rot, dtype=np.float64)[:, 1]
 
 
+def funnel_target(pos: np.ndarray, rot: np.ndarray, ref_pos: np.ndarray, ref_rot: np.ndarray,
+                  lateral: float = FUNNEL_LATERAL, angle_deg: float = FUNNEL_ANGLE_DEG,
+                  step: float = FUNNEL_STEP) -> np.ndarray:  # fmt: skip
+    """The align phase's position target: a point on the reference's approach axis.
+
+    The axis runs from the reference wrist along its ``y`` axis (the approach direction of
+    :func:`pre_grasp_point`). The target sits at the wrist's own distance along it (never
+    beyond the reference), ``step`` nearer the reference once the wrist is within
+    ``lateral`` of the axis and ``angle_deg`` of the reference orientation.
+
+    Args:
+        pos: ``(3,)`` wrist position (world).
+        rot: ``(3, 3)`` wrist rotation (world).
+        ref_pos: ``(3,)`` reference wrist position (world).
+        ref_rot: ``(3, 3)`` reference wrist rotation (world).
+        lateral: Funnel radius (m).
+        angle_deg: Funnel orientation tolerance (deg).
+        step: Advance (m) inside the funnel.
+    """
+    axis = np.asarray(ref_rot, dtype=np.float64)[:, 1]
+    e = np.asarray(pos, dtype=np.float64) - np.asarray(ref_pos, dtype=np.float64)
+    along = float(e @ axis)
+    off_axis = float(np.linalg.norm(e - along * axis))
+    turn = Rotation.from_matrix(np.asarray(ref_rot) @ np.asarray(rot).T).magnitude()
+    inside = off_axis < lateral and np.degrees(turn) < angle_deg
+    keep = max(0.0, along - step) if inside else max(0.0, along)
+    return np.asarray(ref_pos, dtype=np.float64) + keep * axis
+
+
 def check_scripted_config(config: Any) -> None:
     """Raise ``ValueError`` unless ``config`` (a ``LatentEnvConfig``) can run the script.
 
@@ -143,6 +193,7 @@ class ScriptedGrasp:
         self._lift_from: np.ndarray | None = None
         self._k = 0
         self._best, self._best_k = np.inf, 0  # nearest approach to the pre-grasp, and when
+        self._frozen: tuple[np.ndarray, np.ndarray] | None = None  # the target once closing
 
     def _targets(self) -> tuple[np.ndarray, np.ndarray, float]:
         """Wrist target position, rotation and the current distance to the reference."""
@@ -166,7 +217,12 @@ class ScriptedGrasp:
             t = (self._k - self.grasped_at - SETTLE_DECISIONS) * self._decision_s
             rise = LIFT_HEIGHT * min(1.0, max(0.0, t / LIFT_S))
             return self._lift_from + np.array([0.0, 0.0, rise]), ref_rot, dist
-        return ref_pos, ref_rot, dist
+        if self._closing and FREEZE_ON_CLOSE:
+            if self._frozen is None:
+                self._frozen = (ref_pos.copy(), ref_rot.copy())
+            return self._frozen[0], self._frozen[1], dist
+        wrist_rot = d.xmat[self._wrist].reshape(3, 3)
+        return funnel_target(d.xpos[self._wrist], wrist_rot, ref_pos, ref_rot), ref_rot, dist
 
     def _update_phase(self, grasped: bool) -> None:
         if grasped and self.grasped_at is None:

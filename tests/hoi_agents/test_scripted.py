@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -21,6 +22,8 @@ def test_constants():
     assert sc.CLOSE_DISTANCE == 0.02 and sc.SETTLE_DECISIONS == 8
     assert sc.LIFT_HEIGHT == 0.25 and sc.LIFT_S == 2.5
     assert sc.STALL_DECISIONS == 10 and sc.STALL_PROGRESS == 0.005
+    assert sc.FUNNEL_LATERAL == 0.02 and sc.FUNNEL_ANGLE_DEG == 10.0 and sc.FUNNEL_STEP == 0.01
+    assert sc.FREEZE_ON_CLOSE is True
 
 
 def test_wrist_twist_is_the_error_over_the_time_constant_in_the_heading_frame():
@@ -43,6 +46,29 @@ def test_pre_grasp_point_retreats_along_the_approach_direction():
     top = Rotation.from_euler("x", 90, degrees=True).as_matrix()  # wrist y up: from above
     np.testing.assert_allclose(sc.pre_grasp_point(ref, top, 0.06), [0.1, 0.0, 1.06], atol=1e-12)
     assert sc.PRE_GRASP_RETREAT == 0.06
+
+
+def test_funnel_target_moves_in_along_the_axis_only_inside_the_funnel():
+    ref = np.array([0.2, 0.0, 1.0])
+    eye = np.eye(3)  # approach axis: world +y
+
+    def back(y: float) -> np.ndarray:
+        return ref + np.array([0.0, y, 0.0])
+
+    on_axis = ref + np.array([0.005, 0.05, 0.0])  # 5 mm off the axis, 5 cm back
+    np.testing.assert_allclose(sc.funnel_target(on_axis, eye, ref, eye), back(0.04))
+    off_axis = ref + np.array([0.03, 0.05, 0.0])  # 3 cm off: stay at 5 cm back, on the axis
+    np.testing.assert_allclose(sc.funnel_target(off_axis, eye, ref, eye), back(0.05))
+    turned = Rotation.from_euler("y", 15, degrees=True).as_matrix()  # 15 deg off: stay back
+    np.testing.assert_allclose(sc.funnel_target(on_axis, turned, ref, eye), back(0.05))
+    near = ref + np.array([0.0, 0.004, 0.0])  # the last step ends at the reference, never beyond it
+    np.testing.assert_allclose(sc.funnel_target(near, eye, ref, eye), ref)
+    past = ref - np.array([0.0, 0.03, 0.0])  # in front of the reference: target the reference
+    np.testing.assert_allclose(sc.funnel_target(past, eye, ref, eye), ref)
+    top = Rotation.from_euler("x", 90, degrees=True).as_matrix()  # axis up: from above
+    above = ref + np.array([0.0, 0.0, 0.05])
+    np.testing.assert_allclose(sc.funnel_target(above, top, ref, top), ref + np.array([0, 0, 0.04]),
+                               atol=1e-12)  # fmt: skip
 
 
 def test_config_check_names_what_is_missing():
@@ -88,6 +114,24 @@ def test_scripted_grasp_steers_only_the_twist_and_blend_and_closes_the_distance(
     assert ctrl.phase in ("approach", "align")
     pre = sc.pre_grasp_point(*(x[0] for x in base.reference_world()))
     assert np.linalg.norm(pre - base.data.xpos[wrist]) < 0.5 * d0  # measured: 0.42 -> 0.18 m
+
+
+def test_the_wrist_target_stays_where_the_reference_was_when_the_closing_began(env):
+    obs, _ = env.reset(seed=1)
+    base = env.unwrapped
+    ctrl = sc.ScriptedGrasp(env)
+    ctrl(obs)
+    ctrl.phase, ctrl._closing = "align", True
+    ref_pos, ref_rot = (x[0].copy() for x in base.reference_world())
+    np.testing.assert_allclose(ctrl._targets()[0], ref_pos)
+    q = base.data.qpos
+    adr = base.model.jnt_qposadr[base.model.body("object").jntadr[0]]
+    q[adr : adr + 3] += [0.03, -0.02, 0.01]  # the object moves: the reference with it
+    mujoco.mj_forward(base.model, base.data)
+    assert np.linalg.norm(base.reference_world()[0][0] - ref_pos) > 0.03
+    target_pos, target_rot, _ = ctrl._targets()
+    np.testing.assert_allclose(target_pos, ref_pos)
+    np.testing.assert_allclose(target_rot, ref_rot)
 
 
 def test_scripted_grasp_refuses_an_env_without_the_twist():
