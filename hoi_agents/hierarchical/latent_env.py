@@ -155,6 +155,11 @@ class LatentEnvConfig:
     """Wrist speed (m/s) per unit of the linear twist actions."""
     wrist_turn_speed: float = WRIST_TURN_SPEED
     """Wrist turn rate (rad/s) per unit of the angular twist actions."""
+    twist_clamp: bool = True
+    """With ``wrist_control``, take the hinges whose held targets sit at a bound out of the
+    twist's least squares (:data:`~hoi_agents.hierarchical.wrist_control.CLAMP_ITERATIONS`),
+    so the other hinges make up their share (false: solve once, the policies trained before
+    this option)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "residual_joints", tuple(self.residual_joints))
@@ -477,7 +482,8 @@ class LatentGraspEnv(gym.Wrapper):
 
         With a ``twist`` (``wrist_control``) its hinge step (:meth:`twist_step`) is added.
         """
-        step = res if twist is None else res + self.twist_step(twist)
+        position = self._held + res if self.config.twist_clamp else None
+        step = res if twist is None else res + self.twist_step(twist, position)
         self._held = np.clip(self._held + step, -1.0, 1.0)
 
     @property
@@ -490,18 +496,21 @@ class LatentGraspEnv(gym.Wrapper):
         R = self._base.data.xmat[self._pelvis_body]
         return heading_frame(float(R[0]), float(R[3]))
 
-    def twist_step(self, twist: np.ndarray) -> np.ndarray:
+    def twist_step(self, twist: np.ndarray, position: np.ndarray | None = None) -> np.ndarray:
         """Step of the residual hinges' PD targets (env action units) for a wrist twist.
 
         :func:`~hoi_agents.hierarchical.wrist_control.twist_step` at the current state: the
         wrist's Jacobian over the residual hinges, the pelvis heading, the decision's
-        duration (``llc_steps`` policy steps), at most ``residual_scale`` per hinge.
+        duration (``llc_steps`` policy steps), at most ``residual_scale`` per hinge; with
+        ``position`` (the held targets the step starts from) hinges at their bounds are
+        taken out of the solve (``twist_clamp``).
         """
         b, cfg = self._base, self.config
         J = wrist_jacobian(b.model, b.data, self._wrist_body, self._twist_dofs)
         return twist_step(J, self.heading(), twist, self.decision_s,
                           self._half[self.residual_index], cfg.residual_scale, cfg.wrist_speed,
-                          cfg.wrist_turn_speed, weights=self._twist_weights)  # fmt: skip
+                          cfg.wrist_turn_speed, weights=self._twist_weights,
+                          position=position)  # fmt: skip
 
     def finger_blend_target(self) -> np.ndarray:
         """``(45,)`` finger hinge angles the blend drives towards (``finger_blend_squeeze``).

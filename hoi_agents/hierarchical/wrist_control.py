@@ -26,6 +26,12 @@ WRIST_TURN_SPEED: Final[float] = 1.0
 DLS_DAMPING: Final[float] = 0.01
 """``lambda`` of the damped least squares (m and rad alike; ours, the value with which a
 scripted lift of 10 cm/s carried the box 2.7-3.6 s off the table from grasped starts)."""
+CLAMP_ITERATIONS: Final[int] = 4
+"""Re-solves of :func:`twist_step` with the hinges whose targets the step would push past
+their bounds taken out (the joint-limit clamping of damped least squares). Without them a
+hinge at its bound keeps its share of the step, which the bound then drops, and the wrist
+stalls: the scripted approach to the sphere stopped 4-6.5 cm short of the reference with the
+right collar's twist or the wrist at its bound (4 episodes traced)."""
 
 
 def hinge_dofs(model: mujoco.MjModel, actuators: np.ndarray) -> np.ndarray:
@@ -67,6 +73,7 @@ def twist_step(
     turn_speed: float = WRIST_TURN_SPEED,
     damping: float = DLS_DAMPING,
     weights: np.ndarray | None = None,
+    position: np.ndarray | None = None,
 ) -> np.ndarray:
     """The hinge step (in half-range units) that moves the wrist by one decision's twist.
 
@@ -84,12 +91,27 @@ def twist_step(
         turn_speed: rad/s per unit angular command.
         damping: ``lambda`` of :func:`dls_step`.
         weights: ``(n,)`` hinge weights of :func:`dls_step` (default all 1).
+        position: ``(n,)`` the hinges' current targets in half-range units, bounded to
+            [-1, 1]. When given, a hinge the step would push past its bound is taken out and
+            the step solved again without it (up to :data:`CLAMP_ITERATIONS` times), so the
+            other hinges make up its share; None (default) solves once.
 
     Returns:
         ``(n,)`` step of the hinges' PD targets, in half-range units.
     """
     c = np.clip(np.asarray(command, dtype=np.float64), -1.0, 1.0)
     dx = np.concatenate((heading @ (speed * c[:3]), heading @ (turn_speed * c[3:]))) * dt
-    step = dls_step(jacobian, dx, damping, weights) / np.asarray(half_range, dtype=np.float64)
+    half = np.asarray(half_range, dtype=np.float64)
+    w = np.ones(half.shape) if weights is None else np.array(weights, dtype=np.float64)
+    step = dls_step(jacobian, dx, damping, w) / half
+    if position is not None:
+        q = np.asarray(position, dtype=np.float64)
+        for _ in range(CLAMP_ITERATIONS):
+            up, down = (q + step > 1.0) & (step > 0.0), (q + step < -1.0) & (step < 0.0)
+            blocked = (w > 0.0) & (up | down)
+            if not blocked.any():
+                break
+            w[blocked] = 0.0
+            step = dls_step(jacobian, dx, damping, w) / half
     peak = float(np.max(np.abs(step))) if step.size else 0.0
     return step * (cap / peak) if peak > cap else step

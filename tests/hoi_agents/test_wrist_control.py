@@ -49,8 +49,31 @@ def test_twist_step_frames_units_and_cap():
     )
 
 
+def test_a_hinge_at_its_bound_is_taken_out_and_the_others_make_up_its_share():
+    # Two hinges move the wrist along x alike, a third along y; the first is at its upper bound.
+    J = np.zeros((6, 3))
+    J[0, 0] = J[0, 1] = J[1, 2] = 1.0
+    half = np.ones(3)
+    cmd = np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
+    kw = dict(dt=0.1, half_range=half, cap=1.0, damping=1e-9)
+    free = wc.twist_step(J, np.eye(3), cmd, **kw)
+    np.testing.assert_allclose(free, [0.0075, 0.0075, 0.0], atol=1e-9)  # shared: 1.5 cm
+    at_bound = np.array([1.0, 0.2, 0.0])
+    clamped = wc.twist_step(J, np.eye(3), cmd, position=at_bound, **kw)
+    np.testing.assert_allclose(clamped, [0.0, 0.015, 0.0], atol=1e-9)  # all on the second
+    np.testing.assert_allclose(J @ clamped, J @ free, atol=1e-9)  # the same wrist motion
+    away = wc.twist_step(J, np.eye(3), -cmd, position=at_bound, **kw)  # off the bound: free
+    np.testing.assert_allclose(away, -free, atol=1e-9)
+    inside = wc.twist_step(J, np.eye(3), cmd, position=np.zeros(3), **kw)
+    np.testing.assert_allclose(inside, free, atol=1e-12)  # nothing at a bound: one solve
+    both = wc.twist_step(J, np.eye(3), cmd, position=np.array([1.0, 1.0, 0.5]),
+                         **kw)  # fmt: skip
+    np.testing.assert_allclose(both, 0.0, atol=1e-9)  # both x hinges at their upper bounds
+
+
 def test_twist_constants():
     assert wc.WRIST_SPEED == 0.3 and wc.WRIST_TURN_SPEED == 1.0 and wc.DLS_DAMPING == 0.01
+    assert wc.CLAMP_ITERATIONS == 4
 
 
 @pytest.fixture(scope="module")
@@ -107,6 +130,35 @@ def test_a_twist_moves_the_held_targets_by_its_dls_step_and_the_wrist_that_way(p
         assert base.data.xpos[wrist, 2] - z0 > 0.05  # 1 s at 15 cm/s, PD lag included
     finally:
         env.close()
+
+
+def test_the_env_takes_the_held_targets_at_their_bounds_out_of_the_twist(priors):
+    steps = {}
+    for clamp in (True, False):
+        env = make(priors, wrist_control=True, twist_clamp=clamp)
+        try:
+            env.reset(seed=0)
+            forward = np.zeros(env.action_space.shape[0])
+            forward[-6] = 1.0
+            free = env.twist_step(forward[-6:])
+            top = int(np.argmax(np.abs(free)))
+            env._held[top] = np.sign(free[top])  # the hinge doing most of it at its bound
+            before = env._held.copy()
+            clamped = env.twist_step(forward[-6:], before)
+            env.step(forward)
+            steps[clamp] = env._held - before
+            if clamp:
+                assert clamped[top] == 0.0 and np.abs(clamped).max() > 0.0
+                np.testing.assert_allclose(steps[clamp], np.clip(before + clamped, -1, 1) - before,
+                                           atol=1e-12)  # fmt: skip
+            else:
+                np.testing.assert_allclose(steps[clamp], np.clip(before + free, -1, 1) - before,
+                                           atol=1e-12)  # fmt: skip
+        finally:
+            env.close()
+    assert LatentEnvConfig().twist_clamp  # the default
+    # The other hinges make up the share the bound dropped.
+    assert np.abs(steps[True]).sum() > np.abs(steps[False]).sum()
 
 
 def test_wrist_control_config_errors():

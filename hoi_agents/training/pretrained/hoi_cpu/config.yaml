@@ -68,6 +68,7 @@ policy:
     right_ankle: 1.0e-06
   wrist_speed: 0.3
   wrist_turn_speed: 1.0
+  twist_clamp: false
 stages:
   two_stage: false
   switch_steps: 0
