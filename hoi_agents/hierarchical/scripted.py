@@ -216,7 +216,8 @@ class ScriptedGrasp:
             assert self._lift_from is not None and self.grasped_at is not None
             t = (self._k - self.grasped_at - SETTLE_DECISIONS) * self._decision_s
             rise = LIFT_HEIGHT * min(1.0, max(0.0, t / LIFT_S))
-            return self._lift_from + np.array([0.0, 0.0, rise]), ref_rot, dist
+            rot = ref_rot if self._frozen is None else self._frozen[1]
+            return self._lift_from + np.array([0.0, 0.0, rise]), rot, dist
         if self._closing and FREEZE_ON_CLOSE:
             if self._frozen is None:
                 self._frozen = (ref_pos.copy(), ref_rot.copy())
@@ -230,7 +231,10 @@ class ScriptedGrasp:
         if (self.phase != "lift" and self.grasped_at is not None and self.env.stage == 2
                 and self._k - self.grasped_at >= SETTLE_DECISIONS):  # fmt: skip
             self.phase = "lift"
-            self._lift_from = self._base.reference_world()[0][0].copy()
+            # From where the wrist was held (the frozen target), not from where the reference
+            # has gone since: a jump of the target there shook the mug out of the hand.
+            held = self._base.reference_world()[0][0] if self._frozen is None else self._frozen[0]
+            self._lift_from = held.copy()
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """The next action for the env's current state (``obs``: its raw observation)."""
