@@ -20,7 +20,8 @@ its goal observations) and steers the wrist with the twist actions in three phas
    the env's ``finger_blend_ramp_s``) and stays there, and the wrist target stays where the
    reference was when the closing began (:data:`FREEZE_ON_CLOSE`);
 3. **lift** (stage 2 only), :data:`SETTLE_DECISIONS` decisions after the stage-1 grasp
-   condition first holds: the wrist target rises :data:`LIFT_HEIGHT` over :data:`LIFT_S`.
+   condition first holds: the wrist target rises :data:`LIFT_HEIGHT` over :data:`LIFT_S`
+   from where the closing held it, in the orientation it held.
 
 The latents and the residual actions stay zero (the priors' zero skills; the held hinges move
 by the twist alone). It is a diagnostic baseline for the report (``--scripted``): it separates

@@ -134,6 +134,30 @@ def test_the_wrist_target_stays_where_the_reference_was_when_the_closing_began(e
     np.testing.assert_allclose(target_rot, ref_rot)
 
 
+def test_the_lift_rises_from_where_the_wrist_was_held(env):
+    stage = env.stage
+    env.set_stage(2)
+    try:
+        obs, _ = env.reset(seed=2)
+        base = env.unwrapped
+        ctrl = sc.ScriptedGrasp(env)
+        ctrl(obs)
+        held_pos = base.reference_world()[0][0] + np.array([0.02, 0.0, -0.01])
+        held_rot = Rotation.from_euler("z", 0.3).as_matrix()
+        ctrl.phase, ctrl._closing, ctrl._frozen = "align", True, (held_pos, held_rot)
+        ctrl.grasped_at = ctrl._k - sc.SETTLE_DECISIONS
+        ctrl._update_phase(True)
+        assert ctrl.phase == "lift"
+        target_pos, target_rot, _ = ctrl._targets()
+        np.testing.assert_allclose(target_pos, held_pos)  # the rise starts there, at zero
+        np.testing.assert_allclose(target_rot, held_rot)
+        ctrl._k += round(sc.LIFT_S / env.decision_s)
+        top = held_pos + np.array([0.0, 0.0, sc.LIFT_HEIGHT])
+        np.testing.assert_allclose(ctrl._targets()[0], top, atol=1e-9)
+    finally:
+        env.set_stage(stage)
+
+
 def test_scripted_grasp_refuses_an_env_without_the_twist():
     class Fake:
         config = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", finger_blend=True)
