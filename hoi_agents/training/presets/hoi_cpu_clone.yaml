@@ -11,14 +11,18 @@
 # the finger blend between the pre-shape of the reference's grip (finger_blend_open) and the
 # reference grasp, its weight ramped over 1.2 s (finger_blend_ramp_s): with the hand prior's
 # fingers and an unramped blend the scripted grasp lifted the free object in none of 24
-# standing starts, with these in 7 of 24. Before PPO, 600 episodes of the scripted grasp
+# standing starts, with these in 7 of 24. Before PPO, 1200 episodes of the scripted grasp
 # (hoi_agents.hierarchical.scripted) are cloned into the policy, its value net and its
-# observation normaliser. One stage (the object free from the start, a quarter of the envs with
-# it fixed): the scripted grasp lifts the free object, so the clone learns the lift too. PPO at
-# lr 1e-5: at 5e-5 the clone's standing-start grasp success (box 6 of 10) was gone after 61k
-# steps (the approach got quicker and sloppier and pushed the object away). Exploration
-# noise: sigma e^-2.3 on the latents and the blend, e^-3 on the twist (noise on a held target is
-# a random walk of the arm).
+# observation normaliser (cloned from the script before its lift started from the held wrist
+# target, the policy lifted the box alone: 19 of 20 held-out box episodes, 0 of the mug's;
+# from the current script 12 of 20 and 6 of 20). One stage (the object free from the
+# start, a quarter of the envs with it fixed): the scripted grasp lifts the free object, so the
+# clone learns the lift too. PPO at lr 1e-5 for 10 updates (10,240 steps), then the run ends:
+# longer PPO lowered what the clone does (this run's later checkpoints: stage-1 grasp 0.50 ->
+# 0.375, grasp success 0.25 -> 0.175 at 20k steps; at lr 5e-5 the box success was gone after
+# 61k steps, the approach quicker and sloppier, pushing the object away). Exploration noise:
+# sigma e^-2.3 on the latents and the blend, e^-3 on the twist (noise on a held target is a
+# random walk of the arm).
 name: hoi_cpu_clone
 kind: hoi
 env:
@@ -55,6 +59,6 @@ ppo:
   log_std_held: -3.0
   pi_net_arch: [256, 256]
   vf_net_arch: [256, 256]
-imitate_episodes: 600
-total_steps: 3000000
+imitate_episodes: 1200
+total_steps: 10240
 checkpoint_every: 10

@@ -1,4 +1,4 @@
-name: hoi_cpu_clone
+name: hoi_cpu_lift2
 kind: hoi
 env:
   id: hoi_envs:FullBodyGrasp-v0
@@ -68,7 +68,7 @@ policy:
     right_ankle: 1.0e-06
   wrist_speed: 0.3
   wrist_turn_speed: 1.0
-  twist_clamp: false
+  twist_clamp: true
 stages:
   two_stage: false
   switch_steps: 0
@@ -98,11 +98,12 @@ ppo:
   log_std_held: -3.0
 normalize_obs: true
 obs_clip: 10.0
-total_steps: 3000000
+total_steps: 30720
 checkpoint_every: 10
 init_from: ''
 init_hold_still: false
-imitate_episodes: 600
+imitate_episodes: 1200
 imitate_epochs: 30
+imitate_dagger_episodes: 0
 seed: 0
 device: cpu
