@@ -22,6 +22,12 @@ from hoi_envs.envs.base import (
     HumanoidEnv,
     humanoid_fallen,
 )
+from hoi_envs.envs.external_drive import (
+    EXTERNAL_JOINTS,
+    GRAVITY,
+    ExternalDrive,
+    ScriptedPoses,
+)
 from hoi_envs.envs.frame import FrameProduct, StateFrame
 from hoi_envs.envs.step_features import BodyRows, joint_batches
 from hoi_envs.task.features import (
@@ -60,6 +66,7 @@ __all__ = [
     "STANDING_POSE",
     "BodyPriorEnv",
     "BodyPriorSnapshot",
+    "ExternalDrive",
 ]
 
 
@@ -141,6 +148,26 @@ class BodyPriorEnv(HumanoidEnv):
     ``info["enc_cond"]`` use the targets the step's action pursued, the observation's goal
     blocks already show the new ones.
 
+    ## External drive (option)
+    ``external_drive`` (:class:`~hoi_envs.envs.external_drive.ExternalDrive` or a mapping of its
+    fields; ours) drives the trunk and the right arm from outside in a share of the episodes, as
+    the hand-object policy's wrist twist does: drawn at each reset with probability ``share``,
+    the PD targets of the hinges of :data:`~hoi_envs.envs.external_drive.EXTERNAL_JOINTS`
+    (spine1-3, right collar, shoulder, elbow: 18 hinges, :attr:`external_actuators`; the right
+    wrist is rigid in this model) start at the episode's starting angles and follow a scripted
+    sequence of poses (:class:`~hoi_envs.envs.external_drive.ScriptedPoses`: minimum-jerk moves
+    of ``move_s`` s to uniform draws from the commandable ranges shrunk towards the standing
+    pose by ``amplitude``, the spine's by ``spine_amplitude``, each held ``hold_s`` s); the
+    policy's actions for those hinges are ignored. A driven episode also draws a load in
+    ``load_kg`` whose weight pulls the right hand down. :attr:`external_driven`,
+    :attr:`external_targets` and :attr:`external_load_kg` tell the current episode's.
+    Observation, ``disc_obs``, ``enc_cond`` and rewards are unchanged: the driven joints' state
+    is already in ``phi_b`` (their rotations, positions and velocities), and the discriminator
+    and encoder see the driven motion as any other (a driven trunk that looks unnatural costs
+    style reward the legs cannot earn back; the policy still learns what keeps the body up under
+    it). With ``share == 0`` (the default) the env draws no extra random numbers: episodes are
+    bitwise those without the option.
+
     ## Episode end
     Terminates when the humanoid falls: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head
     below ``FALL_HEAD_HEIGHT`` (fractions of the body height; a fallen or kneeling body
@@ -154,7 +181,19 @@ class BodyPriorEnv(HumanoidEnv):
     | ``reset_noise`` | 0.05 rad |
     | ``reward_config`` | :class:`hoi_envs.task.rewards.BodyPriorRewardConfig` or its fields |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` |
+    | ``external_drive`` | ``None`` (off); :class:`ExternalDrive` or its fields (below) |
     | ``render_mode``, ``width``, ``height`` | None, 640, 480 |
+
+    ``external_drive`` fields (:class:`~hoi_envs.envs.external_drive.ExternalDrive`):
+
+    | field | default | meaning |
+    |---|---|---|
+    | ``share`` | 0.0 | share of episodes driven (0: off) |
+    | ``amplitude`` | 0.5 | right-arm poses: fraction of the way to a uniform range draw |
+    | ``spine_amplitude`` | 0.2 | the same for the spine |
+    | ``move_s`` | (0.5, 2.0) | range of a move's duration (s) |
+    | ``hold_s`` | (0.0, 1.0) | range of a hold's duration (s) |
+    | ``load_kg`` | (0.0, 0.0) | range of the load in the right hand per driven episode (kg) |
 
     See also :mod:`hoi_envs.envs.base` (PD control, contact forces, divergence).
 
@@ -163,6 +202,8 @@ class BodyPriorEnv(HumanoidEnv):
     * v0, revised before the priors were retrained (same id): ``pd_reference`` option;
       targets resampled after the step's reward (the step that ends a target window is
       rewarded against that window's targets); divergence on the velocity norm.
+    * v0, ``external_drive`` option (same id; off by default, episodes unchanged): the trunk
+      and right arm driven from outside in a share of the episodes, with a load in the hand.
     """
 
     variant = "body"
@@ -174,6 +215,7 @@ class BodyPriorEnv(HumanoidEnv):
         reset_noise: float = DEFAULT_RESET_NOISE,
         reward_config: BodyPriorRewardConfig | Mapping[str, Any] | None = None,
         pd_reference: str = DEFAULT_PD_REFERENCE,
+        external_drive: ExternalDrive | Mapping[str, Any] | None = None,
         render_mode: str | None = None,
         width: int = DEFAULT_RENDER_SIZE[0],
         height: int = DEFAULT_RENDER_SIZE[1],
@@ -187,6 +229,7 @@ class BodyPriorEnv(HumanoidEnv):
             init_qpos=init_qpos,
             reset_noise=reset_noise,
             reward_config=reward_config,
+            external_drive=external_drive,
         )
         self.init_qvel_bank: np.ndarray | None = None
         if isinstance(init_qpos, str):
@@ -227,6 +270,66 @@ class BodyPriorEnv(HumanoidEnv):
         self._disc_index = self._body.disc_index(self._plan)
         self._wrist_linvel_row = self._body.linvel_row(self._wrist)
         self._head_z = self._frame.offsets["xpos"] + 3 * int(self._head_id) + 2
+        self._init_external_drive(external_drive)
+
+    # ------------------------------------------------------------------ external drive
+    def _init_external_drive(self, value: ExternalDrive | Mapping[str, Any] | None) -> None:
+        self.external_drive = ExternalDrive.from_value(value)
+        """The external-drive settings (share 0: off)."""
+        drive = self.external_drive
+        ext = np.flatnonzero([n[:-2] in EXTERNAL_JOINTS for n in self.actuator_names])
+        self._external_act = ext
+        spine = np.array([self.actuator_names[i].startswith("spine") for i in ext])
+        amplitude = np.where(spine, drive.spine_amplitude, drive.amplitude)
+        self._script = ScriptedPoses(self._ctrl_lo[ext], self._ctrl_hi[ext],
+                                     self.standing_hinges[ext], amplitude, drive,
+                                     1.0 / POLICY_HZ)  # fmt: skip
+        self._hand_body = int(self.model.body("right_wrist").id)
+        self._external_driven = False
+        self._external_load = 0.0
+
+    @property
+    def external_actuators(self) -> np.ndarray:
+        """Actuator indices of the hinges the external drive moves (a copy)."""
+        return self._external_act.copy()
+
+    @property
+    def external_driven(self) -> bool:
+        """Whether the current episode's trunk and right arm follow the script."""
+        return self._external_driven
+
+    @property
+    def external_targets(self) -> np.ndarray | None:
+        """The driven hinges' PD targets for the next step (a copy), None when not driven."""
+        return self._script.target.copy() if self._external_driven else None
+
+    @property
+    def external_load_kg(self) -> float:
+        """The load (kg) pulling the right hand down this episode (0 when none)."""
+        return self._external_load
+
+    def _reset_external_drive(self, start: np.ndarray) -> None:
+        """Draw whether this episode is driven (no draws at share 0) and start its script."""
+        drive = self.external_drive
+        self._external_driven = False
+        self._external_load = 0.0
+        if drive.share == 0.0:
+            return
+        rng = self.np_random
+        self._external_driven = bool(rng.random() < drive.share)
+        if self._external_driven:
+            self._script.reset(start[self._external_act], rng)
+            lo, hi = drive.load_kg
+            self._external_load = float(rng.uniform(lo, hi)) if hi > 0 else 0.0
+        # NOTE: mj_resetData clears xfrc_applied before every reset; the load stays all episode.
+        self.data.xfrc_applied[self._hand_body, 2] = -GRAVITY * self._external_load
+
+    def _pd_targets_into(self, a: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """The base PD targets, the driven hinges' replaced by the script's in a driven episode."""
+        out = super()._pd_targets_into(a, out)
+        if self._external_driven:
+            out[self._external_act] = self._script.target
+        return out
 
     # ------------------------------------------------------------------ targets
     def _sample_targets(self) -> None:
@@ -279,6 +382,7 @@ class BodyPriorEnv(HumanoidEnv):
         self.data.qvel[:] = 0.0 if self.init_qvel_bank is None else self.init_qvel_bank[i]
         mujoco.mj_kinematics(self.model, self.data)
         self._sample_targets()
+        self._reset_external_drive(q[self._act_qpos])
 
     def _snapshot(self) -> BodyPriorSnapshot:
         src = self._frame.array()
@@ -322,3 +426,5 @@ class BodyPriorEnv(HumanoidEnv):
         self._steps_to_resample -= 1
         if self._steps_to_resample <= 0:
             self._sample_targets()
+        if self._external_driven:
+            self._script.advance(self.np_random)

@@ -1,0 +1,205 @@
+"""Scripted motion of the trunk and right arm, driven from outside the body prior.
+
+The hand-object policy moves the spine and the right arm of the body prior's humanoid from
+outside (its wrist-twist controller steps those hinges' PD targets). :class:`ExternalDrive`
+configures the same situation in ``BodyPrior-v0``: in a share of its episodes the PD targets
+of :data:`EXTERNAL_JOINTS` follow a scripted sequence of reach poses
+(:class:`ScriptedPoses`) whatever the policy's action, and optionally a load pulls the right
+hand down. The script is pure numpy over the env's random generator; the env owns the seam
+(its PD targets, :meth:`hoi_envs.envs.body_prior.BodyPriorEnv._pd_targets_into`).
+
+Each segment of the script moves the targets from where they are to a new pose with a
+minimum-jerk profile (:func:`min_jerk`) over a random move time, then holds them for a
+random hold time, then moves to the next pose. A pose is a uniform draw from the hinges'
+commandable ranges shrunk towards the standing pose by ``amplitude`` (the right arm's) or
+``spine_amplitude``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+EXTERNAL_JOINTS: tuple[str, ...] = (
+    "spine1",
+    "spine2",
+    "spine3",
+    "right_collar",
+    "right_shoulder",
+    "right_elbow",
+    "right_wrist",
+)
+"""Joints whose hinges an external controller drives: the hinges the hand-object policy's
+wrist twist moves (spine and right arm). The ``body`` model's right wrist is rigid (no
+hinges), so there the drive covers the other six joints' 18 hinges."""
+
+DEFAULT_EXTERNAL_AMPLITUDE: float = 0.5
+"""Right-arm pose draws shrunk halfway towards the standing pose (ours): reaches over half
+of each arm hinge's range, e.g. the shoulder raised forwards by up to 1.2 rad. Measured on
+the shipped cpu body prior, 20 library starts, spine still: upright in 1 of 20 ten-second
+episodes (zero action 5 of 20; 16 and 6 of 20 undriven)."""
+DEFAULT_EXTERNAL_SPINE_AMPLITUDE: float = 0.2
+"""Spine pose draws shrunk to a fifth of the way (ours): forward bends of up to 0.18 rad per
+spine joint (0.54 rad for the trunk), twists of up to 0.24 rad. The hand-object policy's
+wrist twist keeps the spine nearly still (its spine weight 0.01) and its residuals move it
+a little; at 0.5 (trunk bends up to 1.35 rad) the shipped prior and zero action both stayed
+upright in 0 of 10 episodes with the arm driven too (measured)."""
+DEFAULT_EXTERNAL_MOVE_S: tuple[float, float] = (0.5, 2.0)
+"""Range (s) of the time a move from one pose to the next takes (ours: the scripted reach's
+0.5-2 s approach to the grasp)."""
+DEFAULT_EXTERNAL_HOLD_S: tuple[float, float] = (0.0, 1.0)
+"""Range (s) of the time a pose is held before the next move (ours: a grasp's closing and a
+pause)."""
+GRAVITY: float = 9.81
+"""Gravity (m/s^2) of the load's weight (the scene's gravity)."""
+
+
+def min_jerk(u: np.ndarray | float) -> np.ndarray | float:
+    """The minimum-jerk profile ``10 u^3 - 15 u^4 + 6 u^5`` of the progress ``u`` in [0, 1].
+
+    Zero velocity and acceleration at both ends; ``u`` outside [0, 1] is clipped.
+    """
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+
+
+def _check_range(name: str, value: Any, lo: float, hi: float = math.inf) -> tuple[float, float]:
+    """``value`` as an ordered ``(a, b)`` pair of finite numbers with ``lo <= a <= b <= hi``."""
+    try:
+        a, b = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (min, max) pair of numbers, got {value!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b) and lo <= a <= b <= hi):
+        raise ValueError(f"{name} must be a (min, max) pair with {lo} <= min <= max"
+                         f"{'' if hi == math.inf else f' <= {hi}'}, got {value!r}")  # fmt: skip
+    return a, b
+
+
+@dataclass(frozen=True)
+class ExternalDrive:
+    """How ``BodyPrior-v0`` drives its trunk and right arm from outside (ours).
+
+    Attributes are validated on construction (a :class:`ValueError` names the bad value and
+    the valid range).
+    """
+
+    share: float = 0.0
+    """Share of episodes (drawn per reset) whose :data:`EXTERNAL_JOINTS` follow the script;
+    0 leaves every episode as without the option (no extra random draws)."""
+    amplitude: float = DEFAULT_EXTERNAL_AMPLITUDE
+    """How far the right arm's pose draws reach from the standing pose towards a uniform draw
+    from the commandable range, in [0, 1] (0: held at the standing pose)."""
+    spine_amplitude: float = DEFAULT_EXTERNAL_SPINE_AMPLITUDE
+    """The same for the spine's hinges, in [0, 1]."""
+    move_s: tuple[float, float] = DEFAULT_EXTERNAL_MOVE_S
+    """Range (s) of each move's duration (> 0)."""
+    hold_s: tuple[float, float] = DEFAULT_EXTERNAL_HOLD_S
+    """Range (s) of each hold's duration (>= 0)."""
+    load_kg: tuple[float, float] = (0.0, 0.0)
+    """Range (kg) of the load drawn per driven episode: its weight pulls the right hand down
+    (a force at the hand's centre of mass; its inertia is not modelled)."""
+
+    def __post_init__(self) -> None:
+        share = float(self.share)
+        if not 0.0 <= share <= 1.0:
+            raise ValueError(f"external_drive share must lie in [0, 1], got {self.share!r}")
+        for name in ("amplitude", "spine_amplitude"):
+            value = float(getattr(self, name))
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"external_drive {name} must lie in [0, 1], got "
+                                 f"{getattr(self, name)!r}")  # fmt: skip
+            object.__setattr__(self, name, value)
+        move = _check_range("external_drive move_s", self.move_s, 0.0)
+        if move[0] <= 0.0:
+            raise ValueError(f"external_drive move_s must be > 0 s, got {self.move_s!r}")
+        object.__setattr__(self, "share", share)
+        object.__setattr__(self, "move_s", move)
+        object.__setattr__(self, "hold_s", _check_range("external_drive hold_s", self.hold_s, 0.0))
+        object.__setattr__(self, "load_kg",
+                           _check_range("external_drive load_kg", self.load_kg, 0.0))  # fmt: skip
+
+    @classmethod
+    def from_value(cls, value: ExternalDrive | Mapping[str, Any] | None) -> ExternalDrive:
+        """An :class:`ExternalDrive` from ``None`` (off), an instance or a mapping of fields.
+
+        Raises:
+            ValueError: Unknown field names (the valid ones are listed), bad values, or
+                another type.
+        """
+        if value is None:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            names = [f.name for f in fields(cls)]
+            unknown = sorted(set(value) - set(names))
+            if unknown:
+                raise ValueError(f"unknown external_drive field(s) {unknown}; valid: {names}")
+            return cls(**value)
+        raise ValueError(f"external_drive must be None, an ExternalDrive or a mapping of its "
+                         f"fields, got {type(value).__name__}")  # fmt: skip
+
+
+class ScriptedPoses:
+    """The PD targets of the driven hinges over one episode: moves and holds between poses.
+
+    Args:
+        lo: ``(n,)`` lower ends of the hinges' commandable ranges (rad).
+        hi: ``(n,)`` upper ends.
+        rest: ``(n,)`` the standing pose the draws are shrunk towards (inside the ranges).
+        amplitude: ``(n,)`` per hinge, how far draws reach from ``rest`` (in [0, 1]).
+        drive: The move and hold times.
+        dt: Duration (s) of one policy step.
+    """
+
+    def __init__(self, lo: Sequence[float], hi: Sequence[float], rest: Sequence[float],
+                 amplitude: Sequence[float], drive: ExternalDrive, dt: float) -> None:  # fmt: skip
+        self.lo, self.hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+        rest, self.amplitude = np.asarray(rest, np.float64), np.asarray(amplitude, np.float64)
+        shapes = {a.shape for a in (self.lo, self.hi, rest, self.amplitude)}
+        if len(shapes) != 1 or not np.all(self.lo <= self.hi):
+            raise ValueError(f"lo, hi, rest and amplitude must be equal-shaped with lo <= hi, "
+                             f"got shapes {self.lo.shape}, {self.hi.shape}, {rest.shape}, "
+                             f"{self.amplitude.shape}")  # fmt: skip
+        self.rest = np.clip(rest, self.lo, self.hi)
+        if not np.all((self.amplitude >= 0) & (self.amplitude <= 1)):
+            raise ValueError(f"amplitude must lie in [0, 1], got {self.amplitude}")
+        if not dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {dt}")
+        self.drive, self.dt = drive, float(dt)
+        self.target = self.rest.copy()
+        self._from = self._to = self.target
+        self._move = self._hold = self._k = 0
+
+    def sample_pose(self, rng: np.random.Generator) -> np.ndarray:
+        """A pose: a uniform draw from the ranges shrunk towards :attr:`rest` by the amplitude."""
+        u = rng.uniform(self.lo, self.hi)
+        return self.rest + self.amplitude * (u - self.rest)
+
+    def _steps(self, rng: np.random.Generator, bounds: tuple[float, float]) -> int:
+        return round(rng.uniform(*bounds) / self.dt)
+
+    def reset(self, start: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Start at ``start`` (clipped to the ranges) and plan the first move; the target."""
+        self.target = np.clip(np.asarray(start, np.float64), self.lo, self.hi)
+        self._next_segment(rng)
+        return self.target
+
+    def _next_segment(self, rng: np.random.Generator) -> None:
+        self._from, self._to = self.target, self.sample_pose(rng)
+        self._move = max(1, self._steps(rng, self.drive.move_s))
+        self._hold = self._steps(rng, self.drive.hold_s)
+        self._k = 0
+
+    def advance(self, rng: np.random.Generator) -> np.ndarray:
+        """The targets one policy step later (a new array); plans the next move when due."""
+        if self._k >= self._move + self._hold:
+            self._next_segment(rng)
+        self._k += 1
+        s = min_jerk(self._k / self._move)
+        self.target = self._from + s * (self._to - self._from)
+        return self.target
