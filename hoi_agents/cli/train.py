@@ -239,12 +239,20 @@ def resume_training(
     n_envs: int | None = None,
     progress_bar: bool = False,
 ) -> AdversarialPPO:
-    """Continue ``run_dir`` from its newest checkpoint until ``total_steps``."""
+    """Continue ``run_dir`` from its newest checkpoint until ``total_steps``.
+
+    The run's ``config.yaml`` (with the overrides) is the config the continued run trains
+    with and the one its new checkpoints record (``run_config``, the env :func:`load_prior
+    <hoi_agents.training.prior.load_prior>` rebuilds), also where the checkpoint it continues
+    from recorded another (a run seeded with another run's checkpoint, e.g. to fine-tune a
+    prior in a changed env).
+    """
     cfg = _apply_overrides(load_config(run_dir / "config.yaml"), total_steps, n_envs)
     ckpt = latest_checkpoint(run_dir)
     env = build_env(cfg)
     try:
         model = load_checkpoint(ckpt, env=env, demo_source=make_demo_source(cfg), device=cfg.device)
+        model.run_config = config_to_dict(cfg)
         _learn(model, cfg, run_dir, resumed=True, progress_bar=progress_bar)
     finally:
         env.close()

@@ -140,3 +140,20 @@ def test_keep_best_by_episode_length(tmp_path):
     )
     _, run_dir = run_training(cfg, tmp_path, progress_bar=False)
     assert read_best(run_dir)["value"] == pytest.approx(20.0)  # toy episodes last 20 steps
+
+
+def test_a_resumed_run_records_its_own_config(tmp_path):
+    # A run seeded with another run's checkpoint (a fine-tune) trains with and records the
+    # config in its run folder, not the one stored in the checkpoint it starts from.
+    cfg = toy.toy_config(name="source", total_steps=128, checkpoint_every=1)
+    source, source_dir = run_training(cfg, tmp_path, progress_bar=False)
+    seeded = tmp_path / "seeded-000"
+    (seeded / "checkpoints").mkdir(parents=True)
+    ckpt = latest_checkpoint(source_dir)
+    (seeded / "checkpoints" / ckpt.name).write_bytes(ckpt.read_bytes())
+    dump_config(cfg.replace(name="seeded", total_steps=256), seeded / "config.yaml")
+    model = resume(seeded)
+    assert model.num_timesteps == 256
+    stored = load_checkpoint(latest_checkpoint(seeded)).run_config
+    assert stored["name"] == "seeded" and stored["total_steps"] == 256
+    assert source.run_config["name"] == "source"
