@@ -34,6 +34,7 @@ alignment, diversity bonus, approx KL) from the run's logs when a run folder is 
 Usage::
 
     python -m hoi_agents.report PRIOR [--latents 32] [--episodes 20] [--out FILE]
+    python -m hoi_agents.report body --env-kwargs '{"external_drive": {"share": 1}}' --out F
 
 ``PRIOR`` is a run directory, a shipped prior folder, a checkpoint or ``hand``/``body``.
 """
@@ -44,7 +45,7 @@ import argparse
 import csv
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -226,13 +227,19 @@ def reduction(windows: np.ndarray) -> float | None:
 
 
 def body_report(prior: FrozenPrior, episodes: int = 20, steps: int = BODY_EPISODE_STEPS,
-                seed: int = 0) -> dict[str, Any]:  # fmt: skip
-    """Body figures for the prior and both baselines."""
-    env = prior.make_env(max_episode_steps=steps)
+                seed: int = 0, env_overrides: Mapping[str, Any] | None = None,
+                ) -> dict[str, Any]:  # fmt: skip
+    """Body figures for the prior and both baselines.
+
+    ``env_overrides`` replace the stored env kwargs of the checkpoint for all three (e.g.
+    ``{"external_drive": {"share": 1.0}}``: every episode's trunk and right arm driven).
+    """
+    overrides = dict(env_overrides or {})
+    env = prior.make_env(max_episode_steps=steps, **overrides)
     zs = sample_latents(episodes, prior.latent_dim, np.random.default_rng(seed))
     demo = _demo(prior, 4096, seed)
     out: dict[str, Any] = {"kind": "body", "episodes": episodes, "episode_s": steps / 30.0,
-                           "env_kwargs": prior.env_kwargs}  # fmt: skip
+                           "env_kwargs": {**prior.env_kwargs, **overrides}}  # fmt: skip
     for name, act in baseline_actors(prior, seed).items():
         runs = [rollout(env, act, z, steps, seed + i) for i, z in enumerate(zs)]
         lengths = [len(r["infos"]) for r in runs]
@@ -306,19 +313,27 @@ def training_log_figures(run_dir: Path) -> dict[str, Any]:
 
 
 def report(
-    spec: str | Path, latents: int = 32, episodes: int = 20, latest: bool = False
+    spec: str | Path,
+    latents: int = 32,
+    episodes: int = 20,
+    latest: bool = False,
+    env_overrides: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The report of a prior (see the module docstring); raises ValueError on an unknown kind.
 
     A run directory is scored on its kept-best checkpoint, or its newest with ``latest``.
+    ``env_overrides`` (body priors only) replace env kwargs of the checkpoint's env.
     """
     run_dir = Path(spec)
     is_run = run_dir.is_dir() and (run_dir / "logs").is_dir()
     prior = load_prior(latest_checkpoint(run_dir) if latest and is_run else spec)
     if prior.kind == "hand":
+        if env_overrides:
+            raise ValueError(f"env overrides {dict(env_overrides)} are for body priors; "
+                             f"{prior.source} is a hand prior")  # fmt: skip
         res = hand_report(prior, n_latents=latents)
     elif prior.kind == "body":
-        res = body_report(prior, episodes=episodes)
+        res = body_report(prior, episodes=episodes, env_overrides=env_overrides)
     else:
         raise ValueError(f"{prior.source}: config kind {prior.kind!r}; expected hand or body")
     res["checkpoint"] = str(prior.source)
@@ -338,14 +353,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--latest", action="store_true", help="a run's newest checkpoint, not its kept-best one"
     )
+    p.add_argument(
+        "--env-kwargs",
+        type=_json_object,
+        default=None,
+        metavar="JSON",
+        help="body: env kwargs over the checkpoint's, a JSON object, e.g. "
+        '\'{"external_drive": {"share": 1}}\' (needs --out)',
+    )
     return p
+
+
+def _json_object(text: str) -> dict[str, Any]:
+    """``--env-kwargs``: a JSON object (argparse reports the ValueError as a usage error)."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise argparse.ArgumentTypeError(f"not JSON ({exc}): {text!r}") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"must be a JSON object, got {text!r}")
+    return value
 
 
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.env_kwargs and args.out is None:
+        parser.error("--env-kwargs needs --out (the prior's own report.json is the one of its "
+                     "training env)")  # fmt: skip
     try:
-        res = report(args.prior, args.latents, args.episodes, args.latest)
+        res = report(args.prior, args.latents, args.episodes, args.latest, args.env_kwargs)
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -36,3 +36,39 @@ def test_spread_and_demo_distance():
     assert _spread_cm(np.repeat(tips[:1], 4, 0)) == 0.0
     demo = np.stack([tips[0], tips[0] + 0.1])
     assert _demo_distance_cm(tips, demo) == pytest.approx((0.0 + 2.0) / 2)
+
+
+def test_body_report_env_overrides_reach_the_env(monkeypatch):
+    from hoi_agents.cli.report import body_report
+    from hoi_agents.training.prior import load_prior
+
+    prior = load_prior("body")
+    made = []
+    make_env = prior.make_env
+
+    def spy(**kwargs):
+        env = make_env(**kwargs)
+        made.append(env.unwrapped)
+        return env
+
+    monkeypatch.setattr(prior, "make_env", spy)
+    drive = {"share": 1.0}
+    res = body_report(prior, episodes=1, steps=3, env_overrides={"external_drive": drive})
+    assert made[0].external_driven and made[0].external_drive.share == 1.0
+    assert res["env_kwargs"] == {**prior.env_kwargs, "external_drive": drive}
+
+
+def test_report_cli_env_kwargs_errors(tmp_path, capsys):
+    from hoi_agents.cli.report import main
+
+    for argv, message in [
+        (["body", "--env-kwargs", '{"a": 1}'], "--env-kwargs needs --out"),
+        (["body", "--env-kwargs", "{a", "--out", "x.json"], "not JSON"),
+        (["body", "--env-kwargs", "[1]", "--out", "x.json"], "must be a JSON object"),
+    ]:
+        with pytest.raises(SystemExit):
+            main(argv)
+        assert message in capsys.readouterr().err
+    out = tmp_path / "r.json"
+    assert main(["hand", "--env-kwargs", '{"a": 1}', "--out", str(out)]) == 2
+    assert "are for body priors" in capsys.readouterr().err and not out.exists()
