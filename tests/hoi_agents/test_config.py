@@ -22,7 +22,7 @@ from hoi_agents.training.hoi_config import HOI_KIND, HOIRunConfig
 def test_all_presets_load():
     assert set(preset_names()) == {
         f"{k}_{lvl}" for k in ("hand", "body", "hoi") for lvl in ("smoke", "cpu", "paper")
-    } | {"hoi_cpu_clone"}
+    } | {"hoi_cpu_clone", "body_cpu_external"}
     for name in preset_names():
         cfg = load_config(name)
         assert cfg.name == name and cfg.kind == name.split("_")[0]
@@ -82,6 +82,16 @@ def test_cpu_presets():
         assert cpu.disc.enc_learning_rate > cpu.disc.learning_rate
         assert cpu.best_metric
     assert load_config("body_cpu").env.kwargs["pd_reference"] == "standing"
+
+
+def test_body_cpu_external_is_body_cpu_with_the_external_drive_on_one_worker():
+    base, ext = load_config("body_cpu"), load_config("body_cpu_external")
+    kwargs = dict(ext.env.kwargs)
+    drive = kwargs.pop("external_drive")
+    assert kwargs == base.env.kwargs and 0 < drive["share"] < 1
+    assert ext.env.n_workers == 1 and ext.env.n_envs == base.env.n_envs
+    same = ext.replace(name=base.name, env={"kwargs": base.env.kwargs, "n_workers": 2})
+    assert same == base
 
 
 def test_run_config_does_not_repeat_the_adversarial_fields():
