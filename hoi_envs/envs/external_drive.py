@@ -39,15 +39,16 @@ hinges), so there the drive covers the other six joints' 18 hinges."""
 
 DEFAULT_EXTERNAL_AMPLITUDE: float = 0.5
 """Right-arm pose draws shrunk halfway towards the standing pose (ours): reaches over half
-of each arm hinge's range, e.g. the shoulder raised forwards by up to 1.2 rad. Measured on
+of each arm hinge's range, e.g. right_shoulder_y up to 1.2 rad. Measured on
 the shipped cpu body prior, 20 library starts, spine still: upright in 1 of 20 ten-second
 episodes (zero action 5 of 20; 16 and 6 of 20 undriven)."""
 DEFAULT_EXTERNAL_SPINE_AMPLITUDE: float = 0.2
 """Spine pose draws shrunk to a fifth of the way (ours): forward bends of up to 0.18 rad per
-spine joint (0.54 rad for the trunk), twists of up to 0.24 rad. The hand-object policy's
-wrist twist keeps the spine nearly still (its spine weight 0.01) and its residuals move it
-a little; at 0.5 (trunk bends up to 1.35 rad) the shipped prior and zero action both stayed
-upright in 0 of 10 episodes with the arm driven too (measured)."""
+spine joint (0.54 rad for the trunk), twists of up to 0.08 rad. Measured: the scripted
+grasp of the ``hoi_cpu_clone`` preset (spine weight 0.1 in its wrist twist, legs held) bent
+each spine joint forwards by at most 0.18 rad and twisted spine1 by up to 0.30 rad (12
+standing starts); at 0.5 here (trunk bends up to 1.35 rad) the shipped prior and zero action
+both stayed upright in 0 of 10 episodes with the arm driven too."""
 DEFAULT_EXTERNAL_MOVE_S: tuple[float, float] = (0.5, 2.0)
 """Range (s) of the time a move from one pose to the next takes (ours: the scripted reach's
 0.5-2 s approach to the grasp)."""
