@@ -46,15 +46,22 @@ policy:
   kl_adaptive_target: null
   lr_min: 1.0e-06
   lr_max: 0.001
-name: bodyB
+name: body_cpu_external
 kind: body
 env:
   id: hoi_envs:BodyPrior-v0
   kwargs:
     init_qpos: library
     pd_reference: standing
+    external_drive:
+      share: 0.5
+      amplitude: 0.5
+      spine_amplitude: 0.2
+      load_kg:
+      - 0.0
+      - 1.0
   n_envs: 16
-  vec_env: dummy
+  vec_env: auto
   n_workers: 1
 ppo:
   n_steps: 64
@@ -76,7 +83,7 @@ ppo:
   - 256
   - 256
   target_kl: null
-total_steps: 20000000
+total_steps: 5587200
 checkpoint_every: 25
 best_metric: rollout/ep_len_mean
 seed: 0
