@@ -47,9 +47,12 @@ def env_kwargs(cfg: HOIRunConfig) -> dict[str, Any]:
     """``gym.make`` kwargs of ``FullBodyGrasp-v0`` for a run (task-reward overrides applied)."""
     kwargs = dict(cfg.env.kwargs)
     if cfg.task_reward:
-        from hoi_envs.task.rewards import HOIRewardConfig, reward_config_from
+        from hoi_envs.task.rewards import HOIRewardConfig
+        from hoi_envs.util.options import dataclass_option
 
-        kwargs["reward_config"] = reward_config_from(HOIRewardConfig, cfg.task_reward)
+        kwargs["reward_config"] = dataclass_option(
+            HOIRewardConfig, cfg.task_reward, "reward_config"
+        )
     return kwargs
 
 

@@ -41,9 +41,9 @@ from hoi_envs.task.features.fused import heading_frame
 from hoi_envs.task.rewards import (
     BODY_PRIOR_REWARD_KEYS,
     BodyPriorRewardConfig,
-    reward_config_from,
 )
 from hoi_envs.task.step_reward import body_prior_step_reward
+from hoi_envs.util.options import dataclass_option
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from smplx_assets.scene import SceneConfig
 
@@ -247,7 +247,7 @@ class BodyPriorEnv(HumanoidEnv):
         if reset_noise < 0:
             raise ValueError(f"reset_noise must be >= 0, got {reset_noise}")
         self.reset_noise = float(reset_noise)
-        self.reward_config = reward_config_from(BodyPriorRewardConfig, reward_config)
+        self.reward_config = dataclass_option(BodyPriorRewardConfig, reward_config, "reward_config")
         self.observation_structure = {**BODY_FEATURES_STRUCTURE, "goal_root": 3, "goal_wrist": 3}
         n = sum(self.observation_structure.values())
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)
@@ -274,7 +274,7 @@ class BodyPriorEnv(HumanoidEnv):
 
     # ------------------------------------------------------------------ external drive
     def _init_external_drive(self, value: ExternalDrive | Mapping[str, Any] | None) -> None:
-        self.external_drive = ExternalDrive.from_value(value)
+        self.external_drive = dataclass_option(ExternalDrive, value, "external_drive")
         """The external-drive settings (share 0: off)."""
         drive = self.external_drive
         ext = np.flatnonzero([n[:-2] in EXTERNAL_JOINTS for n in self.actuator_names])

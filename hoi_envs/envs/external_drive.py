@@ -18,8 +18,8 @@ commandable ranges shrunk towards the standing pose by ``amplitude`` (the right 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -122,27 +122,6 @@ class ExternalDrive:
         object.__setattr__(self, "hold_s", _check_range("external_drive hold_s", self.hold_s, 0.0))
         object.__setattr__(self, "load_kg",
                            _check_range("external_drive load_kg", self.load_kg, 0.0))  # fmt: skip
-
-    @classmethod
-    def from_value(cls, value: ExternalDrive | Mapping[str, Any] | None) -> ExternalDrive:
-        """An :class:`ExternalDrive` from ``None`` (off), an instance or a mapping of fields.
-
-        Raises:
-            ValueError: Unknown field names (the valid ones are listed), bad values, or
-                another type.
-        """
-        if value is None:
-            return cls()
-        if isinstance(value, cls):
-            return value
-        if isinstance(value, Mapping):
-            names = [f.name for f in fields(cls)]
-            unknown = sorted(set(value) - set(names))
-            if unknown:
-                raise ValueError(f"unknown external_drive field(s) {unknown}; valid: {names}")
-            return cls(**value)
-        raise ValueError(f"external_drive must be None, an ExternalDrive or a mapping of its "
-                         f"fields, got {type(value).__name__}")  # fmt: skip
 
 
 class ScriptedPoses:

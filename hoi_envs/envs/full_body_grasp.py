@@ -59,9 +59,10 @@ from hoi_envs.task.features import (
 )
 from hoi_envs.task.features.fused import heading_frame, rotation_angles
 from hoi_envs.task.phase import phase_value
-from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig, reward_config_from
+from hoi_envs.task.rewards import HOI_REWARD_KEYS, HOIRewardConfig
 from hoi_envs.task.step_reward import hoi_step_reward
 from hoi_envs.task.trajectories import TARGET_NOISE_M, Trajectory, add_noise, procedural_trajectory
+from hoi_envs.util.options import dataclass_option
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from hoi_envs.util.rotations import axis_angle_to_matrix, matrix_to_quat, rot_z
 from smplx_assets.humanoid.body import neutral_body
@@ -433,7 +434,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.references = self._usable_references(refs, object_name)
         self._index_references()
         self.fixed_trajectory = trajectory
-        self.reward_config = reward_config_from(HOIRewardConfig, reward_config)
+        self.reward_config = dataclass_option(HOIRewardConfig, reward_config, "reward_config")
         self.init_qpos_bank = None if init_qpos is None else self._validate_init_qpos(init_qpos)
         m = self.model
         self._obj_qadr = m.jnt_qposadr[m.joint("object_root").id]

@@ -18,10 +18,8 @@ every term under a ``reward_<name>`` key, costs negative, and ``total == sum(ter
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Final, TypeVar
+from typing import Final
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -175,31 +173,6 @@ class HOIRewardConfig:
         if self.trajectory_gate not in TRAJECTORY_GATES:
             raise ValueError(f"trajectory_gate must be one of {TRAJECTORY_GATES}, got "
                              f"{self.trajectory_gate!r}")  # fmt: skip
-
-
-_Config = TypeVar("_Config")
-
-
-def reward_config_from(cls: type[_Config], value: Any) -> _Config:
-    """A reward config of type ``cls`` from ``None`` (defaults), an instance or a mapping.
-
-    A mapping (e.g. from a YAML preset) overrides the named fields of the defaults.
-
-    Raises:
-        ValueError: Unknown field names (the valid ones are listed) or another type.
-    """
-    if value is None:
-        return cls()
-    if isinstance(value, cls):
-        return value
-    if isinstance(value, Mapping):
-        names = [f.name for f in dataclasses.fields(cls)]
-        unknown = sorted(set(value) - set(names))
-        if unknown:
-            raise ValueError(f"unknown {cls.__name__} field(s) {unknown}; valid: {names}")
-        return cls(**value)
-    raise ValueError(f"reward_config must be None, a {cls.__name__} or a mapping of its fields, "
-                     f"got {type(value).__name__}")  # fmt: skip
 
 
 def _out(x: FloatArray) -> float | FloatArray:

@@ -175,11 +175,12 @@ def test_bad_values_raise_clear_errors(value, message):
 
 
 def test_bad_types_raise_clear_errors():
-    with pytest.raises(ValueError, match="external_drive must be None, an ExternalDrive or a "
-                                         "mapping of its fields, got float"):  # fmt: skip
-        ExternalDrive.from_value(0.5)
+    message = "external_drive must be None, an instance of ExternalDrive or a mapping of its fields"
+    with pytest.raises(ValueError, match=message + ", got float"):
+        _env(external_drive=0.5)
     drive = ExternalDrive(share=0.5)
-    assert ExternalDrive.from_value(drive) is drive and ExternalDrive.from_value(None).share == 0
+    assert _env(external_drive=drive).external_drive is drive
+    assert _env(external_drive=None).external_drive.share == 0
 
 
 def test_min_jerk_profile():

@@ -277,18 +277,6 @@ def test_errors_name_argument_and_shape(call, msg):
         call()
 
 
-def test_reward_config_from_defaults_instances_and_mappings():
-    assert rw.reward_config_from(BodyPriorRewardConfig, None) == BodyPriorRewardConfig()
-    cfg = HOIRewardConfig(w_jerk=1e-7)
-    assert rw.reward_config_from(HOIRewardConfig, cfg) is cfg
-    got = rw.reward_config_from(BodyPriorRewardConfig, {"beta_h": 0.05})
-    assert got.beta_h == 0.05 and got.beta_b == BodyPriorRewardConfig().beta_b
-    with pytest.raises(ValueError, match=r"unknown BodyPriorRewardConfig field\(s\) \['beta'\]"):
-        rw.reward_config_from(BodyPriorRewardConfig, {"beta": 1.0})
-    with pytest.raises(ValueError, match="mapping"):
-        rw.reward_config_from(BodyPriorRewardConfig, 3.0)
-
-
 def test_body_prior_env_takes_reward_fields_from_a_mapping():
     from hoi_envs.envs.body_prior import BodyPriorEnv
 
