@@ -33,7 +33,7 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from hoi_agents.hierarchical.scripted import ScriptedGrasp
+from hoi_agents.hierarchical.scripted_target import scripted_teacher
 
 BC_BATCH_SIZE: Final[int] = 256
 """Minibatch size of the clone's fit (ours)."""
@@ -94,7 +94,7 @@ def collect_scripted(cfg: Any, episodes: int, seed: int,
                 envs[name].set_stage(stage)
             env = envs[name]
             obs, info = env.reset(seed=seed + k)
-            teacher = ScriptedGrasp(env)
+            teacher = scripted_teacher(env)
             lo, hi = env.action_space.low, env.action_space.high
             rewards = []
             while True:

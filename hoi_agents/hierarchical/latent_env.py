@@ -29,6 +29,12 @@ from hoi_agents.hierarchical.wrist_control import (
     twist_step,
     wrist_jacobian,
 )
+from hoi_agents.hierarchical.wrist_target import (
+    advance_target,
+    leash_target,
+    target_error,
+    wrist_twist,
+)
 from hoi_envs.grasp.hand_sim import CLOSED_POSE
 from hoi_envs.task.features.fused import heading_frame
 from smplx_assets.humanoid.skeleton import HAND_JOINTS
@@ -51,6 +57,11 @@ the paper's orientation reward compares the finger rotations with the reference'
 reference pose itself."""
 BODY_GOAL_SIZE: Final[int] = 6
 """Size of the body prior's goal (root and wrist target offsets)."""
+CONTROLLER_BLOCK: Final[str] = "controller"
+"""Name of the observation block ``wrist_target`` appends: the finger blend's weight, then the
+wrist target's position error (m) and rotation error (rotation vector), heading frame."""
+CONTROLLER_SIZE: Final[int] = 7
+"""Size of the :data:`CONTROLLER_BLOCK`."""
 
 
 @dataclass(frozen=True)
@@ -155,6 +166,18 @@ class LatentEnvConfig:
     """Wrist speed (m/s) per unit of the linear twist actions."""
     wrist_turn_speed: float = WRIST_TURN_SPEED
     """Wrist turn rate (rad/s) per unit of the angular twist actions."""
+    wrist_target: bool = False
+    """With ``wrist_control``, the six twist values move a wrist target pose the env keeps
+    (world frame; by ``wrist_speed x decision`` m and ``wrist_turn_speed x decision`` rad per
+    unit and decision, held at most :data:`~hoi_agents.hierarchical.wrist_target.
+    TARGET_LEASH_M` / ``TARGET_LEASH_RAD`` ahead of the wrist), and the env steers the wrist
+    towards it by the twist :func:`~hoi_agents.hierarchical.wrist_target.wrist_twist`; the
+    target starts at the wrist's pose at reset. The observation gains a ``controller`` block
+    (7 values, :data:`CONTROLLER_BLOCK`): the finger blend's current weight (0 without
+    ``finger_blend``) and the target's error from the wrist (position, rotation vector; heading
+    frame). Ours: a zero action then holds the wrist where it was put, and what a controller
+    holds is in the observation, so a policy cloned from one that decides from what it sees
+    (:class:`~hoi_agents.hierarchical.scripted_target.TargetGrasp`) can do what it does."""
     twist_clamp: bool = True
     """With ``wrist_control``, take the hinges whose held targets sit at a bound out of the
     twist's least squares (:data:`~hoi_agents.hierarchical.wrist_control.CLAMP_ITERATIONS`),
@@ -189,6 +212,8 @@ class LatentEnvConfig:
         if self.wrist_control and (self.residual_mode != "hold" or not self.residual_joints):
             raise ValueError("wrist_control needs residual_mode 'hold' and residual_joints "
                              "(the hinges it moves)")  # fmt: skip
+        if self.wrist_target and not self.wrist_control:
+            raise ValueError("wrist_target needs wrist_control (its six actions move the target)")
         object.__setattr__(self, "twist_joint_weights", dict(self.twist_joint_weights))
         bad = {j: w for j, w in self.twist_joint_weights.items()
                if j not in self.residual_joints or not (np.isfinite(w) and w > 0)}  # fmt: skip
@@ -356,13 +381,13 @@ class LatentGraspEnv(gym.Wrapper):
         """:meth:`finger_blend_target` of the current episode (renewed at every reset)."""
         self._preshape = self._preshape_target() if self.config.finger_blend else None
         """The blend's open end with ``finger_blend_open="preshape"`` (renewed at every reset)."""
+        self._wrist_body = base.model.body("right_wrist").id
+        self._pelvis_body = base.model.body("pelvis").id
         if self.config.wrist_control:
             self._twist_dofs = hinge_dofs(base.model, self.residual_index)
             w = self.config.twist_joint_weights
             self._twist_weights = np.array([w.get(names[i][:-2], 1.0)
                                             for i in self.residual_index])  # fmt: skip
-            self._wrist_body = base.model.body("right_wrist").id
-            self._pelvis_body = base.model.body("pelvis").id
         self.n_residual_actions = len(self.residual_index) if self.config.residual_actions else 0
         """Actions of the residual hinges (0 with ``residual_actions=False``)."""
         if self.config.action_mode == "latent":
@@ -372,6 +397,13 @@ class LatentGraspEnv(gym.Wrapper):
         else:
             self.action_space = base.action_space
         self._hold = hold_frames(base.metadata.get("render_fps", 30))
+        self._target: tuple[np.ndarray, np.ndarray] | None = None
+        """``wrist_target``: the kept wrist target (world position, rotation matrix)."""
+        if self.config.wrist_target:
+            self.structure[CONTROLLER_BLOCK] = CONTROLLER_SIZE
+            n_obs = int(base.observation_space.shape[0]) + CONTROLLER_SIZE
+            self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,),
+                                                dtype=base.observation_space.dtype)  # fmt: skip
         self._obs: np.ndarray | None = None
         self._hist_body: list[np.ndarray] = []
         self._hist_hand: list[np.ndarray] = []
@@ -512,6 +544,44 @@ class LatentGraspEnv(gym.Wrapper):
                           cfg.wrist_turn_speed, weights=self._twist_weights,
                           position=position)  # fmt: skip
 
+    def wrist_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The right wrist's world position ``(3,)`` and rotation ``(3, 3)`` (copies)."""
+        d = self._base.data
+        return d.xpos[self._wrist_body].copy(), d.xmat[self._wrist_body].reshape(3, 3).copy()
+
+    @property
+    def wrist_target(self) -> tuple[np.ndarray, np.ndarray]:
+        """``wrist_target``: the kept target's world position and rotation (copies)."""
+        if self._target is None:
+            raise RuntimeError("wrist_target needs the config switch and a reset() first")
+        return self._target[0].copy(), self._target[1].copy()
+
+    @property
+    def blend_weight(self) -> float:
+        """The finger blend's current (ramped) weight in [0, 1]: 0 open, 1 at the grasp."""
+        return float(self._blend_w)
+
+    def _steer_to_target(self, action: np.ndarray) -> np.ndarray:
+        """``wrist_target``: move the kept target by ``action``; the twist that steers to it."""
+        cfg = self.config
+        assert self._target is not None
+        heading = self.heading()
+        pos, rot = self.wrist_pose()
+        moved = advance_target(*self._target, action, heading, cfg.wrist_speed * self.decision_s,
+                               cfg.wrist_turn_speed * self.decision_s)  # fmt: skip
+        self._target = leash_target(*moved, pos, rot)
+        return wrist_twist(pos, rot, *self._target, heading, cfg.wrist_speed,
+                           cfg.wrist_turn_speed)  # fmt: skip
+
+    def _with_controller(self, obs: np.ndarray) -> np.ndarray:
+        """``obs`` with the :data:`CONTROLLER_BLOCK` appended (``wrist_target``), else itself."""
+        if not self.config.wrist_target:
+            return obs
+        assert self._target is not None
+        err = target_error(*self._target, *self.wrist_pose(), self.heading())
+        block = np.concatenate(([self._blend_w], err)).astype(obs.dtype)
+        return np.concatenate((obs, block))
+
     def finger_blend_target(self) -> np.ndarray:
         """``(45,)`` finger hinge angles the blend drives towards (``finger_blend_squeeze``).
 
@@ -557,6 +627,10 @@ class LatentGraspEnv(gym.Wrapper):
     def _object_z(self) -> float:
         return float(self._base.data.joint("object_root").qpos[2])
 
+    def object_rise(self) -> float:
+        """Height (m) of the object's centre above where the episode started it."""
+        return self._object_z() - float(self._episode["object_z0"])
+
     def _grasp_status(self, obs: np.ndarray) -> dict[str, Any]:
         ep = self._episode
         s = self.structure
@@ -586,7 +660,8 @@ class LatentGraspEnv(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset the env; the info carries the grasp status of the first state."""
         obs, info = self.env.reset(seed=seed, options=options)
-        self._obs = obs
+        if self.config.wrist_target:
+            self._target = self.wrist_pose()
         if self.substep_hook is not None:
             self.substep_hook(info)
         self._reset_history(info)
@@ -596,6 +671,8 @@ class LatentGraspEnv(gym.Wrapper):
         if self.config.residual_mode == "hold":
             self._start_held_targets()
         self._blend_w = 1.0 if getattr(self._base, "grasped_start", False) else 0.0
+        obs = self._with_controller(obs)
+        self._obs = obs
         self._episode = {"object_z0": self._object_z(), "held_frames": 0,
                          "grasp_reached": False, "grasp_success": False}  # fmt: skip
         return obs, {**info, **self._grasp_status(obs)}
@@ -619,6 +696,8 @@ class LatentGraspEnv(gym.Wrapper):
         parts = self._action_parts(a) if latent else None
         if latent and cfg.finger_blend:
             parts = self._ramp_blend(parts)
+        if latent and cfg.wrist_target:
+            parts = (*parts[:4], self._steer_to_target(parts[4]))
         if latent and cfg.residual_mode == "hold":
             self._move_held_targets(parts[2], parts[4])
         joint = None if latent else np.clip(a, -1.0, 1.0)
@@ -634,6 +713,7 @@ class LatentGraspEnv(gym.Wrapper):
                     terms[key] = terms.get(key, 0.0) + float(value)
             if terminated or truncated:
                 break
+        obs = self._with_controller(obs)
         self._obs = obs
         task, style_b, style_h = task / n, style_b / n, style_h / n
         style = cfg.style_body_weight * style_b + cfg.style_hand_weight * style_h

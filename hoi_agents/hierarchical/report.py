@@ -65,7 +65,8 @@ from hoi_agents.hierarchical.rollout import (
     rollout,
     zero_policy,
 )
-from hoi_agents.hierarchical.scripted import ScriptedGrasp, check_scripted_config
+from hoi_agents.hierarchical.scripted import check_scripted_config
+from hoi_agents.hierarchical.scripted_target import scripted_teacher
 from hoi_agents.hierarchical.trainer import with_body_pd_reference
 from hoi_envs.metrics import GRASP_HOLD_S
 from hoi_envs.util.cli import make_parser
@@ -88,8 +89,9 @@ GRASPED_KEYS: Final[tuple[str, ...]] = ("grasped_start_rate", "grasped_success_r
                                         "grasped_carry_rate")  # fmt: skip
 """Figures from grasped starts (``--grasped-start``)."""
 SCRIPTED: Final[str] = "scripted_grasp"
-"""The row of :class:`~hoi_agents.hierarchical.scripted.ScriptedGrasp` (``--scripted``): a
-hand-written approach, close and lift in the policy's own action space."""
+"""The row of the scripted grasp (``--scripted``; :func:`~hoi_agents.hierarchical.
+scripted_target.scripted_teacher`): a hand-written approach, close and lift in the policy's
+own action space."""
 
 
 def _mean(values: Sequence[float]) -> float | None:
@@ -101,7 +103,7 @@ def _policy_for(name: str, pol: HOIPolicy, env: Any, seed: int) -> Any:
     if name == "policy":
         return pol
     if name == SCRIPTED:
-        return ScriptedGrasp(env)
+        return scripted_teacher(env)
     return zero_policy(env) if name.startswith("zero") else random_policy(env, seed)
 
 

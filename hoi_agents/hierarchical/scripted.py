@@ -36,11 +36,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hoi_agents.hierarchical.grasp_status import obs_block, stage1_grasp
+from hoi_agents.hierarchical.wrist_target import wrist_twist
 from hoi_envs.envs.reach_start import PRE_GRASP_RETREAT
 
-TIME_CONSTANT_S: Final[float] = 0.4
-"""Time constant (s) of the proportional wrist steering: the twist asks for the remaining
-error divided by it (ours: faster steering, 0.3 s, left the wrist 4-9 cm off on the sphere)."""
 PRE_GRASP_TOLERANCE: Final[float] = 0.02
 """Distance (m) to the pre-grasp at which the approach turns to the reference."""
 STALL_DECISIONS: Final[int] = 10
@@ -82,32 +80,6 @@ LIFT_HEIGHT: Final[float] = 0.25
 LIFT_S: Final[float] = 2.5
 """Duration (s) of the rise (10 cm/s, the speed of the scripted lift that carried the box from
 grasped starts)."""
-
-
-def wrist_twist(pos: np.ndarray, rot: np.ndarray, target_pos: np.ndarray,
-                target_rot: np.ndarray, heading: np.ndarray, speed: float, turn_speed: float,
-                time_constant: float = TIME_CONSTANT_S) -> np.ndarray:  # fmt: skip
-    """The twist action (``(6,)``, in [-1, 1]) that steers a wrist pose towards a target.
-
-    Args:
-        pos: ``(3,)`` wrist position (world).
-        rot: ``(3, 3)`` wrist rotation (world).
-        target_pos: ``(3,)`` target position (world).
-        target_rot: ``(3, 3)`` target rotation (world).
-        heading: ``(3, 3)`` heading frame the twist actions are given in.
-        speed: m/s per unit linear action (``wrist_speed``).
-        turn_speed: rad/s per unit angular action (``wrist_turn_speed``).
-        time_constant: The error is asked to close at ``error / time_constant``.
-
-    Returns:
-        Linear then angular action, each clipped to [-1, 1].
-    """
-    H = np.asarray(heading, dtype=np.float64)
-    err = np.asarray(target_pos, dtype=np.float64) - np.asarray(pos, dtype=np.float64)
-    turn = Rotation.from_matrix(np.asarray(target_rot) @ np.asarray(rot).T).as_rotvec()
-    lin = H.T @ err / (time_constant * speed)
-    ang = H.T @ turn / (time_constant * turn_speed)
-    return np.clip(np.concatenate((lin, ang)), -1.0, 1.0)
 
 
 def pre_grasp_point(reference_wrist: np.ndarray, reference_rot: np.ndarray,

@@ -18,7 +18,7 @@ ARM = ("spine1", "spine2", "spine3", "right_collar", "right_shoulder", "right_el
 
 
 def test_constants():
-    assert sc.TIME_CONSTANT_S == 0.4 and sc.PRE_GRASP_TOLERANCE == 0.02
+    assert sc.PRE_GRASP_TOLERANCE == 0.02
     assert sc.CLOSE_DISTANCE == 0.02 and sc.SETTLE_DECISIONS == 8
     assert sc.LIFT_HEIGHT == 0.25 and sc.LIFT_S == 2.5
     assert sc.STALL_DECISIONS == 10 and sc.STALL_PROGRESS == 0.005
