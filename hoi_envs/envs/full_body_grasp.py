@@ -92,6 +92,8 @@ REACH_YAW_NOISE: float = np.pi / 6
 (at most 0.05 m at 69 of the 70 yaws 0, 15 and 30 deg either side of the best of the 14
 references of box, cylinder, sphere and procedural mug, measured); beyond it rises to up to
 7-13 cm per reference."""
+REACH_FACING_DEFAULT: float = 0.0
+"""Default of ``reach_facing``: the reach yaw by the reach error alone."""
 REFERENCE_NOISE: float = 0.01
 """Uniform noise (m) on the reference joint positions (paper appendix C; its value was lost
 from our copy of the paper: 1 cm is our choice)."""
@@ -144,6 +146,20 @@ def wrist_table_clearance(ref: GraspReference, object_min_z: float) -> float:
     wrist's height over the top is ``wrist_z - object_min_z + OBJECT_TABLE_GAP``.
     """
     return float(ref.joint_pos_obj[0, 2] - object_min_z + OBJECT_TABLE_GAP)
+
+
+def facing_cost(approach_axis: np.ndarray, yaw: float) -> float:
+    """How far the reference's approach direction, the object turned ``yaw``, faces away.
+
+    ``(1 - a . f) / 2`` in [0, 1], ``a`` the approach axis (the reference wrist's ``y`` axis,
+    pointing from the grasp to the pre-grasp; object frame) turned by ``yaw`` about z and ``f``
+    the horizontal direction from the object to the humanoid at reset (world ``+y``: the
+    humanoid faces ``-y`` with the object in front of it). 0 when the hand comes in from the
+    humanoid's side, 1 from the table's far side, 0.5 from straight above.
+    """
+    c, s = np.cos(yaw), np.sin(yaw)
+    a = np.asarray(approach_axis, dtype=np.float64)
+    return float((1.0 - (s * a[0] + c * a[1])) / 2.0)
 
 
 @dataclass(slots=True)
@@ -261,11 +277,16 @@ class FullBodyGraspEnv(HumanoidEnv):
     wrist and knuckles closest to it from the grasp stance (``GRASP_STANCE_DISTANCE``;
     :attr:`reference_yaws`, found at construction by
     :func:`~hoi_envs.envs.reach_start.minimise_over_yaw`) -- plus up to
-    ``REACH_YAW_NOISE``. The paper places object and table by its GRAB reference, where a
-    person did reach the grasp; our synthesised references come from any side, and with any
-    turn (``"uniform"``: up to ``OBJECT_YAW_NOISE`` = pi) the approach came from the table's
-    far side or turned the hand beyond the arm's joint limits in about a third of the
-    episodes.
+    ``REACH_YAW_NOISE``. With ``reach_facing=w`` (ours) the yaw minimises the reach error plus
+    ``w`` times :func:`facing_cost`, so that among the turns the arm reaches about as well,
+    the one whose approach comes from the humanoid's side wins: on the cylinder the reach
+    error alone picked turns with the approach from the far or the left side (every scripted
+    approach knocked it over), while turns with the approach facing the humanoid reach within
+    6-8 mm as well (measured at 30 deg spacing, its 4 references). The paper places object
+    and table by its GRAB reference, where a person did reach the grasp; our synthesised
+    references come from any side, and with any turn (``"uniform"``: up to
+    ``OBJECT_YAW_NOISE`` = pi) the approach came from the table's far side or turned the hand
+    beyond the arm's joint limits in about a third of the episodes.
 
     References whose wrist would start below the table top (:func:`wrist_table_clearance`,
     with the reference noise to spare) are dropped; if none is left the constructor raises
@@ -301,6 +322,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``reference_reach`` | None; a distance (m): keep only the references the arm reaches |
     | ``trajectory_start`` | ``"lifted"``: targets advance once the object is held; ``"reached"`` |
     | ``object_yaw`` | ``"reach"``: turned to the reference's reach yaw (+- 30 deg); ``"uniform"`` |
+    | ``reach_facing`` | 0.0: weight (m) of the approach direction in the reach yaw |
     | ``terminate_on_drop`` | True: a drop of the object ends the episode |
     | ``noise`` | True |
     | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` or its fields |
@@ -324,6 +346,7 @@ class FullBodyGraspEnv(HumanoidEnv):
       MuJoCo release: with 3.17 and 4.2 none of them starts with the wrist above the table).
     * v0, revised (same id): ``grasp_start`` option (off by default); the drop rule measures
       from the episode's table top (moved only by a grasped start).
+    * v0, revised (same id): ``reach_facing`` option (0 by default: the reach yaw as before).
     """
 
     variant = "full"
@@ -345,6 +368,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         reference_reach: float | None = None,
         trajectory_start: str = "lifted",
         object_yaw: str = "reach",
+        reach_facing: float = REACH_FACING_DEFAULT,
         terminate_on_drop: bool = True,
         noise: bool = True,
         reward_config: HOIRewardConfig | Mapping[str, Any] | None = None,
@@ -388,6 +412,9 @@ class FullBodyGraspEnv(HumanoidEnv):
         if reference_reach is not None and not float(reference_reach) > 0.0:
             raise ValueError(f"reference_reach must be a distance > 0 m or None, got "
                              f"{reference_reach!r}")  # fmt: skip
+        if not (np.isfinite(float(reach_facing)) and float(reach_facing) >= 0.0):
+            raise ValueError(f"reach_facing must be a finite weight >= 0 (m), got "
+                             f"{reach_facing!r}")  # fmt: skip
         obj = load_object(object_name)
         super().__init__(
             scene=SceneConfig(variant="full", object=obj),
@@ -408,6 +435,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             reference_reach=reference_reach,
             trajectory_start=trajectory_start,
             object_yaw=object_yaw,
+            reach_facing=float(reach_facing),
             terminate_on_drop=terminate_on_drop,
             noise=noise,
             reward_config=reward_config,
@@ -419,6 +447,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self.reach_retreat = (float(retreat[0]), float(retreat[1]))
         self.trajectory_start = trajectory_start
         self.object_yaw = object_yaw
+        self.reach_facing = float(reach_facing)
         self.terminate_on_drop = bool(terminate_on_drop)
         self.grasp_start = float(grasp_start)
         self.reached_start = False
@@ -609,11 +638,17 @@ class FullBodyGraspEnv(HumanoidEnv):
         """Reach yaw (rad) and its reach error (m) of reference ``index`` (memoised)."""
         key = hashlib.sha1()
         for a in (self._ref_points_obj[index], self._stance_qpos(0.0), self._reach.lo,
-                  self._reach.hi, self.model.body_pos):  # fmt: skip
+                  self._reach.hi, self.model.body_pos, [self.reach_facing]):  # fmt: skip
             key.update(np.ascontiguousarray(a, dtype=float).tobytes())
         digest = key.digest()
         if digest not in _REACH_YAW_MEMO:
-            found = minimise_over_yaw(lambda y: self._stance_reach_error(index, y))
+            if self.reach_facing > 0.0:
+                axis = self._ref_rot_obj[index][0][:, 1]
+                yaw, _ = minimise_over_yaw(lambda y: self._stance_reach_error(index, y)
+                                           + self.reach_facing * facing_cost(axis, y))  # fmt: skip
+                found = (yaw, self._stance_reach_error(index, yaw))
+            else:
+                found = minimise_over_yaw(lambda y: self._stance_reach_error(index, y))
             _REACH_YAW_MEMO[digest] = found
         return _REACH_YAW_MEMO[digest]
 

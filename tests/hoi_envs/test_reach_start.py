@@ -305,3 +305,36 @@ def test_object_yaw_reach_turns_each_reference_to_its_best_reach():
     assert max(turns) > np.pi / 2
     with pytest.raises(ValueError, match="object_yaw must be one of"):
         FullBodyGraspEnv(object_yaw="random", **kw)
+
+
+def test_facing_cost_is_zero_from_the_humanoid_one_from_the_far_side():
+    from hoi_envs.envs.full_body_grasp import REACH_FACING_DEFAULT, facing_cost
+
+    assert REACH_FACING_DEFAULT == 0.0
+    toward = np.array([0.0, 1.0, 0.0])  # world +y: from the object to the humanoid
+    assert facing_cost(toward, 0.0) == pytest.approx(0.0)
+    assert facing_cost(toward, np.pi) == pytest.approx(1.0)
+    assert facing_cost(np.array([0.0, 0.0, 1.0]), 1.3) == pytest.approx(0.5)  # from above
+    # x turned by +90 deg about z is +y
+    assert facing_cost(np.array([1.0, 0.0, 0.0]), np.pi / 2) == pytest.approx(0.0)
+
+
+def test_reach_facing_trades_a_little_reach_for_an_approach_from_the_humanoid():
+    from hoi_envs.envs.full_body_grasp import facing_cost
+
+    kw = {"object_name": "cylinder", "init_distance": (0.3, 0.45), "stage": 1, "noise": False}
+    plain = FullBodyGraspEnv(**kw)
+    facing = FullBodyGraspEnv(reach_facing=0.02, **kw)
+    assert facing.reach_facing == 0.02 and plain.reach_facing == 0.0
+    costs = {}
+    for name, e in (("plain", plain), ("facing", facing)):
+        costs[name] = [facing_cost(e._ref_rot_obj[i][0][:, 1], y)
+                       for i, y in enumerate(e.reference_yaws)]  # fmt: skip
+        for i, (yaw, err) in enumerate(zip(e.reference_yaws, e.reference_reach_errors)):
+            assert err == pytest.approx(e._stance_reach_error(i, yaw))  # the reach error alone
+    # Measured: the reach error alone turns the approach away (costs 0.70-0.73); with the
+    # weight every approach comes from the humanoid's side (0.007-0.015) for 4.5-5.5 mm more.
+    assert max(costs["facing"]) < 0.1 < min(costs["plain"])
+    assert max(np.subtract(facing.reference_reach_errors, plain.reference_reach_errors)) < 0.01
+    with pytest.raises(ValueError, match="reach_facing must be a finite weight >= 0"):
+        FullBodyGraspEnv(reach_facing=-1.0, **kw)
