@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
@@ -34,11 +35,15 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from hoi_agents.hierarchical.scripted_target import scripted_teacher
+from hoi_envs.util.io import atomic_path
 
 BC_BATCH_SIZE: Final[int] = 256
 """Minibatch size of the clone's fit (ours)."""
 BC_LEARNING_RATE: Final[float] = 1e-3
 """Adam learning rate of the clone's fit (ours: a supervised fit, no PPO ratio to keep)."""
+CHUNK_EPISODES: Final[int] = 50
+"""Teacher episodes per file of the imitation cache (:func:`collect_scripted`; ours: about
+a minute of rollouts on one core)."""
 
 
 @dataclass
@@ -67,55 +72,122 @@ Actor = Callable[[np.ndarray], np.ndarray]
 """Raw observation -> action."""
 
 
-def collect_scripted(cfg: Any, episodes: int, seed: int,
-                     actor: Actor | None = None) -> Demonstrations:  # fmt: skip
-    """Roll out the scripted grasp for ``episodes`` episodes in the run's env settings.
-
-    Objects are cycled as over the run's envs; episode ``k`` resets with ``seed + k`` at the
-    stage the run starts in (1 with ``stages.two_stage``, else 2). With an ``actor``
-    (raw observation -> action) the actor's actions are stepped and the teacher, called on
-    every state as if it acted, only labels them (DAgger); the returns are then the actor's.
-    """
+def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, envs: dict[Any, Any],
+              priors: tuple[Any, Any]) -> Demonstrations:  # fmt: skip
+    """Episodes ``ks`` of :func:`collect_scripted` (``envs``: per object, made on first use)."""
     from hoi_agents.hierarchical.trainer import make_hoi_env
-    from hoi_agents.training.prior import load_prior
 
-    priors = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
     objects = list(cfg.objects) or [None]
     stage = 1 if cfg.stages.two_stage else 2
     obs_l, act_l, ret_l = [], [], []
     reached = success = 0
+    for k in ks:
+        name = objects[k % len(objects)]
+        if name not in envs:
+            extra = {"object_name": name} if name is not None else {}
+            envs[name] = make_hoi_env(cfg, priors, **extra)
+            envs[name].set_stage(stage)
+        env = envs[name]
+        obs, info = env.reset(seed=seed + k)
+        teacher = scripted_teacher(env)
+        lo, hi = env.action_space.low, env.action_space.high
+        rewards = []
+        while True:
+            a = np.clip(teacher(obs), lo, hi)
+            obs_l.append(obs)
+            act_l.append(a)
+            if actor is not None:
+                a = np.clip(actor(obs), lo, hi)
+            obs, r, terminated, truncated, info = env.step(a)
+            rewards.append(r)
+            if terminated or truncated:
+                break
+        ret_l.append(discounted_returns(np.asarray(rewards), cfg.ppo.gamma))
+        reached += int(info["grasp_reached"])
+        success += int(info["grasp_success"])
+    return Demonstrations(np.asarray(obs_l, dtype=np.float32), np.asarray(act_l, np.float32),
+                          np.concatenate(ret_l).astype(np.float32), len(ks), reached,
+                          success)  # fmt: skip
+
+
+def save_demonstrations(demos: Demonstrations, path: str | Path) -> Path:
+    """Write ``demos`` to ``path`` (``.npz``) atomically; returns the path."""
+    path = Path(path)
+    counts = np.array([demos.episodes, demos.grasp_reached, demos.grasp_success])
+    with atomic_path(path) as tmp:
+        np.savez(tmp, obs=demos.obs, actions=demos.actions, returns=demos.returns, counts=counts)
+    return path
+
+
+def load_demonstrations(path: str | Path) -> Demonstrations:
+    """Read a file of :func:`save_demonstrations`.
+
+    Raises:
+        ValueError: The file is not one (names the file and what is missing or wrong).
+    """
+    try:
+        with np.load(path) as data:
+            obs, actions, returns = data["obs"], data["actions"], data["returns"]
+            episodes, reached, success = (int(x) for x in data["counts"])
+    except (OSError, KeyError, ValueError) as err:
+        raise ValueError(f"{path}: not a teacher-episode file of the imitation cache "
+                         f"({err})") from err  # fmt: skip
+    if not (len(obs) == len(actions) == len(returns)):
+        raise ValueError(f"{path}: obs, actions and returns differ in length "
+                         f"({len(obs)}, {len(actions)}, {len(returns)})")  # fmt: skip
+    return Demonstrations(obs, actions, returns, episodes, reached, success)
+
+
+def _concat(parts: list[Demonstrations]) -> Demonstrations:
+    return Demonstrations(np.concatenate([p.obs for p in parts]),
+                          np.concatenate([p.actions for p in parts]),
+                          np.concatenate([p.returns for p in parts]),
+                          sum(p.episodes for p in parts), sum(p.grasp_reached for p in parts),
+                          sum(p.grasp_success for p in parts))  # fmt: skip
+
+
+def collect_scripted(cfg: Any, episodes: int, seed: int, actor: Actor | None = None,
+                     cache_dir: str | Path | None = None) -> Demonstrations:  # fmt: skip
+    """Roll out the scripted grasp for ``episodes`` episodes in the run's env settings.
+
+    Objects are cycled as over the run's envs; episode ``k`` resets with ``seed + k`` at the
+    stage the run starts in (1 with ``stages.two_stage``, else 2). The teacher is
+    :func:`~hoi_agents.hierarchical.scripted_target.scripted_teacher` of the env's action
+    space. With an ``actor`` (raw observation -> action) the actor's actions are stepped and
+    the teacher, called on every state as if it acted, only labels them (DAgger); the
+    returns are then the actor's.
+
+    With a ``cache_dir`` every :data:`CHUNK_EPISODES` episodes are written there
+    (:func:`save_demonstrations`, named by ``seed`` and the episode range) as soon as they
+    are done, and chunks already there are read instead of rolled out again: a run killed in
+    its imitation phase loses at most one chunk. The cache belongs to one run folder, whose
+    config does not change; a DAgger chunk is the actor's, which a restarted run refits from
+    the same teacher episodes and seed.
+    """
+    from hoi_agents.training.prior import load_prior
+
+    priors: tuple[Any, Any] | None = None
+    parts: list[Demonstrations] = []
     envs: dict[Any, Any] = {}
     try:
-        for k in range(episodes):
-            name = objects[k % len(objects)]
-            if name not in envs:
-                extra = {"object_name": name} if name is not None else {}
-                envs[name] = make_hoi_env(cfg, priors, **extra)
-                envs[name].set_stage(stage)
-            env = envs[name]
-            obs, info = env.reset(seed=seed + k)
-            teacher = scripted_teacher(env)
-            lo, hi = env.action_space.low, env.action_space.high
-            rewards = []
-            while True:
-                a = np.clip(teacher(obs), lo, hi)
-                obs_l.append(obs)
-                act_l.append(a)
-                if actor is not None:
-                    a = np.clip(actor(obs), lo, hi)
-                obs, r, terminated, truncated, info = env.step(a)
-                rewards.append(r)
-                if terminated or truncated:
-                    break
-            ret_l.append(discounted_returns(np.asarray(rewards), cfg.ppo.gamma))
-            reached += int(info["grasp_reached"])
-            success += int(info["grasp_success"])
+        for start in range(0, episodes, CHUNK_EPISODES):
+            ks = range(start, min(start + CHUNK_EPISODES, episodes))
+            path = None
+            if cache_dir is not None:
+                path = Path(cache_dir) / f"seed{seed}_{ks.start:06d}-{ks.stop:06d}.npz"
+                if path.is_file():
+                    parts.append(load_demonstrations(path))
+                    continue
+            if priors is None:
+                priors = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
+            part = _rollouts(cfg, ks, seed, actor, envs, priors)
+            if path is not None:
+                save_demonstrations(part, path)
+            parts.append(part)
     finally:
         for env in envs.values():
             env.close()
-    return Demonstrations(np.asarray(obs_l, dtype=np.float32), np.asarray(act_l, np.float32),
-                          np.concatenate(ret_l).astype(np.float32), episodes, reached,
-                          success)  # fmt: skip
+    return _concat(parts)
 
 
 def _normalise(venv: VecEnv, obs: np.ndarray) -> np.ndarray:
@@ -170,14 +242,18 @@ def fit_clone(model: PPO, obs: np.ndarray, actions: np.ndarray, returns: np.ndar
             "value_mse_first": history[0][1], "value_mse": history[-1][1]}  # fmt: skip
 
 
-def imitate_scripted(model: PPO, cfg: Any, venv: VecEnv) -> dict[str, Any]:
+def imitate_scripted(model: PPO, cfg: Any, venv: VecEnv,
+                     cache_dir: str | Path | None = None) -> dict[str, Any]:  # fmt: skip
     """Clone the scripted grasp into a fresh run's ``model`` (module docstring).
+
+    ``cache_dir``: where the teacher (and DAgger) episodes are kept (:func:`collect_scripted`).
 
     Returns:
         What was done: episodes, transitions, the teacher's grasp and success counts, and
         the fit's losses (:func:`fit_clone`).
     """
-    demos = collect_scripted(cfg, cfg.imitate_episodes, cfg.seed + 1_000_000)
+    demos = collect_scripted(cfg, cfg.imitate_episodes, cfg.seed + 1_000_000,
+                             cache_dir=cache_dir)  # fmt: skip
     if isinstance(venv, VecNormalize):
         venv.obs_rms.update(demos.obs.astype(np.float64))
         model.obs_rms = venv.obs_rms
@@ -192,7 +268,8 @@ def imitate_scripted(model: PPO, cfg: Any, venv: VecEnv) -> dict[str, Any]:
             action, _ = model.predict(_normalise(venv, obs[None]), deterministic=True)
             return action[0]
 
-        own = collect_scripted(cfg, cfg.imitate_dagger_episodes, cfg.seed + 2_000_000, actor)
+        own = collect_scripted(cfg, cfg.imitate_dagger_episodes, cfg.seed + 2_000_000, actor,
+                               cache_dir)  # fmt: skip
         obs = np.concatenate([demos.obs, own.obs])
         actions = np.concatenate([demos.actions, own.actions])
         returns = np.concatenate([demos.returns, own.returns])

@@ -23,7 +23,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from hoi_agents.hierarchical.callbacks import HOILogger, StageSchedule
 from hoi_agents.hierarchical.latent_env import LatentGraspEnv
-from hoi_agents.training.checkpoint import latest_checkpoint, new_run_dir
+from hoi_agents.training.checkpoint import latest_checkpoint, list_checkpoints, new_run_dir
 from hoi_agents.training.config import config_to_dict, dump_config, load_config
 from hoi_agents.training.hoi_config import HOIRunConfig
 from hoi_agents.training.prior import load_prior
@@ -214,6 +214,11 @@ def load_hoi_model(path: str | Path, venv: VecEnv | None = None, device: str = "
     return model
 
 
+IMITATION_CACHE = "imitation"
+"""Sub-folder of a run that keeps its teacher episodes (:func:`~hoi_agents.hierarchical.
+imitate.collect_scripted`)."""
+
+
 def _callbacks(cfg: HOIRunConfig, run_dir: Path) -> list[Any]:
     return [StageSchedule(cfg.stages, run_dir), HOILogger()]
 
@@ -221,8 +226,6 @@ def _callbacks(cfg: HOIRunConfig, run_dir: Path) -> list[Any]:
 def run_hoi_training(cfg: HOIRunConfig, out: str | Path = "runs",
                      progress_bar: bool = True) -> tuple[PPO, Path]:  # fmt: skip
     """Start a new HOI run under ``out``; returns the model and the run directory."""
-    from hoi_agents.cli.train import _learn
-
     if cfg.imitate_episodes:  # before anything is written
         from hoi_agents.hierarchical.scripted import check_scripted_config
 
@@ -231,21 +234,38 @@ def run_hoi_training(cfg: HOIRunConfig, out: str | Path = "runs",
     dump_config(cfg, run_dir / "config.yaml")
     venv = build_vec_env(cfg)
     try:
-        model = build_model(cfg, venv)
-        if cfg.imitate_episodes:
-            from hoi_agents.hierarchical.imitate import imitate_scripted
-
-            write_json(run_dir / "imitation.json", imitate_scripted(model, cfg, venv), indent=2)
-        _learn(model, cfg, run_dir, resumed=False, progress_bar=progress_bar,
-               extra_callbacks=_callbacks(cfg, run_dir), curves=HOI_CURVES)  # fmt: skip
+        model = _start(cfg, run_dir, venv, progress_bar)
     finally:
         venv.close()
     return model, run_dir
 
 
+def _start(cfg: HOIRunConfig, run_dir: Path, venv: VecEnv, progress_bar: bool) -> PPO:
+    """A fresh model in ``run_dir``: the imitation phase (if any), then PPO from step 0.
+
+    The teacher episodes are kept under :data:`IMITATION_CACHE` as they are rolled out, so a
+    run killed before its first checkpoint starts again from them (``resume``).
+    """
+    from hoi_agents.cli.train import _learn
+
+    model = build_model(cfg, venv)
+    if cfg.imitate_episodes:
+        from hoi_agents.hierarchical.imitate import imitate_scripted
+
+        done = imitate_scripted(model, cfg, venv, run_dir / IMITATION_CACHE)
+        write_json(run_dir / "imitation.json", done, indent=2)
+    _learn(model, cfg, run_dir, resumed=False, progress_bar=progress_bar,
+           extra_callbacks=_callbacks(cfg, run_dir), curves=HOI_CURVES)  # fmt: skip
+    return model
+
+
 def resume_hoi_training(run_dir: str | Path, total_steps: int | None = None,
                         n_envs: int | None = None, progress_bar: bool = False) -> PPO:  # fmt: skip
-    """Continue a HOI run from its newest checkpoint (and recorded stage) to ``total_steps``."""
+    """Continue a HOI run from its newest checkpoint (and recorded stage) to ``total_steps``.
+
+    A run with an imitation phase that was killed before its first checkpoint starts again,
+    from the teacher episodes its :data:`IMITATION_CACHE` already holds.
+    """
     from hoi_agents.cli.train import _learn
 
     run_dir = Path(run_dir)
@@ -254,8 +274,12 @@ def resume_hoi_training(run_dir: str | Path, total_steps: int | None = None,
         cfg = cfg.replace(total_steps=total_steps)
     if n_envs is not None:
         cfg = cfg.replace(env={"n_envs": n_envs})
+    if not list_checkpoints(run_dir) and not cfg.imitate_episodes:
+        latest_checkpoint(run_dir)  # raises: nothing to resume from
     venv = build_vec_env(cfg)
     try:
+        if not list_checkpoints(run_dir):  # killed in the imitation phase: start it again
+            return _start(cfg, run_dir, venv, progress_bar)
         model = load_hoi_model(latest_checkpoint(run_dir), venv, device=cfg.device)
         _learn(model, cfg, run_dir, resumed=True, progress_bar=progress_bar,
                extra_callbacks=_callbacks(cfg, run_dir), curves=HOI_CURVES)  # fmt: skip

@@ -9,7 +9,14 @@ import pytest
 import torch as th
 
 from hoi_agents.hierarchical import imitate
-from hoi_agents.hierarchical.trainer import build_model, build_vec_env, run_hoi_training
+from hoi_agents.hierarchical.trainer import (
+    IMITATION_CACHE,
+    build_model,
+    build_vec_env,
+    resume_hoi_training,
+    run_hoi_training,
+)
+from hoi_agents.training.checkpoint import list_checkpoints
 from hoi_agents.training.config import load_config
 
 pytestmark = pytest.mark.xdist_group("hoi_training")
@@ -84,6 +91,66 @@ def test_a_run_clones_the_teacher_first_and_records_it(tmp_path):
     assert {"action_mse", "value_mse", "teacher_grasp_reached"} <= set(info)
     assert info["dagger"]["episodes"] == 1 and info["dagger"]["transitions"] > 0
     assert {"action_mse", "clone_grasp_reached"} <= set(info["dagger"])
+
+
+def test_demonstrations_round_trip_and_a_bad_file_names_itself(tmp_path):
+    rng = np.random.default_rng(0)
+    demos = imitate.Demonstrations(rng.normal(size=(5, 3)).astype(np.float32),
+                                   rng.normal(size=(5, 2)).astype(np.float32),
+                                   rng.normal(size=5).astype(np.float32), 2, 1, 1)  # fmt: skip
+    back = imitate.load_demonstrations(imitate.save_demonstrations(demos, tmp_path / "d.npz"))
+    for name in ("obs", "actions", "returns"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(demos, name))
+    assert (back.episodes, back.grasp_reached, back.grasp_success) == (2, 1, 1)
+    assert [p.name for p in tmp_path.iterdir()] == ["d.npz"]  # no temporary left
+    (tmp_path / "bad.npz").write_bytes(b"not an npz")
+    with pytest.raises(ValueError, match=r"bad\.npz: not a teacher-episode file"):
+        imitate.load_demonstrations(tmp_path / "bad.npz")
+    np.savez(tmp_path / "short.npz", obs=np.zeros((3, 1)), actions=np.zeros((2, 1)),
+             returns=np.zeros(3), counts=np.array([1, 0, 0]))  # fmt: skip
+    with pytest.raises(ValueError, match=r"short\.npz: obs, actions and returns differ"):
+        imitate.load_demonstrations(tmp_path / "short.npz")
+
+
+def test_teacher_episodes_are_cached_in_chunks_and_read_back(tmp_path, monkeypatch):
+    monkeypatch.setattr(imitate, "CHUNK_EPISODES", 1)
+    near = {"kwargs": {"init_distance": [0.3, 0.45]}}
+    cfg = load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=2, env=near)
+    first = imitate.collect_scripted(cfg, 2, seed=3, cache_dir=tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["seed3_000000-000001.npz",
+                                                          "seed3_000001-000002.npz"]  # fmt: skip
+
+    def no_rollouts(*args, **kwargs):
+        raise AssertionError("a cached chunk was rolled out again")
+
+    monkeypatch.setattr(imitate, "_rollouts", no_rollouts)
+    again = imitate.collect_scripted(cfg, 2, seed=3, cache_dir=tmp_path)
+    np.testing.assert_array_equal(again.obs, first.obs)
+    np.testing.assert_array_equal(again.actions, first.actions)
+    assert again.episodes == 2 and again.grasp_reached == first.grasp_reached
+
+
+def test_a_run_killed_in_its_imitation_phase_resumes_from_its_cache(tmp_path, monkeypatch):
+    near = {"kwargs": {"init_distance": [0.3, 0.45]}}
+    cfg = load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=1, imitate_epochs=2,
+                                           env=near)  # fmt: skip
+    from hoi_agents.cli import train as cli_train
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli_train, "_learn", killed)  # killed after the imitation's rollouts
+    with pytest.raises(KeyboardInterrupt):
+        run_hoi_training(cfg, tmp_path, progress_bar=False)
+    monkeypatch.undo()
+    (run_dir,) = list(tmp_path.iterdir())
+    assert not list_checkpoints(run_dir)
+    cached = sorted((run_dir / IMITATION_CACHE).iterdir())
+    assert len(cached) == 1
+    stamp = cached[0].stat().st_mtime_ns
+    resume_hoi_training(run_dir)
+    assert list_checkpoints(run_dir) and (run_dir / "imitation.json").is_file()
+    assert cached[0].stat().st_mtime_ns == stamp  # read back, not rolled out again
 
 
 def test_imitation_config_errors(tmp_path):
