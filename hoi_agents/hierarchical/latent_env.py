@@ -237,12 +237,13 @@ def joint_mode(config: LatentEnvConfig) -> LatentEnvConfig:
     """``config`` acting on the 105 PD residuals directly (no priors).
 
     The latent-only additions (``residual_joints``, ``finger_blend``, ``wrist_control``,
-    ``twist_joint_weights``) are dropped; decision rate, guidance and reward weights are kept.
+    ``wrist_target``, ``twist_joint_weights``) are dropped; decision rate, guidance and reward
+    weights are kept.
     """
     return dataclasses.replace(config, action_mode="joint", residual_joints=(),
                                twist_joint_weights={}, residual_actions=True,
                                finger_blend=False, finger_blend_open="prior",
-                               wrist_control=False)  # fmt: skip
+                               wrist_control=False, wrist_target=False)  # fmt: skip
 
 
 def _actuator_index(names: tuple[str, ...], wanted: tuple[str, ...], who: str) -> np.ndarray:

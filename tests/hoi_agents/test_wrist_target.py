@@ -14,6 +14,7 @@ from hoi_agents.hierarchical.latent_env import (
     CONTROLLER_SIZE,
     LatentEnvConfig,
     LatentGraspEnv,
+    joint_mode,
 )
 from hoi_agents.training.prior import load_prior
 
@@ -86,9 +87,13 @@ def test_wrist_twist_is_the_error_over_the_time_constant_in_the_heading_frame():
     np.testing.assert_allclose(far, [0.0, 0.0, -1.0, 0.0, 0.0, 0.0])  # clipped
 
 
-def test_wrist_target_needs_the_twist():
+def test_wrist_target_needs_the_twist_and_joint_mode_drops_it():
     with pytest.raises(ValueError, match="wrist_target needs wrist_control"):
         LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_target=True)
+    config = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_control=True,
+                             wrist_target=True)  # fmt: skip
+    joint = joint_mode(config)  # what the report's zero and random rows run
+    assert joint.action_mode == "joint" and not (joint.wrist_control or joint.wrist_target)
 
 
 @pytest.fixture(scope="module")

@@ -1,8 +1,10 @@
 # The hoi_cpu settings with the approach cloned from a scripted grasp before PPO (2-core CPU).
 # The policy holds the spine, the right arm and the legs at the pose an episode starts them in
-# (residual_mode hold, no per-hinge actions) and moves the spine and arm only by a wrist twist
-# (wrist_control; damped least squares with the spine 10x dearer and the legs out of it). The
-# legs are held because the cpu body prior, trained to balance with its own arms, falls when
+# (residual_mode hold, no per-hinge actions) and moves the spine and arm only through a wrist
+# target the env keeps (wrist_control + wrist_target: six actions move the target, the env
+# steers the wrist to it by damped least squares with the spine 10x dearer and the legs out of
+# it, and the observation shows the target's error and the finger blend's weight). The legs
+# are held because the cpu body prior, trained to balance with its own arms, falls when
 # another controller bends the trunk and reaches: a scripted reach from the standing start
 # reached the stage-1 grasp in 3 of 24 episodes with the prior on the legs, 15 of 24 with them
 # held (box, sphere, procedural mug, cylinder; measured). Without per-hinge actions, because
@@ -11,18 +13,19 @@
 # the finger blend between the pre-shape of the reference's grip (finger_blend_open) and the
 # reference grasp, its weight ramped over 1.2 s (finger_blend_ramp_s): with the hand prior's
 # fingers and an unramped blend the scripted grasp lifted the free object in none of 24
-# standing starts, with these in 7 of 24. Before PPO, 1200 episodes of the scripted grasp
-# (hoi_agents.hierarchical.scripted) are cloned into the policy, its value net and its
-# observation normaliser (cloned from the script before its lift started from the held wrist
-# target, the policy lifted the box alone: 19 of 20 held-out box episodes, 0 of the mug's;
-# from the current script 12 of 20 and 6 of 20). One stage (the object free from the
-# start, a quarter of the envs with it fixed): the scripted grasp lifts the free object, so the
-# clone learns the lift too. PPO at lr 1e-5 for 10 updates (10,240 steps), then the run ends:
-# longer PPO lowered what the clone does (this run's later checkpoints: stage-1 grasp 0.50 ->
-# 0.375, grasp success 0.25 -> 0.175 at 20k steps; at lr 5e-5 the box success was gone after
-# 61k steps, the approach quicker and sloppier, pushing the object away). Exploration noise:
-# sigma e^-2.3 on the latents and the blend, e^-3 on the twist (noise on a held target is a
-# random walk of the arm).
+# standing starts, with these in 7 of 24. Before PPO, 1200 episodes of the scripted grasp are
+# cloned into the policy, its value net and its observation normaliser. With wrist_target the
+# teacher is hoi_agents.hierarchical.scripted_target.TargetGrasp, which decides from the state
+# alone (what it holds is the env's target, in the observation): its clone lifted the box in
+# 10 of 10 held-out episodes and the procedural mug in 3 (grasp success 0.325, 0.31 on 20
+# seeds), where the clone of the stateful twist-mode script (ScriptedGrasp, whose frozen wrist
+# target the policy could not see) lifted them in 7 and 3 (0.25). One stage (the object free
+# from the start, a quarter of the envs with it fixed): the scripted grasp lifts the free
+# object, so the clone learns the lift too. PPO at lr 1e-5 for 10 updates (10,240 steps), then
+# the run ends: longer PPO lowered what the clone does (twist-mode clone: stage-1 grasp 0.50
+# -> 0.375, grasp success 0.25 -> 0.175 at 20k steps; at lr 5e-5 the box success was gone
+# after 61k steps, the approach quicker and sloppier, pushing the object away). Exploration
+# noise: sigma e^-2.3 on the latents and the blend, e^-3 on the wrist actions.
 name: hoi_cpu_clone
 kind: hoi
 env:
@@ -45,6 +48,7 @@ policy:
   finger_blend_open: preshape
   finger_blend_ramp_s: 1.2
   wrist_control: true
+  wrist_target: true
   twist_joint_weights: {spine1: 0.1, spine2: 0.1, spine3: 0.1, left_hip: 1.0e-6,
                         right_hip: 1.0e-6, left_knee: 1.0e-6, right_knee: 1.0e-6,
                         left_ankle: 1.0e-6, right_ankle: 1.0e-6}
