@@ -1,4 +1,4 @@
-name: hoi_cpu_lift2
+name: hoi_cpu_target
 kind: hoi
 env:
   id: hoi_envs:FullBodyGrasp-v0
@@ -68,6 +68,7 @@ policy:
     right_ankle: 1.0e-06
   wrist_speed: 0.3
   wrist_turn_speed: 1.0
+  wrist_target: true
   twist_clamp: true
 stages:
   two_stage: false
@@ -98,7 +99,7 @@ ppo:
   log_std_held: -3.0
 normalize_obs: true
 obs_clip: 10.0
-total_steps: 30720
+total_steps: 10240
 checkpoint_every: 10
 init_from: ''
 init_hold_still: false
