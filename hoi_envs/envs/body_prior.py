@@ -25,6 +25,7 @@ from hoi_envs.envs.base import (
 from hoi_envs.envs.external_drive import (
     EXTERNAL_JOINTS,
     GRAVITY,
+    SPINE_AXES,
     ExternalDrive,
     ScriptedPoses,
 )
@@ -157,7 +158,9 @@ class BodyPriorEnv(HumanoidEnv):
     wrist is rigid in this model) start at the episode's starting angles and follow a scripted
     sequence of poses (:class:`~hoi_envs.envs.external_drive.ScriptedPoses`: minimum-jerk moves
     of ``move_s`` s to uniform draws from the commandable ranges shrunk towards the standing
-    pose by ``amplitude``, the spine's by ``spine_amplitude``, each held ``hold_s`` s); the
+    pose by ``amplitude``, the spine's by ``spine_amplitude`` or per axis by
+    ``spine_axis_amplitude``, each held ``hold_s`` s; a ``reach_share`` of the poses drawn
+    around ``reach_pose`` instead, shrunk towards it by ``reach_spread``); the
     policy's actions for those hinges are ignored. A driven episode also draws a load in
     ``load_kg`` whose weight pulls the right hand down. :attr:`external_driven`,
     :attr:`external_targets` and :attr:`external_load_kg` tell the current episode's.
@@ -191,6 +194,10 @@ class BodyPriorEnv(HumanoidEnv):
     | ``share`` | 0.0 | share of episodes driven (0: off) |
     | ``amplitude`` | 0.5 | right-arm poses: fraction of the way to a uniform range draw |
     | ``spine_amplitude`` | 0.2 | the same for the spine |
+    | ``spine_axis_amplitude`` | None | the spine's per axis (x bend, y side bend, z twist) |
+    | ``reach_share`` | 0.0 | share of the poses drawn around ``reach_pose`` (0: none) |
+    | ``reach_pose`` | () | hinge name -> angle (rad) of the reach pose, e.g. a table reach |
+    | ``reach_spread`` | 0.5 | reach poses: fraction of the way to a uniform range draw |
     | ``move_s`` | (0.5, 2.0) | range of a move's duration (s) |
     | ``hold_s`` | (0.0, 1.0) | range of a hold's duration (s) |
     | ``load_kg`` | (0.0, 0.0) | range of the load in the right hand per driven episode (kg) |
@@ -203,7 +210,8 @@ class BodyPriorEnv(HumanoidEnv):
       targets resampled after the step's reward (the step that ends a target window is
       rewarded against that window's targets); divergence on the velocity norm.
     * v0, ``external_drive`` option (same id; off by default, episodes unchanged): the trunk
-      and right arm driven from outside in a share of the episodes, with a load in the hand.
+      and right arm driven from outside in a share of the episodes, with a load in the hand;
+      later per-axis spine amplitudes and reach-pose draws (defaults leave episodes unchanged).
     """
 
     variant = "body"
@@ -279,11 +287,26 @@ class BodyPriorEnv(HumanoidEnv):
         drive = self.external_drive
         ext = np.flatnonzero([n[:-2] in EXTERNAL_JOINTS for n in self.actuator_names])
         self._external_act = ext
-        spine = np.array([self.actuator_names[i].startswith("spine") for i in ext])
-        amplitude = np.where(spine, drive.spine_amplitude, drive.amplitude)
-        self._script = ScriptedPoses(self._ctrl_lo[ext], self._ctrl_hi[ext],
-                                     self.standing_hinges[ext], amplitude, drive,
-                                     1.0 / POLICY_HZ)  # fmt: skip
+        names = [self.actuator_names[i] for i in ext]
+        spine_axes = dict(zip(SPINE_AXES, drive.spine_amplitudes(), strict=True))
+        amplitude = np.array([spine_axes[n[-1]] if n.startswith("spine") else drive.amplitude
+                              for n in names])  # fmt: skip
+        lo, hi = self._ctrl_lo[ext], self._ctrl_hi[ext]
+        reach = None
+        if drive.reach_pose:
+            reach = np.full(len(ext), np.nan)
+            for name, angle in drive.reach_pose:
+                if name not in names:
+                    raise ValueError(f"external_drive reach_pose names {name!r}, not a driven "
+                                     f"hinge of this model; driven: {names}")  # fmt: skip
+                k = names.index(name)
+                if not lo[k] <= angle <= hi[k]:
+                    raise ValueError(f"external_drive reach_pose[{name!r}] = {angle} lies "
+                                     f"outside its commandable range [{lo[k]:.3f}, "
+                                     f"{hi[k]:.3f}] rad")  # fmt: skip
+                reach[k] = angle
+        self._script = ScriptedPoses(lo, hi, self.standing_hinges[ext], amplitude, drive,
+                                     1.0 / POLICY_HZ, reach)  # fmt: skip
         self._hand_body = int(self.model.body("right_wrist").id)
         self._external_driven = False
         self._external_load = 0.0

@@ -12,13 +12,15 @@ Each segment of the script moves the targets from where they are to a new pose w
 minimum-jerk profile (:func:`min_jerk`) over a random move time, then holds them for a
 random hold time, then moves to the next pose. A pose is a uniform draw from the hinges'
 commandable ranges shrunk towards the standing pose by ``amplitude`` (the right arm's) or
-``spine_amplitude``.
+``spine_amplitude`` (per spine axis with ``spine_axis_amplitude``); with ``reach_share`` a
+share of the poses is instead drawn around a reach pose (``reach_pose``, shrunk towards it by
+``reach_spread``), e.g. the pose of a hand-object reach to a table.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -49,6 +51,14 @@ grasp of the ``hoi_cpu_clone`` preset (spine weight 0.1 in its wrist twist, legs
 each spine joint forwards by at most 0.18 rad and twisted spine1 by up to 0.30 rad (12
 standing starts); at 0.5 here (trunk bends up to 1.35 rad) the shipped prior and zero action
 both stayed upright in 0 of 10 episodes with the arm driven too."""
+SPINE_AXES: tuple[str, ...] = ("x", "y", "z")
+"""The spine hinges' axes in the order of ``spine_axis_amplitude``: ``x`` bends the trunk
+forwards (positive) and backwards, ``y`` sideways, ``z`` twists it about the vertical."""
+DEFAULT_REACH_SPREAD: float = 0.5
+"""Reach-pose draws shrunk halfway towards the reach pose (ours): a uniform range draw of
+spread ``s`` has the standard deviation ``s * range / sqrt(12)``; at 0.5 that is 0.13 rad on
+the right collar's ``z`` hinge (range 0.9 rad), the spread the scripted hand-object reach's
+poses at the stage-1 grasp had about their mean there (0.15 rad; 34 grasps of 4 objects)."""
 DEFAULT_EXTERNAL_MOVE_S: tuple[float, float] = (0.5, 2.0)
 """Range (s) of the time a move from one pose to the next takes (ours: the scripted reach's
 0.5-2 s approach to the grasp)."""
@@ -66,6 +76,51 @@ def min_jerk(u: np.ndarray | float) -> np.ndarray | float:
     """
     u = np.clip(u, 0.0, 1.0)
     return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+
+
+def external_hinge_names() -> tuple[str, ...]:
+    """Names of the hinges :data:`EXTERNAL_JOINTS` may have (``<joint>_<axis>``, axes x, y, z).
+
+    A model may lack some (the ``body`` model's right wrist is rigid); the env checks those.
+    """
+    return tuple(f"{joint}_{axis}" for joint in EXTERNAL_JOINTS for axis in SPINE_AXES)
+
+
+def _check_unit(name: str, value: Any) -> float:
+    """``value`` as a float in [0, 1]; a :class:`ValueError` naming the option otherwise."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        message = f"external_drive {name} must be a number in [0, 1], got {value!r}"
+        raise ValueError(message) from None
+    if not 0.0 <= out <= 1.0:
+        raise ValueError(f"external_drive {name} must lie in [0, 1], got {value!r}")
+    return out
+
+
+def _check_reach_pose(value: Any) -> tuple[tuple[str, float], ...]:
+    """``reach_pose`` (a mapping or pairs of hinge name and angle) as sorted (name, rad) pairs."""
+    try:
+        pairs = dict(value.items() if isinstance(value, Mapping) else value)
+    except (TypeError, ValueError):
+        raise ValueError(f"external_drive reach_pose must map hinge names to angles (rad), got "
+                         f"{value!r}") from None  # fmt: skip
+    valid = external_hinge_names()
+    unknown = sorted(str(k) for k in pairs if k not in valid)
+    if unknown:
+        raise ValueError(f"external_drive reach_pose names unknown hinge(s) {unknown}; valid: "
+                         f"{list(valid)}")  # fmt: skip
+    out = []
+    for name, angle in sorted(pairs.items()):
+        try:
+            rad = float(angle)
+        except (TypeError, ValueError):
+            rad = math.nan
+        if not math.isfinite(rad):
+            raise ValueError(f"external_drive reach_pose[{name!r}] must be a finite angle (rad), "
+                             f"got {angle!r}")  # fmt: skip
+        out.append((name, rad))
+    return tuple(out)
 
 
 def _check_range(name: str, value: Any, lo: float, hi: float = math.inf) -> tuple[float, float]:
@@ -96,6 +151,23 @@ class ExternalDrive:
     from the commandable range, in [0, 1] (0: held at the standing pose)."""
     spine_amplitude: float = DEFAULT_EXTERNAL_SPINE_AMPLITUDE
     """The same for the spine's hinges, in [0, 1]."""
+    spine_axis_amplitude: tuple[float, float, float] | None = None
+    """Per spine axis (:data:`SPINE_AXES`: forward bend, side bend, twist) the same, each in
+    [0, 1], for every spine joint; None: ``spine_amplitude`` on all three. The scripted
+    hand-object reach twists the spine far more than it bends it (spine1 up to 0.3 rad about
+    ``z``, at most 0.18 rad forwards)."""
+    reach_share: float = 0.0
+    """Share of the pose draws (one per move) drawn around ``reach_pose`` instead, in [0, 1];
+    0 draws no extra random numbers (episodes bitwise as without the option)."""
+    reach_pose: Mapping[str, float] | tuple[tuple[str, float], ...] = ()
+    """The reach pose: angles (rad, inside the hinges' commandable ranges) of some of the
+    driven hinges by name (``right_collar_z``, ...: :func:`external_hinge_names`); stored as
+    sorted ``(name, angle)`` pairs. A reach draw moves the named hinges to
+    ``reach + reach_spread * (u - reach)`` for a uniform draw ``u`` from the range, and draws
+    the others as any pose. Needed when ``reach_share`` > 0."""
+    reach_spread: float = DEFAULT_REACH_SPREAD
+    """How far reach draws reach from ``reach_pose`` towards a uniform range draw, in [0, 1]
+    (0: exactly the reach pose)."""
     move_s: tuple[float, float] = DEFAULT_EXTERNAL_MOVE_S
     """Range (s) of each move's duration (> 0)."""
     hold_s: tuple[float, float] = DEFAULT_EXTERNAL_HOLD_S
@@ -104,16 +176,33 @@ class ExternalDrive:
     """Range (kg) of the load drawn per driven episode: its weight pulls the right hand down
     (a force at the hand's centre of mass; its inertia is not modelled)."""
 
+    def spine_amplitudes(self) -> tuple[float, float, float]:
+        """The spine's amplitude per axis (:data:`SPINE_AXES`)."""
+        axes = self.spine_axis_amplitude
+        return tuple(axes) if axes is not None else (self.spine_amplitude,) * 3  # type: ignore[return-value]
+
     def __post_init__(self) -> None:
         share = float(self.share)
         if not 0.0 <= share <= 1.0:
             raise ValueError(f"external_drive share must lie in [0, 1], got {self.share!r}")
-        for name in ("amplitude", "spine_amplitude"):
-            value = float(getattr(self, name))
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"external_drive {name} must lie in [0, 1], got "
-                                 f"{getattr(self, name)!r}")  # fmt: skip
-            object.__setattr__(self, name, value)
+        for name in ("amplitude", "spine_amplitude", "reach_share", "reach_spread"):
+            object.__setattr__(self, name, _check_unit(name, getattr(self, name)))
+        axes = self.spine_axis_amplitude
+        if axes is not None:
+            try:
+                values = tuple(axes)
+            except TypeError:
+                values = ()
+            if len(values) != len(SPINE_AXES):
+                raise ValueError(f"external_drive spine_axis_amplitude must be None or "
+                                 f"{len(SPINE_AXES)} numbers (x, y, z) in [0, 1], got "
+                                 f"{axes!r}")  # fmt: skip
+            checked = [_check_unit(f"spine_axis_amplitude[{i}]", v) for i, v in enumerate(values)]
+            object.__setattr__(self, "spine_axis_amplitude", tuple(checked))
+        object.__setattr__(self, "reach_pose", _check_reach_pose(self.reach_pose))
+        if self.reach_share > 0.0 and not self.reach_pose:
+            raise ValueError(f"external_drive reach_share {self.reach_share} needs a reach_pose "
+                             f"(hinge names and angles); got none")  # fmt: skip
         move = _check_range("external_drive move_s", self.move_s, 0.0)
         if move[0] <= 0.0:
             raise ValueError(f"external_drive move_s must be > 0 s, got {self.move_s!r}")
@@ -132,12 +221,15 @@ class ScriptedPoses:
         hi: ``(n,)`` upper ends.
         rest: ``(n,)`` the standing pose the draws are shrunk towards (inside the ranges).
         amplitude: ``(n,)`` per hinge, how far draws reach from ``rest`` (in [0, 1]).
-        drive: The move and hold times.
+        drive: The move and hold times, the reach share and spread.
         dt: Duration (s) of one policy step.
+        reach: ``(n,)`` the reach pose, NaN for the hinges it leaves to the ordinary draws
+            (inside the ranges); None: no reach pose (``drive.reach_share`` must be 0).
     """
 
     def __init__(self, lo: Sequence[float], hi: Sequence[float], rest: Sequence[float],
-                 amplitude: Sequence[float], drive: ExternalDrive, dt: float) -> None:  # fmt: skip
+                 amplitude: Sequence[float], drive: ExternalDrive, dt: float,
+                 reach: Sequence[float] | None = None) -> None:  # fmt: skip
         self.lo, self.hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
         rest, self.amplitude = np.asarray(rest, np.float64), np.asarray(amplitude, np.float64)
         shapes = {a.shape for a in (self.lo, self.hi, rest, self.amplitude)}
@@ -151,14 +243,35 @@ class ScriptedPoses:
         if not dt > 0:
             raise ValueError(f"dt must be > 0 s, got {dt}")
         self.drive, self.dt = drive, float(dt)
+        self.reach = None if reach is None else np.asarray(reach, np.float64)
+        if self.reach is not None:
+            named = ~np.isnan(self.reach)
+            if self.reach.shape != self.lo.shape or not np.all(
+                (self.reach[named] >= self.lo[named]) & (self.reach[named] <= self.hi[named])
+            ):
+                raise ValueError(f"reach must be shaped as lo {self.lo.shape} and inside the "
+                                 f"ranges where not NaN, got {self.reach}")  # fmt: skip
+        elif drive.reach_share > 0.0:
+            raise ValueError(f"reach_share {drive.reach_share} needs a reach pose, got None")
         self.target = self.rest.copy()
         self._from = self._to = self.target
         self._move = self._hold = self._k = 0
 
     def sample_pose(self, rng: np.random.Generator) -> np.ndarray:
-        """A pose: a uniform draw from the ranges shrunk towards :attr:`rest` by the amplitude."""
+        """A pose: a uniform draw from the ranges shrunk towards :attr:`rest` by the amplitude.
+
+        With probability ``drive.reach_share`` the hinges :attr:`reach` names are instead
+        shrunk towards the reach pose by ``drive.reach_spread`` (one extra draw per pose, none
+        at share 0).
+        """
         u = rng.uniform(self.lo, self.hi)
-        return self.rest + self.amplitude * (u - self.rest)
+        pose = self.rest + self.amplitude * (u - self.rest)
+        share = self.drive.reach_share
+        if share > 0.0 and rng.random() < share:
+            named = ~np.isnan(self.reach)
+            reach = self.reach[named]
+            pose[named] = reach + self.drive.reach_spread * (u[named] - reach)
+        return pose
 
     def _steps(self, rng: np.random.Generator, bounds: tuple[float, float]) -> int:
         return round(rng.uniform(*bounds) / self.dt)

@@ -1,5 +1,6 @@
 import dataclasses
 
+import gymnasium as gym
 import pytest
 import yaml
 
@@ -17,12 +18,13 @@ from hoi_agents.training.config import (
     upgrade_adversarial,
 )
 from hoi_agents.training.hoi_config import HOI_KIND, HOIRunConfig
+from hoi_envs.envs.external_drive import ExternalDrive
 
 
 def test_all_presets_load():
     assert set(preset_names()) == {
         f"{k}_{lvl}" for k in ("hand", "body", "hoi") for lvl in ("smoke", "cpu", "paper")
-    } | {"hoi_cpu_clone", "body_cpu_external"}
+    } | {"hoi_cpu_clone", "body_cpu_external", "body_cpu_reach"}
     for name in preset_names():
         cfg = load_config(name)
         assert cfg.name == name and cfg.kind == name.split("_")[0]
@@ -92,6 +94,21 @@ def test_body_cpu_external_is_body_cpu_with_the_external_drive_on_one_worker():
     assert ext.env.n_workers == 1 and ext.env.n_envs == base.env.n_envs
     same = ext.replace(name=base.name, env={"kwargs": base.env.kwargs, "n_workers": 2})
     assert same == base
+
+
+def test_body_cpu_reach_is_body_cpu_external_with_a_wider_drive():
+    ext, reach = load_config("body_cpu_external"), load_config("body_cpu_reach")
+    old, new = ext.env.kwargs["external_drive"], reach.env.kwargs["external_drive"]
+    assert new["share"] == old["share"] and new["load_kg"] == old["load_kg"]
+    assert new["amplitude"] > old["amplitude"] and 0 < new["reach_share"] < 1
+    twist = new["spine_axis_amplitude"][2]
+    assert twist > old["spine_amplitude"] >= max(new["spine_axis_amplitude"][:2])
+    same = reach.replace(name=ext.name, env={"kwargs": ext.env.kwargs})
+    assert same == ext
+    # the env takes it (the reach pose names driven hinges, inside their ranges)
+    env = gym.make(reach.env.id, **reach.env.kwargs).unwrapped
+    assert env.external_drive == ExternalDrive(**new) and env.external_drive.reach_pose
+    env.close()
 
 
 def test_run_config_does_not_repeat_the_adversarial_fields():

@@ -200,3 +200,103 @@ def test_scripted_poses_check_their_arrays():
         ScriptedPoses(np.zeros(2), np.ones(2), np.zeros(2), np.full(2, 2.0), drive, 1 / 30)
     with pytest.raises(ValueError, match="dt must be > 0 s, got 0"):
         ScriptedPoses(np.zeros(2), np.ones(2), np.zeros(2), np.ones(2), drive, 0)
+
+
+# --------------------------------------------------------------- per-axis spine, reach poses
+REACH = {"right_collar_x": -0.22, "right_collar_z": 0.29, "right_shoulder_z": 1.31}
+
+
+def _script(env, n: int = 3000, seed: int = 0) -> tuple[np.ndarray, list[str]]:
+    """``n`` pose draws of ``env``'s script and the driven hinges' names."""
+    rng = np.random.default_rng(seed)
+    names = [env.actuator_names[i] for i in env.external_actuators]
+    return np.array([env._script.sample_pose(rng) for _ in range(n)]), names
+
+
+def test_new_options_at_their_defaults_change_nothing_bitwise():
+    drive = ExternalDrive(share=1.0)
+    assert drive.spine_axis_amplitude is None and drive.reach_share == 0.0
+    assert drive.reach_pose == () and drive.spine_amplitudes() == (0.2, 0.2, 0.2)
+    plain = _env(external_drive={"share": 1.0})
+    same = _env(external_drive={"share": 1.0, "spine_axis_amplitude": (0.2, 0.2, 0.2),
+                                "reach_pose": REACH, "reach_share": 0.0})  # fmt: skip
+    for seed in (0, 1):
+        assert _rollout(same, seed) == _rollout(plain, seed)
+        assert same.np_random.random() == plain.np_random.random()
+
+
+def test_spine_axis_amplitude_sets_each_axis_range():
+    env = _env(external_drive={"share": 1.0, "amplitude": 0.0,
+                               "spine_axis_amplitude": (0.0, 0.5, 1.0)})  # fmt: skip
+    poses, names = _script(env)
+    ext = env.external_actuators
+    lo, hi, rest = env._ctrl_lo[ext], env._ctrl_hi[ext], env.standing_hinges[ext]
+    for k, name in enumerate(names):
+        scale = {"x": 0.0, "y": 0.5, "z": 1.0}[name[-1]] if name.startswith("spine") else 0.0
+        a, b = rest[k] + scale * (lo[k] - rest[k]), rest[k] + scale * (hi[k] - rest[k])
+        assert poses[:, k].min() >= a - 1e-12 and poses[:, k].max() <= b + 1e-12, name
+        if scale > 0:  # the draws cover the range: within 2 % of both ends
+            assert poses[:, k].min() < a + 0.02 * (b - a) and poses[:, k].max() > b - 0.02 * (b - a)
+    twist = [k for k, n in enumerate(names) if n.startswith("spine") and n.endswith("_z")]
+    np.testing.assert_allclose(np.abs(poses[:, twist]).max(0), 0.4, atol=0.01)  # +-0.4 rad
+
+
+def test_reach_draws_lie_around_the_reach_pose():
+    spread = 0.25
+    env = _env(external_drive={"share": 1.0, "amplitude": 1.0, "reach_share": 1.0,
+                               "reach_pose": REACH, "reach_spread": spread})  # fmt: skip
+    poses, names = _script(env)
+    ext = env.external_actuators
+    lo, hi = env._ctrl_lo[ext], env._ctrl_hi[ext]
+    for name, reach in REACH.items():
+        k = names.index(name)
+        a, b = reach + spread * (lo[k] - reach), reach + spread * (hi[k] - reach)
+        assert a - 1e-12 <= poses[:, k].min() < a + 0.02 * (b - a), name
+        assert b - 0.02 * (b - a) < poses[:, k].max() <= b + 1e-12, name
+    other = names.index("right_elbow_y")  # not in the reach pose: the full range
+    assert poses[:, other].min() < lo[other] + 0.05 and poses[:, other].max() > hi[other] - 0.05
+
+
+def test_reach_share_is_the_share_of_reach_draws():
+    drive = {"share": 1.0, "amplitude": 1.0, "reach_share": 0.3, "reach_spread": 0.0,
+             "reach_pose": {"right_collar_x": -0.3}}  # fmt: skip
+    env = _env(external_drive=drive)
+    poses, names = _script(env, n=2000)
+    at_reach = np.mean(poses[:, names.index("right_collar_x")] == -0.3)
+    assert abs(at_reach - 0.3) < 4 * np.sqrt(0.3 * 0.7 / 2000), at_reach
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ({"spine_axis_amplitude": (0.1, 0.2)}, "spine_axis_amplitude must be None or 3 numbers"),
+        ({"spine_axis_amplitude": 0.5}, "spine_axis_amplitude must be None or 3 numbers"),
+        ({"spine_axis_amplitude": (0.1, 0.2, 1.5)}, "spine_axis_amplitude[2] must lie in [0, 1]"),
+        ({"spine_axis_amplitude": (0.1, "a", 0.1)}, "spine_axis_amplitude[1] must be a number"),
+        ({"reach_share": 1.5, "reach_pose": REACH}, "reach_share must lie in [0, 1], got 1.5"),
+        ({"reach_spread": -0.5}, "reach_spread must lie in [0, 1], got -0.5"),
+        ({"reach_share": 0.5}, "reach_share 0.5 needs a reach_pose"),
+        ({"reach_pose": 3.0}, "reach_pose must map hinge names to angles"),
+        ({"reach_pose": {"right_knee_x": 0.1}}, "names unknown hinge(s) ['right_knee_x']"),
+        ({"reach_pose": {"right_collar_x": "far"}}, "['right_collar_x'] must be a finite"),
+        ({"reach_pose": {"right_collar_x": -0.5}}, "['right_collar_x'] = -0.5 lies outside"),
+        ({"reach_pose": {"right_wrist_x": 0.1}}, "names 'right_wrist_x', not a driven"),
+    ],
+)
+def test_bad_new_values_raise_clear_errors(value, message):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")
+                       .replace("[", r"\[").replace("]", r"\]")):  # fmt: skip
+        _env(external_drive=value)
+
+
+def test_reach_pose_is_stored_as_sorted_pairs():
+    drive = ExternalDrive(reach_pose={"right_elbow_y": 1, "right_collar_x": -0.2})
+    assert drive.reach_pose == (("right_collar_x", -0.2), ("right_elbow_y", 1.0))
+    assert ExternalDrive(reach_pose=drive.reach_pose) == drive
+    assert hash(drive) == hash(ExternalDrive(reach_pose=dict(drive.reach_pose)))
+    with pytest.raises(ValueError, match=r"reach_share 0\.5 needs a reach pose, got None"):
+        ScriptedPoses(np.zeros(2), np.ones(2), np.zeros(2), np.ones(2),
+                      ExternalDrive(reach_share=0.5, reach_pose=REACH), 1 / 30)  # fmt: skip
+    with pytest.raises(ValueError, match="reach must be shaped as lo"):
+        ScriptedPoses(np.zeros(2), np.ones(2), np.zeros(2), np.ones(2), drive, 1 / 30,
+                      reach=[2.0, np.nan])  # fmt: skip
