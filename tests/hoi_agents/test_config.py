@@ -1,6 +1,7 @@
 import dataclasses
 
 import gymnasium as gym
+import numpy as np
 import pytest
 import yaml
 
@@ -108,6 +109,14 @@ def test_body_cpu_reach_is_body_cpu_external_with_a_wider_drive():
     # the env takes it (the reach pose names driven hinges, inside their ranges)
     env = gym.make(reach.env.id, **reach.env.kwargs).unwrapped
     assert env.external_drive == ExternalDrive(**new) and env.external_drive.reach_pose
+    # its poses cover the scripted reach's: right collar at its limits, spine1 twisted 0.3 rad
+    rng = np.random.default_rng(0)
+    poses = np.array([env._script.sample_pose(rng) for _ in range(3000)])
+    names = [env.actuator_names[i] for i in env.external_actuators]
+    col = {n: poses[:, k] for k, n in enumerate(names)}
+    assert col["right_collar_x"].min() < -0.28 and col["right_collar_z"].max() > 0.38
+    assert np.abs(col["spine1_z"]).max() > 0.29
+    assert col["spine1_x"].max() < 0.5  # forward bends stay moderate
     env.close()
 
 

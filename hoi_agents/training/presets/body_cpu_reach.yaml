@@ -1,15 +1,21 @@
 # body_cpu_external with a wider drive, towards what the scripted hand-object reach does to
-# the trunk and right arm (BodyPrior-v0's external_drive, ours; figures measured on this
-# machine, seeds in the pretrained README). Draft: figures follow the fine-tune.
+# the trunk and right arm (BodyPrior-v0's external_drive, ours). Fine-tuned from the shipped
+# body_cpu checkpoint (4.30 M steps, itself body_cpu_external's) by seeding a run folder with
+# it and resuming, as body_cpu_external's comments describe (ckpt_000004300800.zip).
 name: body_cpu_reach
 kind: body
-# Half the episodes driven, 0-1 kg in the hand (as body_cpu_external). Arm draws over the
-# full commandable range (amplitude 1): the scripted reach takes the right collar to its
-# limits (collar_x -0.29 of -0.30, collar_z 0.40 of 0.40). Spine per axis: bends as before
-# (0.2: up to 0.18 rad forwards per joint; 0.5 on every axis made every episode fall), twist
-# 0.75 (up to 0.3 rad per joint, as the reach's spine1_z). Half the poses drawn around the
-# reach's mean pose at the stage-1 grasp (legs held, 18 grasps of 24 stage-1 and 16 of 24
-# stage-2 starts, box/cylinder/sphere/procedural mug, seeds 10000-10005), spread 0.5.
+# Half the episodes driven, 0-1 kg in the hand (as body_cpu_external). Measured on the scripted
+# reach (hoi_cpu_clone's ScriptedGrasp, box/cylinder/sphere/procedural mug, seeds 10000-10005,
+# stage 1 and 2): it takes the right collar to its limits (collar_x -0.29 of -0.30, collar_z
+# 0.40 of 0.40) and twists spine1 by up to 0.3 rad; with the legs on the body prior it also
+# bends the spine 2-3x more than with them held (spine1_x 0.23, spine1-3_y 0.11-0.13 each at
+# 2 s, against 0.11 and 0.08). Hence: arm draws over the full commandable range (amplitude
+# 1); spine per axis, bends as before (0.2: up to 0.18 rad forwards per joint; 0.5 on every
+# axis made every episode fall), twist 0.75 (up to 0.3 rad per joint); half of the poses
+# drawn around the reach's pose (arm: its mean at the stage-1 grasp with the legs held;
+# spine: the forward and side bends with the legs on the prior), spread 0.35. The shipped
+# prior, every episode driven without load, 20 starts (seeds 2000-2019): upright 6 of 20
+# (zero action 0; spread 0.5, arm-only reach pose: 4 of 20).
 env:
   id: "hoi_envs:BodyPrior-v0"
   kwargs:
@@ -21,10 +27,12 @@ env:
       spine_axis_amplitude: [0.2, 0.2, 0.75]
       load_kg: [0.0, 1.0]
       reach_share: 0.5
-      reach_spread: 0.5
+      reach_spread: 0.35
       reach_pose: {right_collar_x: -0.22, right_collar_y: 0.38, right_collar_z: 0.29,
                    right_shoulder_x: 0.13, right_shoulder_y: 0.31, right_shoulder_z: 1.31,
-                   right_elbow_x: 0.24, right_elbow_y: 0.13, right_elbow_z: -0.18}
+                   right_elbow_x: 0.24, right_elbow_y: 0.13, right_elbow_z: -0.18,
+                   spine1_x: 0.2, spine2_x: 0.12, spine3_x: 0.05,
+                   spine1_y: 0.12, spine2_y: 0.12, spine3_y: 0.12}
   n_envs: 16
 ppo:
   n_steps: 64
