@@ -1,7 +1,16 @@
 # body_cpu_external with a wider drive, towards what the scripted hand-object reach does to
 # the trunk and right arm (BodyPrior-v0's external_drive, ours). Fine-tuned from the shipped
 # body_cpu checkpoint (4.30 M steps, itself body_cpu_external's) by seeding a run folder with
-# it and resuming, as body_cpu_external's comments describe (ckpt_000004300800.zip).
+# it and resuming, as body_cpu_external's comments describe (ckpt_000004300800.zip;
+# total_steps 7300800), one worker, torch 1 thread: stopped at 7.09 M steps after 60 min
+# (470-800 samples/s beside another run), kept-best by mean episode length at 6.60 M (204 steps against 194 at
+# the start). Not shipped: 20 ten-second episodes, seeds 1000-1019, upright for the shipped
+# prior -> kept-best (-> last, 7.09 M): plain 19 -> 20 (17), old drive 17 -> 18 (20), old
+# drive + 1 kg 16 -> 18 (20), this drive 7 -> 7 (12), this drive + 1 kg 11 -> 10 (13); zero
+# action 6, 1, 0, 0, 0. The scripted reach with the legs on the prior (4 objects, seeds
+# 30000-30005 and 10000-10005, 48 stage-1 and 48 stage-2 episodes): stage-1 grasp 22 -> 18
+# (25), grasp success 12 -> 2 (2); legs held (hoi_cpu's priors) 33 and 19. Mean episode length flat at 160-185
+# steps for the first 1.3 M steps, approx KL per update 0.10-0.15 throughout.
 name: body_cpu_reach
 kind: body
 # Half the episodes driven, 0-1 kg in the hand (as body_cpu_external). Measured on the scripted
