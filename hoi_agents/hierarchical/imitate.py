@@ -1,8 +1,10 @@
 """Behaviour cloning of the scripted grasp: a starting point for the high-level policy.
 
 With ``imitate_episodes > 0`` (:class:`~hoi_agents.training.hoi_config.HOIRunConfig`, ours,
-not the paper's) a fresh run first rolls out :class:`~hoi_agents.hierarchical.scripted.
-ScriptedGrasp` in the run's own env settings (objects cycled, the run's seed), then fits:
+not the paper's) a fresh run first rolls out the scripted grasp of its action space
+(:func:`~hoi_agents.hierarchical.scripted_target.scripted_teacher`: ``TargetGrasp`` with
+``wrist_target``, else ``ScriptedGrasp``) in the run's own env settings (objects cycled, the
+run's seed), then fits:
 
 * the observation normaliser to the teacher's observations (when the run normalises them);
 * the policy's mean action to the teacher's actions (mean squared error, the action
@@ -12,14 +14,18 @@ ScriptedGrasp` in the run's own env settings (objects cycled, the run's seed), t
 
 With ``imitate_dagger_episodes > 0`` one DAgger round follows: the fitted policy acts for
 that many episodes while the teacher labels every state it visits, and the fit is repeated on
-both sets of transitions.
+both sets of transitions. The episodes are kept in the run folder as they are rolled out
+(:func:`collect_scripted`), so a run killed in this phase resumes from them.
 
 The teacher reads the grasp reference's world pose from the simulation; the policy sees it
-only through its goal observations, and the teacher's phase (approach or align) is not in the
-observation, so the clone is an average of the teacher where the phases overlap. PPO then
-trains on from there. It exists because on the cpu budget the policy never found the
-reach from the plain standing start by exploration (stage-1 grasp 0 from the standing start
-after every leg), while the teacher reaches it in some episodes.
+only through its goal observations. ``ScriptedGrasp`` also keeps a phase and a frozen wrist
+target that are not in the observation, so its clone is an average of it where those
+differ; ``TargetGrasp`` decides from the state alone (what it holds is the env's wrist
+target, in the observation). PPO then trains on from there. It exists because on the cpu
+budget the policy never found the reach from the plain standing start by exploration
+(stage-1 grasp 0 from the standing start after every leg), while the teacher reaches it in
+some episodes. Measured on the cpu preset: one DAgger round after 1200 cloned episodes of
+``TargetGrasp`` lowered grasp success on the held-out seeds from 0.33 to 0.075.
 """
 
 from __future__ import annotations

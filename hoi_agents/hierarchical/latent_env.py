@@ -305,7 +305,10 @@ class LatentGraspEnv(gym.Wrapper):
     With ``residual_joints`` (ours) the action goes on with one value per hinge of those
     joints, added (times ``residual_scale``, clipped to [-1, 1]) to the prior's action for
     them (none with ``residual_actions=False``); with ``finger_blend`` (ours) the finger blend
-    value follows, and with ``wrist_control`` (ours) six twist values end it (config).
+    value follows, and with ``wrist_control`` (ours) six twist values end it (config). With
+    ``wrist_target`` (ours) those six move a wrist target the env keeps and steers the wrist
+    to, and the observation is the env's followed by the :data:`CONTROLLER_BLOCK` (the
+    :attr:`structure` names it; the priors still get exactly their own blocks).
 
     ``action_mode="joint"`` is the ablation without priors: the action is the env's own 105 PD
     residuals (same reward, same decision rate), the baseline that shows what the priors buy.
