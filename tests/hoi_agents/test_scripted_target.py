@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -39,18 +41,12 @@ def test_approach_goal_is_the_pre_grasp_far_off_the_axis_and_the_funnel_on_it():
 def test_the_target_grasp_needs_the_kept_target():
     config = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", finger_blend=True,
                              wrist_control=True)  # fmt: skip
-    st.check_target_config(dataclasses_replace(config, wrist_target=True))
+    st.check_target_config(dataclasses.replace(config, wrist_target=True))
     with pytest.raises(ValueError, match="needs a latent env with wrist_target"):
         st.check_target_config(config)
     with pytest.raises(ValueError, match="missing: finger_blend"):
         st.check_target_config(LatentEnvConfig(residual_joints=ARM, residual_mode="hold",
                                                wrist_control=True, wrist_target=True))  # fmt: skip
-
-
-def dataclasses_replace(config: LatentEnvConfig, **changes) -> LatentEnvConfig:
-    import dataclasses
-
-    return dataclasses.replace(config, **changes)
 
 
 @pytest.fixture(scope="module")
