@@ -274,13 +274,14 @@ def resume_hoi_training(run_dir: str | Path, total_steps: int | None = None,
         cfg = cfg.replace(total_steps=total_steps)
     if n_envs is not None:
         cfg = cfg.replace(env={"n_envs": n_envs})
-    if not list_checkpoints(run_dir) and not cfg.imitate_episodes:
+    checkpoints = list_checkpoints(run_dir)
+    if not (checkpoints or cfg.imitate_episodes):
         latest_checkpoint(run_dir)  # raises: nothing to resume from
     venv = build_vec_env(cfg)
     try:
-        if not list_checkpoints(run_dir):  # killed in the imitation phase: start it again
+        if not checkpoints:  # killed in the imitation phase: start it again
             return _start(cfg, run_dir, venv, progress_bar)
-        model = load_hoi_model(latest_checkpoint(run_dir), venv, device=cfg.device)
+        model = load_hoi_model(checkpoints[-1], venv, device=cfg.device)
         _learn(model, cfg, run_dir, resumed=True, progress_bar=progress_bar,
                extra_callbacks=_callbacks(cfg, run_dir), curves=HOI_CURVES)  # fmt: skip
     finally:

@@ -642,14 +642,12 @@ class FullBodyGraspEnv(HumanoidEnv):
             key.update(np.ascontiguousarray(a, dtype=float).tobytes())
         digest = key.digest()
         if digest not in _REACH_YAW_MEMO:
-            if self.reach_facing > 0.0:
-                axis = self._ref_rot_obj[index][0][:, 1]
-                yaw, _ = minimise_over_yaw(lambda y: self._stance_reach_error(index, y)
-                                           + self.reach_facing * facing_cost(axis, y))  # fmt: skip
-                found = (yaw, self._stance_reach_error(index, yaw))
-            else:
-                found = minimise_over_yaw(lambda y: self._stance_reach_error(index, y))
-            _REACH_YAW_MEMO[digest] = found
+            axis = self._ref_rot_obj[index][0][:, 1]
+            yaw, best = minimise_over_yaw(lambda y: self._stance_reach_error(index, y)
+                                          + self.reach_facing * facing_cost(axis, y))  # fmt: skip
+            # The reach error alone at that yaw (the objective's value without the facing term).
+            error = best if self.reach_facing == 0.0 else self._stance_reach_error(index, yaw)
+            _REACH_YAW_MEMO[digest] = (yaw, error)
         return _REACH_YAW_MEMO[digest]
 
     def _stance_qpos(self, yaw: float) -> np.ndarray:

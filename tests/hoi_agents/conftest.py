@@ -23,3 +23,37 @@ def body_prior_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     finally:
         env.close()
     return run_dir
+
+
+WRIST_TARGET_ARM = ("spine1", "spine2", "spine3", "right_collar", "right_shoulder",
+                    "right_elbow", "right_wrist")  # fmt: skip
+"""The held joints of the ``wrist_target`` test envs (the spine and the right arm)."""
+
+
+@pytest.fixture(scope="module")
+def wrist_target_env_for():
+    """Make (and close after the module) a latent env with the kept wrist target, per object.
+
+    The spine and the right arm held and moved through the target, the finger blend, no
+    per-hinge actions; the shipped priors; the standing start 0.3-0.45 m from the object.
+    """
+    import gymnasium as gym
+
+    from hoi_agents.hierarchical.latent_env import LatentEnvConfig, LatentGraspEnv
+    from hoi_agents.training.prior import load_prior
+
+    made = []
+
+    def make(object_name: str) -> LatentGraspEnv:
+        config = LatentEnvConfig(residual_joints=WRIST_TARGET_ARM, residual_mode="hold",
+                                 residual_scale=0.1, residual_actions=False, finger_blend=True,
+                                 wrist_control=True, wrist_target=True)  # fmt: skip
+        env = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name=object_name,
+                                      init_distance=(0.3, 0.45)),
+                             load_prior("body"), load_prior("hand"), config)  # fmt: skip
+        made.append(env)
+        return env
+
+    yield make
+    for env in made:
+        env.close()

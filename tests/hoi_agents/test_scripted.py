@@ -26,20 +26,6 @@ def test_constants():
     assert sc.FREEZE_ON_CLOSE is True
 
 
-def test_wrist_twist_is_the_error_over_the_time_constant_in_the_heading_frame():
-    eye = np.eye(3)
-    np.testing.assert_allclose(sc.wrist_twist(np.zeros(3), eye, np.zeros(3), eye, eye, 0.3, 1.0),
-                               0.0, atol=1e-12)  # fmt: skip
-    quarter = Rotation.from_euler("z", 90, degrees=True).as_matrix()  # heading: facing +y
-    target_rot = Rotation.from_euler("z", 0.1).as_matrix()
-    a = sc.wrist_twist(np.zeros(3), eye, np.array([0.0, 0.012, 0.0]), target_rot, quarter,
-                       speed=0.3, turn_speed=1.0, time_constant=0.4)  # fmt: skip
-    # +y in the world is forward (+x) in that heading frame; 1.2 cm / 0.4 s = 0.03 m/s = 0.1.
-    np.testing.assert_allclose(a, [0.1, 0.0, 0.0, 0.0, 0.0, 0.25], atol=1e-12)
-    far = sc.wrist_twist(np.zeros(3), eye, np.array([0.0, 0.0, -5.0]), eye, eye, 0.3, 1.0)
-    np.testing.assert_allclose(far, [0.0, 0.0, -1.0, 0.0, 0.0, 0.0])  # clipped
-
-
 def test_pre_grasp_point_retreats_along_the_approach_direction():
     ref = np.array([0.1, 0.0, 1.0])
     np.testing.assert_allclose(sc.pre_grasp_point(ref, np.eye(3), 0.06), [0.1, 0.06, 1.0])

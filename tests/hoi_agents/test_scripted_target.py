@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
@@ -12,9 +11,8 @@ from scipy.spatial.transform import Rotation
 
 from hoi_agents.hierarchical import scripted as sc
 from hoi_agents.hierarchical import scripted_target as st
-from hoi_agents.hierarchical.latent_env import LatentEnvConfig, LatentGraspEnv
+from hoi_agents.hierarchical.latent_env import LatentEnvConfig
 from hoi_agents.hierarchical.wrist_target import advance_target
-from hoi_agents.training.prior import load_prior
 
 ARM = ("spine1", "spine2", "spine3", "right_collar", "right_shoulder", "right_elbow",
        "right_wrist")  # fmt: skip
@@ -50,15 +48,8 @@ def test_the_target_grasp_needs_the_kept_target():
 
 
 @pytest.fixture(scope="module")
-def env():
-    config = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", residual_scale=0.1,
-                             residual_actions=False, finger_blend=True, wrist_control=True,
-                             wrist_target=True)  # fmt: skip
-    e = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name="box",
-                                init_distance=(0.3, 0.45)),
-                       load_prior("body"), load_prior("hand"), config)  # fmt: skip
-    yield e
-    e.close()
+def env(wrist_target_env_for):
+    return wrist_target_env_for("box")
 
 
 def _wrist_part(env) -> slice:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -13,10 +12,8 @@ from hoi_agents.hierarchical.latent_env import (
     CONTROLLER_BLOCK,
     CONTROLLER_SIZE,
     LatentEnvConfig,
-    LatentGraspEnv,
     joint_mode,
 )
-from hoi_agents.training.prior import load_prior
 
 ARM = ("spine1", "spine2", "spine3", "right_collar", "right_shoulder", "right_elbow",
        "right_wrist")  # fmt: skip
@@ -97,15 +94,8 @@ def test_wrist_target_needs_the_twist_and_joint_mode_drops_it():
 
 
 @pytest.fixture(scope="module")
-def env():
-    config = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", residual_scale=0.1,
-                             residual_actions=False, finger_blend=True, wrist_control=True,
-                             wrist_target=True)  # fmt: skip
-    e = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere",
-                                init_distance=(0.3, 0.45)),
-                       load_prior("body"), load_prior("hand"), config)  # fmt: skip
-    yield e
-    e.close()
+def env(wrist_target_env_for):
+    return wrist_target_env_for("sphere")
 
 
 def test_the_controller_block_ends_the_observation_and_starts_at_the_wrist(env):
