@@ -80,7 +80,11 @@ Actor = Callable[[np.ndarray], np.ndarray]
 
 def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, envs: dict[Any, Any],
               priors: tuple[Any, Any]) -> Demonstrations:  # fmt: skip
-    """Episodes ``ks`` of :func:`collect_scripted` (``envs``: per object, made on first use)."""
+    """Episodes ``ks`` of :func:`collect_scripted` (``envs``: per object, made on first use).
+
+    With ``cfg.imitate_noise`` and no ``actor``, episode ``k`` steps the teacher's action plus
+    Gaussian noise drawn from a generator seeded by ``(seed, k)``, and records the clean one.
+    """
     from hoi_agents.hierarchical.trainer import make_hoi_env
 
     objects = list(cfg.objects) or [None]
@@ -97,6 +101,8 @@ def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, envs: dict[An
         obs, info = env.reset(seed=seed + k)
         teacher = scripted_teacher(env)
         lo, hi = env.action_space.low, env.action_space.high
+        noise = cfg.imitate_noise if actor is None else 0.0
+        rng = np.random.default_rng([seed, k])
         rewards = []
         while True:
             a = np.clip(teacher(obs), lo, hi)
@@ -104,6 +110,8 @@ def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, envs: dict[An
             act_l.append(a)
             if actor is not None:
                 a = np.clip(actor(obs), lo, hi)
+            elif noise > 0:
+                a = np.clip(a + rng.normal(0.0, noise, a.shape), lo, hi).astype(a.dtype)
             obs, r, terminated, truncated, info = env.step(a)
             rewards.append(r)
             if terminated or truncated:
@@ -152,48 +160,90 @@ def _concat(parts: list[Demonstrations]) -> Demonstrations:
                           sum(p.grasp_success for p in parts))  # fmt: skip
 
 
+def _chunk_path(cache_dir: str | Path, seed: int, noise: float, ks: range) -> Path:
+    """The cache file of episodes ``ks`` (the noise level in its name when there is one)."""
+    tag = f"seed{seed}" + (f"_noise{noise:g}" if noise > 0 else "")
+    return Path(cache_dir) / f"{tag}_{ks.start:06d}-{ks.stop:06d}.npz"
+
+
+_WORKER: dict[str, Any] = {}
+"""A collection worker process's priors and envs (:func:`_worker_chunk`)."""
+
+
+def _worker_chunk(cfg: Any, ks: range, seed: int, path: Path | None) -> Demonstrations:
+    """Episodes ``ks`` in a worker process of :func:`collect_scripted`, saved to ``path``.
+
+    The process loads the priors once and keeps its envs for its later chunks.
+    """
+    if "priors" not in _WORKER:
+        from hoi_agents.training.prior import load_prior
+
+        th.set_num_threads(1)
+        _WORKER["priors"] = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
+        _WORKER["envs"] = {}
+    part = _rollouts(cfg, ks, seed, None, _WORKER["envs"], _WORKER["priors"])
+    if path is not None:
+        save_demonstrations(part, path)
+    return part
+
+
 def collect_scripted(cfg: Any, episodes: int, seed: int, actor: Actor | None = None,
-                     cache_dir: str | Path | None = None) -> Demonstrations:  # fmt: skip
+                     cache_dir: str | Path | None = None,
+                     workers: int = 1) -> Demonstrations:  # fmt: skip
     """Roll out the scripted grasp for ``episodes`` episodes in the run's env settings.
 
     Objects are cycled as over the run's envs; episode ``k`` resets with ``seed + k`` at the
     stage the run starts in (1 with ``stages.two_stage``, else 2). The teacher is
     :func:`~hoi_agents.hierarchical.scripted_target.scripted_teacher` of the env's action
-    space. With an ``actor`` (raw observation -> action) the actor's actions are stepped and
-    the teacher, called on every state as if it acted, only labels them (DAgger); the
-    returns are then the actor's.
+    space. With ``cfg.imitate_noise`` the stepped action is the teacher's plus Gaussian noise
+    and the recorded label the teacher's own (DART: the teacher is shown the states a
+    slightly wrong policy reaches, and how it recovers from them). With an ``actor`` (raw
+    observation -> action) the actor's actions are stepped and the teacher, called on every
+    state as if it acted, only labels them (DAgger); the returns are then the actor's.
 
     With a ``cache_dir`` every :data:`CHUNK_EPISODES` episodes are written there
-    (:func:`save_demonstrations`, named by ``seed`` and the episode range) as soon as they
-    are done, and chunks already there are read instead of rolled out again: a run killed in
-    its imitation phase loses at most one chunk. The cache belongs to one run folder, whose
-    config does not change; a DAgger chunk is the actor's, which a restarted run refits from
-    the same teacher episodes and seed.
-    """
-    from hoi_agents.training.prior import load_prior
+    (:func:`save_demonstrations`, named by ``seed``, the noise level and the episode range)
+    as soon as they are done, and chunks already there are read instead of rolled out again:
+    a run killed in its imitation phase loses at most one chunk per worker. The cache belongs
+    to one run folder, whose config does not change; a DAgger chunk is the actor's, which a
+    restarted run refits from the same teacher episodes and seed.
 
-    priors: tuple[Any, Any] | None = None
-    parts: list[Demonstrations] = []
-    envs: dict[Any, Any] = {}
-    try:
-        for start in range(0, episodes, CHUNK_EPISODES):
-            ks = range(start, min(start + CHUNK_EPISODES, episodes))
-            path = None
-            if cache_dir is not None:
-                path = Path(cache_dir) / f"seed{seed}_{ks.start:06d}-{ks.stop:06d}.npz"
-                if path.is_file():
-                    parts.append(load_demonstrations(path))
-                    continue
-            if priors is None:
-                priors = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
-            part = _rollouts(cfg, ks, seed, actor, envs, priors)
-            if path is not None:
-                save_demonstrations(part, path)
-            parts.append(part)
-    finally:
-        for env in envs.values():
-            env.close()
-    return _concat(parts)
+    ``workers > 1`` rolls the teacher's chunks out in that many processes (each loads the
+    priors once); every episode depends on its seed alone, so the result is the same as with
+    one. An ``actor`` runs in this process.
+    """
+    noise = cfg.imitate_noise if actor is None else 0.0
+    chunks = [range(start, min(start + CHUNK_EPISODES, episodes))
+              for start in range(0, episodes, CHUNK_EPISODES)]  # fmt: skip
+    paths = [None if cache_dir is None else _chunk_path(cache_dir, seed, noise, ks)
+             for ks in chunks]  # fmt: skip
+    parts: dict[int, Demonstrations] = {i: load_demonstrations(path)
+                                        for i, path in enumerate(paths)
+                                        if path is not None and path.is_file()}  # fmt: skip
+    todo = [i for i in range(len(chunks)) if i not in parts]
+    if todo and actor is None and workers > 1:
+        import multiprocessing as mp
+
+        methods = mp.get_all_start_methods()
+        ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+        with ctx.Pool(min(workers, len(todo))) as pool:
+            jobs = {i: pool.apply_async(_worker_chunk, (cfg, chunks[i], seed, paths[i]))
+                    for i in todo}  # fmt: skip
+            parts.update({i: job.get() for i, job in jobs.items()})
+    elif todo:
+        from hoi_agents.training.prior import load_prior
+
+        priors = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
+        envs: dict[Any, Any] = {}
+        try:
+            for i in todo:
+                parts[i] = _rollouts(cfg, chunks[i], seed, actor, envs, priors)
+                if paths[i] is not None:
+                    save_demonstrations(parts[i], paths[i])
+        finally:
+            for env in envs.values():
+                env.close()
+    return _concat([parts[i] for i in range(len(chunks))])
 
 
 def _normalise(venv: VecEnv, obs: np.ndarray) -> np.ndarray:
@@ -259,7 +309,7 @@ def imitate_scripted(model: PPO, cfg: Any, venv: VecEnv,
         the fit's losses (:func:`fit_clone`).
     """
     demos = collect_scripted(cfg, cfg.imitate_episodes, cfg.seed + 1_000_000,
-                             cache_dir=cache_dir)  # fmt: skip
+                             cache_dir=cache_dir, workers=cfg.env.n_workers)  # fmt: skip
     if isinstance(venv, VecNormalize):
         venv.obs_rms.update(demos.obs.astype(np.float64))
         model.obs_rms = venv.obs_rms

@@ -146,6 +146,12 @@ class HOIRunConfig:
     starts: a loaded policy's baselines swap in other policy settings)."""
     imitate_epochs: int = 30
     """Passes over the teacher's transitions in the clone's fit."""
+    imitate_noise: float = 0.0
+    """Standard deviation of the Gaussian noise added to the teacher's actions while its
+    episodes are rolled out, in action units (all actions alike, clipped to the bounds); the
+    recorded labels are the teacher's clean actions (DART, Laskey et al. 2017; ours). A
+    clone's small errors move it off the states a noise-free teacher visits, where it has no
+    label; the noise shows the teacher recovering from such errors. 0: no noise."""
     imitate_dagger_episodes: int = 0
     """After the clone's fit, episodes in which the fitted policy acts and the scripted grasp
     labels every state it visits (DAgger, one round; ours); the fit is repeated on the
@@ -174,6 +180,8 @@ class HOIRunConfig:
         if self.imitate_episodes < 0 or self.imitate_epochs < 1:
             raise ValueError(f"need imitate_episodes >= 0 and imitate_epochs >= 1, got "
                              f"{self.imitate_episodes}/{self.imitate_epochs}")  # fmt: skip
+        if not self.imitate_noise >= 0:
+            raise ValueError(f"imitate_noise must be >= 0, got {self.imitate_noise}")
         if self.imitate_dagger_episodes < 0 or (self.imitate_dagger_episodes
                                                  and not self.imitate_episodes):  # fmt: skip
             raise ValueError(f"imitate_dagger_episodes must be >= 0 and needs imitate_episodes "

@@ -130,6 +130,53 @@ def test_teacher_episodes_are_cached_in_chunks_and_read_back(tmp_path, monkeypat
     assert again.episodes == 2 and again.grasp_reached == first.grasp_reached
 
 
+def test_two_collection_workers_roll_out_the_same_episodes(tmp_path, monkeypatch):
+    monkeypatch.setattr(imitate, "CHUNK_EPISODES", 1)
+    near = {"kwargs": {"init_distance": [0.3, 0.45]}}
+    cfg = load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=2, env=near)
+    one = imitate.collect_scripted(cfg, 2, seed=5)
+    two = imitate.collect_scripted(cfg, 2, seed=5, cache_dir=tmp_path, workers=2)
+    for name in ("obs", "actions", "returns"):
+        np.testing.assert_array_equal(getattr(two, name), getattr(one, name))
+    assert (two.episodes, two.grasp_reached) == (2, one.grasp_reached)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["seed5_000000-000001.npz",
+                                                          "seed5_000001-000002.npz"]  # fmt: skip
+
+
+def test_teacher_noise_steps_noisy_actions_and_records_clean_labels(tmp_path):
+    near = {"kwargs": {"init_distance": [0.3, 0.45]}}
+    cfg = load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=1, env=near)
+    clean = imitate.collect_scripted(cfg, 1, seed=7)
+    noisy_cfg = cfg.replace(imitate_noise=0.3)
+    noisy = imitate.collect_scripted(noisy_cfg, 1, seed=7, cache_dir=tmp_path)
+    np.testing.assert_array_equal(noisy.obs[0], clean.obs[0])  # the same start
+    np.testing.assert_array_equal(noisy.actions[0], clean.actions[0])  # a clean first label
+    assert not np.allclose(noisy.obs[5], clean.obs[5])  # noisy actions were stepped
+    again = imitate.collect_scripted(noisy_cfg, 1, seed=7)
+    np.testing.assert_array_equal(again.obs, noisy.obs)  # the noise is seeded per episode
+    # each noisy state is labelled with the teacher's action there, not the stepped one
+    from hoi_agents.hierarchical.scripted_target import scripted_teacher
+    from hoi_agents.hierarchical.trainer import make_hoi_env
+    from hoi_agents.training.prior import load_prior
+
+    extra = {"object_name": cfg.objects[0]} if cfg.objects else {}  # episode 0's object
+    env = make_hoi_env(cfg, (load_prior(cfg.body_prior), load_prior(cfg.hand_prior)), **extra)
+    env.set_stage(1 if cfg.stages.two_stage else 2)
+    obs, _ = env.reset(seed=7)
+    teacher = scripted_teacher(env)
+    lo, hi = env.action_space.low, env.action_space.high
+    rng = np.random.default_rng([7, 0])
+    for t in range(4):
+        label = np.clip(teacher(obs), lo, hi)
+        np.testing.assert_array_equal(label, noisy.actions[t])
+        obs = env.step(np.clip(label + rng.normal(0.0, 0.3, label.shape), lo, hi)
+                       .astype(label.dtype))[0]  # fmt: skip
+    env.close()
+    assert [p.name for p in tmp_path.iterdir()] == ["seed7_noise0.3_000000-000001.npz"]
+    with pytest.raises(ValueError, match="imitate_noise"):
+        cfg.replace(imitate_noise=-0.1)
+
+
 def test_a_run_killed_in_its_imitation_phase_resumes_from_its_cache(tmp_path, monkeypatch):
     near = {"kwargs": {"init_distance": [0.3, 0.45]}}
     cfg = load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=1, imitate_epochs=2,
