@@ -83,7 +83,11 @@ def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, envs: dict[An
     """Episodes ``ks`` of :func:`collect_scripted` (``envs``: per object, made on first use).
 
     With ``cfg.imitate_noise`` and no ``actor``, episode ``k`` steps the teacher's action plus
-    Gaussian noise drawn from a generator seeded by ``(seed, k)``, and records the clean one.
+    Gaussian noise drawn from a generator seeded by ``(seed, k)`` on every action but the
+    latents, and records the clean one. The latents are left out because the teacher's are
+    zero, which the env's projection onto the unit spheres keeps at zero, while any noise
+    there projects to a unit latent in a random direction: a different skill at every
+    decision, not a small error.
     """
     from hoi_agents.hierarchical.trainer import make_hoi_env
 
@@ -103,6 +107,7 @@ def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, envs: dict[An
         lo, hi = env.action_space.low, env.action_space.high
         noise = cfg.imitate_noise if actor is None else 0.0
         rng = np.random.default_rng([seed, k])
+        n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
         rewards = []
         while True:
             a = np.clip(teacher(obs), lo, hi)
@@ -111,7 +116,9 @@ def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, envs: dict[An
             if actor is not None:
                 a = np.clip(actor(obs), lo, hi)
             elif noise > 0:
-                a = np.clip(a + rng.normal(0.0, noise, a.shape), lo, hi).astype(a.dtype)
+                a = a.copy()
+                a[n_z:] = np.clip(a[n_z:] + rng.normal(0.0, noise, len(a) - n_z), lo[n_z:],
+                                  hi[n_z:])  # fmt: skip
             obs, r, terminated, truncated, info = env.step(a)
             rewards.append(r)
             if terminated or truncated:

@@ -10,15 +10,15 @@ from, and DAgger labels the states a clone visits with what the teacher would do
 
 What it does at each decision, ``d`` the wrist's distance to the grasp reference:
 
-* **open** (blend weight 0 and ``d`` >= :data:`~hoi_agents.hierarchical.scripted.
-  CLOSE_DISTANCE`): finger blend -1, the target moved (at the full action rate at most) onto
+* **open** (blend weight at most :data:`BLEND_OPEN` and ``d`` >= :data:`~hoi_agents.
+  hierarchical.scripted.CLOSE_DISTANCE`): finger blend -1, the target moved (at the full action rate at most) onto
   :func:`approach_target`, in the reference's orientation;
-* **closing** (blend weight > 0, or ``d`` below the closing distance): finger blend +1; at
-  the first closing decision (blend weight still 0) the target moves onto the reference wrist
-  pose, and from then on it is held where it is (zero wrist action), which holds the wrist
+* **closing** (blend weight above :data:`BLEND_OPEN`, or ``d`` below the closing distance):
+  finger blend +1; while the weight is still at most :data:`BLEND_OPEN` the target moves onto
+  the reference wrist pose, and from then on it is held where it is (zero wrist action), which holds the wrist
   where the closing began however the fingers push the object (a reference that tips or
   rolls with the object is not followed);
-* **lift**: once the blend weight is 1 and the stage-1 grasp condition holds, the target rises
+* **lift**: once the blend weight is :data:`BLEND_CLOSED` and the stage-1 grasp condition holds, the target rises
   at :data:`LIFT_SPEED` while it leads the wrist by less than :data:`LIFT_LEAD`, the
   stage-1 grasp condition still holds and the object has risen less than
   :data:`~hoi_agents.hierarchical.scripted.LIFT_HEIGHT`. It lifts in
@@ -66,8 +66,18 @@ start, free object, seeds 10000-10009): box lifted in 8 of 10 with it, 3 without
 mug 5 and 5; sphere 5 of 10 with it. Going on lifting while any target contact was touched
 once the object was 1 cm up, instead of stopping when the stage-1 grasp condition fails:
 mug 2 of 10 (the lift went on while the mug tipped out of the hand), box unchanged."""
-BLEND_CLOSED: Final[float] = 1.0 - 1e-6
-"""Blend weight from which the fingers count as at the grasp (the lift may start)."""
+BLEND_OPEN: Final[float] = 0.1
+"""Largest blend weight at which the hand still counts as open: the approach goes on (ours).
+A margin above 0, because a policy's blend action is never exactly -1: with the latch at 0,
+every state a clone visited had a slightly positive weight that the teacher read as
+"closing" (snap onto the reference, close), so DAgger's labels taught closing everywhere, and
+Gaussian noise of 0.02 on the teacher's own actions stopped it reaching any grasp (box and
+mug, 6 seeds each). With 0.1 (about two ramp steps) the noise-free teacher's figures are
+unchanged (box, mug, sphere, seeds 10000-10009: lifted 8, 5, 3) and with noise 0.05 it lifts
+7, 5, 4."""
+BLEND_CLOSED: Final[float] = 0.9
+"""Blend weight from which the fingers count as at the grasp and the lift may start (ours:
+a margin below 1 for the same reason as :data:`BLEND_OPEN`: a policy's +1 is never exact)."""
 
 
 def approach_target(pos: np.ndarray, rot: np.ndarray, ref_pos: np.ndarray, ref_rot: np.ndarray,
@@ -140,9 +150,9 @@ class TargetGrasp:
         heading = env.heading()
         a = np.zeros(env.action_space.shape, dtype=np.float64)
         w = env.blend_weight
-        closing = w > 0.0 or float(np.linalg.norm(ref_pos - pos)) < CLOSE_DISTANCE
+        closing = w > BLEND_OPEN or float(np.linalg.norm(ref_pos - pos)) < CLOSE_DISTANCE
         a[self._blend] = 1.0 if closing else -1.0
-        if not closing or (w == 0.0 and SNAP_ON_CLOSE):
+        if not closing or (w <= BLEND_OPEN and SNAP_ON_CLOSE):
             goal = approach_target(pos, rot, ref_pos, ref_rot) if not closing else ref_pos
             a[self._blend + 1 :] = move_target_action(target_pos, target_rot, goal, ref_rot,
                                                       heading, step_m, step_rad)  # fmt: skip

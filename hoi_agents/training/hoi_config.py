@@ -148,10 +148,13 @@ class HOIRunConfig:
     """Passes over the teacher's transitions in the clone's fit."""
     imitate_noise: float = 0.0
     """Standard deviation of the Gaussian noise added to the teacher's actions while its
-    episodes are rolled out, in action units (all actions alike, clipped to the bounds); the
+    episodes are rolled out, in action units (clipped to the bounds); the
     recorded labels are the teacher's clean actions (DART, Laskey et al. 2017; ours). A
     clone's small errors move it off the states a noise-free teacher visits, where it has no
-    label; the noise shows the teacher recovering from such errors. 0: no noise."""
+    label; the noise shows the teacher recovering from such errors. The latents get none
+    (:func:`~hoi_agents.hierarchical.imitate.collect_scripted`). Measured on the teacher of
+    ``hoi_cpu_clone`` (box, mug, sphere, 10 seeds each): objects lifted 16 of 30 without
+    noise, 16 at 0.05, 8 at 0.1, 0 at 0.2. 0: no noise."""
     imitate_dagger_episodes: int = 0
     """After the clone's fit, episodes in which the fitted policy acts and the scripted grasp
     labels every state it visits (DAgger, one round; ours); the fit is repeated on the

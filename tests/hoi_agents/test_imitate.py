@@ -166,11 +166,14 @@ def test_teacher_noise_steps_noisy_actions_and_records_clean_labels(tmp_path):
     teacher = scripted_teacher(env)
     lo, hi = env.action_space.low, env.action_space.high
     rng = np.random.default_rng([7, 0])
+    n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
     for t in range(4):
         label = np.clip(teacher(obs), lo, hi)
         np.testing.assert_array_equal(label, noisy.actions[t])
-        obs = env.step(np.clip(label + rng.normal(0.0, 0.3, label.shape), lo, hi)
-                       .astype(label.dtype))[0]  # fmt: skip
+        stepped = label.copy()  # noise on all but the latents
+        stepped[n_z:] = np.clip(label[n_z:] + rng.normal(0.0, 0.3, len(label) - n_z),
+                                lo[n_z:], hi[n_z:])  # fmt: skip
+        obs = env.step(stepped)[0]
     env.close()
     assert [p.name for p in tmp_path.iterdir()] == ["seed7_noise0.3_000000-000001.npz"]
     with pytest.raises(ValueError, match="imitate_noise"):
