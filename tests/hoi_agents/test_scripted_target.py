@@ -21,6 +21,7 @@ ARM = ("spine1", "spine2", "spine3", "right_collar", "right_shoulder", "right_el
 def test_constants():
     assert st.APPROACH_BLEND_M == 0.03 and st.LIFT_LEAD == 0.06
     assert st.LIFT_SPEED == pytest.approx(0.1) and st.SNAP_ON_CLOSE is True
+    assert st.BLEND_OPEN == 0.1 and st.BLEND_CLOSED == 0.9
 
 
 def test_approach_goal_is_the_pre_grasp_far_off_the_axis_and_the_funnel_on_it():
@@ -75,7 +76,10 @@ def test_decisions_depend_on_the_state_alone_and_approach_the_pre_grasp(env):
         np.testing.assert_array_equal(a, teacher(obs))  # nothing remembered
         np.testing.assert_array_equal(a, st.TargetGrasp(env)(obs))
         assert a[-7] == -1.0 and np.all(a[:-7] == 0.0)  # open, zero latents
+        a = a.copy()
+        a[-7] = -0.9  # a policy's inexact "open": a weight of 0.05 still counts as open
         obs, _, terminated, truncated, _ = env.step(a)
+        assert 0.0 < env.blend_weight <= st.BLEND_OPEN
         assert not (terminated or truncated)
     assert to_pre() < 0.7 * d0  # measured: 0.46 -> 0.21 m (seed 0, box)
 
@@ -116,7 +120,7 @@ def test_closing_snaps_the_target_onto_the_reference_then_holds_it(env):
 
 def test_the_lift_rises_at_its_speed_while_grasped_and_within_its_lead(env, monkeypatch):
     obs, _ = env.reset(seed=2)
-    env._blend_w = 1.0
+    env._blend_w = st.BLEND_CLOSED  # a policy's inexact "closed" counts as closed
     teacher = st.TargetGrasp(env)
     monkeypatch.setattr(st, "stage1_grasp", lambda *args: False)
     np.testing.assert_array_equal(teacher(obs)[_wrist_part(env)], 0.0)  # not grasped: hold
