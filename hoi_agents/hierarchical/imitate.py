@@ -24,8 +24,18 @@ differ; ``TargetGrasp`` decides from the state alone (what it holds is the env's
 target, in the observation). PPO then trains on from there. It exists because on the cpu
 budget the policy never found the reach from the plain standing start by exploration
 (stage-1 grasp 0 from the standing start after every leg), while the teacher reaches it in
-some episodes. Measured on the cpu preset: one DAgger round after 1200 cloned episodes of
-``TargetGrasp`` lowered grasp success on the held-out seeds from 0.33 to 0.075.
+some episodes.
+
+With ``imitate_noise`` the teacher's episodes are rolled out with noisy actions and labelled
+with its clean ones (DART), so the clone sees how the teacher recovers from small errors.
+
+Measured on the cpu preset (1200 teacher episodes; stage-1 grasp / grasp success from the
+standing start over the four objects, validation seeds 20000-20019): without noise 0.56 /
+0.24, with noise 0.05 0.48 / 0.23. One DAgger round of 600 episodes (seeds 20000-20009)
+lowered both: without noise from 0.625 / 0.225 to 0.525 / 0.225, with noise from 0.525 / 0.275
+to 0.425 / 0.15. So the preset uses neither. Before ``TargetGrasp`` had margins on its blend
+thresholds, every state a clone visited read as "closing" to it, and the
+DAgger round lowered grasp success from 0.33 to 0.075.
 """
 
 from __future__ import annotations

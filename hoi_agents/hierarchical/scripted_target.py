@@ -11,19 +11,19 @@ from, and DAgger labels the states a clone visits with what the teacher would do
 What it does at each decision, ``d`` the wrist's distance to the grasp reference:
 
 * **open** (blend weight at most :data:`BLEND_OPEN` and ``d`` >= :data:`~hoi_agents.
-  hierarchical.scripted.CLOSE_DISTANCE`): finger blend -1, the target moved (at the full action rate at most) onto
-  :func:`approach_target`, in the reference's orientation;
+  hierarchical.scripted.CLOSE_DISTANCE`): finger blend -1, the target moved (at the full
+  action rate at most) onto :func:`approach_target`, in the reference's orientation;
 * **closing** (blend weight above :data:`BLEND_OPEN`, or ``d`` below the closing distance):
   finger blend +1; while the weight is still at most :data:`BLEND_OPEN` the target moves onto
-  the reference wrist pose, and from then on it is held where it is (zero wrist action), which holds the wrist
-  where the closing began however the fingers push the object (a reference that tips or
-  rolls with the object is not followed);
-* **lift**: once the blend weight is :data:`BLEND_CLOSED` and the stage-1 grasp condition holds, the target rises
-  at :data:`LIFT_SPEED` while it leads the wrist by less than :data:`LIFT_LEAD`, the
-  stage-1 grasp condition still holds and the object has risen less than
-  :data:`~hoi_agents.hierarchical.scripted.LIFT_HEIGHT`. It lifts in
-  both stages: the stage is not in the observation, and a teacher that differed by it would
-  teach the average; on a fixed object the lead keeps the pull bounded.
+  the reference wrist pose, and from then on it is held where it is (zero wrist action),
+  which holds the wrist where the closing began however the fingers push the object (a
+  reference that tips or rolls with the object is not followed);
+* **lift**: once the blend weight is :data:`BLEND_CLOSED` and the stage-1 grasp condition
+  holds, the target rises at :data:`LIFT_SPEED` while it leads the wrist by less than
+  :data:`LIFT_LEAD`, the stage-1 grasp condition still holds and the object has risen less
+  than :data:`~hoi_agents.hierarchical.scripted.LIFT_HEIGHT`. It lifts in both stages: the
+  stage is not in the observation, and a teacher that differed by it would
+teach the average; on a fixed object the lead keeps the pull bounded.
 """
 
 from __future__ import annotations

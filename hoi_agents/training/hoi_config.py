@@ -154,7 +154,9 @@ class HOIRunConfig:
     label; the noise shows the teacher recovering from such errors. The latents get none
     (:func:`~hoi_agents.hierarchical.imitate.collect_scripted`). Measured on the teacher of
     ``hoi_cpu_clone`` (box, mug, sphere, 10 seeds each): objects lifted 16 of 30 without
-    noise, 16 at 0.05, 8 at 0.1, 0 at 0.2. 0: no noise."""
+    noise, 16 at 0.05, 8 at 0.1, 0 at 0.2. Its clone at 0.05 (stage-1 grasp / grasp success
+over the four objects, validation seeds 20000-20019) scored 0.48 / 0.23 against 0.56 / 0.24
+without noise. 0: no noise."""
     imitate_dagger_episodes: int = 0
     """After the clone's fit, episodes in which the fitted policy acts and the scripted grasp
     labels every state it visits (DAgger, one round; ours); the fit is repeated on the
