@@ -16,10 +16,13 @@
 # standing starts, with these in 7 of 24. Before PPO, 1200 episodes of the scripted grasp are
 # cloned into the policy, its value net and its observation normaliser. With wrist_target the
 # teacher is hoi_agents.hierarchical.scripted_target.TargetGrasp, which decides from the state
-# alone (what it holds is the env's target, in the observation): its clone lifted the box in
-# 10 of 10 held-out episodes and the procedural mug in 3 (grasp success 0.325, 0.31 on 20
-# seeds), where the clone of the stateful twist-mode script (ScriptedGrasp, whose frozen wrist
-# target the policy could not see) lifted them in 7 and 3 (0.25). One stage (the object free
+# alone (what it holds is the env's target, in the observation) and reads the blend weight
+# with margins (open up to 0.1, closed from 0.9): its clone reached the stage-1 grasp in 0.65
+# of the held-out episodes and lifted the box in 8 of 10 and the procedural mug in 3 (grasp
+# success 0.275, 0.25 on 20 seeds). The clone of the stateful twist-mode script
+# (ScriptedGrasp, whose frozen wrist target the policy could not see) reached 0.50 and lifted
+# them in 7 and 3 (0.25). Neither teacher noise (imitate_noise 0.05) nor a DAgger round
+# improved the clone on validation seeds. One stage (the object free
 # from the start, a quarter of the envs with it fixed): the scripted grasp lifts the free
 # object, so the clone learns the lift too. PPO at lr 1e-5 for 10 updates (10,240 steps), then
 # the run ends: longer PPO lowered what the clone does (twist-mode clone: stage-1 grasp 0.50

@@ -1,4 +1,4 @@
-name: hoi_cpu_target
+name: hoi_cpu_s13b
 kind: hoi
 env:
   id: hoi_envs:FullBodyGrasp-v0
@@ -105,6 +105,7 @@ init_from: ''
 init_hold_still: false
 imitate_episodes: 1200
 imitate_epochs: 30
+imitate_noise: 0.0
 imitate_dagger_episodes: 0
 seed: 0
 device: cpu
