@@ -22,8 +22,8 @@ What it does at each decision, ``d`` the wrist's distance to the grasp reference
   holds, the target rises at :data:`LIFT_SPEED` while it leads the wrist by less than
   :data:`LIFT_LEAD`, the stage-1 grasp condition still holds and the object has risen less
   than :data:`~hoi_agents.hierarchical.scripted.LIFT_HEIGHT`. It lifts in both stages: the
-  stage is not in the observation, and a teacher that differed by it would
-teach the average; on a fixed object the lead keeps the pull bounded.
+  stage is not in the observation, and a teacher that differed by it would teach the
+  average; on a fixed object the lead keeps the pull bounded.
 """
 
 from __future__ import annotations

@@ -148,15 +148,15 @@ class HOIRunConfig:
     """Passes over the teacher's transitions in the clone's fit."""
     imitate_noise: float = 0.0
     """Standard deviation of the Gaussian noise added to the teacher's actions while its
-    episodes are rolled out, in action units (clipped to the bounds); the
-    recorded labels are the teacher's clean actions (DART, Laskey et al. 2017; ours). A
-    clone's small errors move it off the states a noise-free teacher visits, where it has no
-    label; the noise shows the teacher recovering from such errors. The latents get none
+    episodes are rolled out, in action units (clipped to the bounds); the recorded labels are
+    the teacher's clean actions (DART, Laskey et al. 2017; ours). A clone's small errors move
+    it off the states a noise-free teacher visits, where it has no label; the noise shows the
+    teacher recovering from such errors. The latents get none
     (:func:`~hoi_agents.hierarchical.imitate.collect_scripted`). Measured on the teacher of
     ``hoi_cpu_clone`` (box, mug, sphere, 10 seeds each): objects lifted 16 of 30 without
     noise, 16 at 0.05, 8 at 0.1, 0 at 0.2. Its clone at 0.05 (stage-1 grasp / grasp success
-over the four objects, validation seeds 20000-20019) scored 0.48 / 0.23 against 0.56 / 0.24
-without noise. 0: no noise."""
+    over the four objects, validation seeds 20000-20019) scored 0.48 / 0.23 against 0.56 /
+    0.24 without noise. 0: no noise."""
     imitate_dagger_episodes: int = 0
     """After the clone's fit, episodes in which the fitted policy acts and the scripted grasp
     labels every state it visits (DAgger, one round; ours); the fit is repeated on the
@@ -185,8 +185,9 @@ without noise. 0: no noise."""
         if self.imitate_episodes < 0 or self.imitate_epochs < 1:
             raise ValueError(f"need imitate_episodes >= 0 and imitate_epochs >= 1, got "
                              f"{self.imitate_episodes}/{self.imitate_epochs}")  # fmt: skip
-        if not self.imitate_noise >= 0:
-            raise ValueError(f"imitate_noise must be >= 0, got {self.imitate_noise}")
+        if not 0.0 <= self.imitate_noise < float("inf"):
+            raise ValueError(f"imitate_noise must be a finite standard deviation >= 0 (action "
+                             f"units), got {self.imitate_noise}")  # fmt: skip
         if self.imitate_dagger_episodes < 0 or (self.imitate_dagger_episodes
                                                  and not self.imitate_episodes):  # fmt: skip
             raise ValueError(f"imitate_dagger_episodes must be >= 0 and needs imitate_episodes "

@@ -176,8 +176,9 @@ def test_teacher_noise_steps_noisy_actions_and_records_clean_labels(tmp_path):
         obs = env.step(stepped)[0]
     env.close()
     assert [p.name for p in tmp_path.iterdir()] == ["seed7_noise0.3_000000-000001.npz"]
-    with pytest.raises(ValueError, match="imitate_noise"):
-        cfg.replace(imitate_noise=-0.1)
+    for bad in (-0.1, float("inf"), float("nan")):
+        with pytest.raises(ValueError, match="imitate_noise must be a finite standard dev"):
+            cfg.replace(imitate_noise=bad)
 
 
 def test_a_run_killed_in_its_imitation_phase_resumes_from_its_cache(tmp_path, monkeypatch):
