@@ -22,9 +22,10 @@
 # success 0.275, 0.25 on 20 seeds). The clone of the stateful twist-mode script
 # (ScriptedGrasp, whose frozen wrist target the policy could not see) reached 0.50 and lifted
 # them in 7 and 3 (0.25). Neither teacher noise (imitate_noise 0.05) nor a DAgger round
-# improved the clone on validation seeds. Clones vary with the seed: seed 1 scored stage-1
-# grasp / grasp success 0.33 / 0.09 on validation seeds where seed 0 scored 0.56 / 0.24, so
-# train a few seeds and choose on seeds apart from the ones reported. One stage (the object free
+# improved the clone on validation seeds. Clones vary with the seed: on validation seeds
+# seed 0 (the shipped policy) scored stage-1 grasp / grasp success 0.56 / 0.24, seeds 1-3
+# 0.33 / 0.09, 0.44 / 0.15 and 0.44 / 0.16, so train a few seeds and choose on seeds apart
+# from the ones reported. One stage (the object free
 # from the start, a quarter of the envs with it fixed): the scripted grasp lifts the free
 # object, so the clone learns the lift too. PPO at lr 1e-5 for 10 updates (10,240 steps), then
 # the run ends: longer PPO lowered what the clone does (twist-mode clone: stage-1 grasp 0.50
