@@ -65,6 +65,15 @@ VEC_ENV_CLASSES: tuple[str, ...] = ("auto", "dummy", "multi", "subproc")
 """
 
 
+def default_start_method() -> str:
+    """``"forkserver"`` where available, else ``"spawn"`` (as SB3's ``SubprocVecEnv``).
+
+    Worker processes start from a clean interpreter either way: no copy of the parent's
+    torch threads, GL contexts or open simulations.
+    """
+    return "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+
+
 def _split(n: int, parts: int) -> list[range]:
     """``range(n)`` in ``parts`` contiguous chunks whose sizes differ by at most one."""
     size, extra = divmod(n, parts)
@@ -91,8 +100,8 @@ class MultiEnvSubprocVecEnv(VecEnv):
     Args:
         env_fns: One constructor per environment.
         n_workers: Worker processes (``1 <= n_workers <= len(env_fns)``).
-        start_method: ``multiprocessing`` start method; ``"forkserver"`` where available,
-            else ``"spawn"`` (as SB3).
+        start_method: ``multiprocessing`` start method; default :func:`default_start_method`
+            (``"forkserver"`` where available, else ``"spawn"``).
         local_worker: Run the first worker in this process (default).
         spin_s: Seconds each end polls for a message (this process for a step's results,
             a worker for its next command) before sleeping until it comes (default
@@ -113,10 +122,7 @@ class MultiEnvSubprocVecEnv(VecEnv):
         n_envs = len(env_fns)
         if not 1 <= n_workers <= n_envs:
             raise ValueError(f"n_workers must be in [1, n_envs={n_envs}], got {n_workers}")
-        if start_method is None:
-            methods = mp.get_all_start_methods()
-            start_method = "forkserver" if "forkserver" in methods else "spawn"
-        ctx = mp.get_context(start_method)
+        ctx = mp.get_context(start_method or default_start_method())
         self.waiting = False
         self.closed = False
         self.chunks = _split(n_envs, n_workers)
@@ -348,4 +354,5 @@ def vec_env_class(
     return cls, ({"n_workers": n_workers} if cls is MultiEnvSubprocVecEnv else None)
 
 
-__all__ = ["SPIN_S", "VEC_ENV_CLASSES", "MultiEnvSubprocVecEnv", "make_vec_env", "vec_env_class"]
+__all__ = ["SPIN_S", "VEC_ENV_CLASSES", "MultiEnvSubprocVecEnv", "default_start_method",
+           "make_vec_env", "vec_env_class"]  # fmt: skip

@@ -88,11 +88,11 @@ Actor = Callable[[np.ndarray], np.ndarray]
 """Raw observation -> action."""
 
 
-def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, envs: dict[Any, Any],
-              priors: tuple[Any, Any]) -> Demonstrations:  # fmt: skip
+def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, noise: float,
+              envs: dict[Any, Any], priors: tuple[Any, Any]) -> Demonstrations:  # fmt: skip
     """Episodes ``ks`` of :func:`collect_scripted` (``envs``: per object, made on first use).
 
-    With ``cfg.imitate_noise`` and no ``actor``, episode ``k`` steps the teacher's action plus
+    With ``noise > 0`` (and no ``actor``), episode ``k`` steps the teacher's action plus
     Gaussian noise drawn from a generator seeded by ``(seed, k)`` on every action but the
     latents, and records the clean one. The latents are left out because the teacher's are
     zero, which the env's projection onto the unit spheres keeps at zero, while any noise
@@ -115,7 +115,6 @@ def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, envs: dict[An
         obs, info = env.reset(seed=seed + k)
         teacher = scripted_teacher(env)
         lo, hi = env.action_space.low, env.action_space.high
-        noise = cfg.imitate_noise if actor is None else 0.0
         rng = np.random.default_rng([seed, k])
         n_z = env.body_prior.latent_dim + env.hand_prior.latent_dim
         rewards = []
@@ -183,25 +182,33 @@ def _chunk_path(cache_dir: str | Path, seed: int, noise: float, ks: range) -> Pa
     return Path(cache_dir) / f"{tag}_{ks.start:06d}-{ks.stop:06d}.npz"
 
 
+def _chunk(cfg: Any, ks: range, seed: int, actor: Actor | None, noise: float,
+           envs: dict[Any, Any], priors: tuple[Any, Any],
+           path: Path | None) -> Demonstrations:  # fmt: skip
+    """Episodes ``ks`` (:func:`_rollouts`), saved to ``path`` when there is one."""
+    part = _rollouts(cfg, ks, seed, actor, noise, envs, priors)
+    if path is not None:
+        save_demonstrations(part, path)
+    return part
+
+
 _WORKER: dict[str, Any] = {}
 """A collection worker process's priors and envs (:func:`_worker_chunk`)."""
 
 
-def _worker_chunk(cfg: Any, ks: range, seed: int, path: Path | None) -> Demonstrations:
-    """Episodes ``ks`` in a worker process of :func:`collect_scripted`, saved to ``path``.
+def _worker_chunk(cfg: Any, ks: range, seed: int, noise: float,
+                  path: Path | None) -> Demonstrations:  # fmt: skip
+    """:func:`_chunk` in a worker process of :func:`collect_scripted` (no actor).
 
     The process loads the priors once and keeps its envs for its later chunks.
     """
-    if "priors" not in _WORKER:
-        from hoi_agents.training.prior import load_prior
+    from hoi_agents.hierarchical.trainer import load_priors
 
+    if "priors" not in _WORKER:
         th.set_num_threads(1)
-        _WORKER["priors"] = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
+        _WORKER["priors"] = load_priors(cfg)
         _WORKER["envs"] = {}
-    part = _rollouts(cfg, ks, seed, None, _WORKER["envs"], _WORKER["priors"])
-    if path is not None:
-        save_demonstrations(part, path)
-    return part
+    return _chunk(cfg, ks, seed, None, noise, _WORKER["envs"], _WORKER["priors"], path)
 
 
 def collect_scripted(cfg: Any, episodes: int, seed: int, actor: Actor | None = None,
@@ -241,22 +248,20 @@ def collect_scripted(cfg: Any, episodes: int, seed: int, actor: Actor | None = N
     if todo and actor is None and workers > 1:
         import multiprocessing as mp
 
-        methods = mp.get_all_start_methods()
-        ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
-        with ctx.Pool(min(workers, len(todo))) as pool:
-            jobs = {i: pool.apply_async(_worker_chunk, (cfg, chunks[i], seed, paths[i]))
+        from hoi_envs.vector import default_start_method
+
+        with mp.get_context(default_start_method()).Pool(min(workers, len(todo))) as pool:
+            jobs = {i: pool.apply_async(_worker_chunk, (cfg, chunks[i], seed, noise, paths[i]))
                     for i in todo}  # fmt: skip
             parts.update({i: job.get() for i, job in jobs.items()})
     elif todo:
-        from hoi_agents.training.prior import load_prior
+        from hoi_agents.hierarchical.trainer import load_priors
 
-        priors = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
+        priors = load_priors(cfg)
         envs: dict[Any, Any] = {}
         try:
             for i in todo:
-                parts[i] = _rollouts(cfg, chunks[i], seed, actor, envs, priors)
-                if paths[i] is not None:
-                    save_demonstrations(parts[i], paths[i])
+                parts[i] = _chunk(cfg, chunks[i], seed, actor, noise, envs, priors, paths[i])
         finally:
             for env in envs.values():
                 env.close()

@@ -56,6 +56,11 @@ def env_kwargs(cfg: HOIRunConfig) -> dict[str, Any]:
     return kwargs
 
 
+def load_priors(cfg: HOIRunConfig) -> tuple[Any, Any]:
+    """The run's frozen ``(body, hand)`` priors (``cfg.body_prior``, ``cfg.hand_prior``)."""
+    return load_prior(cfg.body_prior), load_prior(cfg.hand_prior)
+
+
 def make_hoi_env(cfg: HOIRunConfig, priors: tuple[Any, Any] | None = None,
                  **overrides: Any) -> LatentGraspEnv:  # fmt: skip
     """One latent-action env of a run (``overrides`` go to ``gym.make``).
@@ -66,8 +71,7 @@ def make_hoi_env(cfg: HOIRunConfig, priors: tuple[Any, Any] | None = None,
             default: loaded from ``cfg.body_prior`` / ``cfg.hand_prior``.
         **overrides: ``FullBodyGrasp-v0`` kwargs replacing the config's.
     """
-    body, hand = priors if priors is not None else (load_prior(cfg.body_prior),
-                                                    load_prior(cfg.hand_prior))  # fmt: skip
+    body, hand = priors if priors is not None else load_priors(cfg)
     kwargs = with_body_pd_reference({**env_kwargs(cfg), **overrides}, body)
     return LatentGraspEnv(gym.make(cfg.env.id, **kwargs), body, hand, cfg.policy)
 
@@ -99,7 +103,7 @@ def _env_fns(cfg: HOIRunConfig, n_envs: int, seed: int) -> list[Callable[[], gym
             # (several spinning threads per worker made a subproc run ~20x slower).
             th.set_num_threads(threads)
             if "priors" not in shared:  # one copy of the frozen nets per process
-                shared["priors"] = (load_prior(cfg.body_prior), load_prior(cfg.hand_prior))
+                shared["priors"] = load_priors(cfg)
             objects = cfg.objects
             overrides = {"object_name": objects[rank % len(objects)]} if objects else {}
             env = make_hoi_env(cfg, shared["priors"], **overrides)

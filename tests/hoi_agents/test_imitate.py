@@ -157,10 +157,9 @@ def test_teacher_noise_steps_noisy_actions_and_records_clean_labels(tmp_path):
     # each noisy state is labelled with the teacher's action there, not the stepped one
     from hoi_agents.hierarchical.scripted_target import scripted_teacher
     from hoi_agents.hierarchical.trainer import make_hoi_env
-    from hoi_agents.training.prior import load_prior
 
     extra = {"object_name": cfg.objects[0]} if cfg.objects else {}  # episode 0's object
-    env = make_hoi_env(cfg, (load_prior(cfg.body_prior), load_prior(cfg.hand_prior)), **extra)
+    env = make_hoi_env(cfg, **extra)
     env.set_stage(1 if cfg.stages.two_stage else 2)
     obs, _ = env.reset(seed=7)
     teacher = scripted_teacher(env)
