@@ -183,6 +183,16 @@ class LatentEnvConfig:
     twist's least squares (:data:`~hoi_agents.hierarchical.wrist_control.CLAMP_ITERATIONS`),
     so the other hinges make up their share (false: solve once, the policies trained before
     this option)."""
+    hold_limits: bool = True
+    """With ``residual_mode="hold"``, bound the held PD targets by the joints' control range
+    (the angles a PD target can reach) as well as by the actions' [-1, 1]; false: [-1, 1] only,
+    the policies trained before this option. Ours: around a standing PD reference [-1, 1]
+    overshoots one side of many ranges (the elbow's flexion hinge may go only 0.04 of its
+    half range below the standing angle, the spine's forward bend 0.62), and a held target
+    past the range was clipped away where the PD actuator reads it while the twist went on
+    counting on it: steering a wrist orientation 60-105 deg away, the elbow's target wound up
+    to -0.96 while the elbow stayed at -0.04, the wrist overshot the target by 10 cm and
+    knocked the cylinder over (traced)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "residual_joints", tuple(self.residual_joints))
@@ -372,6 +382,8 @@ class LatentGraspEnv(gym.Wrapper):
             raise ValueError("body and hand priors must drive every env actuator exactly once")
         self.residual_index = self._residual_index(names)
         self._held = np.zeros(len(self.residual_index))
+        self._held_bounds = self._hold_bounds()
+        """``(lo, hi)``: the bounds of the held targets (``hold_limits``), env action units."""
         self._blend_w = 0.0
         """The finger blend's weight of the last decision (``finger_blend_ramp_s``)."""
         """``residual_mode="hold"``: the residual hinges' PD targets (env action units)."""
@@ -414,6 +426,17 @@ class LatentGraspEnv(gym.Wrapper):
         self._episode: dict[str, Any] = {}
         self.substep_hook: Callable[[dict[str, Any]], None] | None = None
         """Called with the info of every simulation step (e.g. to record a rollout at 30 Hz)."""
+
+    def _hold_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of the residual hinges' held targets in env action units (``hold_limits``)."""
+        idx = self.residual_index
+        ones = np.ones(len(idx))
+        if not self.config.hold_limits:
+            return -ones, ones
+        off, half = self._env_offset[idx], self._half[idx]
+        lo = np.clip((self._lo[idx] - off) / half, -1.0, 1.0)
+        hi = np.clip((self._hi[idx] - off) / half, -1.0, 1.0)
+        return lo, hi
 
     def _residual_index(self, names: tuple[str, ...]) -> np.ndarray:
         """Env actuator indices of the residual joints' hinges (no finger joints)."""
@@ -511,7 +534,7 @@ class LatentGraspEnv(gym.Wrapper):
         b = self._base
         idx = self.residual_index
         q = b.data.qpos[b._act_qpos[idx]]
-        self._held = np.clip((q - self._env_offset[idx]) / self._half[idx], -1.0, 1.0)
+        self._held = np.clip((q - self._env_offset[idx]) / self._half[idx], *self._held_bounds)
 
     def _move_held_targets(self, res: np.ndarray, twist: np.ndarray | None = None) -> None:
         """``residual_mode="hold"``: one decision's step of the held PD targets.
@@ -520,7 +543,7 @@ class LatentGraspEnv(gym.Wrapper):
         """
         position = self._held + res if self.config.twist_clamp else None
         step = res if twist is None else res + self.twist_step(twist, position)
-        self._held = np.clip(self._held + step, -1.0, 1.0)
+        self._held = np.clip(self._held + step, *self._held_bounds)
 
     @property
     def decision_s(self) -> float:
@@ -539,14 +562,14 @@ class LatentGraspEnv(gym.Wrapper):
         wrist's Jacobian over the residual hinges, the pelvis heading, the decision's
         duration (``llc_steps`` policy steps), at most ``residual_scale`` per hinge; with
         ``position`` (the held targets the step starts from) hinges at their bounds are
-        taken out of the solve (``twist_clamp``).
+        taken out of the solve (``twist_clamp``; the bounds of ``hold_limits``).
         """
         b, cfg = self._base, self.config
         J = wrist_jacobian(b.model, b.data, self._wrist_body, self._twist_dofs)
         return twist_step(J, self.heading(), twist, self.decision_s,
                           self._half[self.residual_index], cfg.residual_scale, cfg.wrist_speed,
                           cfg.wrist_turn_speed, weights=self._twist_weights,
-                          position=position)  # fmt: skip
+                          position=position, bounds=self._held_bounds)  # fmt: skip
 
     def wrist_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The right wrist's world position ``(3,)`` and rotation ``(3, 3)`` (copies)."""

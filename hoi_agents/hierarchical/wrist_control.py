@@ -74,6 +74,7 @@ def twist_step(
     damping: float = DLS_DAMPING,
     weights: np.ndarray | None = None,
     position: np.ndarray | None = None,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """The hinge step (in half-range units) that moves the wrist by one decision's twist.
 
@@ -91,10 +92,12 @@ def twist_step(
         turn_speed: rad/s per unit angular command.
         damping: ``lambda`` of :func:`dls_step`.
         weights: ``(n,)`` hinge weights of :func:`dls_step` (default all 1).
-        position: ``(n,)`` the hinges' current targets in half-range units, bounded to
-            [-1, 1]. When given, a hinge the step would push past its bound is taken out and
+        position: ``(n,)`` the hinges' current targets in half-range units, within
+            ``bounds``. When given, a hinge the step would push past its bound is taken out and
             the step solved again without it (up to :data:`CLAMP_ITERATIONS` times), so the
             other hinges make up its share; None (default) solves once.
+        bounds: ``(lo, hi)``, each ``(n,)`` or a scalar: the bounds of ``position`` (default
+            -1 and 1).
 
     Returns:
         ``(n,)`` step of the hinges' PD targets, in half-range units.
@@ -106,8 +109,9 @@ def twist_step(
     step = dls_step(jacobian, dx, damping, w) / half
     if position is not None:
         q = np.asarray(position, dtype=np.float64)
+        lo, hi = (-1.0, 1.0) if bounds is None else bounds
         for _ in range(CLAMP_ITERATIONS):
-            up, down = (q + step > 1.0) & (step > 0.0), (q + step < -1.0) & (step < 0.0)
+            up, down = (q + step > hi) & (step > 0.0), (q + step < lo) & (step < 0.0)
             blocked = (w > 0.0) & (up | down)
             if not blocked.any():
                 break

@@ -71,6 +71,23 @@ def test_a_hinge_at_its_bound_is_taken_out_and_the_others_make_up_its_share():
     np.testing.assert_allclose(both, 0.0, atol=1e-9)  # both x hinges at their upper bounds
 
 
+def test_bounds_other_than_the_unit_box_take_a_hinge_out_at_its_own_bound():
+    # As above, with the first hinge's upper bound at 0.3 (a joint limit inside [-1, 1]).
+    J = np.zeros((6, 3))
+    J[0, 0] = J[0, 1] = J[1, 2] = 1.0
+    cmd = np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
+    kw = dict(dt=0.1, half_range=np.ones(3), cap=1.0, damping=1e-9)
+    bounds = (np.full(3, -1.0), np.array([0.3, 1.0, 1.0]))
+    q = np.array([0.3, 0.2, 0.0])
+    at_own = wc.twist_step(J, np.eye(3), cmd, position=q, bounds=bounds, **kw)
+    np.testing.assert_allclose(at_own, [0.0, 0.015, 0.0], atol=1e-9)
+    unit = wc.twist_step(J, np.eye(3), cmd, position=q, **kw)  # default bounds -1 and 1
+    np.testing.assert_allclose(unit, [0.0075, 0.0075, 0.0], atol=1e-9)
+    near = np.array([0.3, 0.295, 0.0])  # the second hinge's step would pass a scalar 0.3
+    scalar = wc.twist_step(J, np.eye(3), cmd, position=near, bounds=(-1.0, 0.3), **kw)
+    np.testing.assert_allclose(scalar, 0.0, atol=1e-9)
+
+
 def test_twist_constants():
     assert wc.WRIST_SPEED == 0.3 and wc.WRIST_TURN_SPEED == 1.0 and wc.DLS_DAMPING == 0.01
     assert wc.CLAMP_ITERATIONS == 4
@@ -81,11 +98,11 @@ def priors():
     return load_prior("body"), load_prior("hand")
 
 
-def make(priors, **cfg):
+def make(priors, env_kwargs=None, **cfg):
     config = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", residual_scale=0.1,
                              finger_blend=True, **cfg)  # fmt: skip
-    return LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere"), *priors,
-                          config)  # fmt: skip
+    base = gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere", **(env_kwargs or {}))
+    return LatentGraspEnv(base, *priors, config)
 
 
 def test_wrist_control_appends_six_actions_and_zero_twist_is_plain_hold(priors):
@@ -159,6 +176,38 @@ def test_the_env_takes_the_held_targets_at_their_bounds_out_of_the_twist(priors)
     assert LatentEnvConfig().twist_clamp  # the default
     # The other hinges make up the share the bound dropped.
     assert np.abs(steps[True]).sum() > np.abs(steps[False]).sum()
+
+
+def test_held_targets_stay_within_the_control_range_with_hold_limits(priors):
+    standing = {"pd_reference": "standing"}  # a reference off the ranges' centres
+    env = make(priors, standing, wrist_control=True)
+    legacy = make(priors, standing, wrist_control=True, hold_limits=False)
+    try:
+        assert LatentEnvConfig().hold_limits  # the default
+        idx = env.residual_index
+        lo, hi = env._held_bounds
+        ctrl_lo, ctrl_hi = env.unwrapped.model.actuator_ctrlrange[idx].T
+        off, half = env._env_offset[idx], env._half[idx]
+        np.testing.assert_allclose(lo, np.maximum((ctrl_lo - off) / half, -1.0))
+        np.testing.assert_allclose(hi, np.minimum((ctrl_hi - off) / half, 1.0))
+        elbow = env.unwrapped.actuator_names.index("right_elbow_y")
+        k = int(np.flatnonzero(idx == elbow)[0])
+        # The elbow's flexion hinge goes 0.05 rad past straight, a standing reference of 0.
+        assert lo[k] == pytest.approx(-0.05 / half[k]) and hi[k] == 1.0
+        np.testing.assert_array_equal(legacy._held_bounds[0], -1.0)
+        np.testing.assert_array_equal(legacy._held_bounds[1], 1.0)
+        for e in (env, legacy):
+            e.reset(seed=0)
+            e._move_held_targets(np.full(len(idx), -5.0))  # far past every lower bound
+            np.testing.assert_array_equal(e._held, e._held_bounds[0])
+            e._move_held_targets(np.full(len(idx), 5.0))
+            np.testing.assert_array_equal(e._held, e._held_bounds[1])
+        ctrl = env.decode(env._obs, np.zeros(env.action_space.shape[0]))
+        q_ctrl = off + ctrl[idx] * half
+        assert np.all(q_ctrl <= ctrl_hi + 1e-12) and np.all(q_ctrl >= ctrl_lo - 1e-12)
+    finally:
+        env.close()
+        legacy.close()
 
 
 def test_wrist_control_config_errors():

@@ -70,6 +70,7 @@ policy:
   wrist_turn_speed: 1.0
   wrist_target: true
   twist_clamp: true
+  hold_limits: false
 stages:
   two_stage: false
   switch_steps: 0
