@@ -61,7 +61,11 @@ CONTROLLER_BLOCK: Final[str] = "controller"
 """Name of the observation block ``wrist_target`` appends: the finger blend's weight, then the
 wrist target's position error (m) and rotation error (rotation vector), heading frame."""
 CONTROLLER_SIZE: Final[int] = 7
-"""Size of the :data:`CONTROLLER_BLOCK`."""
+"""Size of the :data:`CONTROLLER_BLOCK` (without ``controller_reference``)."""
+CONTROLLER_REFERENCE_SIZE: Final[int] = 9
+"""Values ``controller_reference`` adds to the :data:`CONTROLLER_BLOCK`: the grasp reference's
+wrist pose minus the target's (position, rotation vector), then the reference's approach
+axis, all in the heading frame."""
 
 
 @dataclass(frozen=True)
@@ -183,6 +187,15 @@ class LatentEnvConfig:
     twist's least squares (:data:`~hoi_agents.hierarchical.wrist_control.CLAMP_ITERATIONS`),
     so the other hinges make up their share (false: solve once, the policies trained before
     this option)."""
+    controller_reference: bool = False
+    """With ``wrist_target``, the :data:`CONTROLLER_BLOCK` also holds the grasp reference's
+    wrist pose minus the target's and the reference's approach axis (the wrist's ``y`` axis
+    at the reference: from the grasp towards the pre-grasp), heading frame
+    (:data:`CONTROLLER_REFERENCE_SIZE` values; ours). The scripted grasp's wrist actions are
+    the clipped error of the target from a goal defined in the reference's frame, which the
+    observation otherwise gives only through the hand joints' offsets from the reference and
+    the target's error from the wrist; false (default): the policies trained before this
+    option."""
     hold_limits: bool = True
     """With ``residual_mode="hold"``, bound the held PD targets by the joints' control range
     (the angles a PD target can reach) as well as by the actions' [-1, 1]; false: [-1, 1] only,
@@ -224,6 +237,9 @@ class LatentEnvConfig:
                              "(the hinges it moves)")  # fmt: skip
         if self.wrist_target and not self.wrist_control:
             raise ValueError("wrist_target needs wrist_control (its six actions move the target)")
+        if self.controller_reference and not self.wrist_target:
+            raise ValueError("controller_reference needs wrist_target (it extends its "
+                             "observation block)")  # fmt: skip
         object.__setattr__(self, "twist_joint_weights", dict(self.twist_joint_weights))
         bad = {j: w for j, w in self.twist_joint_weights.items()
                if j not in self.residual_joints or not (np.isfinite(w) and w > 0)}  # fmt: skip
@@ -247,13 +263,14 @@ def joint_mode(config: LatentEnvConfig) -> LatentEnvConfig:
     """``config`` acting on the 105 PD residuals directly (no priors).
 
     The latent-only additions (``residual_joints``, ``finger_blend``, ``wrist_control``,
-    ``wrist_target``, ``twist_joint_weights``) are dropped; decision rate, guidance and reward
-    weights are kept.
+    ``wrist_target``, ``controller_reference``, ``twist_joint_weights``) are dropped; decision
+    rate, guidance and reward weights are kept.
     """
     return dataclasses.replace(config, action_mode="joint", residual_joints=(),
                                twist_joint_weights={}, residual_actions=True,
                                finger_blend=False, finger_blend_open="prior",
-                               wrist_control=False, wrist_target=False)  # fmt: skip
+                               wrist_control=False, wrist_target=False,
+                               controller_reference=False)  # fmt: skip
 
 
 def _actuator_index(names: tuple[str, ...], wanted: tuple[str, ...], who: str) -> np.ndarray:
@@ -416,8 +433,9 @@ class LatentGraspEnv(gym.Wrapper):
         self._target: tuple[np.ndarray, np.ndarray] | None = None
         """``wrist_target``: the kept wrist target (world position, rotation matrix)."""
         if self.config.wrist_target:
-            self.structure[CONTROLLER_BLOCK] = CONTROLLER_SIZE
-            n_obs = int(base.observation_space.shape[0]) + CONTROLLER_SIZE
+            n_block = CONTROLLER_SIZE + CONTROLLER_REFERENCE_SIZE * self.config.controller_reference
+            self.structure[CONTROLLER_BLOCK] = n_block
+            n_obs = int(base.observation_space.shape[0]) + n_block
             self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,),
                                                 dtype=base.observation_space.dtype)  # fmt: skip
         self._obs: np.ndarray | None = None
@@ -605,9 +623,13 @@ class LatentGraspEnv(gym.Wrapper):
         if not self.config.wrist_target:
             return obs
         assert self._target is not None
-        err = target_error(*self._target, *self.wrist_pose(), self.heading())
-        block = np.concatenate(([self._blend_w], err)).astype(obs.dtype)
-        return np.concatenate((obs, block))
+        heading = self.heading()
+        parts = [[self._blend_w], target_error(*self._target, *self.wrist_pose(), heading)]
+        if self.config.controller_reference:
+            points, rots = self._base.reference_world()
+            parts += [target_error(points[0], rots[0], *self._target, heading),
+                      heading.T @ rots[0][:, 1]]  # fmt: skip
+        return np.concatenate((obs, np.concatenate(parts).astype(obs.dtype)))
 
     def finger_blend_target(self) -> np.ndarray:
         """``(45,)`` finger hinge angles the blend drives towards (``finger_blend_squeeze``).

@@ -34,6 +34,8 @@ WRIST_TARGET_ARM = ("spine1", "spine2", "spine3", "right_collar", "right_shoulde
 def wrist_target_env_for():
     """Make (and close after the module) a latent env with the kept wrist target, per object.
 
+    Keyword arguments of the factory are further ``LatentEnvConfig`` fields.
+
     The spine and the right arm held and moved through the target, the finger blend, no
     per-hinge actions; the shipped priors; the standing start 0.3-0.45 m from the object.
     """
@@ -44,10 +46,10 @@ def wrist_target_env_for():
 
     made = []
 
-    def make(object_name: str) -> LatentGraspEnv:
+    def make(object_name: str, **extra: object) -> LatentGraspEnv:
         config = LatentEnvConfig(residual_joints=WRIST_TARGET_ARM, residual_mode="hold",
                                  residual_scale=0.1, residual_actions=False, finger_blend=True,
-                                 wrist_control=True, wrist_target=True)  # fmt: skip
+                                 wrist_control=True, wrist_target=True, **extra)  # fmt: skip
         env = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name=object_name,
                                       init_distance=(0.3, 0.45)),
                              load_prior("body"), load_prior("hand"), config)  # fmt: skip

@@ -10,6 +10,7 @@ from hoi_agents.hierarchical import wrist_target as wt
 from hoi_agents.hierarchical.grasp_status import obs_block
 from hoi_agents.hierarchical.latent_env import (
     CONTROLLER_BLOCK,
+    CONTROLLER_REFERENCE_SIZE,
     CONTROLLER_SIZE,
     LatentEnvConfig,
     joint_mode,
@@ -25,6 +26,7 @@ def test_constants():
     assert wt.TIME_CONSTANT_S == 0.4
     assert wt.TARGET_LEASH_M == 0.15 and wt.TARGET_LEASH_RAD == 0.6
     assert CONTROLLER_BLOCK == "controller" and CONTROLLER_SIZE == 7
+    assert CONTROLLER_REFERENCE_SIZE == 9
 
 
 def test_advance_moves_by_the_step_in_the_heading_frame():
@@ -139,3 +141,33 @@ def test_a_zero_action_holds_the_target_and_a_move_shifts_it_by_its_step(env):
     obs, *_ = env.step(close)
     w = obs_block(obs, env.structure, CONTROLLER_BLOCK)[0]
     assert w == pytest.approx(env.blend_weight) and w > 0.0
+
+
+def test_controller_reference_adds_the_reference_minus_the_target_and_its_approach_axis(
+    wrist_target_env_for,
+):
+    env = wrist_target_env_for("box", controller_reference=True)
+    n_base = env.unwrapped.observation_space.shape[0]
+    assert env.observation_space.shape == (n_base + CONTROLLER_SIZE + CONTROLLER_REFERENCE_SIZE,)
+    assert not LatentEnvConfig().controller_reference  # off by default
+    obs, _ = env.reset(seed=2)
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    a[-7] = -1.0
+    a[-6] = 0.5  # move the target forward, so that target and wrist differ
+    for _ in range(2):
+        obs, *_ = env.step(a)
+    block = obs_block(obs, env.structure, CONTROLLER_BLOCK)
+    heading = env.heading()
+    points, rots = env.unwrapped.reference_world()
+    target = env.wrist_target
+    np.testing.assert_allclose(block[1:7], wt.target_error(*target, *env.wrist_pose(), heading),
+                               rtol=1e-6, atol=1e-7)  # fmt: skip
+    np.testing.assert_allclose(block[7:13], wt.target_error(points[0], rots[0], *target, heading),
+                               rtol=1e-6, atol=1e-7)  # fmt: skip
+    np.testing.assert_allclose(block[13:], heading.T @ rots[0][:, 1], rtol=1e-6, atol=1e-7)
+    assert np.linalg.norm(block[13:]) == pytest.approx(1.0, abs=1e-6)
+    with pytest.raises(ValueError, match="controller_reference needs wrist_target"):
+        LatentEnvConfig(controller_reference=True)
+    config = LatentEnvConfig(residual_joints=ARM, residual_mode="hold", wrist_control=True,
+                             wrist_target=True, controller_reference=True)  # fmt: skip
+    assert not joint_mode(config).controller_reference
