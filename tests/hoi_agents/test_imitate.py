@@ -233,6 +233,7 @@ def test_clone_preset_holds_legs_and_clones_the_scripted_grasp():
     check_scripted_config(p)
     assert not p.residual_actions and p.residual_mode == "hold" and cfg.imitate_episodes == 1200
     assert cfg.total_steps == 10240 and p.twist_clamp and p.wrist_target
+    assert p.controller_reference and p.hold_limits and cfg.seed == 1
     assert (p.finger_blend_open, p.finger_blend_ramp_s) == ("preshape", 1.2)
     assert not cfg.stages.two_stage and cfg.stages.fixed_share == 0.25
     assert cfg.ppo.learning_rate == 1.0e-5

@@ -13,27 +13,31 @@
 # the finger blend between the pre-shape of the reference's grip (finger_blend_open) and the
 # reference grasp, its weight ramped over 1.2 s (finger_blend_ramp_s): with the hand prior's
 # fingers and an unramped blend the scripted grasp lifted the free object in none of 24
-# standing starts, with these in 7 of 24. Before PPO, 1200 episodes of the scripted grasp are
-# cloned into the policy, its value net and its observation normaliser. With wrist_target the
-# teacher is hoi_agents.hierarchical.scripted_target.TargetGrasp, which decides from the state
-# alone (what it holds is the env's target, in the observation) and reads the blend weight
-# with margins (open up to 0.1, closed from 0.9): its clone reached the stage-1 grasp in 0.65
-# of the held-out episodes and lifted the box in 8 of 10 and the procedural mug in 3 (grasp
-# success 0.275, 0.25 on 20 seeds). The clone of the stateful twist-mode script
-# (ScriptedGrasp, whose frozen wrist target the policy could not see) reached 0.50 and lifted
-# them in 7 and 3 (0.25). Neither teacher noise (imitate_noise 0.05) nor a DAgger round
-# improved the clone on validation seeds. Clones vary with the seed: on validation seeds
-# seed 0 (the shipped policy) scored stage-1 grasp / grasp success 0.56 / 0.24, seeds 1-3
-# 0.33 / 0.09, 0.44 / 0.15 and 0.44 / 0.16, so train a few seeds and choose on seeds apart
-# from the ones reported. One stage (the object free
-# from the start, a quarter of the envs with it fixed): the scripted grasp lifts the free
-# object, so the clone learns the lift too. PPO at lr 1e-5 for 10 updates (10,240 steps), then
-# the run ends: longer PPO lowered what the clone does (twist-mode clone: stage-1 grasp 0.50
-# -> 0.375, grasp success 0.25 -> 0.175 at 20k steps; at lr 5e-5 the box success was gone
-# after 61k steps, the approach quicker and sloppier, pushing the object away). Exploration
-# noise: sigma e^-2.3 on the latents and the blend, e^-3 on the wrist actions.
+# standing starts, with these in 7 of 24. The held targets stay within the joints' control
+# range (hold_limits, the default; a target past it had wound up and made the wrist overshoot).
+# Before PPO, 1200 episodes of the scripted grasp are cloned into the policy, its value net
+# and its observation normaliser. The teacher is
+# hoi_agents.hierarchical.scripted_target.TargetGrasp, which decides from the state alone
+# (what it holds is the env's target, in the observation) and reads the blend weight with
+# margins (open up to 0.1, closed from 0.9). controller_reference adds what its wrist actions
+# are computed from to the observation (the reference's wrist pose minus the target's, the
+# reference's approach axis): the fit's action MSE fell from 0.0022 to 0.0013 and, over the
+# validation seeds 20000-20039, clone seed 0 scored stage-1 grasp / grasp success 0.49 / 0.32
+# with it against 0.51 / 0.275 without, and seed 1 0.55 / 0.44 with it (against 0.36 / 0.09
+# without, seeds 20000-20019). The shipped policy is seed 1, the preset's seed (report seeds
+# 10000-10009: 0.60 / 0.50; the teacher 0.70 / 0.53). Neither teacher noise (imitate_noise 0.05) nor a DAgger round
+# improved the clone on validation seeds (measured before controller_reference). Clones still
+# vary with the seed, so train a few seeds and choose on seeds apart from the ones reported.
+# One stage (the object free from the start, a quarter of the envs with it fixed): the
+# scripted grasp lifts the free object, so the clone learns the lift too. PPO at lr 1e-5 for
+# 10 updates (10,240 steps), then the run ends: longer PPO lowered what the clone does
+# (twist-mode clone: stage-1 grasp 0.50 -> 0.375, grasp success 0.25 -> 0.175 at 20k steps;
+# at lr 5e-5 the box success was gone after 61k steps, the approach quicker and sloppier,
+# pushing the object away). Exploration noise: sigma e^-2.3 on the latents and the blend,
+# e^-3 on the wrist actions.
 name: hoi_cpu_clone
 kind: hoi
+seed: 1
 env:
   n_envs: 8
   vec_env: multi
@@ -55,6 +59,7 @@ policy:
   finger_blend_ramp_s: 1.2
   wrist_control: true
   wrist_target: true
+  controller_reference: true
   twist_joint_weights: {spine1: 0.1, spine2: 0.1, spine3: 0.1, left_hip: 1.0e-6,
                         right_hip: 1.0e-6, left_knee: 1.0e-6, right_knee: 1.0e-6,
                         left_ankle: 1.0e-6, right_ankle: 1.0e-6}

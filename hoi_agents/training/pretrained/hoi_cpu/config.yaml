@@ -1,4 +1,4 @@
-name: hoi_cpu_s13b
+name: s14ref1
 kind: hoi
 env:
   id: hoi_envs:FullBodyGrasp-v0
@@ -70,7 +70,8 @@ policy:
   wrist_turn_speed: 1.0
   wrist_target: true
   twist_clamp: true
-  hold_limits: false
+  controller_reference: true
+  hold_limits: true
 stages:
   two_stage: false
   switch_steps: 0
@@ -108,5 +109,5 @@ imitate_episodes: 1200
 imitate_epochs: 30
 imitate_noise: 0.0
 imitate_dagger_episodes: 0
-seed: 0
+seed: 1
 device: cpu
