@@ -399,11 +399,11 @@ class LatentGraspEnv(gym.Wrapper):
             raise ValueError("body and hand priors must drive every env actuator exactly once")
         self.residual_index = self._residual_index(names)
         self._held = np.zeros(len(self.residual_index))
+        """``residual_mode="hold"``: the residual hinges' PD targets (env action units)."""
         self._held_bounds = self._hold_bounds()
         """``(lo, hi)``: the bounds of the held targets (``hold_limits``), env action units."""
         self._blend_w = 0.0
         """The finger blend's weight of the last decision (``finger_blend_ramp_s``)."""
-        """``residual_mode="hold"``: the residual hinges' PD targets (env action units)."""
         self.finger_index = np.flatnonzero(self._is_finger)
         self._closed = np.array([CLOSED_POSE[names[i][:-2]]["xyz".index(names[i][-1])]
                                  for i in self.finger_index])  # fmt: skip
