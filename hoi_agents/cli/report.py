@@ -13,7 +13,8 @@ Hand prior (``HandPrior-v0``), one latent per 5 s episode:
   latents at the same observation, in units of the policy's σ;
 * ``fingertip_spread_cm``: final fingertip configurations of 16 latents from one start:
   mean distance of each fingertip to its mean over the 16 (zero action gets 16 different
-  starts instead, since from one start it has no spread);
+  starts instead, since from one start it has no spread), averaged over ``SPREAD_STARTS``
+  starts (``fingertip_spread_cm_per_start`` lists each);
 * ``demo_pose_distance_cm``: RMS fingertip distance from each final pose to the closest
   demo pose (lower: reached poses look like the demos);
 * discriminator accuracy on agent and demo transitions.
@@ -66,6 +67,9 @@ BODY_EPISODE_STEPS: int = 300
 """Steps (10 s) per body episode: long enough for 2-4 target windows of 2-4 s each."""
 SPREAD_LATENTS: int = 16
 """Latents rolled out from one start for the fingertip spread."""
+SPREAD_STARTS: int = 8
+"""Starts the fingertip spread is measured from, each with its own 16 latents (ours): the
+spread from one start depends on that start (2.2-3.2 cm for one prior over 8 starts)."""
 #: ``(obs (B, obs_dim), z (B, dim)) -> actions (B, act_dim)``.
 Actor = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -167,7 +171,9 @@ def hand_report(prior: FrozenPrior, n_latents: int = 32, steps: int = HAND_EPISO
     demo = _demo(prior, 4096, seed)
     demo_tips = None if demo is None else demo[:, frame][:, tips].reshape(-1, 5, 3)
     zs = sample_latents(n_latents, prior.latent_dim, np.random.default_rng(seed))
-    spread_z = sample_latents(SPREAD_LATENTS, prior.latent_dim, np.random.default_rng(seed + 1))
+    spread_rng = np.random.default_rng(seed + 1)
+    spread_z = [sample_latents(SPREAD_LATENTS, prior.latent_dim, spread_rng)
+                for _ in range(SPREAD_STARTS)]  # fmt: skip
     out: dict[str, Any] = {"kind": "hand", "latents": n_latents, "steps_per_latent": steps}
     for name, act in baseline_actors(prior, seed).items():
         runs = [rollout(env, act, z, steps, seed + i) for i, z in enumerate(zs)]
@@ -178,14 +184,20 @@ def hand_report(prior: FrozenPrior, n_latents: int = 32, steps: int = HAND_EPISO
             res["z_sensitivity_sigma"] = z_sensitivity(
                 prior, np.concatenate([r["obs"] for r in runs])
             )
-        # One start for all 16 latents; zero action has no spread from one start, so it
-        # gets 16 starts (the spread the start distribution alone gives).
-        starts = [seed + 1000 + (i if name == "zero_action" else 0) for i in range(SPREAD_LATENTS)]
-        finals = np.stack([
-            rollout(env, act, z, steps, s)["transitions"][-1, frame][tips].reshape(5, 3)
-            for z, s in zip(spread_z, starts)
-        ])  # fmt: skip
-        res["fingertip_spread_cm"] = _spread_cm(finals)
+        # One start for all 16 latents, repeated from SPREAD_STARTS starts; zero action has
+        # no spread from one start, so each repeat gets 16 starts (the spread the start
+        # distribution alone gives).
+        spreads = []
+        for k in range(SPREAD_STARTS):
+            first = seed + 1000 + k * SPREAD_LATENTS
+            starts = [first + (i if name == "zero_action" else 0) for i in range(SPREAD_LATENTS)]
+            finals = np.stack([
+                rollout(env, act, z, steps, s)["transitions"][-1, frame][tips].reshape(5, 3)
+                for z, s in zip(spread_z[k], starts)
+            ])  # fmt: skip
+            spreads.append(_spread_cm(finals))
+        res["fingertip_spread_cm"] = float(np.mean(spreads))
+        res["fingertip_spread_cm_per_start"] = spreads
         res["spread_from"] = "16 starts" if name == "zero_action" else "one start"
         if demo_tips is not None:
             reached = np.stack([r["transitions"][-1, frame][tips].reshape(5, 3) for r in runs])

@@ -28,6 +28,7 @@ from hoi_envs.envs.external_drive import (
     SPINE_AXES,
     ExternalDrive,
     ScriptedPoses,
+    track_targets,
 )
 from hoi_envs.envs.frame import FrameProduct, StateFrame
 from hoi_envs.envs.step_features import BodyRows, joint_batches
@@ -161,7 +162,12 @@ class BodyPriorEnv(HumanoidEnv):
     pose by ``amplitude``, the spine's by ``spine_amplitude`` or per axis by
     ``spine_axis_amplitude``, each held ``hold_s`` s; a ``reach_share`` of the poses drawn
     around ``reach_pose`` instead, shrunk towards it by ``reach_spread``); the
-    policy's actions for those hinges are ignored. A driven episode also draws a load in
+    policy's actions for those hinges are ignored. With ``mode="wrist_target"`` the driven
+    hinges instead reach for the episode's wrist target in closed loop each step
+    (:func:`~hoi_envs.envs.external_drive.track_targets`: a damped least-squares step of the
+    right wrist, the spine weighted ``track_spine_weight`` against the arm's 1, plus the PD
+    error that holds the hinges against gravity), so the trunk leans with the reach as the body
+    sways, as under the hand-object policy's wrist twist. A driven episode also draws a load in
     ``load_kg`` whose weight pulls the right hand down. :attr:`external_driven`,
     :attr:`external_targets` and :attr:`external_load_kg` tell the current episode's.
     Observation, ``disc_obs``, ``enc_cond`` and rewards are unchanged: the driven joints' state
@@ -192,6 +198,7 @@ class BodyPriorEnv(HumanoidEnv):
     | field | default | meaning |
     |---|---|---|
     | ``share`` | 0.0 | share of episodes driven (0: off) |
+    | ``mode`` | ``"poses"`` | ``"poses"`` (scripted) or ``"wrist_target"`` (closed-loop reach) |
     | ``amplitude`` | 0.5 | right-arm poses: fraction of the way to a uniform range draw |
     | ``spine_amplitude`` | 0.2 | the same for the spine |
     | ``spine_axis_amplitude`` | None | the spine's per axis (x bend, y side bend, z twist) |
@@ -201,6 +208,10 @@ class BodyPriorEnv(HumanoidEnv):
     | ``move_s`` | (0.5, 2.0) | range of a move's duration (s) |
     | ``hold_s`` | (0.0, 1.0) | range of a hold's duration (s) |
     | ``load_kg`` | (0.0, 0.0) | range of the load in the right hand per driven episode (kg) |
+    | ``track_gain`` | 1.0 | reach: share of the wrist's error asked for per step |
+    | ``track_spine_weight`` | 0.1 | reach: the spine hinges' weight (arm 1) |
+    | ``track_damping`` | 0.05 | reach: least-squares damping (m) |
+    | ``track_max_step`` | 0.2 | reach: largest target change per hinge and step (rad) |
 
     See also :mod:`hoi_envs.envs.base` (PD control, contact forces, divergence).
 
@@ -211,7 +222,8 @@ class BodyPriorEnv(HumanoidEnv):
       rewarded against that window's targets); divergence on the velocity norm.
     * v0, ``external_drive`` option (same id; off by default, episodes unchanged): the trunk
       and right arm driven from outside in a share of the episodes, with a load in the hand;
-      later per-axis spine amplitudes and reach-pose draws (defaults leave episodes unchanged).
+      later per-axis spine amplitudes and reach-pose draws (defaults leave episodes unchanged),
+      then ``mode="wrist_target"``, a closed-loop reach for the wrist target.
     """
 
     variant = "body"
@@ -310,6 +322,16 @@ class BodyPriorEnv(HumanoidEnv):
         self._hand_body = int(self.model.body("right_wrist").id)
         self._external_driven = False
         self._external_load = 0.0
+        # The closed-loop reach ("wrist_target" mode): the hinges' dofs, weights and gains.
+        m = self.model
+        self._tracking = drive.mode == "wrist_target"
+        self._track_dofs = m.jnt_dofadr[m.actuator_trnid[ext, 0]]
+        self._track_qpos = self._act_qpos[ext]
+        self._track_weights = np.array([drive.track_spine_weight if n.startswith("spine")
+                                        else 1.0 for n in names])  # fmt: skip
+        self._track_kp = m.actuator_gainprm[ext, 0].copy()
+        self._track_jac = np.zeros((3, m.nv))
+        self._track_target: np.ndarray | None = None
 
     @property
     def external_actuators(self) -> np.ndarray:
@@ -324,7 +346,11 @@ class BodyPriorEnv(HumanoidEnv):
     @property
     def external_targets(self) -> np.ndarray | None:
         """The driven hinges' PD targets for the next step (a copy), None when not driven."""
-        return self._script.target.copy() if self._external_driven else None
+        if not self._external_driven:
+            return None
+        if self._tracking:
+            return None if self._track_target is None else self._track_target.copy()
+        return self._script.target.copy()
 
     @property
     def external_load_kg(self) -> float:
@@ -340,8 +366,10 @@ class BodyPriorEnv(HumanoidEnv):
             return
         rng = self.np_random
         self._external_driven = bool(rng.random() < drive.share)
+        self._track_target = None
         if self._external_driven:
-            self._script.reset(start[self._external_act], rng)
+            if not self._tracking:
+                self._script.reset(start[self._external_act], rng)
             lo, hi = drive.load_kg
             self._external_load = float(rng.uniform(lo, hi)) if hi > 0 else 0.0
         # NOTE: mj_resetData clears xfrc_applied before every reset; the load stays all episode.
@@ -351,8 +379,22 @@ class BodyPriorEnv(HumanoidEnv):
         """The base PD targets, the driven hinges' replaced by the script's in a driven episode."""
         out = super()._pd_targets_into(a, out)
         if self._external_driven:
-            out[self._external_act] = self._script.target
+            out[self._external_act] = self._track() if self._tracking else self._script.target
         return out
+
+    def _track(self) -> np.ndarray:
+        """The closed-loop reach's PD targets of the driven hinges for the current state."""
+        m, d, drive = self.model, self.data, self.external_drive
+        mujoco.mj_jacBody(m, d, self._track_jac, None, self._hand_body)
+        dofs = self._track_dofs
+        ext = self._external_act
+        self._track_target = track_targets(
+            d.qpos[self._track_qpos], self._track_jac[:, dofs],
+            self._targets[1] - d.xpos[self._hand_body], self._track_weights,
+            d.qfrc_bias[dofs] / self._track_kp, self._ctrl_lo[ext], self._ctrl_hi[ext],
+            drive.track_gain, drive.track_damping, drive.track_max_step,
+        )  # fmt: skip
+        return self._track_target
 
     # ------------------------------------------------------------------ targets
     def _sample_targets(self) -> None:
@@ -449,5 +491,5 @@ class BodyPriorEnv(HumanoidEnv):
         self._steps_to_resample -= 1
         if self._steps_to_resample <= 0:
             self._sample_targets()
-        if self._external_driven:
+        if self._external_driven and not self._tracking:
             self._script.advance(self.np_random)

@@ -15,6 +15,13 @@ commandable ranges shrunk towards the standing pose by ``amplitude`` (the right 
 ``spine_amplitude`` (per spine axis with ``spine_axis_amplitude``); with ``reach_share`` a
 share of the poses is instead drawn around a reach pose (``reach_pose``, shrunk towards it by
 ``reach_spread``), e.g. the pose of a hand-object reach to a table.
+
+With ``mode="wrist_target"`` the driven hinges instead reach for the env's own wrist target
+in closed loop, as the hand-object policy's wrist twist does: every policy step their PD
+targets are the current angles plus a damped least-squares step of the right wrist towards
+the target (:func:`track_targets`), the spine's hinges weighted down, plus the PD error
+that holds the arm against gravity. The trunk then leans towards the target as the body
+sways, which the scripted poses (open loop) do not reproduce.
 """
 
 from __future__ import annotations
@@ -65,6 +72,21 @@ DEFAULT_EXTERNAL_MOVE_S: tuple[float, float] = (0.5, 2.0)
 DEFAULT_EXTERNAL_HOLD_S: tuple[float, float] = (0.0, 1.0)
 """Range (s) of the time a pose is held before the next move (ours: a grasp's closing and a
 pause)."""
+DRIVE_MODES: tuple[str, ...] = ("poses", "wrist_target")
+"""What the driven hinges follow: scripted poses, or a closed-loop reach for the wrist target."""
+DEFAULT_TRACK_GAIN: float = 1.0
+"""Share of the wrist's distance to its target the reach steps per policy step (ours): the
+step is clipped by ``track_max_step``, so far targets are approached at that rate."""
+DEFAULT_TRACK_SPINE_WEIGHT: float = 0.1
+"""Weight of the spine's hinges in the reach's least squares against the arm's 1 (ours: the
+hand-object policy's wrist twist weighs the spine 0.1). Measured with the shipped cpu body
+prior on the legs, 20 library starts: 0 (arm alone) -> upright 80 %, wrist-target distance
+reduced by 39 %; 0.1 -> 25 % upright, 52 % reduced (the trunk leans and the legs let it fall);
+0.3 -> 5 % upright."""
+DEFAULT_TRACK_DAMPING: float = 0.05
+"""Damping (m) of the reach's least squares: steps stay bounded near singular arm poses."""
+DEFAULT_TRACK_MAX_STEP: float = 0.2
+"""Largest change (rad) of one hinge's target per policy step in the reach (ours)."""
 GRAVITY: float = 9.81
 """Gravity (m/s^2) of the load's weight (the scene's gravity)."""
 
@@ -76,6 +98,45 @@ def min_jerk(u: np.ndarray | float) -> np.ndarray | float:
     """
     u = np.clip(u, 0.0, 1.0)
     return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+
+
+def track_targets(
+    q: np.ndarray,
+    jac: np.ndarray,
+    error: np.ndarray,
+    weights: np.ndarray,
+    hold: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    gain: float = DEFAULT_TRACK_GAIN,
+    damping: float = DEFAULT_TRACK_DAMPING,
+    max_step: float = DEFAULT_TRACK_MAX_STEP,
+) -> np.ndarray:
+    """PD targets of a weighted damped least-squares step of a point towards its target.
+
+    ``step = W Jw^T (Jw Jw^T + damping^2 I)^-1 (gain * error)`` with ``Jw = J W`` and ``W`` the
+    diagonal of ``weights`` (a weight 0 keeps that hinge out of the step), clipped to
+    ``+-max_step`` per hinge; the targets are ``clip(q + step + hold, lo, hi)``.
+
+    Args:
+        q: ``(n,)`` the hinges' angles (rad).
+        jac: ``(3, n)`` the point's positional Jacobian over those hinges.
+        error: ``(3,)`` target minus point (m).
+        weights: ``(n,)`` per-hinge weights (>= 0).
+        hold: ``(n,)`` the PD error that holds the hinges still (e.g. gravity torque / kp).
+        lo: ``(n,)`` lower ends of the commandable ranges.
+        hi: ``(n,)`` upper ends.
+        gain: Share of the error asked for in one step.
+        damping: Damping (m) of the least squares.
+        max_step: Largest step (rad) per hinge.
+
+    Returns:
+        ``(n,)`` the hinges' PD targets (a new array).
+    """
+    jw = jac * weights
+    solve = np.linalg.solve(jw @ jw.T + damping * damping * np.eye(jac.shape[0]), gain * error)
+    step = np.clip(weights * (jw.T @ solve), -max_step, max_step)
+    return np.clip(q + step + hold, lo, hi)
 
 
 def external_hinge_names() -> tuple[str, ...]:
@@ -146,6 +207,18 @@ class ExternalDrive:
     share: float = 0.0
     """Share of episodes (drawn per reset) whose :data:`EXTERNAL_JOINTS` follow the script;
     0 leaves every episode as without the option (no extra random draws)."""
+    mode: str = "poses"
+    """:data:`DRIVE_MODES`: ``"poses"`` follows the scripted poses (the options below up to
+    ``hold_s``); ``"wrist_target"`` reaches for the env's wrist target in closed loop (the
+    ``track_*`` options)."""
+    track_gain: float = DEFAULT_TRACK_GAIN
+    """``"wrist_target"``: share of the wrist's error asked for per step (> 0)."""
+    track_spine_weight: float = DEFAULT_TRACK_SPINE_WEIGHT
+    """``"wrist_target"``: the spine hinges' weight against the arm's 1, in [0, 1]."""
+    track_damping: float = DEFAULT_TRACK_DAMPING
+    """``"wrist_target"``: damping (m) of the least squares (> 0)."""
+    track_max_step: float = DEFAULT_TRACK_MAX_STEP
+    """``"wrist_target"``: largest target change (rad) per hinge and step (> 0)."""
     amplitude: float = DEFAULT_EXTERNAL_AMPLITUDE
     """How far the right arm's pose draws reach from the standing pose towards a uniform draw
     from the commandable range, in [0, 1] (0: held at the standing pose)."""
@@ -206,6 +279,20 @@ class ExternalDrive:
         move = _check_range("external_drive move_s", self.move_s, 0.0)
         if move[0] <= 0.0:
             raise ValueError(f"external_drive move_s must be > 0 s, got {self.move_s!r}")
+        if self.mode not in DRIVE_MODES:
+            raise ValueError(f"external_drive mode must be one of {list(DRIVE_MODES)}, got "
+                             f"{self.mode!r}")  # fmt: skip
+        object.__setattr__(self, "track_spine_weight",
+                           _check_unit("track_spine_weight", self.track_spine_weight))  # fmt: skip
+        for name in ("track_gain", "track_damping", "track_max_step"):
+            value = getattr(self, name)
+            try:
+                ok = math.isfinite(float(value)) and float(value) > 0.0
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise ValueError(f"external_drive {name} must be a number > 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
         object.__setattr__(self, "share", share)
         object.__setattr__(self, "move_s", move)
         object.__setattr__(self, "hold_s", _check_range("external_drive hold_s", self.hold_s, 0.0))

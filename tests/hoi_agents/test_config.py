@@ -25,7 +25,7 @@ from hoi_envs.envs.external_drive import ExternalDrive
 def test_all_presets_load():
     assert set(preset_names()) == {
         f"{k}_{lvl}" for k in ("hand", "body", "hoi") for lvl in ("smoke", "cpu", "paper")
-    } | {"hoi_cpu_clone", "body_cpu_external", "body_cpu_reach"}
+    } | {"hoi_cpu_clone", "body_cpu_external", "body_cpu_reach", "hand_cpu_div"}
     for name in preset_names():
         cfg = load_config(name)
         assert cfg.name == name and cfg.kind == name.split("_")[0]
@@ -94,6 +94,14 @@ def test_body_cpu_external_is_body_cpu_with_the_external_drive_on_one_worker():
     assert kwargs == base.env.kwargs and 0 < drive["share"] < 1
     assert ext.env.n_workers == 1 and ext.env.n_envs == base.env.n_envs
     same = ext.replace(name=base.name, env={"kwargs": base.env.kwargs, "n_workers": 2})
+    assert same == base
+
+
+def test_hand_cpu_div_is_hand_cpu_with_a_stronger_diversity_term_on_one_worker():
+    base, div = load_config("hand_cpu"), load_config("hand_cpu_div")
+    assert div.diversity.weight == 0.1 > base.diversity.weight == 0.01
+    assert div.env.n_workers == 1 and div.env.n_envs == base.env.n_envs
+    same = div.replace(name=base.name, env={"n_workers": 2}, diversity={"weight": 0.01})
     assert same == base
 
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
+from hoi_agents.cli.report import SPREAD_STARTS
 from hoi_agents.cli.report import main as report_main
 from hoi_agents.cli.train import run_training
 from hoi_agents.training.config import load_config
@@ -41,6 +43,11 @@ def test_smoke_training_and_report(kind, tmp_path):
         assert report["latents"] == 2
         assert zero["fingertip_spread_cm"] > 0 and zero["spread_from"] == "16 starts"
         assert report["random_action"]["spread_from"] == "one start"
+        # The spread is the mean over SPREAD_STARTS starts, each listed.
+        for res in (prior, zero, report["random_action"]):
+            per_start = res["fingertip_spread_cm_per_start"]
+            assert len(per_start) == SPREAD_STARTS and len(set(per_start)) > 1
+            assert res["fingertip_spread_cm"] == pytest.approx(np.mean(per_start))
         # Fingertips stay within a hand's reach of some demo pose (cm).
         assert 0.0 <= prior["demo_pose_distance_cm"] < 15.0 and "disc_demo_accuracy" in prior
     else:
