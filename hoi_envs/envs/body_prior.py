@@ -352,6 +352,23 @@ class BodyPriorEnv(HumanoidEnv):
             return None if self._track_target is None else self._track_target.copy()
         return self._script.target.copy()
 
+    def driven_action(self, action: np.ndarray) -> np.ndarray | None:
+        """``action`` with the driven hinges' rows replaced by the actions of the drive's targets.
+
+        The rows are ``(target - reference) / half range`` of the PD targets the drive sets for
+        the current state, clipped to [-1, 1] (a target the residual cannot command is clipped
+        as the env would clip it): stepping the result in an undriven episode commands what the
+        drive commands, so a policy can be fitted to the drive. None when the episode is not
+        driven. A ``wrist_target`` drive computes its targets here as :meth:`step` will.
+        """
+        if not self._external_driven:
+            return None
+        ext = self._external_act
+        targets = self._track() if self._tracking else self._script.target
+        out = np.array(action, dtype=np.float64)
+        out[ext] = np.clip((targets - self._pd_offset[ext]) / self._pd_scale[ext], -1.0, 1.0)
+        return out
+
     @property
     def external_load_kg(self) -> float:
         """The load (kg) pulling the right hand down this episode (0 when none)."""

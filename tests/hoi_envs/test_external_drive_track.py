@@ -129,3 +129,24 @@ def test_bad_track_values_raise_clear_errors(value, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")
                        .replace("[", r"\[").replace("]", r"\]")):  # fmt: skip
         _env(**value)
+
+
+@pytest.mark.parametrize("drive", [TRACK, {"share": 1.0}])
+def test_driven_action_commands_the_drive(drive):
+    env = gym.make(BODY, **KW, external_drive=drive).unwrapped
+    env.reset(seed=2)
+    ext = env.external_actuators
+    a = np.random.default_rng(0).uniform(-1, 1, env.action_space.shape)
+    out = env.driven_action(a)
+    others = np.setdiff1d(np.arange(env.model.nu), ext)
+    np.testing.assert_array_equal(out[others], a[others])
+    assert np.all(np.abs(out) <= 1.0)
+    # where the drive's target lies within the residual's reach, the action commands it
+    undriven = gym.make(BODY, **KW).unwrapped
+    undriven.reset(seed=2)
+    want = env.pd_targets(a)[ext]
+    got = undriven.pd_targets(out)[ext]
+    inside = np.abs(out[ext]) < 1.0
+    assert inside.sum() >= len(ext) // 2
+    np.testing.assert_allclose(got[inside], want[inside], atol=1e-12)
+    assert _env(share=0.0).driven_action(a) is None
