@@ -7,7 +7,7 @@ folder's checkpoint loads as any prior and resumes as any run (adversarial fine-
 
 Usage::
 
-    python -m hoi_agents.distill PRIOR [--out runs] [--episodes 150] [--epochs 20]
+    python -m hoi_agents.distill PRIOR [--out runs] [--episodes 150] [--epochs 20] [--drive JSON]
     python -m hoi_agents.report runs/<name>_distilled-000
 """
 
@@ -37,6 +37,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise", type=float, default=DEFAULT_NOISE,
                    help="std of the noise on the executed actions")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--drive", type=json.loads, default=None, metavar="JSON",
+                   help="ExternalDrive fields of the drive distilled, e.g. "
+                   "'{\"track_spine_weight\": 0.0}' (default: the prior's own wrist_target "
+                   "drive, else the default one)")  # fmt: skip
     return p
 
 
@@ -49,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         run_dir, figures = distill_drive(args.prior, args.out, args.episodes, args.epochs,
-                                         args.noise, args.seed)  # fmt: skip
+                                         args.noise, args.seed, drive=args.drive)  # fmt: skip
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -272,23 +272,25 @@ def _normalise(venv: VecEnv, obs: np.ndarray) -> np.ndarray:
     return venv.normalize_obs(obs) if isinstance(venv, VecNormalize) else obs
 
 
-def fit_clone(model: PPO, obs: np.ndarray, actions: np.ndarray, returns: np.ndarray,
+def fit_clone(model: PPO, obs: np.ndarray, actions: np.ndarray, returns: np.ndarray | None,
               epochs: int, seed: int = 0) -> dict[str, float]:  # fmt: skip
     """Fit ``model``'s policy mean to ``actions`` and its value to ``returns`` (MSE).
 
     ``obs`` as the policy sees them (normalised). Only the actor (shared extractor, policy
     MLP, action head) and the critic (value MLP, value head) are trained, each with its own
-    Adam; ``log_std`` is left as it is.
+    Adam; ``log_std`` is left as it is. ``returns=None`` fits the actor alone and leaves the
+    critic as it is (targets equal to the critic's own values would not: Adam scales the
+    near-zero gradients of a near-zero loss up to full steps, and the critic drifts).
 
     Returns:
         ``{"action_mse_first", "action_mse", "value_mse_first", "value_mse"}``: the mean
-        epoch losses of the first and the last epoch.
+        epoch losses of the first and the last epoch (no value keys without ``returns``).
     """
     pol = model.policy
     dev = pol.device
     x = th.as_tensor(obs, dtype=th.float32, device=dev)
     y = th.as_tensor(actions, dtype=th.float32, device=dev)
-    g = th.as_tensor(returns, dtype=th.float32, device=dev)
+    g = None if returns is None else th.as_tensor(returns, dtype=th.float32, device=dev)
     actor = [*pol.mlp_extractor.policy_net.parameters(), *pol.action_net.parameters()]
     critic = [*pol.mlp_extractor.value_net.parameters(), *pol.value_net.parameters()]
     opt_a = th.optim.Adam(actor, lr=BC_LEARNING_RATE)
@@ -303,21 +305,27 @@ def fit_clone(model: PPO, obs: np.ndarray, actions: np.ndarray, returns: np.ndar
             idx = perm[start : start + BC_BATCH_SIZE]
             features = pol.extract_features(x[idx], pol.pi_features_extractor)
             mean = pol.action_net(pol.mlp_extractor.forward_actor(features))
-            loss_a = th.mean((mean - y[idx]) ** 2)
-            vf_features = pol.extract_features(x[idx], pol.vf_features_extractor)
-            value = pol.value_net(pol.mlp_extractor.forward_critic(vf_features)).squeeze(-1)
-            loss_v = th.mean((value - g[idx]) ** 2)
+            loss = loss_a = th.mean((mean - y[idx]) ** 2)
             opt_a.zero_grad()
-            opt_v.zero_grad()
-            (loss_a + loss_v).backward()
+            if g is not None:
+                vf_features = pol.extract_features(x[idx], pol.vf_features_extractor)
+                value = pol.value_net(pol.mlp_extractor.forward_critic(vf_features)).squeeze(-1)
+                loss_v = th.mean((value - g[idx]) ** 2)
+                loss = loss_a + loss_v
+                opt_v.zero_grad()
+            loss.backward()
             opt_a.step()
-            opt_v.step()
             n = len(idx) / len(x)
-            la, lv = la + loss_a.item() * n, lv + loss_v.item() * n
+            la += loss_a.item() * n
+            if g is not None:
+                opt_v.step()
+                lv += loss_v.item() * n
         history.append((la, lv))
     pol.set_training_mode(False)
-    return {"action_mse_first": history[0][0], "action_mse": history[-1][0],
-            "value_mse_first": history[0][1], "value_mse": history[-1][1]}  # fmt: skip
+    out = {"action_mse_first": history[0][0], "action_mse": history[-1][0]}
+    if g is not None:
+        out.update(value_mse_first=history[0][1], value_mse=history[-1][1])
+    return out
 
 
 def imitate_scripted(model: PPO, cfg: Any, venv: VecEnv,

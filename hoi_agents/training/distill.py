@@ -24,7 +24,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import torch as th
 
 from hoi_agents.adversarial.latents import sample_latents
 from hoi_agents.hierarchical.imitate import fit_clone
@@ -61,20 +60,29 @@ class DrivenDemos:
     """Episodes that ran to their time limit without falling."""
 
 
-def _drive_kwargs(env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
-    """The env kwargs with every episode driven (the source's ``wrist_target`` drive, if any)."""
+def _drive_kwargs(env_kwargs: Mapping[str, Any],
+                  drive: Mapping[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
+    """The env kwargs with every episode driven.
+
+    ``drive``: :class:`~hoi_envs.envs.external_drive.ExternalDrive` fields over
+    :data:`DEFAULT_DRIVE`; None: the kwargs' own drive when it is a ``wrist_target`` one, else
+    :data:`DEFAULT_DRIVE`.
+    """
     out = dict(env_kwargs)
-    drive = dict(out.get("external_drive") or {})
-    if drive.get("mode") != "wrist_target":
-        drive = dict(DEFAULT_DRIVE)
-    out["external_drive"] = {**drive, "share": 1.0}
+    own = dict(out.get("external_drive") or {})
+    if drive is not None:
+        own = {**DEFAULT_DRIVE, **drive}
+    elif own.get("mode") != "wrist_target":
+        own = dict(DEFAULT_DRIVE)
+    out["external_drive"] = {**own, "share": 1.0}
     return out
 
 
 def collect_driven(prior: FrozenPrior, episodes: int, seed: int, noise: float = DEFAULT_NOISE,
                    env_kwargs: Mapping[str, Any] | None = None,
                    max_episode_steps: int | None = None,
-                   latent_steps: tuple[int, int] = (1, 30)) -> DrivenDemos:  # fmt: skip
+                   latent_steps: tuple[int, int] = (1, 30),
+                   drive: Mapping[str, Any] | None = None) -> DrivenDemos:  # fmt: skip
     """Roll out ``episodes`` driven episodes of ``prior`` and label them (module docstring).
 
     Args:
@@ -85,8 +93,9 @@ def collect_driven(prior: FrozenPrior, episodes: int, seed: int, noise: float = 
         env_kwargs: ``gym.make`` kwargs (default: the prior's); every episode is driven.
         max_episode_steps: Episode length (default: the registration's).
         latent_steps: Range of steps a latent is held (the run's ``latent`` config).
+        drive: The drive's fields (see :func:`_drive_kwargs`).
     """
-    kwargs = _drive_kwargs(prior.env_kwargs if env_kwargs is None else env_kwargs)
+    kwargs = _drive_kwargs(prior.env_kwargs if env_kwargs is None else env_kwargs, drive)
     extra = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
     env = gym.make(prior.env_id, **extra, **kwargs)
     base = env.unwrapped
@@ -121,7 +130,8 @@ def collect_driven(prior: FrozenPrior, episodes: int, seed: int, noise: float = 
 def distill_drive(source: str | Path, out: str | Path = "runs",
                   episodes: int = DEFAULT_EPISODES, epochs: int = DEFAULT_EPOCHS,
                   noise: float = DEFAULT_NOISE, seed: int = 0,
-                  max_episode_steps: int | None = None) -> tuple[Path, dict[str, Any]]:  # fmt: skip
+                  max_episode_steps: int | None = None, drive: Mapping[str, Any] | None = None,
+                  ) -> tuple[Path, dict[str, Any]]:  # fmt: skip
     """Distil the drive into the body prior ``source``; returns the new run folder and figures.
 
     Args:
@@ -132,6 +142,8 @@ def distill_drive(source: str | Path, out: str | Path = "runs",
         noise: Std of the noise on the executed actions while collecting.
         seed: Seed of the episodes, latents, noise and fit.
         max_episode_steps: Episode length (default: the registration's).
+        drive: ``ExternalDrive`` fields of the drive distilled, over :data:`DEFAULT_DRIVE`
+            (None: the source's own ``wrist_target`` drive, else the default one).
 
     Raises:
         ValueError: When ``source`` is not a body prior.
@@ -144,18 +156,18 @@ def distill_drive(source: str | Path, out: str | Path = "runs",
                          f"(BodyPrior-v0), got kind {prior.kind!r}")  # fmt: skip
     cfg = config_from_dict(dict(model.run_config), str(ckpt))
     demos = collect_driven(prior, episodes, seed, noise, prior.env_kwargs, max_episode_steps,
-                           (cfg.latent.steps_min, cfg.latent.steps_max))  # fmt: skip
+                           (cfg.latent.steps_min, cfg.latent.steps_max), drive)  # fmt: skip
     for p in prior.policy.parameters():  # FrozenPrior froze them
         p.requires_grad_(True)
-    with th.no_grad():
-        values = model.policy.predict_values(th.as_tensor(demos.inputs)).squeeze(-1).numpy()
-    fit = fit_clone(model, demos.inputs, demos.labels, values, epochs, seed)
+    fit = fit_clone(model, demos.inputs, demos.labels, None, epochs, seed)  # critic kept
     kwargs = {**prior.env_kwargs, "external_drive": None}
     new = cfg.replace(name=f"{cfg.name}_distilled", env={"kwargs": kwargs})
     run_dir = new_run_dir(out, new.name)
     dump_config(new, run_dir / "config.yaml")
     model.run_config = config_to_dict(new)
     atomic_save(model, checkpoint_path(run_dir, model.num_timesteps))
-    figures = {"source": str(ckpt), "episodes": demos.episodes, "transitions": len(demos.inputs),
+    distilled = _drive_kwargs(prior.env_kwargs, drive)["external_drive"]
+    figures = {"source": str(ckpt), "drive": distilled, "noise": noise,
+               "episodes": demos.episodes, "transitions": len(demos.inputs),
                "teacher_upright": demos.upright, **fit}  # fmt: skip
     return run_dir, figures

@@ -208,7 +208,7 @@ class BodyPriorEnv(HumanoidEnv):
     | ``move_s`` | (0.5, 2.0) | range of a move's duration (s) |
     | ``hold_s`` | (0.0, 1.0) | range of a hold's duration (s) |
     | ``load_kg`` | (0.0, 0.0) | range of the load in the right hand per driven episode (kg) |
-    | ``track_gain`` | 1.0 | reach: share of the wrist's error asked for per step |
+    | ``track_gain`` | 0.3 | reach: share of the wrist's error asked for per step |
     | ``track_spine_weight`` | 0.1 | reach: the spine hinges' weight (arm 1) |
     | ``track_damping`` | 0.05 | reach: least-squares damping (m) |
     | ``track_max_step`` | 0.2 | reach: largest target change per hinge and step (rad) |

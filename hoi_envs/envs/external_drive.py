@@ -74,15 +74,16 @@ DEFAULT_EXTERNAL_HOLD_S: tuple[float, float] = (0.0, 1.0)
 pause)."""
 DRIVE_MODES: tuple[str, ...] = ("poses", "wrist_target")
 """What the driven hinges follow: scripted poses, or a closed-loop reach for the wrist target."""
-DEFAULT_TRACK_GAIN: float = 1.0
-"""Share of the wrist's distance to its target the reach steps per policy step (ours): the
-step is clipped by ``track_max_step``, so far targets are approached at that rate."""
+DEFAULT_TRACK_GAIN: float = 0.3
+"""Share of the wrist's distance to its target the reach asks for per policy step (ours; the
+step is also clipped by ``track_max_step``). Measured with the shipped cpu body prior on the
+legs, spine weight 0.1, 20 ten-second episodes from library starts (upright / wrist-target
+distance reduced per window): gain 0.2 -> 65 % / 51 %, 0.3 -> 75 % / 58 %, 0.5 -> 50 % /
+61 %, 1.0 -> 25 % / 55 %: a gentler reach unsettles the legs less."""
 DEFAULT_TRACK_SPINE_WEIGHT: float = 0.1
 """Weight of the spine's hinges in the reach's least squares against the arm's 1 (ours: the
-hand-object policy's wrist twist weighs the spine 0.1). Measured with the shipped cpu body
-prior on the legs, 20 library starts: 0 (arm alone) -> upright 80 %, wrist-target distance
-reduced by 39 %; 0.1 -> 25 % upright, 52 % reduced (the trunk leans and the legs let it fall);
-0.3 -> 5 % upright."""
+hand-object policy's wrist twist weighs the spine 0.1). Measured as above at gain 0.3: 0 (the
+arm alone) -> upright 80 %, reduced 46 %; 0.1 -> 75 % / 58 %; 0.2 -> 40 % / 53 %."""
 DEFAULT_TRACK_DAMPING: float = 0.05
 """Damping (m) of the reach's least squares: steps stay bounded near singular arm poses."""
 DEFAULT_TRACK_MAX_STEP: float = 0.2

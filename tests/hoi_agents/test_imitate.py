@@ -58,6 +58,28 @@ def test_fit_clone_fits_mean_and_value_and_leaves_log_std():
     assert np.mean((mean - actions) ** 2) == pytest.approx(out["action_mse"], rel=0.5)
 
 
+def test_fit_clone_without_returns_leaves_the_critic_as_it_is():
+    cfg = load_config("hoi_smoke").replace(policy=POLICY)
+    venv = build_vec_env(cfg, n_envs=1)
+    try:
+        model = build_model(cfg, venv)
+    finally:
+        venv.close()
+    rng = np.random.default_rng(1)
+    n_obs, n_act = model.observation_space.shape[0], model.action_space.shape[0]
+    obs = rng.normal(size=(512, n_obs)).astype(np.float32)
+    proj = rng.normal(size=(4, n_act)) / 2.0
+    actions = np.tanh(obs[:, :4] @ proj).astype(np.float32)
+    pol = model.policy
+    critic = [*pol.mlp_extractor.value_net.parameters(), *pol.value_net.parameters()]
+    before = [p.detach().clone() for p in critic]
+    out = imitate.fit_clone(model, obs, actions, None, epochs=40)
+    assert set(out) == {"action_mse_first", "action_mse"}
+    assert out["action_mse"] < 0.5 * out["action_mse_first"]
+    for p, q in zip(critic, before, strict=True):
+        th.testing.assert_close(p.detach(), q, rtol=0, atol=0)
+
+
 def test_dagger_steps_the_actor_and_keeps_the_teachers_labels():
     near = {"kwargs": {"init_distance": [0.3, 0.45]}}
     cfg = load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=1, env=near)
