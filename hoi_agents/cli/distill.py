@@ -2,12 +2,14 @@
 
 The prior is rolled out with every episode driven (its config's ``wrist_target`` drive, or
 the default one: the spine and right arm reach for the wrist target in closed loop), and its
-policy is fitted to command what the drive commands, its own actions elsewhere. The new run
-folder's checkpoint loads as any prior and resumes as any run (adversarial fine-tuning).
+policy is fitted to command what the drive commands, its own actions elsewhere; then, for
+``--rounds`` DAgger rounds, the fitted policy acts and the states it reaches are labelled too.
+The new run folder's checkpoint loads as any prior and resumes as any run (adversarial
+fine-tuning).
 
 Usage::
 
-    python -m hoi_agents.distill PRIOR [--out runs] [--episodes 150] [--epochs 20] [--drive JSON]
+    python -m hoi_agents.distill PRIOR [--out runs] [--episodes 150] [--rounds 3] [--drive JSON]
     python -m hoi_agents.report runs/<name>_distilled-000
 """
 
@@ -21,6 +23,7 @@ from hoi_agents.training.distill import (
     DEFAULT_EPISODES,
     DEFAULT_EPOCHS,
     DEFAULT_NOISE,
+    DEFAULT_ROUNDS,
     distill_drive,
 )
 from hoi_envs.util.cli import make_parser
@@ -32,8 +35,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = make_parser("python -m hoi_agents.distill", __doc__)
     p.add_argument("prior", help="body prior: run folder, shipped folder, checkpoint or 'body'")
     p.add_argument("--out", default="runs", help="root of the new run folder")
-    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="driven episodes")
-    p.add_argument("--epochs", type=int, default=DEFAULT_EPOCHS, help="passes of the fit")
+    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, help="episodes per round")
+    p.add_argument("--epochs", type=int, default=DEFAULT_EPOCHS, help="passes of each fit")
+    p.add_argument("--rounds", type=int, default=DEFAULT_ROUNDS,
+                   help="DAgger rounds after the first fit (the fitted policy acts)")  # fmt: skip
     p.add_argument("--noise", type=float, default=DEFAULT_NOISE,
                    help="std of the noise on the executed actions")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
@@ -53,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         run_dir, figures = distill_drive(args.prior, args.out, args.episodes, args.epochs,
-                                         args.noise, args.seed, drive=args.drive)  # fmt: skip
+                                         args.noise, args.seed, drive=args.drive,
+                                         rounds=args.rounds)  # fmt: skip
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -9,6 +9,13 @@ action whose driven rows are replaced by the actions that command the drive's ta
 labels (:func:`~hoi_agents.hierarchical.imitate.fit_clone`, the critic kept as it is). The
 latents are drawn and held as in training, so ``z`` enters the policy as it did.
 
+A plain fit falls where its small errors take it off the drive's states (DAgger's argument).
+So ``rounds`` more rounds let the fitted policy act in undriven episodes, label the states it
+reaches in the same way (the ``wrist_target`` reach's targets depend on the state alone), and
+refit the source on all transitions so far. Measured on the cpu body prior (20 ten-second
+episodes from library starts, 150 episodes per round): the plain fit stayed upright in 20-35 %
+and did not reduce the wrist-target distance; 3 rounds: 50 % upright, 23 % reduced.
+
 The result is a new run folder (``<name>_distilled-NNN``): the fitted checkpoint (same step
 count as its source) and the source's config with the drive off, which
 :func:`~hoi_agents.training.prior.load_prior`, ``report`` and ``--resume`` (adversarial
@@ -42,9 +49,12 @@ DEFAULT_EPISODES: int = 150
 """Driven episodes collected (ours: ~30k transitions of the 10 s episodes, 20 s on one core)."""
 DEFAULT_EPOCHS: int = 20
 """Passes of the fit over the transitions (ours)."""
-DEFAULT_NOISE: float = 0.055
-"""Gaussian noise (std, action units) on the executed actions, the cpu presets' exploration
-sigma ``e^-2.9``: the fit sees the states around the drive's rollouts it will meet."""
+DEFAULT_NOISE: float = 0.02
+"""Gaussian noise (std, action units) on the executed actions (ours): the fit sees states
+around the rollouts. At the cpu presets' exploration sigma (0.055) the driven cpu body prior
+fell in all but 1 of 150 episodes; at 0.02 it stayed up in 63 %."""
+DEFAULT_ROUNDS: int = 3
+"""DAgger rounds after the first fit (module docstring)."""
 
 
 @dataclasses.dataclass
@@ -82,8 +92,13 @@ def collect_driven(prior: FrozenPrior, episodes: int, seed: int, noise: float = 
                    env_kwargs: Mapping[str, Any] | None = None,
                    max_episode_steps: int | None = None,
                    latent_steps: tuple[int, int] = (1, 30),
-                   drive: Mapping[str, Any] | None = None) -> DrivenDemos:  # fmt: skip
+                   drive: Mapping[str, Any] | None = None,
+                   actor: FrozenPrior | None = None) -> DrivenDemos:  # fmt: skip
     """Roll out ``episodes`` driven episodes of ``prior`` and label them (module docstring).
+
+    With ``actor``, ``actor`` acts instead in undriven episodes (every hinge its own) and the
+    labels are still ``prior``'s actions with the drive's rows for the states it reaches
+    (a DAgger round; needs a ``wrist_target`` drive).
 
     Args:
         prior: The body prior acting on the undriven hinges.
@@ -94,8 +109,17 @@ def collect_driven(prior: FrozenPrior, episodes: int, seed: int, noise: float = 
         max_episode_steps: Episode length (default: the registration's).
         latent_steps: Range of steps a latent is held (the run's ``latent`` config).
         drive: The drive's fields (see :func:`_drive_kwargs`).
+        actor: The policy that acts (None: ``prior`` with the drive acting).
+
+    Raises:
+        ValueError: An ``actor`` with a drive that is not in ``wrist_target`` mode.
     """
     kwargs = _drive_kwargs(prior.env_kwargs if env_kwargs is None else env_kwargs, drive)
+    if actor is not None:
+        if kwargs["external_drive"].get("mode") != "wrist_target":
+            raise ValueError(f"labelling an actor's own states needs a wrist_target drive, got "
+                             f"{kwargs['external_drive']}")  # fmt: skip
+        kwargs["external_drive"] = {**kwargs["external_drive"], "share": 0.0}
     extra = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
     env = gym.make(prior.env_id, **extra, **kwargs)
     base = env.unwrapped
@@ -116,6 +140,8 @@ def collect_driven(prior: FrozenPrior, episodes: int, seed: int, noise: float = 
                 label = base.driven_action(own)
                 inputs.append(np.concatenate([obs, z]))
                 labels.append(label)
+                if actor is not None:
+                    own = actor(obs[None], z[None])[0]
                 act = np.clip(own + noise * rng.standard_normal(own.shape), -1.0, 1.0)
                 obs, _, terminated, truncated, _ = env.step(act)
                 if terminated or truncated:
@@ -131,22 +157,24 @@ def distill_drive(source: str | Path, out: str | Path = "runs",
                   episodes: int = DEFAULT_EPISODES, epochs: int = DEFAULT_EPOCHS,
                   noise: float = DEFAULT_NOISE, seed: int = 0,
                   max_episode_steps: int | None = None, drive: Mapping[str, Any] | None = None,
-                  ) -> tuple[Path, dict[str, Any]]:  # fmt: skip
+                  rounds: int = DEFAULT_ROUNDS) -> tuple[Path, dict[str, Any]]:  # fmt: skip
     """Distil the drive into the body prior ``source``; returns the new run folder and figures.
 
     Args:
         source: A body prior: run folder, shipped folder, checkpoint or ``"body"``.
         out: Root of the new run folder (``<name>_distilled-NNN``, never an existing one).
-        episodes: Driven episodes to collect.
-        epochs: Passes of the fit.
+        episodes: Episodes to collect per round.
+        epochs: Passes of each fit.
         noise: Std of the noise on the executed actions while collecting.
         seed: Seed of the episodes, latents, noise and fit.
         max_episode_steps: Episode length (default: the registration's).
         drive: ``ExternalDrive`` fields of the drive distilled, over :data:`DEFAULT_DRIVE`
             (None: the source's own ``wrist_target`` drive, else the default one).
+        rounds: DAgger rounds after the first fit (0: the plain fit).
 
     Raises:
-        ValueError: When ``source`` is not a body prior.
+        ValueError: When ``source`` is not a body prior, or ``rounds`` > 0 with a drive not
+            in ``wrist_target`` mode.
     """
     ckpt = resolve_checkpoint(source)
     model = load_checkpoint(ckpt)
@@ -155,19 +183,40 @@ def distill_drive(source: str | Path, out: str | Path = "runs",
         raise ValueError(f"{source}: distilling the external drive needs a body prior "
                          f"(BodyPrior-v0), got kind {prior.kind!r}")  # fmt: skip
     cfg = config_from_dict(dict(model.run_config), str(ckpt))
-    demos = collect_driven(prior, episodes, seed, noise, prior.env_kwargs, max_episode_steps,
-                           (cfg.latent.steps_min, cfg.latent.steps_max), drive)  # fmt: skip
-    for p in prior.policy.parameters():  # FrozenPrior froze them
-        p.requires_grad_(True)
-    fit = fit_clone(model, demos.inputs, demos.labels, None, epochs, seed)  # critic kept
+    distilled = _drive_kwargs(prior.env_kwargs, drive)["external_drive"]
+    if rounds < 0 or (rounds > 0 and distilled.get("mode") != "wrist_target"):
+        raise ValueError(f"rounds must be >= 0, and 0 unless the drive is a wrist_target one; "
+                         f"got {rounds} with {distilled}")  # fmt: skip
+    hold = (cfg.latent.steps_min, cfg.latent.steps_max)
+    demos = [collect_driven(prior, episodes, seed, noise, prior.env_kwargs, max_episode_steps,
+                            hold, drive)]  # fmt: skip
+    fit = _fit(ckpt, demos, epochs, seed)
+    model = fit.pop("model")
+    history = [{"acting": "drive", "upright": demos[0].upright, **fit}]
+    for k in range(1, rounds + 1):
+        own = collect_driven(prior, episodes, seed + k * episodes, noise, prior.env_kwargs,
+                             max_episode_steps, hold, drive,
+                             FrozenPrior(model, source=ckpt))  # fmt: skip
+        demos.append(own)
+        fit = _fit(ckpt, demos, epochs, seed + k)
+        model = fit.pop("model")
+        history.append({"acting": f"round {k}", "upright": own.upright, **fit})
     kwargs = {**prior.env_kwargs, "external_drive": None}
     new = cfg.replace(name=f"{cfg.name}_distilled", env={"kwargs": kwargs})
     run_dir = new_run_dir(out, new.name)
     dump_config(new, run_dir / "config.yaml")
     model.run_config = config_to_dict(new)
     atomic_save(model, checkpoint_path(run_dir, model.num_timesteps))
-    distilled = _drive_kwargs(prior.env_kwargs, drive)["external_drive"]
-    figures = {"source": str(ckpt), "drive": distilled, "noise": noise,
-               "episodes": demos.episodes, "transitions": len(demos.inputs),
-               "teacher_upright": demos.upright, **fit}  # fmt: skip
+    figures = {"source": str(ckpt), "drive": distilled, "noise": noise, "rounds": rounds,
+               "episodes_per_round": episodes,
+               "transitions": int(sum(len(d.inputs) for d in demos)),
+               "teacher_upright": demos[0].upright, "history": history}  # fmt: skip
     return run_dir, figures
+
+
+def _fit(ckpt: Path, demos: list[DrivenDemos], epochs: int, seed: int) -> dict[str, Any]:
+    """The source checkpoint fitted to all ``demos`` (under ``"model"``) and the fit's losses."""
+    model = load_checkpoint(ckpt)
+    inputs = np.concatenate([d.inputs for d in demos])
+    labels = np.concatenate([d.labels for d in demos])
+    return {"model": model, **fit_clone(model, inputs, labels, None, epochs, seed)}

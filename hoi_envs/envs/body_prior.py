@@ -359,9 +359,12 @@ class BodyPriorEnv(HumanoidEnv):
         the current state, clipped to [-1, 1] (a target the residual cannot command is clipped
         as the env would clip it): stepping the result in an undriven episode commands what the
         drive commands, so a policy can be fitted to the drive. None when the episode is not
-        driven. A ``wrist_target`` drive computes its targets here as :meth:`step` will.
+        driven, except in ``wrist_target`` mode, whose targets are a function of the state
+        alone: there every episode gets them (what the reach would command from here; labels
+        for the states a fitted policy visits itself). The reach's targets are computed here as
+        :meth:`step` computes them.
         """
-        if not self._external_driven:
+        if not (self._external_driven or self._tracking):
             return None
         ext = self._external_act
         targets = self._track() if self._tracking else self._script.target

@@ -149,4 +149,13 @@ def test_driven_action_commands_the_drive(drive):
     inside = np.abs(out[ext]) < 1.0
     assert inside.sum() >= len(ext) // 2
     np.testing.assert_allclose(got[inside], want[inside], atol=1e-12)
-    assert _env(share=0.0).driven_action(a) is None
+    poses_off = gym.make(BODY, **KW, external_drive={"share": 0.0}).unwrapped
+    poses_off.reset(seed=2)
+    assert poses_off.driven_action(a) is None
+    if drive.get("mode") == "wrist_target":
+        # the reach's targets depend on the state alone: an undriven episode gets them too
+        off = _env(share=0.0)
+        off.reset(seed=2)
+        assert not off.external_driven
+        env.reset(seed=2)
+        np.testing.assert_array_equal(off.driven_action(a), env.driven_action(a))
