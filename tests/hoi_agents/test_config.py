@@ -25,7 +25,7 @@ from hoi_envs.envs.external_drive import ExternalDrive
 def test_all_presets_load():
     assert set(preset_names()) == {
         f"{k}_{lvl}" for k in ("hand", "body", "hoi") for lvl in ("smoke", "cpu", "paper")
-    } | {"hoi_cpu_clone", "body_cpu_external", "body_cpu_reach", "hand_cpu_div"}
+    } | {"hoi_cpu_clone", "body_cpu_external", "body_cpu_reach", "hand_cpu_div", "body_cpu_track"}
     for name in preset_names():
         cfg = load_config(name)
         assert cfg.name == name and cfg.kind == name.split("_")[0]
@@ -95,6 +95,18 @@ def test_body_cpu_external_is_body_cpu_with_the_external_drive_on_one_worker():
     assert ext.env.n_workers == 1 and ext.env.n_envs == base.env.n_envs
     same = ext.replace(name=base.name, env={"kwargs": base.env.kwargs, "n_workers": 2})
     assert same == base
+
+
+def test_body_cpu_track_is_body_cpu_external_with_the_closed_loop_reach():
+    ext, track = load_config("body_cpu_external"), load_config("body_cpu_track")
+    old, new = ext.env.kwargs["external_drive"], track.env.kwargs["external_drive"]
+    assert new["mode"] == "wrist_target" and new["share"] == old["share"]
+    assert new["load_kg"] == old["load_kg"]
+    same = track.replace(name=ext.name, env={"kwargs": ext.env.kwargs})
+    assert same == ext
+    env = gym.make(track.env.id, **track.env.kwargs).unwrapped
+    assert env.external_drive == ExternalDrive(**new)
+    env.close()
 
 
 def test_hand_cpu_div_is_hand_cpu_with_a_stronger_diversity_term_on_one_worker():
