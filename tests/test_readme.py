@@ -66,6 +66,11 @@ VARIANTS: dict[str, str] = dict(
             f"{PY} -m hoi_agents.train hand --resume {{T}}/runs/hand_smoke-000 --no-progress-bar",
         ),
         (
+            "python -m hoi_agents.distill PRIOR --out runs",
+            f"{PY} -m hoi_agents.distill {{T}}/runs/body_smoke-000 --out {{T}}/runs "
+            "--episodes 1 --epochs 1 --rounds 1",
+        ),
+        (
             "make report RUN=runs/hand_cpu-000",
             f"{MAKE} report RUN={{T}}/runs/hand_smoke-000 "
             "REPORT_ARGS='--latents 2 --out {T}/hand_report.json'",

@@ -329,7 +329,7 @@ class BodyPriorEnv(HumanoidEnv):
         self._track_qpos = self._act_qpos[ext]
         self._track_weights = np.array([drive.track_spine_weight if n.startswith("spine")
                                         else 1.0 for n in names])  # fmt: skip
-        self._track_kp = m.actuator_gainprm[ext, 0].copy()
+        self._track_kp = m.actuator_gainprm[ext, 0].copy()  # position actuators: kp
         self._track_jac = np.zeros((3, m.nv))
         self._track_target: np.ndarray | None = None
 
@@ -396,7 +396,7 @@ class BodyPriorEnv(HumanoidEnv):
         self.data.xfrc_applied[self._hand_body, 2] = -GRAVITY * self._external_load
 
     def _pd_targets_into(self, a: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """The base PD targets, the driven hinges' replaced by the script's in a driven episode."""
+        """The base PD targets, the driven hinges' replaced by the drive's in a driven episode."""
         out = super()._pd_targets_into(a, out)
         if self._external_driven:
             out[self._external_act] = self._track() if self._tracking else self._script.target
