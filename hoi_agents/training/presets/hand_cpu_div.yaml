@@ -1,14 +1,16 @@
 # hand_cpu with a 10x stronger diversity objective (ours): fine-tuned from the 2026-12-15
 # hand_cpu checkpoint (2.38 M steps) by seeding a run folder with it and resuming:
 #   mkdir -p R/checkpoints
-#   cp <hand_cpu checkpoint.zip> R/checkpoints/ckpt_000002380800.zip
+#   git show 5f08c17:hoi_agents/training/pretrained/hand_cpu/checkpoint.zip \
+#     > R/checkpoints/ckpt_000002380800.zip
 #   this preset's resolved config (total_steps = 2380800 + N) as R/config.yaml
 #   python -m hoi_agents.train --resume R
-# 1.5 M steps in 23 min on one core (one worker, torch 1 thread, ~1,100 samples/s). At the
-# preset's weight 0.01 the diversity bonus sat at ~0.05 against ASE's target of 1, so the
-# loss barely reached the policy; at 0.1 the final fingertip spread of 16 latents from one
-# start, averaged over 8 starts, rose 2.66 -> 3.19 cm while the encoder alignment rose
-# 0.81 -> 0.87 and the reached poses came closer to the demo poses (1.55 -> 1.27 cm).
+# 3.0 M steps (2.38 -> 5.38 M; total_steps 5380960) in about 45 min on one core (one worker,
+# torch 1 thread, ~1,100 samples/s). At the preset's weight 0.01 the diversity bonus sat at
+# ~0.05 against ASE's target of 1, so the loss barely reached the policy; at 0.1 the final
+# fingertip spread of 16 latents from one start, averaged over 8 starts (the report), rose
+# 2.54 -> 4.07 cm, the encoder alignment 0.84 -> 0.89 and the z-sensitivity 2.3 -> 3.0 sigma,
+# while the reached poses stayed as close to the demo poses (1.38 -> 1.34 cm).
 # One worker (the default, not listed): the fine-tune shared the 2 cores with another run.
 name: hand_cpu_div
 kind: hand
