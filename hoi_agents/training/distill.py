@@ -58,8 +58,8 @@ DEFAULT_EPOCHS: int = 20
 """Passes of the fit over the transitions (ours)."""
 DEFAULT_NOISE: float = 0.02
 """Gaussian noise (std, action units) on the executed actions (ours): the fit sees states
-around the rollouts. At the cpu presets' exploration sigma (0.055) the driven cpu body prior
-fell in all but 1 of 150 episodes; at 0.02 it stayed up in 63 %."""
+around the rollouts. The shipped cpu body prior under the default drive stayed up in 58 of
+150 ten-second episodes at 0.02, in 12 at the cpu presets' exploration sigma (0.055)."""
 DEFAULT_ROUNDS: int = 3
 """DAgger rounds after the first fit (module docstring)."""
 
