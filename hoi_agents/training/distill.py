@@ -17,8 +17,9 @@ refit the source on all transitions so far.
 Measured from the cpu body prior and a fine-tune of it under the drive (the report's 20
 ten-second episodes from library starts; the sources: upright 85-90 %, wrist-target distance
 reduced 8 %): the plain fit stayed upright in 20-35 % and reduced the distance by -27 % to
-+1 %; with DAgger rounds 5-65 % upright and -12 % to +26 % reduced, varying with the source
-and growing with the rounds (one source: 30 % / 11 % after 3 rounds, 65 % / 26 % after 6).
++1 %; with DAgger rounds 5-65 % upright and -12 % to +29 % reduced, varying with the source
+and growing with the rounds (one source: 30 % / 11 % after 3 rounds, 65 % / 26 % after 6;
+another, 10 rounds: 55 % / 29 %).
 The fit's action error (MSE ~0.001, about 0.03 of a half range) is as large as the reach's
 steps near its target and enough to tip the legs: a tool for research on this route, not yet
 a way to a better prior.
