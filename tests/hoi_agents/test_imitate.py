@@ -35,18 +35,24 @@ def test_constants():
     assert imitate.BC_BATCH_SIZE == 256 and imitate.BC_LEARNING_RATE == 1e-3
 
 
-def test_fit_clone_fits_mean_and_value_and_leaves_log_std():
+def _clone_problem(seed: int):
+    """A fresh hoi_smoke model, 512 random observations and actions that are a function of
+    four of their inputs."""
     cfg = load_config("hoi_smoke").replace(policy=POLICY)
     venv = build_vec_env(cfg, n_envs=1)
     try:
         model = build_model(cfg, venv)
     finally:
         venv.close()
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(seed)
     n_obs, n_act = model.observation_space.shape[0], model.action_space.shape[0]
     obs = rng.normal(size=(512, n_obs)).astype(np.float32)
     proj = rng.normal(size=(4, n_act)) / 2.0
-    actions = np.tanh(obs[:, :4] @ proj).astype(np.float32)  # a function of four inputs
+    return model, obs, np.tanh(obs[:, :4] @ proj).astype(np.float32)
+
+
+def test_fit_clone_fits_mean_and_value_and_leaves_log_std():
+    model, obs, actions = _clone_problem(0)
     returns = (obs[:, 0] * 2.0 + 1.0).astype(np.float32)
     log_std = model.policy.log_std.detach().clone()
     out = imitate.fit_clone(model, obs, actions, returns, epochs=40)
@@ -59,17 +65,7 @@ def test_fit_clone_fits_mean_and_value_and_leaves_log_std():
 
 
 def test_fit_clone_without_returns_leaves_the_critic_as_it_is():
-    cfg = load_config("hoi_smoke").replace(policy=POLICY)
-    venv = build_vec_env(cfg, n_envs=1)
-    try:
-        model = build_model(cfg, venv)
-    finally:
-        venv.close()
-    rng = np.random.default_rng(1)
-    n_obs, n_act = model.observation_space.shape[0], model.action_space.shape[0]
-    obs = rng.normal(size=(512, n_obs)).astype(np.float32)
-    proj = rng.normal(size=(4, n_act)) / 2.0
-    actions = np.tanh(obs[:, :4] @ proj).astype(np.float32)
+    model, obs, actions = _clone_problem(1)
     pol = model.policy
     critic = [*pol.mlp_extractor.value_net.parameters(), *pol.value_net.parameters()]
     before = [p.detach().clone() for p in critic]
