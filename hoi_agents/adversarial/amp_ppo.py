@@ -34,6 +34,11 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, unwrap_vec_wrapper
 
+from hoi_agents.adversarial.action_labels import (
+    ActionLabelCollector,
+    IndexedRolloutBuffer,
+    label_loss,
+)
 from hoi_agents.adversarial.demo import DemoSource
 from hoi_agents.adversarial.discriminator import (
     DiscriminatorEncoder,
@@ -168,6 +173,9 @@ class AdversarialPPO(PPO):
         for name in ("disc_input_mask", "adaptive_lr"):
             if not hasattr(self, name):
                 setattr(self, name, None)
+        if self.rollout_buffer_class in (None, RolloutBuffer):
+            # Same samples as SB3's; the teacher-action term needs the minibatch rows.
+            self.rollout_buffer_class = IndexedRolloutBuffer
         super()._setup_model()
         cfg = self.adversarial
         gain = cfg.policy.action_head_gain
@@ -211,6 +219,10 @@ class AdversarialPPO(PPO):
             self.n_envs, cfg.disc.history_len, cfg.disc.obs_key, cfg.disc.cond_key,
             cfg.disc.cond_dim,
         )  # fmt: skip
+        self._labels: ActionLabelCollector | None = None
+        if cfg.policy.drive_bc_coef > 0:
+            self._labels = ActionLabelCollector(self.n_envs, cfg.policy.drive_bc_key)
+        self._flat_labels: th.Tensor | None = None
         self._latent_env: LatentVecEnvWrapper | None = None
         self._rollout: dict[str, np.ndarray] | None = None
         self._alt_latents: deque[np.ndarray] | None = None
@@ -254,6 +266,8 @@ class AdversarialPPO(PPO):
             "demo_source",
             "_agent_replay",
             "_collector",
+            "_labels",
+            "_flat_labels",
             "_latent_env",
             "_rollout",
             "_alt_latents",
@@ -288,8 +302,10 @@ class AdversarialPPO(PPO):
         tb_log_name: str = "run",
         progress_bar: bool = False,
     ) -> tuple[int, BaseCallback]:
-        if not self._collector.started:
-            # The collector needs φ^D(s_0) from the reset infos: force SB3 to reset.
+        labels = self._labels
+        if not self._collector.started or (labels is not None and not labels.started):
+            # The collectors need φ^D(s_0) (and the labels) from the reset infos: force SB3
+            # to reset.
             self._last_obs = None  # type: ignore[assignment]
         will_reset = reset_num_timesteps or self._last_obs is None
         result = super()._setup_learn(
@@ -297,6 +313,8 @@ class AdversarialPPO(PPO):
         )
         if will_reset:
             self._collector.start(base_vec_env(self.env).reset_infos)
+            if labels is not None:
+                labels.start(base_vec_env(self.env).reset_infos)
         self._latent_env = unwrap_vec_wrapper(self.env, LatentVecEnvWrapper)
         if self._latent_env is None:
             raise TypeError("AdversarialPPO needs the env wrapped in LatentVecEnvWrapper")
@@ -323,6 +341,9 @@ class AdversarialPPO(PPO):
         assert self._latent_env is not None
         n_envs, dim = env.num_envs, self.adversarial.latent.dim
         self._collector.begin_rollout(n_rollout_steps)
+        labels = self._labels
+        if labels is not None:
+            labels.begin_rollout(n_rollout_steps)
         task = np.zeros((n_rollout_steps, n_envs), np.float32)
         latents = np.zeros((n_rollout_steps, n_envs, dim), np.float32)
         base = base_vec_env(env)
@@ -332,6 +353,8 @@ class AdversarialPPO(PPO):
             t = loc["n_steps"]
             task[t] = loc["rewards"]  # copy: SB3 adds γ·V(terminal) to `rewards` in place
             self._collector.record(t, loc["infos"], loc["dones"], base.reset_infos)
+            if labels is not None:
+                labels.record(t, loc["infos"], loc["dones"], base.reset_infos)
             latents[t] = latent_env.step_latents
 
         tap = _RolloutTap(callback, record)
@@ -340,6 +363,8 @@ class AdversarialPPO(PPO):
         if not super().collect_rollouts(env, tap, rollout_buffer, n_rollout_steps):
             return False
         t1 = time.perf_counter()
+        if labels is not None:
+            self._flat_labels = th.as_tensor(labels.flat(), device=self.device)
         self._relabel(rollout_buffer, task, latents, **tap.final_locals)
         self._time("rollout_s", t1 - t0)
         self._time("relabel_s", time.perf_counter() - t1)
@@ -480,7 +505,7 @@ class AdversarialPPO(PPO):
         return stats, time.perf_counter() - t0
 
     def _policy_extra_loss(self, obs: th.Tensor, dist: Any) -> tuple[th.Tensor, dict[str, float]]:
-        """ASE diversity and action-bounds terms of one PPO minibatch."""
+        """ASE diversity, action-bounds and teacher-action terms of one PPO minibatch."""
         pcfg, dcfg = self.adversarial.policy, self.adversarial.diversity
         mu = dist.distribution.mean
         loss = th.zeros((), device=mu.device)
@@ -489,6 +514,16 @@ class AdversarialPPO(PPO):
             b = bounds_loss(mu)
             loss = loss + pcfg.bounds_coef * b
             stats["bounds_loss"] = float(b.detach())
+        if pcfg.drive_bc_coef > 0:
+            rows = getattr(self.rollout_buffer, "last_indices", None)
+            if self._flat_labels is None or rows is None:
+                raise RuntimeError(
+                    "policy.drive_bc_coef > 0 needs the rollout's teacher labels and the "
+                    "minibatch rows (an IndexedRolloutBuffer filled by collect_rollouts)"
+                )
+            bc = label_loss(mu, self._flat_labels[th.as_tensor(rows)])
+            loss = loss + pcfg.drive_bc_coef * bc
+            stats["drive_bc_loss"] = float(bc.detach())
         if dcfg.weight > 0 and not self.adversarial.rewards.task_reward_only:
             dim = self.adversarial.latent.dim
             if self._alt_latents is None:

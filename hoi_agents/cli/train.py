@@ -118,22 +118,7 @@ def build_model(
     return AdversarialPPO(
         "MlpPolicy",
         env,
-        adversarial=cfg.adversarial,
         demo_source=demo_source,
-        fixed_log_std=p.fixed_log_std,
-        run_config=config_to_dict(cfg),
-        concurrent_updates=cfg.env.n_workers > 1,
-        n_steps=p.n_steps,
-        batch_size=p.batch_size,
-        n_epochs=p.n_epochs,
-        learning_rate=p.learning_rate,
-        gamma=p.gamma,
-        gae_lambda=p.gae_lambda,
-        clip_range=p.clip_range,
-        ent_coef=p.ent_coef,
-        vf_coef=p.vf_coef,
-        max_grad_norm=p.max_grad_norm,
-        target_kl=p.target_kl,
         policy_kwargs={
             "net_arch": {"pi": list(p.pi_net_arch), "vf": list(p.vf_net_arch)},
             "log_std_init": p.log_std_init,
@@ -141,7 +126,35 @@ def build_model(
         seed=cfg.seed,
         device=cfg.device,
         verbose=0,
+        **training_settings(cfg),
     )
+
+
+def training_settings(cfg: RunConfig) -> dict[str, Any]:
+    """The model attributes the config sets that a resumed run may change (not the nets).
+
+    :func:`build_model` builds with them and :func:`resume_training` loads the checkpoint
+    with them, so a continued run trains with its ``config.yaml`` (e.g. a fine-tune with
+    another diversity weight) rather than the settings pickled in the checkpoint.
+    """
+    p = cfg.ppo
+    return {
+        "adversarial": cfg.adversarial,
+        "fixed_log_std": p.fixed_log_std,
+        "run_config": config_to_dict(cfg),
+        "concurrent_updates": cfg.env.n_workers > 1,
+        "n_steps": p.n_steps,
+        "batch_size": p.batch_size,
+        "n_epochs": p.n_epochs,
+        "learning_rate": p.learning_rate,
+        "gamma": p.gamma,
+        "gae_lambda": p.gae_lambda,
+        "clip_range": p.clip_range,
+        "ent_coef": p.ent_coef,
+        "vf_coef": p.vf_coef,
+        "max_grad_norm": p.max_grad_norm,
+        "target_kl": p.target_kl,
+    }
 
 
 def _new_log_segment(run_dir: Path) -> Path:
@@ -251,8 +264,8 @@ def resume_training(
     ckpt = latest_checkpoint(run_dir)
     env = build_env(cfg)
     try:
-        model = load_checkpoint(ckpt, env=env, demo_source=make_demo_source(cfg), device=cfg.device)
-        model.run_config = config_to_dict(cfg)
+        model = load_checkpoint(ckpt, env=env, demo_source=make_demo_source(cfg),
+                                device=cfg.device, **training_settings(cfg))  # fmt: skip
         _learn(model, cfg, run_dir, resumed=True, progress_bar=progress_bar)
     finally:
         env.close()

@@ -196,10 +196,18 @@ class CheckpointCallback(BaseCallback):
 
 
 def load_checkpoint(
-    path: str | Path, env: Any = None, demo_source: Any = None, device: str = "cpu"
+    path: str | Path,
+    env: Any = None,
+    demo_source: Any = None,
+    device: str = "cpu",
+    **settings: Any,
 ) -> AdversarialPPO:
-    """Load a checkpoint (policy, discriminator, optimisers, normalisers, config)."""
-    return AdversarialPPO.load(path, env=env, device=device, demo_source=demo_source)
+    """Load a checkpoint (policy, discriminator, optimisers, normalisers, config).
+
+    ``settings`` replace stored model attributes before the model is set up (SB3's ``load``
+    keyword arguments), e.g. ``adversarial=`` or ``learning_rate=`` for a continued run.
+    """
+    return AdversarialPPO.load(path, env=env, device=device, demo_source=demo_source, **settings)
 
 
 def resume(run_dir: str | Path, **overrides: Any) -> AdversarialPPO:

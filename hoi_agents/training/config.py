@@ -230,6 +230,15 @@ class PolicyConfig:
     """Lower bound of the adaptive learning rate."""
     lr_max: float = 1e-3
     """Upper bound of the adaptive learning rate."""
+    drive_bc_coef: float = 0.0
+    """Weight of a teacher-action term in every minibatch's loss (ours; 0: off, the paper's
+    objective): ``coef x mean over rows of the sum over labelled entries of (mu - label)^2``,
+    the labels a controller in the env reports for the states the policy visits (kickstarting,
+    :mod:`hoi_agents.adversarial.action_labels`). The body presets that use it label the
+    spine and right arm with ``BodyPrior-v0``'s closed-loop wrist reach, which PPO's reward
+    alone did not discover."""
+    drive_bc_key: str = "drive_action"
+    """Info key of the teacher's labels (``BodyPrior-v0``: ``drive_action``)."""
 
     def __post_init__(self) -> None:
         if (
@@ -247,6 +256,8 @@ class PolicyConfig:
             raise ValueError(
                 f"policy.kl_adaptive_target must be > 0 or null, got {self.kl_adaptive_target}"
             )
+        if not self.drive_bc_coef >= 0:
+            raise ValueError(f"policy.drive_bc_coef must be >= 0, got {self.drive_bc_coef}")
         if not 0 < self.lr_min <= self.lr_max:
             raise ValueError(f"need 0 < lr_min <= lr_max, got {self.lr_min}/{self.lr_max}")
 

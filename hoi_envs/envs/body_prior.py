@@ -212,6 +212,7 @@ class BodyPriorEnv(HumanoidEnv):
     | ``track_spine_weight`` | 0.1 | reach: the spine hinges' weight (arm 1) |
     | ``track_damping`` | 0.05 | reach: least-squares damping (m) |
     | ``track_max_step`` | 0.2 | reach: largest target change per hinge and step (rad) |
+    | ``report_actions`` | False | reach: ``info["drive_action"]`` every step (teacher labels) |
 
     See also :mod:`hoi_envs.envs.base` (PD control, contact forces, divergence).
 
@@ -415,6 +416,38 @@ class BodyPriorEnv(HumanoidEnv):
             drive.track_gain, drive.track_damping, drive.track_max_step,
         )  # fmt: skip
         return self._track_target
+
+    def drive_labels(self) -> np.ndarray:
+        """``(nu,)`` the actions the closed-loop reach commands from the current state.
+
+        The driven hinges' rows are :meth:`driven_action`'s, the others NaN (the reach does not
+        command them). They use the targets the next action pursues (after a resampling).
+        ``info["drive_action"]`` with ``external_drive.report_actions``.
+
+        Raises:
+            ValueError: The drive's mode is not ``"wrist_target"``.
+        """
+        if not self._tracking:
+            raise ValueError(f"drive_labels needs external_drive mode 'wrist_target', got "
+                             f"{self.external_drive.mode!r}")  # fmt: skip
+        out = self.driven_action(np.full(self.model.nu, np.nan))
+        assert out is not None
+        return out
+
+    def step(self, action):
+        """:meth:`HumanoidEnv.step`; with ``report_actions`` the info adds ``drive_action``."""
+        obs, reward, terminated, truncated, info = super().step(action)
+        if self.external_drive.report_actions:
+            # A diverged state has no reach to label (the episode ends here).
+            nan = np.full(self.model.nu, np.nan)
+            info["drive_action"] = nan if info["sim_unstable"] else self.drive_labels()
+        return obs, reward, terminated, truncated, info
+
+    def _get_reset_info(self) -> dict[str, Any]:
+        info = super()._get_reset_info()
+        if self.external_drive.report_actions:
+            info["drive_action"] = self.drive_labels()
+        return info
 
     # ------------------------------------------------------------------ targets
     def _sample_targets(self) -> None:

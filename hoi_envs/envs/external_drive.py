@@ -249,6 +249,12 @@ class ExternalDrive:
     load_kg: tuple[float, float] = (0.0, 0.0)
     """Range (kg) of the load drawn per driven episode: its weight pulls the right hand down
     (a force at the hand's centre of mass; its inertia is not modelled)."""
+    report_actions: bool = False
+    """``"wrist_target"`` only: every step's and reset's info carries ``drive_action``, the
+    actions the reach would command from the state reached (driven rows; NaN in the others),
+    in every episode, driven or not. They are teacher labels for a policy that learns the
+    reach itself (:attr:`hoi_agents.training.config.PolicyConfig.drive_bc_coef`); with
+    ``share`` 0 the episodes are those without the option."""
 
     def spine_amplitudes(self) -> tuple[float, float, float]:
         """The spine's amplitude per axis (:data:`SPINE_AXES`)."""
@@ -294,6 +300,13 @@ class ExternalDrive:
             if not ok:
                 raise ValueError(f"external_drive {name} must be a number > 0, got {value!r}")
             object.__setattr__(self, name, float(value))
+        if not isinstance(self.report_actions, bool):
+            raise ValueError(f"external_drive report_actions must be true/false, got "
+                             f"{self.report_actions!r}")  # fmt: skip
+        if self.report_actions and self.mode != "wrist_target":
+            raise ValueError(f"external_drive report_actions needs mode 'wrist_target' (the "
+                             f"closed-loop reach whose actions it reports), got mode "
+                             f"{self.mode!r}")  # fmt: skip
         object.__setattr__(self, "share", share)
         object.__setattr__(self, "move_s", move)
         object.__setattr__(self, "hold_s", _check_range("external_drive hold_s", self.hold_s, 0.0))

@@ -151,9 +151,16 @@ def test_a_resumed_run_records_its_own_config(tmp_path):
     (seeded / "checkpoints").mkdir(parents=True)
     ckpt = latest_checkpoint(source_dir)
     (seeded / "checkpoints" / ckpt.name).write_bytes(ckpt.read_bytes())
-    dump_config(cfg.replace(name="seeded", total_steps=256), seeded / "config.yaml")
+    changed = cfg.replace(name="seeded", total_steps=256, diversity={"weight": 0.25},
+                          ppo={"n_epochs": 3, "learning_rate": 7e-5})  # fmt: skip
+    dump_config(changed, seeded / "config.yaml")
     model = resume(seeded)
     assert model.num_timesteps == 256
-    stored = load_checkpoint(latest_checkpoint(seeded)).run_config
-    assert stored["name"] == "seeded" and stored["total_steps"] == 256
+    # The fine-tune's settings, not the checkpoint's, are the ones it trains with.
+    assert model.adversarial.diversity.weight == 0.25 != cfg.diversity.weight
+    assert model.n_epochs == 3 and model.learning_rate == 7e-5
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(7e-5)
+    stored = load_checkpoint(latest_checkpoint(seeded))
+    assert stored.run_config["name"] == "seeded" and stored.run_config["total_steps"] == 256
+    assert stored.adversarial.diversity.weight == 0.25
     assert source.run_config["name"] == "source"

@@ -25,7 +25,8 @@ from hoi_envs.envs.external_drive import ExternalDrive
 def test_all_presets_load():
     assert set(preset_names()) == {
         f"{k}_{lvl}" for k in ("hand", "body", "hoi") for lvl in ("smoke", "cpu", "paper")
-    } | {"hoi_cpu_clone", "body_cpu_external", "body_cpu_reach", "hand_cpu_div", "body_cpu_track"}
+    } | {"hoi_cpu_clone", "body_cpu_external", "body_cpu_reach", "hand_cpu_div", "body_cpu_track",
+           "body_cpu_reach_bc"}  # fmt: skip
     for name in preset_names():
         cfg = load_config(name)
         assert cfg.name == name and cfg.kind == name.split("_")[0]
@@ -107,6 +108,24 @@ def test_body_cpu_track_is_body_cpu_external_with_the_closed_loop_reach():
     env = gym.make(track.env.id, **track.env.kwargs).unwrapped
     assert env.external_drive == ExternalDrive(**new)
     env.close()
+
+
+def test_body_cpu_reach_bc_is_body_cpu_with_the_reach_as_a_teacher():
+    base, bc = load_config("body_cpu"), load_config("body_cpu_reach_bc")
+    drive = bc.env.kwargs["external_drive"]
+    # The reach drives nothing (share 0): it only labels the states the policy reaches.
+    assert drive["share"] == 0.0 and drive["mode"] == "wrist_target" and drive["report_actions"]
+    assert bc.policy.drive_bc_coef == 5.0 > PolicyConfig().drive_bc_coef == 0.0
+    assert bc.policy.drive_bc_key == "drive_action"
+    same = bc.replace(name=base.name, env={"kwargs": base.env.kwargs},
+                      policy={"drive_bc_coef": 0.0})  # fmt: skip
+    assert same == base
+    env = gym.make(bc.env.id, **bc.env.kwargs).unwrapped
+    _, info = env.reset(seed=0)
+    assert np.isfinite(info["drive_action"][env.external_actuators]).all()
+    env.close()
+    with pytest.raises(ValueError, match="drive_bc_coef must be >= 0, got -1"):
+        PolicyConfig(drive_bc_coef=-1.0)
 
 
 def test_hand_cpu_div_is_hand_cpu_with_a_stronger_diversity_term_on_one_worker():

@@ -1,7 +1,9 @@
 """Toy env + demo source for the hoi_agents tests (importable by subprocesses via PYTHONPATH).
 
 A 2-D point mass: state (x, y, vx, vy), action = force in [-1, 1]^2. ``info["disc_obs"]``
-is the state reached (reset and step), ``info["enc_cond"]`` a per-episode 2-D target.
+is the state reached (reset and step), ``info["enc_cond"]`` a per-episode 2-D target; with
+``labels=True`` ``info["drive_action"]`` is a teacher's action for the state reached: force
+``-x`` (clipped) on the first axis, none (NaN) on the second.
 """
 
 from __future__ import annotations
@@ -32,8 +34,10 @@ class ToyPointEnv(gym.Env):
         reward: str = "neg_dist",
         terminate_radius: float | None = None,
         render_mode: str | None = None,
+        labels: bool = False,
     ):
         self.render_mode = render_mode
+        self.labels = labels
         self.reward_kind = reward
         self.terminate_radius = terminate_radius
         self.observation_space = spaces.Box(-np.inf, np.inf, (4,), np.float32)
@@ -42,7 +46,10 @@ class ToyPointEnv(gym.Env):
         self.target = np.zeros(2)
 
     def _info(self) -> dict:
-        return {"disc_obs": self.state.astype(np.float32), "enc_cond": self.target.copy()}
+        info = {"disc_obs": self.state.astype(np.float32), "enc_cond": self.target.copy()}
+        if self.labels:
+            info["drive_action"] = teacher_action(self.state)
+        return info
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -59,6 +66,11 @@ class ToyPointEnv(gym.Env):
         reward = {"neg_dist": -dist, "zero": 0.0, "one": 1.0}[self.reward_kind]
         terminated = self.terminate_radius is not None and dist > self.terminate_radius
         return self.state.astype(np.float32), reward, terminated, False, self._info()
+
+
+def teacher_action(state: np.ndarray) -> np.ndarray:
+    """The toy teacher's action for ``state``: ``clip(-x, -1, 1)``, NaN on the second axis."""
+    return np.array([np.clip(-state[0], -1.0, 1.0), np.nan], np.float32)
 
 
 if ENV_ID not in gym.registry:

@@ -159,3 +159,46 @@ def test_driven_action_commands_the_drive(drive):
         assert not off.external_driven
         env.reset(seed=2)
         np.testing.assert_array_equal(off.driven_action(a), env.driven_action(a))
+
+
+def test_reported_actions_label_every_state_without_changing_the_episode():
+    labelled = _env(share=0.0, report_actions=True)
+    plain = gym.make(BODY, **KW).unwrapped
+    obs, info = labelled.reset(seed=4)
+    obs0, _ = plain.reset(seed=4)
+    np.testing.assert_array_equal(obs, obs0)
+    ext = labelled.external_actuators
+    others = np.setdiff1d(np.arange(labelled.model.nu), ext)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        label = info["drive_action"]
+        assert label.shape == (labelled.model.nu,) and np.isnan(label[others]).all()
+        # The label is what the reach commands from this state for the targets ahead.
+        np.testing.assert_array_equal(label[ext], labelled.driven_action(label)[ext])
+        assert np.all(np.abs(label[ext]) <= 1.0)
+        a = rng.uniform(-1, 1, labelled.action_space.shape)
+        obs, _, term, _, info = labelled.step(a)
+        obs0, _, term0, _, _ = plain.step(a)
+        np.testing.assert_array_equal(obs, obs0)
+        assert term == term0
+        if term:
+            break
+
+
+def test_reported_actions_change_with_the_wrist_target():
+    env = _env(share=0.0, report_actions=True)
+    env.reset(seed=1)
+    ext = env.external_actuators
+    first = env.drive_labels()[ext]
+    env._set_targets(env._targets + np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.2]]))
+    assert not np.allclose(env.drive_labels()[ext], first)
+
+
+def test_reported_actions_need_the_reach():
+    with pytest.raises(ValueError, match="report_actions needs mode 'wrist_target'"):
+        gym.make(BODY, **KW, external_drive={"report_actions": True})
+    with pytest.raises(ValueError, match="report_actions must be true/false, got 'yes'"):
+        _env(report_actions="yes")
+    poses = gym.make(BODY, **KW, external_drive={"share": 0.5}).unwrapped
+    with pytest.raises(ValueError, match="drive_labels needs external_drive mode"):
+        poses.drive_labels()

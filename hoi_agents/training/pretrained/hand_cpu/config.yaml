@@ -34,7 +34,7 @@ rewards:
   enc_scale: 1.0
   task_reward_only: false
 diversity:
-  weight: 0.1
+  weight: 0.01
   target: 1.0
 policy:
   normalize_obs: true
@@ -46,7 +46,7 @@ policy:
   kl_adaptive_target: 0.1
   lr_min: 1.0e-06
   lr_max: 0.001
-name: hand_cpu_div
+name: hand_cpu
 kind: hand
 env:
   id: hoi_envs:HandPrior-v0
