@@ -17,8 +17,9 @@ import argparse
 import csv
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -40,6 +41,7 @@ CURVES = (
     ("diversity bonus", ("train/diversity_bonus",)),
     ("approx KL per update", ("train/approx_kl_update",)),
     ("episode length", ("rollout/ep_len_mean",)),
+    ("teacher-action loss", ("train/drive_bc_loss",)),
 )
 
 
@@ -105,12 +107,25 @@ def _read_progress(run_dir: Path) -> dict[str, list[tuple[float, float]]]:
     return series
 
 
+def curves_with_data(
+    curves: Sequence[tuple[str, tuple[str, ...]]], series: Mapping[str, Sequence[Any]]
+) -> list[tuple[str, tuple[str, ...]]]:
+    """The panels of ``curves`` with at least one logged point; all of them when none has."""
+    kept = [c for c in curves if any(series.get(key) for key in c[1])]
+    return kept or list(curves)
+
+
 def plot_learning_curves(
     run_dir: str | Path, curves: Sequence[tuple[str, tuple[str, ...]]] = CURVES
 ) -> Path:
-    """Write ``<run_dir>/learning_curves.png`` from all log segments (atomic)."""
+    """Write ``<run_dir>/learning_curves.png`` from all log segments (atomic).
+
+    Panels whose keys the logs lack (e.g. the teacher-action loss of a run without that term)
+    are left out; with no data at all every panel is drawn, empty.
+    """
     run_dir = Path(run_dir)
     series = _read_progress(run_dir)
+    curves = curves_with_data(curves, series)
     rows = max(1, -(-len(curves) // 3))
     fig, axes = plt.subplots(rows, 3, figsize=(13, 3.4 * rows), squeeze=False)
     for ax, (title, keys) in zip(axes.flat, curves):

@@ -101,6 +101,16 @@ def test_learning_curves_from_log_segments(tmp_path):
     assert out == tmp_path / "learning_curves.png" and out.stat().st_size > 1000
 
 
+def test_panels_without_logged_points_are_left_out():
+    from hoi_agents.cli.plots import CURVES, curves_with_data
+
+    assert ("teacher-action loss", ("train/drive_bc_loss",)) in CURVES
+    series = {"reward/task": [(1, 0.5)], "disc/demo_acc": [(1, 0.9)], "train/drive_bc_loss": []}
+    kept = curves_with_data(CURVES, series)
+    assert [title for title, _ in kept] == ["task reward", "discriminator accuracy"]
+    assert curves_with_data(CURVES, {}) == list(CURVES)
+
+
 def test_curves_of_a_hoi_run_are_the_hoi_curves(tmp_path, monkeypatch):
     import shutil
 
