@@ -203,7 +203,10 @@ def resolve_checkpoint(spec: str | Path) -> Path:
     """Checkpoint file of a prior spec: ``"hand"``/``"body"`` (shipped), a zip, or a folder.
 
     A folder is a shipped prior folder (``checkpoint.zip`` inside) or a run directory (its
-    kept-best checkpoint if it has one, else its newest).
+    kept-best checkpoint if it has one, else its newest). A relative path that names nothing
+    from the working directory is looked up in the shipped priors' folder
+    (:data:`PRETRAINED_DIR`), e.g. ``hoi_cpu/priors/body.zip``, the body prior the shipped
+    hand-object policy was trained with.
 
     Raises:
         FileNotFoundError: Nothing loadable at ``spec``.
@@ -214,6 +217,8 @@ def resolve_checkpoint(spec: str | Path) -> Path:
             raise FileNotFoundError(f"no shipped {spec} prior at {path}")
         return path
     path = Path(spec)
+    if not path.exists() and not path.is_absolute() and (PRETRAINED_DIR / path).exists():
+        path = PRETRAINED_DIR / path
     if path.is_file():
         return path
     if path.is_dir():
@@ -224,7 +229,8 @@ def resolve_checkpoint(spec: str | Path) -> Path:
         return latest_checkpoint(path)
     raise FileNotFoundError(
         f"prior {str(spec)!r} is neither 'hand'/'body', a checkpoint file, a shipped prior "
-        f"folder (with {SHIPPED_CHECKPOINT}) nor a run directory"
+        f"folder (with {SHIPPED_CHECKPOINT}) nor a run directory (looked in the working "
+        f"directory and in {PRETRAINED_DIR})"
     )
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -64,6 +66,21 @@ def test_load_prior_matches_the_model_and_discriminator(toy_run):
     q = prior.encode(x)
     np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, rtol=1e-5)
     assert isinstance(prior.make_env().unwrapped, toy.ToyPointEnv)
+
+
+def test_relative_paths_fall_back_to_the_shipped_priors_folder(tmp_path, monkeypatch):
+    from hoi_agents.training.prior import PRETRAINED_DIR
+
+    monkeypatch.chdir(tmp_path)  # nothing of that name here
+    shipped = resolve_checkpoint("hoi_cpu/priors/body.zip")
+    assert shipped == PRETRAINED_DIR / "hoi_cpu" / "priors" / "body.zip"
+    assert resolve_checkpoint("body_cpu") == PRETRAINED_DIR / "body_cpu" / "checkpoint.zip"
+    # A path of the working directory wins.
+    (tmp_path / "hoi_cpu" / "priors").mkdir(parents=True)
+    (tmp_path / "hoi_cpu" / "priors" / "body.zip").write_bytes(b"x")
+    assert resolve_checkpoint("hoi_cpu/priors/body.zip") == Path("hoi_cpu/priors/body.zip")
+    with pytest.raises(FileNotFoundError, match=r"and in .*pretrained"):
+        resolve_checkpoint("no_such_prior.zip")
 
 
 def test_load_prior_errors(tmp_path, toy_run):
