@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 
 import numpy as np
@@ -18,6 +19,8 @@ from hoi_agents.hierarchical.trainer import (
 )
 from hoi_agents.training.checkpoint import list_checkpoints
 from hoi_agents.training.config import load_config
+from hoi_agents.training.prior import PRETRAINED_DIR as PRETRAINED
+from hoi_agents.training.prior import resolve_checkpoint
 
 pytestmark = pytest.mark.xdist_group("hoi_training")
 
@@ -258,3 +261,9 @@ def test_clone_preset_holds_legs_and_clones_the_scripted_grasp():
     assert {"left_knee", "right_ankle"} <= set(p.residual_joints)
     assert p.twist_joint_weights["spine1"] == 0.1 and p.twist_joint_weights["left_hip"] < 1e-5
     assert cfg.ppo.log_std_init == -2.3 and cfg.ppo.log_std_held == -3.0
+    # The priors the shipped policy was trained with (the copies it carries).
+    shipped = json.loads((PRETRAINED / "hoi_cpu" / "priors.json").read_text())
+    for spec, entry in ((cfg.body_prior, shipped["body_prior"]),
+                        (cfg.hand_prior, shipped["hand_prior"])):  # fmt: skip
+        data = resolve_checkpoint(spec).read_bytes()
+        assert hashlib.sha256(data).hexdigest() == entry["sha256"]

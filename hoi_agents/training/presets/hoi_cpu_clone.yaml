@@ -45,6 +45,10 @@ env:
   kwargs: {init_distance: [0.3, 0.45], reach_start: 0.3, grasp_start: 0.2,
            reach_retreat: [0.06, 0.25], reference_reach: 0.05, terminate_on_drop: false}
 objects: [box, cylinder, sphere, mug_procedural]
+# The priors the shipped policy was trained with (copies beside it), so this preset trains
+# that policy again whatever priors are shipped later; "body" / "hand" take the shipped ones.
+body_prior: hoi_cpu/priors/body.zip
+hand_prior: hoi_cpu/priors/hand.zip
 task_reward: {w_jerk: 1.0e-7, trajectory_gate: carried}
 policy:
   llc_steps: 2
