@@ -20,13 +20,14 @@ from hoi_agents.training.config import (
 )
 from hoi_agents.training.hoi_config import HOI_KIND, HOIRunConfig
 from hoi_envs.envs.external_drive import ExternalDrive
+from hoi_envs.task.rewards import BodyPriorRewardConfig
 
 
 def test_all_presets_load():
     assert set(preset_names()) == {
         f"{k}_{lvl}" for k in ("hand", "body", "hoi") for lvl in ("smoke", "cpu", "paper")
     } | {"hoi_cpu_clone", "body_cpu_external", "body_cpu_reach", "hand_cpu_div", "body_cpu_track",
-           "body_cpu_reach_bc"}  # fmt: skip
+           "body_cpu_reach_bc", "body_cpu_reach_bc_dense"}  # fmt: skip
     for name in preset_names():
         cfg = load_config(name)
         assert cfg.name == name and cfg.kind == name.split("_")[0]
@@ -126,6 +127,17 @@ def test_body_cpu_reach_bc_is_body_cpu_with_the_reach_as_a_teacher():
     env.close()
     with pytest.raises(ValueError, match="drive_bc_coef must be >= 0, got -1"):
         PolicyConfig(drive_bc_coef=-1.0)
+
+
+def test_body_cpu_reach_bc_dense_adds_a_denser_wrist_reward_to_the_teacher_preset():
+    bc, dense = load_config("body_cpu_reach_bc"), load_config("body_cpu_reach_bc_dense")
+    assert dense.env.kwargs["reward_config"] == {"beta_h": 0.05}
+    assert BodyPriorRewardConfig().beta_h == 0.005  # the paper's, the env's default
+    assert dense.rewards.task == 1.0 > bc.rewards.task == 0.5
+    kwargs = {k: v for k, v in dense.env.kwargs.items() if k != "reward_config"}
+    same = dense.replace(name=bc.name, env={"kwargs": kwargs, "n_workers": bc.env.n_workers},
+                         rewards={"task": bc.rewards.task})  # fmt: skip
+    assert same == bc
 
 
 def test_hand_cpu_div_is_hand_cpu_with_a_stronger_diversity_term_on_one_worker():
