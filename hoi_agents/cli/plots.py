@@ -138,6 +138,8 @@ def plot_learning_curves(
         ax.set_xlabel("env steps")
         if len(keys) > 1 and ax.get_lines():
             ax.legend(fontsize=8)
+    for ax in axes.flat[len(curves) :]:
+        ax.axis("off")
     fig.tight_layout()
     out = run_dir / "learning_curves.png"
     with atomic_path(out) as tmp:

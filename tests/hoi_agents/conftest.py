@@ -40,6 +40,7 @@ def wrist_target_env_for():
     per-hinge actions; the shipped priors; the standing start 0.3-0.45 m from the object.
     """
     import gymnasium as gym
+    from hoi_priors import BODY_PRIOR
 
     from hoi_agents.hierarchical.latent_env import LatentEnvConfig, LatentGraspEnv
     from hoi_agents.training.prior import load_prior
@@ -52,7 +53,7 @@ def wrist_target_env_for():
                                  wrist_control=True, wrist_target=True, **extra)  # fmt: skip
         env = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name=object_name,
                                       init_distance=(0.3, 0.45)),
-                             load_prior("body"), load_prior("hand"), config)  # fmt: skip
+                             load_prior(BODY_PRIOR), load_prior("hand"), config)  # fmt: skip
         made.append(env)
         return env
 

@@ -44,7 +44,7 @@ def test_labels_are_the_priors_actions_but_the_driven_rows(body):
 def test_distilled_prior_commands_the_drive_closer_than_its_source(body, tmp_path):
     run, figures = distill_drive("body", tmp_path, episodes=3, epochs=10, seed=1,
                                  max_episode_steps=STEPS, rounds=0)  # fmt: skip
-    assert run.name == "body_cpu_external_distilled-000" and run.parent == tmp_path
+    assert run.name == f"{body.model.run_config['name']}_distilled-000" and run.parent == tmp_path
     assert figures["transitions"] == 3 * STEPS and figures["rounds"] == 0
     (fit,) = figures["history"]
     assert fit["acting"] == "drive" and fit["action_mse"] < fit["action_mse_first"]

@@ -7,6 +7,7 @@ import dataclasses
 import gymnasium as gym
 import numpy as np
 import pytest
+from hoi_priors import BODY_PRIOR
 
 from hoi_agents.adversarial.latents import normalize_latents
 from hoi_agents.hierarchical.grasp_status import obs_block
@@ -23,7 +24,7 @@ from smplx_assets.humanoid.skeleton import HAND_JOINTS
 
 @pytest.fixture(scope="module")
 def priors():
-    return load_prior("body"), load_prior("hand")
+    return load_prior(BODY_PRIOR), load_prior("hand")
 
 
 def make(priors, **cfg):

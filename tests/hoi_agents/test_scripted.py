@@ -6,6 +6,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from hoi_priors import BODY_PRIOR
 from scipy.spatial.transform import Rotation
 
 from hoi_agents.hierarchical import scripted as sc
@@ -76,7 +77,7 @@ def env():
                              finger_blend=True, wrist_control=True)  # fmt: skip
     e = LatentGraspEnv(gym.make("hoi_envs:FullBodyGrasp-v0", object_name="sphere",
                                 init_distance=(0.3, 0.45)),
-                       load_prior("body"), load_prior("hand"), config)  # fmt: skip
+                       load_prior(BODY_PRIOR), load_prior("hand"), config)  # fmt: skip
     yield e
     e.close()
 

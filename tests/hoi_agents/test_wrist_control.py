@@ -6,6 +6,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from hoi_priors import BODY_PRIOR
 
 from hoi_agents.hierarchical import wrist_control as wc
 from hoi_agents.hierarchical.latent_env import LatentEnvConfig, LatentGraspEnv
@@ -95,7 +96,7 @@ def test_twist_constants():
 
 @pytest.fixture(scope="module")
 def priors():
-    return load_prior("body"), load_prior("hand")
+    return load_prior(BODY_PRIOR), load_prior("hand")
 
 
 def make(priors, env_kwargs=None, **cfg):

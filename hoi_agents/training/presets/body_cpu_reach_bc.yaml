@@ -12,6 +12,13 @@
 # hoi_agents/training/pretrained/body_cpu/checkpoint.zip R/checkpoints/ckpt_000004300800.zip;
 # this preset's resolved config (total_steps = 4300800 + N) as R/config.yaml;
 # python -m hoi_agents.train --resume R.
+# Measured (0.92 M steps to 5.22 M, ~35 min: two workers for the first 0.44 M steps, then one
+# beside another run): the teacher gap fell 0.42 -> 0.15; the report's 20 ten-second episodes
+# from library starts, previous prior -> 5.22 M: upright 90 % -> 80 %, wrist-target distance
+# reduced 8 % -> 33 % per window (40 selection episodes: 97.5 % / 38 %; zero action 30 % /
+# -6 %), alignment 0.70 -> 0.54. Coefficient 20 instead of 5 fitted no closer (gap 0.15) and
+# shortened the episodes. The shipped body prior continues from here with
+# body_cpu_reach_bc_dense.
 name: body_cpu_reach_bc
 kind: body
 env:

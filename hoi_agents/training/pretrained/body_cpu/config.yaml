@@ -27,7 +27,7 @@ disc:
   obs_key: disc_obs
   cond_key: enc_cond
 rewards:
-  task: 0.5
+  task: 1.0
   style: 0.5
   enc: 0.5
   style_scale: 2.0
@@ -46,7 +46,9 @@ policy:
   kl_adaptive_target: null
   lr_min: 1.0e-06
   lr_max: 0.001
-name: body_cpu_external
+  drive_bc_coef: 5.0
+  drive_bc_key: drive_action
+name: body_cpu_reach_bc_dense
 kind: body
 env:
   id: hoi_envs:BodyPrior-v0
@@ -54,12 +56,13 @@ env:
     init_qpos: library
     pd_reference: standing
     external_drive:
-      share: 0.5
-      amplitude: 0.5
-      spine_amplitude: 0.2
-      load_kg:
-      - 0.0
-      - 1.0
+      share: 0.0
+      mode: wrist_target
+      track_gain: 0.3
+      track_spine_weight: 0.1
+      report_actions: true
+    reward_config:
+      beta_h: 0.05
   n_envs: 16
   vec_env: auto
   n_workers: 1
@@ -83,7 +86,7 @@ ppo:
   - 256
   - 256
   target_kl: null
-total_steps: 5587200
+total_steps: 8222400
 checkpoint_every: 25
 best_metric: rollout/ep_len_mean
 seed: 0
