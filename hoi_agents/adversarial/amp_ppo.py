@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import torch as th
+from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
@@ -173,7 +174,8 @@ class AdversarialPPO(PPO):
         for name in ("disc_input_mask", "adaptive_lr"):
             if not hasattr(self, name):
                 setattr(self, name, None)
-        if self.rollout_buffer_class in (None, RolloutBuffer):
+        dict_obs = isinstance(self.observation_space, spaces.Dict)
+        if self.rollout_buffer_class in (None, RolloutBuffer) and not dict_obs:
             # Same samples as SB3's; the teacher-action term needs the minibatch rows.
             self.rollout_buffer_class = IndexedRolloutBuffer
         super()._setup_model()
