@@ -24,19 +24,17 @@ import torch as th
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.type_aliases import RolloutBufferSamples
 
+from hoi_agents.adversarial.replay import info_vector
+
 #: Info key under which ``BodyPrior-v0`` reports its reach's actions.
 DRIVE_ACTION_KEY = "drive_action"
 
 
 def _label(info: dict[str, Any], key: str, env_idx: int, where: str) -> np.ndarray:
-    if key not in info:
-        raise KeyError(
-            f"info[{key!r}] missing from env {env_idx}'s {where} info (keys: {sorted(info)}); "
-            f"policy.drive_bc_coef > 0 needs the env to report teacher actions under {key!r} "
-            f"from reset() and step() (BodyPrior-v0: external_drive mode 'wrist_target' with "
-            f"report_actions: true)"
-        )
-    return np.asarray(info[key], dtype=np.float32).reshape(-1)
+    needs = (f"policy.drive_bc_coef > 0 needs the env to report teacher actions under {key!r} "
+             f"from reset() and step() (BodyPrior-v0: external_drive mode 'wrist_target' with "
+             f"report_actions: true)")  # fmt: skip
+    return info_vector(info, key, env_idx, where, needs)
 
 
 class ActionLabelCollector:

@@ -11,14 +11,28 @@ import numpy as np
 DISC_OBS_KEY = "disc_obs"
 
 
-def _frame(info: dict[str, Any], key: str, env_idx: int, where: str) -> np.ndarray:
+def info_vector(info: dict[str, Any], key: str, env_idx: int, where: str, needs: str) -> np.ndarray:
+    """``info[key]`` as a flat float32 array; a :class:`KeyError` naming the env and ``needs``.
+
+    Args:
+        info: One env's step or reset info.
+        key: The key to read.
+        env_idx: The env's index (for the message).
+        where: ``"step"`` or ``"reset"`` (for the message).
+        needs: What the env must report, and why (the message's end).
+    """
     if key not in info:
         raise KeyError(
-            f"info[{key!r}] missing from env {env_idx}'s {where} info (keys: "
-            f"{sorted(info)}); the env must return its discriminator features φ^D(s) as a "
-            f"1-D float array under {key!r} from both reset() and step()"
+            f"info[{key!r}] missing from env {env_idx}'s {where} info (keys: {sorted(info)}); "
+            f"{needs}"
         )
     return np.asarray(info[key], dtype=np.float32).reshape(-1)
+
+
+def _frame(info: dict[str, Any], key: str, env_idx: int, where: str) -> np.ndarray:
+    needs = (f"the env must return its discriminator features φ^D(s) as a 1-D float array "
+             f"under {key!r} from both reset() and step()")  # fmt: skip
+    return info_vector(info, key, env_idx, where, needs)
 
 
 class DiscObsCollector:
