@@ -14,7 +14,7 @@ export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 OUT ?= out
 
-.PHONY: install sysdeps test test-slow lint format demo bench train-hand train-body train-hoi ablate-hand ablate-body ablate-hoi report evaluate render clean-venv
+.PHONY: install sysdeps test test-matrix test-slow lint format demo bench train-hand train-body train-hoi ablate-hand ablate-body ablate-hoi report evaluate render clean-venv
 
 install: $(STAMP)
 
@@ -37,6 +37,18 @@ sysdeps:
 
 test: install
 	$(PY) -m pytest -q -n 2 tests
+
+# The suite under every threading and BLAS path this machine kind offers: torch with 1 and 2
+# threads, OpenBLAS with its own core detection and with a forced older kernel set. Results
+# that depend on one path (exact float equality across batch sizes, threads or kernels) fail
+# in one of the four runs.
+MATRIX_CORETYPE ?= Haswell
+test-matrix: install
+	@set -e; for threads in 1 2; do for core in "" $(MATRIX_CORETYPE); do \
+		echo "== torch threads $$threads, OPENBLAS_CORETYPE=$${core:-unset}"; \
+		if [ -n "$$core" ]; then export OPENBLAS_CORETYPE=$$core; else unset OPENBLAS_CORETYPE; fi; \
+		HOI_TEST_TORCH_THREADS=$$threads $(PY) -m pytest -q -n 2 tests; \
+	done; done
 
 test-slow: install
 	$(PY) -m pytest -q -n 2 --dist loadfile -m slow tests

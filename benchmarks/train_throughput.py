@@ -33,8 +33,9 @@ import torch as th
 from stable_baselines3.common.logger import configure
 
 from hoi_agents.adversarial.amp_ppo import AdversarialPPO
-from hoi_agents.cli.train import build_env, build_model, build_vec_env, make_demo_source
-from hoi_agents.training.config import RunConfig, load_config
+from hoi_agents.training.config import RunConfig
+from hoi_agents.training.config_files import load_config
+from hoi_agents.training.run import build_env, build_model, build_vec_env, make_demo_source
 
 #: Learning-setting alternatives of ``--options`` (overrides of the preset).
 OPTIONS: dict[str, dict[str, dict[str, int]]] = {

@@ -74,7 +74,7 @@ def default_start_method() -> str:
     return "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
 
 
-def _split(n: int, parts: int) -> list[range]:
+def split_contiguous(n: int, parts: int) -> list[range]:
     """``range(n)`` in ``parts`` contiguous chunks whose sizes differ by at most one."""
     size, extra = divmod(n, parts)
     out, start = [], 0
@@ -125,7 +125,7 @@ class MultiEnvSubprocVecEnv(VecEnv):
         ctx = mp.get_context(start_method or default_start_method())
         self.waiting = False
         self.closed = False
-        self.chunks = _split(n_envs, n_workers)
+        self.chunks = split_contiguous(n_envs, n_workers)
         self._where = [(w, i - c.start) for w, c in enumerate(self.chunks) for i in c]
         self.remotes: list[Any] = []
         self.processes = []
@@ -355,4 +355,4 @@ def vec_env_class(
 
 
 __all__ = ["SPIN_S", "VEC_ENV_CLASSES", "MultiEnvSubprocVecEnv", "default_start_method",
-           "make_vec_env", "vec_env_class"]  # fmt: skip
+           "make_vec_env", "split_contiguous", "vec_env_class"]  # fmt: skip

@@ -7,7 +7,7 @@ Usage::
                                  [--object NAME_OR_MESH]
     python -m smplx_assets info [--variant full] [--height 1.70]
     python -m smplx_assets objects list
-    python -m smplx_assets objects info NAME_OR_MESH
+    python -m smplx_assets objects info NAME_OR_MESH [--scale S]
 
 ``write`` produces, Menagerie-style, one model file per variant
 (``hoi_humanoid_<variant>.xml``) and a ``scene_<variant>.xml`` that includes it (floor,
@@ -28,8 +28,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from hoi_envs.util.cli import add_command, make_parser
-from hoi_envs.util.io import write_text
+from smplx_assets.common.cli import add_command, make_parser
+from smplx_assets.common.io import write_text
 from smplx_assets.humanoid.body import DEFAULT_HEIGHT, BodySpec, neutral_body
 from smplx_assets.humanoid.mjcf import VARIANTS, humanoid_mjcf, to_xml
 from smplx_assets.scene import SceneConfig, scene_mjcf
@@ -125,6 +125,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_command(osub, "list", "names of the library objects")
     oi = add_command(osub, "info", "size, mass and pieces of one object")
     oi.add_argument("name", help="library name or mesh path (.obj/.stl/.ply)")
+    oi.add_argument(
+        "--scale",
+        type=float,
+        default=None,
+        help="multiplier on the mesh file's units (default: the library's scale; 1 for files)",
+    )
     return p
 
 
@@ -145,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
             if args.ocmd == "list":
                 print("\n".join(list_objects()))
             else:
-                print(json.dumps(describe(load_object(args.name)), indent=2, default=str))
+                asset = load_object(args.name, scale=args.scale)
+                print(json.dumps(describe(asset), indent=2, default=str))
     except ValueError as err:  # bad input: a clear message, no traceback
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -1,4 +1,8 @@
-"""Shared fixtures: a seeded rng, single-threaded torch, and a temporary cache root.
+"""Shared fixtures: a seeded rng, a fixed torch thread count, and a temporary cache root.
+
+Torch runs single-threaded in every test unless ``HOI_TEST_TORCH_THREADS`` names another
+count (``make test-matrix`` runs the suite with 1 and 2 threads, and with and without a
+forced ``OPENBLAS_CORETYPE``, to show that no test depends on one BLAS or threading path).
 
 Every test runs with ``HOI_CACHE_DIR`` pointing at a folder under pytest's temporary
 directory, so the suite never reads or writes the user's ``~/.cache/hoi``. The folder is
@@ -48,14 +52,24 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(0)
 
 
+TORCH_THREADS_ENV_VAR = "HOI_TEST_TORCH_THREADS"
+
+
+def _test_torch_threads() -> int:
+    raw = os.environ.get(TORCH_THREADS_ENV_VAR, "1")
+    if not raw.isdigit() or int(raw) < 1:
+        raise pytest.UsageError(f"{TORCH_THREADS_ENV_VAR}={raw!r}: expected a positive integer")
+    return int(raw)
+
+
 @pytest.fixture(autouse=True)
-def _single_thread_torch():
+def _fixed_torch_threads():
     try:
         import torch
     except ImportError:  # pragma: no cover
         yield
         return
     n = torch.get_num_threads()
-    torch.set_num_threads(1)
+    torch.set_num_threads(_test_torch_threads())
     yield
     torch.set_num_threads(n)

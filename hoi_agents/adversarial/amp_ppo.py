@@ -257,6 +257,25 @@ class AdversarialPPO(PPO):
             "pass a demo_source"
         )
 
+    @property
+    def last_rollout(self) -> dict[str, np.ndarray] | None:
+        """The discriminator's view of the last collected rollout (None before the first).
+
+        ``transitions``, ``cond`` and ``latents``, one row per step and env (time-major, as
+        the rollout buffer's rows): the inputs of the style and encoder rewards.
+        """
+        return self._rollout
+
+    @property
+    def agent_replay(self) -> TransitionReplay:
+        """The replay of past policy transitions mixed into the discriminator's batches."""
+        return self._agent_replay
+
+    @property
+    def adversarial_rng(self) -> np.random.Generator:
+        """The generator of the adversarial draws: demo samples, replay, alternate latents."""
+        return self._adv_rng
+
     def _excluded_save_params(self) -> list[str]:
         # NOTE: torch objects must be excluded from pickling and listed in
         # _get_torch_save_params, or load() cannot put them back on the right device.

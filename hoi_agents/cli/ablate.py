@@ -35,14 +35,15 @@ from typing import Any
 import torch as th
 
 from hoi_agents.cli.report import report
-from hoi_agents.cli.train import load_kind_config, resume_training, run_training
 from hoi_agents.hierarchical.ablate import HOIAblation
 from hoi_agents.hierarchical.report import DEFAULT_OBJECTS
 from hoi_agents.training.ablation_runner import AblationKind, Column, Log, run_ablation
 from hoi_agents.training.ablations import ABLATION_KINDS
 from hoi_agents.training.checkpoint import latest_checkpoint
 from hoi_agents.training.config import KINDS, RunConfig
+from hoi_agents.training.config_files import load_kind_config
 from hoi_agents.training.prior import resolve_checkpoint
+from hoi_agents.training.run import resume_training, run_training
 from hoi_envs.util.cli import make_parser
 
 DEFAULT_STEPS = 300_000
@@ -121,11 +122,11 @@ class PriorAblation(AblationKind):
         return {"episodes": self.episodes, "latest": self.latest}
 
     def new_run(self, cfg: RunConfig, runs_root: Path, progress_bar: bool) -> Path:
-        """A new prior run (:func:`hoi_agents.cli.train.run_training`)."""
+        """A new prior run (:func:`hoi_agents.training.run.run_training`)."""
         return run_training(cfg, runs_root, progress_bar=progress_bar)[1]
 
     def resume(self, run_dir: Path, progress_bar: bool) -> None:
-        """:func:`hoi_agents.cli.train.resume_training`."""
+        """:func:`hoi_agents.training.run.resume_training`."""
         resume_training(run_dir, progress_bar=progress_bar)
 
     def scored_checkpoint(self, run_dir: Path) -> Path:

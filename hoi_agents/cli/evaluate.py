@@ -72,12 +72,46 @@ class PolicyEpisode:
         model: The env's ``MjModel``.
         record: The motion in our export format (object poses in the evaluation scene).
         returns: Sum of the env rewards.
+        summary: A hand-object rollout's task figures (``Rollout.summary``), None for a prior.
     """
 
     qpos: np.ndarray
     model: Any
     record: MotionRecord
     returns: float
+    summary: dict[str, Any] | None = None
+
+
+def rollout_hoi_policy(
+    folder: str | Path, *, episodes: int, seed: int, object_name: str
+) -> list[PolicyEpisode]:
+    """Roll out a hand-object policy folder on ``object_name`` as its report does.
+
+    Episode ``k`` is ``rollout(env, policy, seed + k)`` in the policy's own env
+    (``HOIPolicy.make_env``: the standing start, stage 2, a drop ends the episode), and its
+    record is ``Rollout.motion_record``, so the protocol's grasp success and TTR are the
+    rollout summary's.
+
+    Args:
+        folder: HOI run folder or shipped policy folder.
+        episodes: Number of episodes.
+        seed: Seed of the first episode.
+        object_name: Library object name or mesh path.
+    """
+    from hoi_agents.hierarchical.rollout import HOIPolicy, rollout
+
+    pol = HOIPolicy(folder)
+    env = pol.make_env(object_name=object_name, stage=2)
+    try:
+        out = []
+        for k in range(episodes):
+            run = rollout(env, pol, seed + k)
+            model = env.unwrapped.model
+            record = run.motion_record(model, object_name=object_name)
+            out.append(PolicyEpisode(run.qpos, model, record, float("nan"), run.summary()))
+        return out
+    finally:
+        env.close()
 
 
 def output_dir(path: str | Path) -> Path:
@@ -303,6 +337,12 @@ def run(args: argparse.Namespace) -> Path:
     from hoi_agents.cli.plots import plot_metrics
     from smplx_assets.objects.library import load_object
 
+    if args.policy is None:
+        # NOTE: the motion files are read first: a bad file stops the run before the object's
+        # signed-distance grid is built.
+        files = collect_motion_files(args.motion or args.reference_clips)
+        files = files[: args.episodes] if args.episodes else files
+        records = [load_smplx_npz(f) for f in files]
     obj = load_object(args.object)
     evaluator = MotionEvaluator(
         obj,
@@ -310,23 +350,29 @@ def run(args: argparse.Namespace) -> Path:
         smplx_model=args.smplx_model,
     )
     if args.policy is not None:
-        episodes = rollout_policy(
-            args.policy,
-            episodes=args.episodes or 10,
-            seed=args.seed,
-            env_id=args.env,
-            max_steps=args.episode_steps,
-            object_name=obj.name,
-            object_rest=object_rest_pose(evaluator.model),
-        )
+        from hoi_agents.hierarchical.trainer import is_hoi_run
+
+        if is_hoi_run(args.policy):
+            episodes = rollout_hoi_policy(
+                args.policy, episodes=args.episodes or 10, seed=args.seed, object_name=args.object
+            )
+        else:
+            episodes = rollout_policy(
+                args.policy,
+                episodes=args.episodes or 10,
+                seed=args.seed,
+                env_id=args.env,
+                max_steps=args.episode_steps,
+                object_name=obj.name,
+                object_rest=object_rest_pose(evaluator.model),
+            )
         records = [e.record for e in episodes]
         names = [f"episode_{k:03d}" for k in range(len(records))]
         motion_files = dict(zip(names, records))
         source = {"policy": str(args.policy), "returns": [e.returns for e in episodes]}
+        if all(e.summary is not None for e in episodes):
+            source["rollouts"] = [e.summary for e in episodes]
     else:
-        files = collect_motion_files(args.motion or args.reference_clips)
-        files = files[: args.episodes] if args.episodes else files
-        records = [load_smplx_npz(f) for f in files]
         names = [str(f) for f in files]
         motion_files = {}
         source = {"motion_files": names}

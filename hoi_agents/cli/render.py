@@ -11,9 +11,10 @@ in the full scene with its object (``--object`` overrides the record's ``object_
 the table stands at the record's ``table_pos``, else under the object's first pose). A
 policy is rolled out deterministically as in :func:`hoi_agents.cli.evaluate.rollout_policy` and
 its states are replayed in the env's own model. A camera follows the pelvis (the wrist for
-the detached hand); frames go to
-mp4 via :func:`hoi_envs.util.rendering.write_video` (H.264 when available, else mp4v) at the
-motion's frame rate (``--fps auto``; the sim's 30 Hz for rollouts).
+the detached hand); each frame goes to the mp4 encoder as it is rendered
+(:class:`hoi_envs.util.rendering.VideoWriter`: H.264 when available, else mp4v; the file
+appears only once complete) at the motion's frame rate (``--fps auto``; the sim's 30 Hz for
+rollouts).
 
 ``--overlay`` adds the frame / time and the task phase as text, and the wrist targets as
 red spheres (the active one opaque) through MuJoCo scene user geoms.
@@ -35,9 +36,9 @@ from hoi_envs.util.rendering import (
     DEFAULT_HEIGHT,
     DEFAULT_WIDTH,
     FollowCamera,
+    VideoWriter,
     ensure_headless_gl,
     make_renderer,
-    write_video,
 )
 
 ensure_headless_gl()
@@ -128,33 +129,32 @@ def render_states(
     if q.ndim != 2 or q.shape[1] != model.nq or len(q) == 0:
         raise ValueError(f"qpos must have shape (T >= 1, {model.nq}), got {q.shape}")
     data = mujoco.MjData(model)
-    renderer = make_renderer(model, width, height)
     camera = camera or FollowCamera()
     active = active_targets(record) if record is not None else np.full(len(q), -1)
-    frames = []
+    renderer = make_renderer(model, width, height)
     try:
-        for t, state in enumerate(q):
-            data.qpos[:] = state
-            mujoco.mj_forward(model, data)
-            cam = mujoco.MjvCamera()
-            camera.apply(model, data, cam)
-            renderer.update_scene(data, camera=cam)
-            lines = [f"frame {t}  t={t / fps:.2f}s"]
-            if overlay and record is not None:
-                if record.wrist_targets is not None:
-                    for k, target in enumerate(record.wrist_targets):
-                        alpha = 0.9 if k == active[t] or active[t] < 0 else 0.25
-                        _add_marker(renderer.scene, target, (0.9, 0.1, 0.1, alpha))
-                if record.phase is not None:
-                    eta = float(record.phase[t])
-                    lines.append(f"phase {eta:.1f} {_phase_name(eta)}")
-            frame = renderer.render().copy()
-            frames.append(_overlay_text(frame, lines) if overlay else frame)
+        with VideoWriter(out, fps=fps) as video:
+            for t, state in enumerate(q):
+                data.qpos[:] = state
+                mujoco.mj_forward(model, data)
+                cam = mujoco.MjvCamera()
+                camera.apply(model, data, cam)
+                renderer.update_scene(data, camera=cam)
+                lines = [f"frame {t}  t={t / fps:.2f}s"]
+                if overlay and record is not None:
+                    if record.wrist_targets is not None:
+                        for k, target in enumerate(record.wrist_targets):
+                            alpha = 0.9 if k == active[t] or active[t] < 0 else 0.25
+                            _add_marker(renderer.scene, target, (0.9, 0.1, 0.1, alpha))
+                    if record.phase is not None:
+                        eta = float(record.phase[t])
+                        lines.append(f"phase {eta:.1f} {_phase_name(eta)}")
+                frame = renderer.render()
+                video.append(_overlay_text(frame.copy(), lines) if overlay else frame)
     finally:
         renderer.close()
-    codec = write_video(frames, out, fps=fps)
-    h, w = frames[0].shape[:2]
-    return {"video": str(out), "codec": codec, "frames": len(frames), "fps": fps,
+    w, h = video.size
+    return {"video": str(out), "codec": video.codec, "frames": video.frames, "fps": fps,
             "width": w, "height": h}  # fmt: skip
 
 

@@ -21,9 +21,13 @@ Where the env rejects that pose for the seed it starts from the standing pose;
 ``metrics.json`` says which (``start``).
 
 Writes into ``DIR`` (a new ``DIR/synth-NNN`` when ``DIR`` exists: nothing is overwritten;
-the folder appears only once everything is written, and not at all on an error):
+``DIR`` naming an existing file is refused before anything runs). The files are written
+into a hidden staging folder beside ``DIR`` that is renamed to ``DIR`` once everything is
+written (:mod:`hoi_envs.util.staging`): on an error, Ctrl-C or ``SIGTERM`` it is removed,
+and one left by a killed run is removed by the next run.
 
-* ``synthesis.mp4`` -- headless render of the rollout (30 fps);
+* ``synthesis.mp4`` -- headless render of the rollout (30 fps), encoded while the rollout
+  runs (no frames are kept in memory);
 * ``motion.npz`` -- per-frame SMPL-X parameters and object poses (the project's export
   format, :mod:`hoi_envs.motion.export`);
 * ``contact_sheet.png`` -- twelve frames of the rollout;
@@ -34,11 +38,8 @@ the folder appears only once everything is written, and not at all on an error):
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -47,8 +48,10 @@ from typing import Any
 import numpy as np
 
 from hoi_envs.util.cli import make_parser
-from hoi_envs.util.io import json_safe
+from hoi_envs.util.contact_sheet import ContactSheet
+from hoi_envs.util.io import json_safe, write_json
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE, ensure_headless_gl
+from hoi_envs.util.staging import sigterm_as_exit, staged_dir
 
 ensure_headless_gl()
 
@@ -106,26 +109,28 @@ def trajectory_of_kind(kind: str) -> Any:
     return apply
 
 
-def contact_sheet(frames: Sequence[np.ndarray], fps: float,
-                  grid: tuple[int, int] = CONTACT_SHEET_GRID) -> np.ndarray:  # fmt: skip
-    """Evenly spaced frames tiled into one image, each labelled with its time."""
-    import cv2
+def check_output(out: Path) -> None:
+    """Check that the results can go to ``out`` (before anything runs).
 
-    rows, cols = grid
-    n = rows * cols
-    idx = np.linspace(0, len(frames) - 1, n).round().astype(int)
-    h, w = frames[0].shape[:2]
-    th, tw = h // 2, w // 2
-    sheet = np.full((rows * th, cols * tw, 3), 255, dtype=np.uint8)
-    for k, i in enumerate(idx):
-        tile = cv2.resize(frames[i], (tw, th), interpolation=cv2.INTER_AREA)
-        cv2.putText(tile, f"t={i / fps:.1f}s", (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                    (0, 0, 0), 2, cv2.LINE_AA)  # fmt: skip
-        cv2.putText(tile, f"t={i / fps:.1f}s", (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                    (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
-        r, c = divmod(k, cols)
-        sheet[r * th : (r + 1) * th, c * tw : (c + 1) * tw] = tile
-    return sheet
+    ``out`` may be missing (it is created) or an existing folder (the results then go to a
+    new ``out/synth-NNN``).
+
+    Raises:
+        SynthesisError: ``out`` or a folder above it is a file, or the nearest existing
+            folder is not writable.
+    """
+    if out.exists() and not out.is_dir():
+        raise SynthesisError(
+            f"--out {out} is an existing file; give a new folder name, or an existing "
+            f"folder (the results then go to a new {out}/synth-NNN)"
+        )
+    parent = out.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise SynthesisError(f"--out {out}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise SynthesisError(f"--out {out}: no permission to write in {parent}")
 
 
 def _final_dir(out: Path) -> Path:
@@ -162,6 +167,8 @@ def synthesize(
     from smplx_assets.objects.library import load_object
 
     t0 = time.perf_counter()
+    out = Path(out)
+    check_output(out)
     if seconds <= 0 or width < 16 or height < 16:
         raise SynthesisError(f"need seconds > 0 and a frame of at least 16x16, got {seconds} s, "
                              f"{width}x{height}")  # fmt: skip
@@ -188,25 +195,21 @@ def synthesize(
         env = pol.make_env(**overrides)
     except (ValueError, GraspSynthesisError) as exc:  # e.g. no grasp holds the object
         raise SynthesisError(f"--object {object_spec!r}: {exc}") from exc
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        try:
-            metrics = _run(env, pol, asset, tmp, kind, seed, seconds, width, height, render,
-                           paper_metrics, progress_bar)  # fmt: skip
-        except ValueError as exc:  # e.g. the env cannot start this episode
-            raise SynthesisError(f"--object {object_spec!r} seed {seed}: {exc}") from exc
-        metrics.update(object=asset.name, object_spec=str(object_spec), seed=seed,
-                       policy=str(folder), trajectory=trajectory or "env",
-                       wall_s=time.perf_counter() - t0)  # fmt: skip
-        (tmp / "metrics.json").write_text(json.dumps(json_safe(metrics), indent=2))
-        final = _final_dir(out)
-        os.replace(tmp, final)
+        with staged_dir(out) as tmp:
+            try:
+                metrics = _run(env, pol, asset, tmp, kind, seed, seconds, width, height, render,
+                               paper_metrics, progress_bar)  # fmt: skip
+            except ValueError as exc:  # e.g. the env cannot start this episode
+                raise SynthesisError(f"--object {object_spec!r} seed {seed}: {exc}") from exc
+            metrics.update(object=asset.name, object_spec=str(object_spec), seed=seed,
+                           policy=str(folder), trajectory=trajectory or "env",
+                           wall_s=time.perf_counter() - t0)  # fmt: skip
+            write_json(tmp / "metrics.json", json_safe(metrics), indent=2)
+            final = _final_dir(out)
+            os.replace(tmp, final)
     finally:
         env.close()
-        if tmp.exists():
-            shutil.rmtree(tmp)
     return final, metrics
 
 
@@ -216,15 +219,14 @@ def _run(env: Any, pol: Any, asset: Any, tmp: Path, kind: str | None, seed: int,
     from tqdm import tqdm
 
     from hoi_agents.hierarchical.rollout import rollout
-    from hoi_envs.motion.export import record_from_qpos, save_smplx_npz
+    from hoi_envs.motion.export import save_smplx_npz
     from hoi_envs.util.rendering import (
         FollowCamera,
+        VideoWriter,
         make_renderer,
         render_frame,
         write_png,
-        write_video,
     )
-    from smplx_assets.humanoid.body import neutral_body
 
     base = env.unwrapped
     fps = float(base.metadata.get("render_fps", 30))
@@ -236,32 +238,41 @@ def _run(env: Any, pol: Any, asset: Any, tmp: Path, kind: str | None, seed: int,
         # NOTE: shadows cost 1.6-2.6x per frame in software rendering (measured, 640x480).
         renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
     camera = FollowCamera()
+    video = VideoWriter(tmp / "synthesis.mp4", fps=fps) if renderer is not None else None
+    sheet = ContactSheet(CONTACT_SHEET_GRID)
+
+    def film(e: Any) -> None:
+        # Each frame goes to the encoder and the sheet's sampler at once; returning None
+        # keeps it out of the rollout's frame list.
+        frame = render_frame(renderer, e.unwrapped.data, camera)
+        video.append(frame)
+        sheet.add(frame)
+
     bar = tqdm(total=max_frames, desc="synthesising", unit="frame", disable=not progress_bar)
     try:
         run = rollout(
             env, pol, seed, max_frames=max_frames,
-            on_frame=(lambda e: render_frame(renderer, e.unwrapped.data, camera))
-            if renderer is not None else None,
+            on_frame=film if video is not None else None,
             after_reset=trajectory_of_kind(kind) if kind is not None else None,
             progress=bar.update,
         )  # fmt: skip
+        if video is not None:
+            video.close()
+    except BaseException:
+        if video is not None:
+            video.abort()
+        raise
     finally:
         bar.close()
         if renderer is not None:
             renderer.close()
-    starts = run.target_frames()
-    seen = starts >= 0
-    record = record_from_qpos(
-        run.qpos, base.model, neutral_body().smplx_pelvis, fps, object_name=asset.name,
-        phase=run.phase, wrist_targets=run.wrist_targets[seen],
-        wrist_target_frames=starts[seen], table_pos=run.table_pos,
-    )  # fmt: skip
+    record = run.motion_record(base.model, object_name=asset.name)
     save_smplx_npz(tmp / "motion.npz", record)
     start = "grasped" if getattr(base, "grasped_start", False) else "standing"
     metrics: dict[str, Any] = {"rollout": run.summary(), "fps": fps, "start": start}
-    if run.frames:
-        metrics["video_codec"] = write_video(run.frames, tmp / "synthesis.mp4", fps=fps)
-        write_png(contact_sheet(run.frames, fps), tmp / "contact_sheet.png")
+    if video is not None:
+        metrics["video_codec"] = video.codec
+        write_png(sheet.image(fps), tmp / "contact_sheet.png")
     if paper_metrics:
         from hoi_envs.metrics.protocol import MotionEvaluator
 
@@ -317,16 +328,18 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     th.set_num_threads(1)
-    try:
-        final, metrics = synthesize(
-            args.object, args.out, trajectory=args.trajectory, seed=args.seed,
-            policy=args.policy, seconds=args.seconds, width=args.width, height=args.height,
-            render=not args.no_video, paper_metrics=not args.no_paper_metrics,
-            progress_bar=not args.no_progress_bar, grasp_start=args.grasp_start,
-        )  # fmt: skip
-    except SynthesisError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    # SIGTERM ends the run through the clean-up code (the staging folder is removed).
+    with sigterm_as_exit():
+        try:
+            final, metrics = synthesize(
+                args.object, args.out, trajectory=args.trajectory, seed=args.seed,
+                policy=args.policy, seconds=args.seconds, width=args.width, height=args.height,
+                render=not args.no_video, paper_metrics=not args.no_paper_metrics,
+                progress_bar=not args.no_progress_bar, grasp_start=args.grasp_start,
+            )  # fmt: skip
+        except SynthesisError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
     print(format_metrics(metrics))
     print(f"\nwrote {final}/ ({', '.join(sorted(p.name for p in final.iterdir()))})")
     return 0

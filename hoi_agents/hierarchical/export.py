@@ -31,7 +31,7 @@ from typing import Any
 from hoi_agents.hierarchical.rollout import reference_file
 from hoi_agents.hierarchical.trainer import load_hoi_run_config
 from hoi_agents.training.checkpoint import latest_checkpoint
-from hoi_agents.training.config import dump_config
+from hoi_agents.training.config_files import dump_config
 from hoi_agents.training.prior import resolve_checkpoint
 from hoi_envs.envs.full_body_grasp import DEFAULT_OBJECT
 from hoi_envs.grasp.cache import load_grasps

@@ -5,10 +5,10 @@ the per-object report:
 
 * **stage-1 grasp**: the wrist within :data:`GRASP_REACH_M` of the reference wrist and at
   least :data:`GRASP_CONTACT_SHARE` of the reference's target contacts achieved;
-* **held off the table**: the object's centre lifted more than
-  :data:`~hoi_envs.metrics.SUPPORT_TOLERANCE` above its starting height while the hand
-  touches it; a grasp succeeds when that holds for
-  :data:`~hoi_envs.metrics.GRASP_HOLD_S` (paper 5.2.2), i.e. :func:`hold_frames` frames.
+* **held off the table** and **grasp success** are the evaluation metrics'
+  :func:`~hoi_envs.metrics.grasp.held_off_table` and
+  :func:`~hoi_envs.metrics.grasp.hold_frames` (one definition for the env, the rollouts
+  and the evaluation protocol).
 """
 
 from __future__ import annotations
@@ -16,8 +16,6 @@ from __future__ import annotations
 from typing import Final
 
 import numpy as np
-
-from hoi_envs.metrics import GRASP_HOLD_S, SUPPORT_TOLERANCE
 
 GRASP_REACH_M: Final[float] = 0.05
 """Wrist-to-reference distance (m) of a stage-1 grasp (5 cm)."""
@@ -58,19 +56,3 @@ def stage1_grasp(
         np.sum((np.asarray(achieved_contacts) > 0.5) & (np.asarray(target_contacts) > 0.5))
     )
     return bool(wrist_dist <= reach and n_target > 0 and n_hit >= share * n_target)
-
-
-def held_off_table(object_z: float, object_z0: float, hand_touches: bool) -> bool:
-    """Whether the object is lifted off its support with the hand on it.
-
-    Lifted: its centre more than the support tolerance above its starting height.
-    """
-    return bool(hand_touches and object_z - object_z0 > SUPPORT_TOLERANCE)
-
-
-def hold_frames(fps: float, hold_s: float = GRASP_HOLD_S) -> int:
-    """Consecutive frames a held object must last.
-
-    ``ceil(hold_s * fps) + 1``, as :func:`hoi_envs.metrics.grasp_success_from_track`.
-    """
-    return int(np.ceil(hold_s * fps - 1e-9)) + 1

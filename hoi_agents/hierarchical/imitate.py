@@ -50,6 +50,7 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from hoi_agents.hierarchical.hoi_env import load_priors, make_hoi_env
 from hoi_agents.hierarchical.scripted_target import scripted_teacher
 from hoi_envs.util.io import atomic_path
 
@@ -99,8 +100,6 @@ def _rollouts(cfg: Any, ks: range, seed: int, actor: Actor | None, noise: float,
     there projects to a unit latent in a random direction: a different skill at every
     decision, not a small error.
     """
-    from hoi_agents.hierarchical.trainer import make_hoi_env
-
     objects = list(cfg.objects) or [None]
     stage = 1 if cfg.stages.two_stage else 2
     obs_l, act_l, ret_l = [], [], []
@@ -202,8 +201,6 @@ def _worker_chunk(cfg: Any, ks: range, seed: int, noise: float,
 
     The process loads the priors once and keeps its envs for its later chunks.
     """
-    from hoi_agents.hierarchical.trainer import load_priors
-
     if "priors" not in _WORKER:
         th.set_num_threads(1)
         _WORKER["priors"] = load_priors(cfg)
@@ -255,8 +252,6 @@ def collect_scripted(cfg: Any, episodes: int, seed: int, actor: Actor | None = N
                     for i in todo}  # fmt: skip
             parts.update({i: job.get() for i, job in jobs.items()})
     elif todo:
-        from hoi_agents.hierarchical.trainer import load_priors
-
         priors = load_priors(cfg)
         envs: dict[Any, Any] = {}
         try:

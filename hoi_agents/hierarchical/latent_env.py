@@ -15,12 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hoi_agents.adversarial.latents import normalize_latents
-from hoi_agents.hierarchical.grasp_status import (
-    held_off_table,
-    hold_frames,
-    obs_block,
-    stage1_grasp,
-)
+from hoi_agents.hierarchical.grasp_status import obs_block, stage1_grasp
 from hoi_agents.hierarchical.priors import Prior
 from hoi_agents.hierarchical.wrist_control import (
     WRIST_SPEED,
@@ -36,6 +31,7 @@ from hoi_agents.hierarchical.wrist_target import (
     wrist_twist,
 )
 from hoi_envs.grasp.hand_sim import CLOSED_POSE
+from hoi_envs.metrics.grasp import held_off_table, hold_frames
 from hoi_envs.task.features.fused import heading_frame
 from smplx_assets.humanoid.skeleton import HAND_JOINTS
 
@@ -326,8 +322,9 @@ class LatentGraspEnv(gym.Wrapper):
     simulation steps. ``info`` carries ``reward_task``, ``reward_style``, ``reward_style_body``,
     ``reward_style_hand`` (so that ``reward = w_T reward_task + w_S reward_style`` exactly) and
     the env's task terms ``reward_<term>`` (averaged likewise), plus the grasp status of
-    :mod:`hoi_agents.hierarchical.grasp_status` (``stage1_grasp``, ``grasp_reached``,
-    ``held_frames``, ``grasp_success``).
+    :mod:`hoi_agents.hierarchical.grasp_status` (``stage1_grasp``, ``grasp_reached``) and of
+    :mod:`hoi_envs.metrics.grasp` (``held_frames``: consecutive simulation frames held off
+    the table; ``grasp_success``: 0.5 s of them).
 
     With ``residual_joints`` (ours) the action goes on with one value per hinge of those
     joints, added (times ``residual_scale``, clipped to [-1, 1]) to the prior's action for
@@ -551,7 +548,7 @@ class LatentGraspEnv(gym.Wrapper):
         """``residual_mode="hold"``: the residual hinges' PD targets at the current pose."""
         b = self._base
         idx = self.residual_index
-        q = b.data.qpos[b._act_qpos[idx]]
+        q = b.data.qpos[b.actuator_qpos_index[idx]]
         self._held = np.clip((q - self._env_offset[idx]) / self._half[idx], *self._held_bounds)
 
     def _move_held_targets(self, res: np.ndarray, twist: np.ndarray | None = None) -> None:
@@ -562,6 +559,48 @@ class LatentGraspEnv(gym.Wrapper):
         position = self._held + res if self.config.twist_clamp else None
         step = res if twist is None else res + self.twist_step(twist, position)
         self._held = np.clip(self._held + step, *self._held_bounds)
+
+    @property
+    def held_targets(self) -> np.ndarray:
+        """``residual_mode="hold"``: the residual hinges' held PD targets (a copy).
+
+        In env action units (``(target - reference) / half range``), in
+        :attr:`residual_index` order; set at reset to the pose and moved by each decision.
+        """
+        return self._held.copy()
+
+    def set_held_targets(self, targets: np.ndarray) -> None:
+        """Replace the held PD targets (env action units), clipped to :attr:`held_bounds`.
+
+        Raises:
+            ValueError: ``targets`` is not one finite value per residual hinge.
+        """
+        t = np.asarray(targets, dtype=np.float64)
+        if t.shape != self._held.shape or not np.all(np.isfinite(t)):
+            raise ValueError(f"held targets must be {self._held.shape[0]} finite values, got "
+                             f"shape {t.shape}")  # fmt: skip
+        self._held = np.clip(t, *self._held_bounds)
+
+    @property
+    def held_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo, hi)`` bounds of the held targets in env action units (copies).
+
+        With ``hold_limits`` the control range in those units (within [-1, 1]), else -1 and 1.
+        """
+        return self._held_bounds[0].copy(), self._held_bounds[1].copy()
+
+    @property
+    def twist_weights(self) -> np.ndarray:
+        """``wrist_control``: the residual hinges' weights in the twist's solve (a copy).
+
+        ``twist_joint_weights`` per joint, 1 for the joints it does not name.
+
+        Raises:
+            RuntimeError: The config has no ``wrist_control``.
+        """
+        if not self.config.wrist_control:
+            raise RuntimeError("twist_weights needs the wrist_control config switch")
+        return self._twist_weights.copy()
 
     @property
     def decision_s(self) -> float:
@@ -596,15 +635,39 @@ class LatentGraspEnv(gym.Wrapper):
 
     @property
     def wrist_target(self) -> tuple[np.ndarray, np.ndarray]:
-        """``wrist_target``: the kept target's world position and rotation (copies)."""
+        """``wrist_target``: the kept target's world position and rotation (copies).
+
+        Settable with a ``(position (3,), rotation (3, 3))`` pair: the next decision moves
+        the target from there.
+        """
         if self._target is None:
             raise RuntimeError("wrist_target needs the config switch and a reset() first")
         return self._target[0].copy(), self._target[1].copy()
 
+    @wrist_target.setter
+    def wrist_target(self, target: tuple[np.ndarray, np.ndarray]) -> None:
+        if self._target is None:
+            raise RuntimeError("wrist_target needs the config switch and a reset() first")
+        pos, rot = (np.array(x, dtype=np.float64) for x in target)
+        if pos.shape != (3,) or rot.shape != (3, 3):
+            raise ValueError(f"wrist_target must be a (3,) position and a (3, 3) rotation, "
+                             f"got shapes {pos.shape} and {rot.shape}")  # fmt: skip
+        self._target = (pos, rot)
+
     @property
     def blend_weight(self) -> float:
-        """The finger blend's current (ramped) weight in [0, 1]: 0 open, 1 at the grasp."""
+        """The finger blend's current (ramped) weight in [0, 1]: 0 open, 1 at the grasp.
+
+        Settable: the ramp (``finger_blend_ramp_s``) moves on from the value set.
+        """
         return float(self._blend_w)
+
+    @blend_weight.setter
+    def blend_weight(self, weight: float) -> None:
+        w = float(weight)
+        if not 0.0 <= w <= 1.0:
+            raise ValueError(f"blend_weight must lie in [0, 1], got {weight!r}")
+        self._blend_w = w
 
     def _steer_to_target(self, action: np.ndarray) -> np.ndarray:
         """``wrist_target``: move the kept target by ``action``; the twist that steers to it."""
@@ -680,17 +743,28 @@ class LatentGraspEnv(gym.Wrapper):
         """Height (m) of the object's centre above where the episode started it."""
         return self._object_z() - float(self._episode["object_z0"])
 
+    def _count_held_frame(self) -> None:
+        """Advance the hold count by the current simulation frame.
+
+        NOTE: called on every simulation frame (the reset state and each of the
+        ``llc_steps`` frames of a decision), so the hold time is measured in frames at the
+        render rate, as :func:`~hoi_envs.metrics.grasp.held_grasp_success` measures it on a
+        recorded track.
+        """
+        ep = self._episode
+        touching = bool(np.any(self._base.hand_object_contacts()))
+        supported = self._base.object_supported()
+        held = held_off_table(self._object_z(), ep["object_z0"], touching, supported)
+        ep["held_frames"] = ep["held_frames"] + 1 if held else 0
+        ep["grasp_success"] = ep["grasp_success"] or ep["held_frames"] >= self._hold
+
     def _grasp_status(self, obs: np.ndarray) -> dict[str, Any]:
         ep = self._episode
         s = self.structure
         at_ref = stage1_grasp(obs_block(obs, s, "goal_position"),
                               obs_block(obs, s, "target_contacts"),
                               obs_block(obs, s, "achieved_contacts"))  # fmt: skip
-        touching = bool(np.any(self._base.hand_object_contacts()))
-        held = held_off_table(self._object_z(), ep["object_z0"], touching)
-        ep["held_frames"] = ep["held_frames"] + 1 if held else 0
         ep["grasp_reached"] = ep["grasp_reached"] or at_ref
-        ep["grasp_success"] = ep["grasp_success"] or ep["held_frames"] >= self._hold
         return {"stage1_grasp": at_ref, "grasp_reached": ep["grasp_reached"],
                 "held_frames": ep["held_frames"], "grasp_success": ep["grasp_success"]}  # fmt: skip
 
@@ -724,6 +798,7 @@ class LatentGraspEnv(gym.Wrapper):
         self._obs = obs
         self._episode = {"object_z0": self._object_z(), "held_frames": 0,
                          "grasp_reached": False, "grasp_success": False}  # fmt: skip
+        self._count_held_frame()
         return obs, {**info, **self._grasp_status(obs)}
 
     def step(self, action: np.ndarray):
@@ -753,6 +828,7 @@ class LatentGraspEnv(gym.Wrapper):
         for _ in range(cfg.llc_steps):
             low = self._decode_parts(obs, parts) if latent else joint
             obs, r, terminated, truncated, info = self.env.step(low)
+            self._count_held_frame()
             sb, sh = self._style(info)
             if self.substep_hook is not None:
                 self.substep_hook(info)

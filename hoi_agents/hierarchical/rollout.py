@@ -24,7 +24,14 @@ from hoi_agents.hierarchical.trainer import load_hoi_model, load_hoi_run_config,
 from hoi_agents.training.pretrained import PRETRAINED_DIR
 from hoi_agents.training.prior import load_prior
 from hoi_envs.envs.full_body_grasp import DEFAULT_OBJECT
-from hoi_envs.metrics import targets_reached
+from hoi_envs.metrics.grasp import (
+    CARRY_HEIGHT,
+    carried_seconds,
+    held_grasp_success,
+    longest_run,
+)
+from hoi_envs.metrics.trajectory import TargetsReached, targets_reached
+from hoi_envs.motion.export import MotionRecord
 
 SHIPPED_POLICY: Final[Path] = PRETRAINED_DIR / "hoi_cpu"
 """Folder of the shipped ``cpu`` hand-object policy."""
@@ -36,14 +43,6 @@ EVAL_ENV_KWARGS: Final[Mapping[str, Any]] = MappingProxyType(
 """``FullBodyGrasp-v0`` kwargs of every env :meth:`HOIPolicy.make_env` builds unless overridden:
 the plain standing start (training's reach-start and grasped-start curricula off), and a drop
 of the object ends the episode (as the metrics read it) even where training let it go on."""
-
-CARRY_HEIGHT: Final[float] = 0.10
-"""Height (m) above its start at which the object counts as carried (with the hand on it).
-
-Ours, for figures from grasped starts: there a hand held still raises the object by 2-7 cm
-as hand and arm settle under their PD targets (measured on the four default objects), enough
-for the 1 cm lift of a grasp success, and random actions fling it up to 8 cm without
-holding it; 10 cm with hand contact is a lift neither does."""
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """``obs -> action`` of a :class:`LatentGraspEnv`."""
@@ -139,15 +138,6 @@ def random_policy(env: LatentGraspEnv, seed: int) -> Policy:
     return lambda _obs: rng.uniform(lo, hi).astype(np.float32)
 
 
-def longest_run(mask: np.ndarray) -> int:
-    """Length of the longest stretch of consecutive ``True`` in ``mask`` (0 when none)."""
-    best = run = 0
-    for c in np.asarray(mask, dtype=bool).tolist():
-        run = run + 1 if c else 0
-        best = max(best, run)
-    return best
-
-
 @dataclass
 class Rollout:
     """One episode, recorded at the simulation's policy rate.
@@ -159,12 +149,14 @@ class Rollout:
         target_index: ``(T,)`` active trajectory target.
         object_z: ``(T,)`` object heights (world z of its centre).
         hand_contact: ``(T,)`` whether any hand body touches the object.
+        on_support: ``(T,)`` whether the object touches the table or the floor.
         wrist_targets: ``(n, 3)`` the episode's wrist targets.
         table_pos: ``(3,)`` table body position.
         fps: Frame rate (Hz).
         grasp_reached: The stage-1 grasp (hand at the reference, half its contacts) happened.
         grasp_frame: First frame of the stage-1 grasp (-1: never).
-        grasp_success: The object was held off the table for the hold time.
+        grasp_success: The object was held off the table for the hold time (the env's
+            per-frame count; :meth:`held_grasp_success` decides the same from the track).
         terminated: The episode ended by the env's rules (fall, drop, divergence).
         policy_steps: High-level decisions taken.
         wall_s: Wall time of the rollout (s).
@@ -180,6 +172,7 @@ class Rollout:
     target_index: np.ndarray
     object_z: np.ndarray
     hand_contact: np.ndarray
+    on_support: np.ndarray
     wrist_targets: np.ndarray
     table_pos: np.ndarray
     fps: float
@@ -210,10 +203,20 @@ class Rollout:
     def carry_seconds(self, height: float = CARRY_HEIGHT) -> float:
         """Longest stretch (s) in which the object was ``height`` above its start, in hand.
 
-        The start is the object's height in the first frame (the reset state).
+        The start is the object's height in the first frame (the reset state);
+        :func:`~hoi_envs.metrics.grasp.carried_seconds`.
         """
-        carried = (self.object_z - self.object_z[0] > height) & self.hand_contact
-        return longest_run(carried) / self.fps
+        return carried_seconds(self.object_z, self.hand_contact, self.fps, height)
+
+    def held_grasp_success(self) -> bool:
+        """Grasp success decided from the recorded track.
+
+        :func:`~hoi_envs.metrics.grasp.held_grasp_success`; equals :attr:`grasp_success`,
+        the env's own per-frame count of the same rule.
+        """
+        return held_grasp_success(
+            self.object_z, self.hand_contact, self.fps, on_support=self.on_support
+        )
 
     def stage1_hold_seconds(self) -> float:
         """Longest stretch (s) of consecutive decisions after which the stage-1 grasp held.
@@ -227,30 +230,63 @@ class Rollout:
         """Highest rise (m) of the object above its start (hand contact or not)."""
         return float(np.max(self.object_z - self.object_z[0]))
 
-    def ttr(self) -> float:
-        """Trajectory targets reached (paper C.1) over the targets after the grasp target.
+    def manipulation_targets(self) -> tuple[np.ndarray, np.ndarray]:
+        """The targets the TTR counts and their activation frames (-1: never activated).
 
-        Targets are taken in the env's activation order (a target becomes active once the
-        previous one is reached); NaN when no manipulation target became active.
+        Every target after the grasp target (target 0, the hand's grasp pose) that the
+        trajectory gives, activated in the env's order (a target becomes active once the
+        previous one is reached).
         """
-        starts = self.target_frames()[1:]
-        active = starts >= 0
-        if not np.any(active):
-            return float("nan")
-        res = targets_reached(self.wrist, self.wrist_targets[1:][active], self.fps,
-                              start_frames=starts[active])  # fmt: skip
-        return res.ttr
+        return self.wrist_targets[1:], self.target_frames()[1:]
+
+    def targets_reached(self) -> TargetsReached | None:
+        """Trajectory targets reached of :meth:`manipulation_targets` (None: none given).
+
+        :func:`~hoi_envs.metrics.trajectory.targets_reached` on the recorded wrist track.
+        """
+        targets, starts = self.manipulation_targets()
+        if not len(targets):
+            return None
+        return targets_reached(self.wrist, targets, self.fps, start_frames=starts)
+
+    def ttr(self) -> float:
+        """TTR (paper C.1): manipulation targets reached over those given (NaN: none given)."""
+        res = self.targets_reached()
+        return float("nan") if res is None else res.ttr
+
+    def motion_record(self, model: Any, object_name: str | None = None) -> MotionRecord:
+        """The episode as a :class:`~hoi_envs.motion.export.MotionRecord` for the evaluation.
+
+        Carries what the protocol needs to give the figures of :meth:`summary`: the phase,
+        the :meth:`manipulation_targets` with their activation frames (-1: never) and the
+        simulated hand-object contacts (from which the grasp success is decided).
+
+        Args:
+            model: The env's compiled model (the states' model).
+            object_name: Object name stored in the record.
+        """
+        from hoi_envs.motion.export import record_from_qpos
+        from smplx_assets.humanoid.body import neutral_body
+
+        targets, starts = self.manipulation_targets()
+        return record_from_qpos(
+            self.qpos, model, neutral_body().smplx_pelvis, self.fps, object_name=object_name,
+            phase=self.phase, wrist_targets=targets if len(targets) else None,
+            wrist_target_frames=starts if len(targets) else None, table_pos=self.table_pos,
+            hand_contact=self.hand_contact, on_support=self.on_support,
+        )  # fmt: skip
 
     def summary(self) -> dict[str, Any]:
         """The rollout's task figures (JSON-ready)."""
-        ttr = self.ttr()
+        res = self.targets_reached()
         return {"frames": self.n_frames, "seconds": self.n_frames / self.fps,
                 "policy_steps": self.policy_steps, "stage1_grasp": self.grasp_reached,
                 "stage1_grasp_frame": self.grasp_frame,
                 "stage1_hold_s": self.stage1_hold_seconds(), "grasp_success": self.grasp_success,
-                "ttr": None if np.isnan(ttr) else ttr, "carry_s": self.carry_seconds(),
-                "max_rise_m": self.max_rise(),
-                "targets_reached": int(self.target_index[-1]), "targets": len(self.wrist_targets),
+                "ttr": None if res is None else res.ttr,
+                "targets_reached": 0 if res is None else res.n_success,
+                "targets": 0 if res is None else res.n_targets,
+                "carry_s": self.carry_seconds(), "max_rise_m": self.max_rise(),
                 "terminated": self.terminated, "wall_s": self.wall_s}  # fmt: skip
 
 
@@ -278,7 +314,7 @@ def rollout(
     """
     base = env.unwrapped
     qpos, phase, wrist, target, frames = [], [], [], [], []
-    object_z, contact = [], []
+    object_z, contact, support = [], [], []
     wrist_id = base.model.body("right_wrist").id
     object_id = base.model.body("object").id
 
@@ -289,6 +325,7 @@ def rollout(
         target.append(int(info.get("target_index", 0)))
         object_z.append(float(base.data.xpos[object_id, 2]))
         contact.append(bool(base.hand_object_contacts().any()))
+        support.append(base.object_supported())
         if on_frame is not None:
             frame = on_frame(env)
             if frame is not None:
@@ -323,7 +360,7 @@ def rollout(
     return Rollout(
         qpos=np.array(qpos), phase=np.array(phase), wrist=np.array(wrist),
         target_index=np.array(target), object_z=np.array(object_z),
-        hand_contact=np.array(contact, dtype=bool),
+        hand_contact=np.array(contact, dtype=bool), on_support=np.array(support, dtype=bool),
         wrist_targets=np.asarray(base.trajectory.wrist_targets),
         table_pos=np.asarray(table, dtype=float), fps=fps,
         grasp_reached=bool(info["grasp_reached"]), grasp_frame=grasp_frame,

@@ -168,8 +168,36 @@ class ScriptedGrasp:
         self._best, self._best_k = np.inf, 0  # nearest approach to the pre-grasp, and when
         self._frozen: tuple[np.ndarray, np.ndarray] | None = None  # the target once closing
 
-    def _targets(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """Wrist target position, rotation and the current distance to the reference."""
+    @property
+    def decisions(self) -> int:
+        """Decisions (calls) made so far this episode."""
+        return self._k
+
+    @property
+    def closing(self) -> bool:
+        """Whether the fingers are closing (latched: the blend stays at +1 from then on)."""
+        return self._closing
+
+    def start_closing(self, hold: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Latch the closing now, as the align phase does within :data:`CLOSE_DISTANCE`.
+
+        An approach turns to align. With :data:`FREEZE_ON_CLOSE` the wrist target then
+        stays at ``hold`` (world position ``(3,)`` and rotation ``(3, 3)``), by default where
+        the reference is at the next decision.
+        """
+        if self.phase == "approach":
+            self.phase = "align"
+        self._closing = True
+        if hold is not None:
+            pos, rot = (np.array(x, dtype=np.float64) for x in hold)
+            self._frozen = (pos, rot)
+
+    def wrist_target(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """Wrist target position, rotation and the current distance to the reference.
+
+        What the next decision steers to; it advances the phase as a decision does (the
+        approach turns to align once at the pre-grasp or stalled).
+        """
         d = self._base.data
         points, rots = self._base.reference_world()
         ref_pos, ref_rot = points[0], rots[0]
@@ -217,7 +245,7 @@ class ScriptedGrasp:
                                obs_block(obs, s, "target_contacts"),
                                obs_block(obs, s, "achieved_contacts"))  # fmt: skip
         self._update_phase(grasped)
-        target_pos, target_rot, dist = self._targets()
+        target_pos, target_rot, dist = self.wrist_target()
         heading = env.heading()
         a = np.zeros(env.action_space.shape, dtype=np.float64)
         close = self.phase == "lift" or (self.phase == "align" and dist < CLOSE_DISTANCE)

@@ -22,6 +22,8 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from hoi_agents.hierarchical.hoi_model import load_hoi_model
+
 #: Parameters whose first dimension is the action size (grown at its end).
 ACTION_ROWS = ("action_net.weight", "action_net.bias", "log_std")
 
@@ -136,8 +138,6 @@ def warm_start(target: PPO, source_path: str | Path, venv: VecEnv) -> list[str]:
     Raises:
         ValueError: ``source_path`` does not exist or its policy does not fit (above).
     """
-    from hoi_agents.hierarchical.trainer import load_hoi_model
-
     path = Path(source_path)
     if not path.exists():
         raise ValueError(f"init_from: {path} does not exist (a HOI checkpoint or run folder)")

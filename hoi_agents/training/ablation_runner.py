@@ -28,7 +28,7 @@ from typing import Any
 
 from hoi_agents.training.ablations import Variant, load_variants, select_variants, variant_config
 from hoi_agents.training.checkpoint import checkpoint_timesteps, list_checkpoints
-from hoi_agents.training.config import load_config
+from hoi_agents.training.config_files import load_config
 from hoi_envs.util.io import write_json, write_text
 
 Column = tuple[str, str, str]

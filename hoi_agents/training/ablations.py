@@ -14,7 +14,7 @@ into the preset's mapping (``env: {kwargs: {pd_reference: limits_centre}}`` keep
 preset's other env kwargs), any other value replaces the preset's. ``name`` and
 ``total_steps`` are the runner's (one budget for every variant), and ``kind`` is the file's,
 so overrides may not set them. The folder is below the preset folder but is not a preset:
-:func:`~hoi_agents.training.config.preset_names` lists ``presets/*.yaml`` only.
+:func:`~hoi_agents.training.config_files.preset_names` lists ``presets/*.yaml`` only.
 """
 
 from __future__ import annotations
@@ -27,13 +27,8 @@ from typing import Any
 
 import yaml
 
-from hoi_agents.training.config import (
-    KINDS,
-    PRESET_DIR,
-    RunConfig,
-    config_from_dict,
-    config_to_dict,
-)
+from hoi_agents.training.config import KINDS, RunConfig, config_to_dict
+from hoi_agents.training.config_files import PRESET_DIR, config_from_dict
 from hoi_agents.training.hoi_config import HOI_KIND, HOIRunConfig
 
 ABLATION_DIR = PRESET_DIR / "ablations"

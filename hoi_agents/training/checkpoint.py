@@ -1,4 +1,4 @@
-"""Run directories, atomic checkpoints and resuming (frozen priors: :mod:`.prior`).
+"""Run directories and atomic checkpoints (resuming: :mod:`.run`; frozen priors: :mod:`.prior`).
 
 Layout of a run::
 
@@ -13,7 +13,11 @@ from __future__ import annotations
 
 import itertools
 import json
+import os
 import re
+import warnings
+import zipfile
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -32,6 +36,10 @@ BEST_INFO = "best.json"
 #: Best-checkpoint metrics read from the episode buffer: logger key -> Monitor field.
 _EPISODE_KEYS = {"rollout/ep_len_mean": "l", "rollout/ep_rew_mean": "r"}
 _CKPT_RE = re.compile(r"^ckpt_(\d+)\.zip$")
+#: Member of every SB3 save zip (the model's attributes as JSON).
+SB3_DATA_MEMBER = "data"
+#: Suffix of a checkpoint set aside as unreadable (out of :func:`list_checkpoints`).
+CORRUPT_SUFFIX = ".corrupt"
 
 
 def new_run_dir(root: str | Path, name: str) -> Path:
@@ -95,6 +103,42 @@ def latest_checkpoint(run_dir: str | Path) -> Path:
     if not ckpts:
         raise FileNotFoundError(f"no checkpoints under {Path(run_dir) / CHECKPOINT_SUBDIR}")
     return ckpts[-1]
+
+
+def is_intact(path: str | Path) -> bool:
+    """Whether a checkpoint zip reads back whole: SB3's ``data`` member, every member's CRC.
+
+    NOTE: SB3 stores the members uncompressed, and each ``.pth`` member is a zip of its own:
+    a truncated checkpoint can still open as the torch archive inside it, which has no
+    ``data`` member.
+    """
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return SB3_DATA_MEMBER in zf.namelist() and zf.testzip() is None
+    except (OSError, EOFError, zipfile.BadZipFile, zlib.error):
+        return False
+
+
+def newest_intact_checkpoint(run_dir: str | Path) -> Path | None:
+    """The newest checkpoint of a run that reads back whole (:func:`is_intact`), or None.
+
+    Each newer one that does not (truncated or corrupt, e.g. copied in part) is renamed to
+    ``<name>.corrupt`` beside it, with a warning naming it: it leaves the checkpoint list, so
+    the run continues from the one before and writes the checkpoint of that step afresh
+    (:func:`save_checkpoint` skips existing names).
+    """
+    for path in reversed(list_checkpoints(run_dir)):
+        if is_intact(path):
+            return path
+        aside = path.with_name(path.name + CORRUPT_SUFFIX)
+        os.replace(path, aside)
+        warnings.warn(
+            f"checkpoint {path} is truncated or corrupt (not a complete zip): moved to "
+            f"{aside.name}, continuing from the checkpoint before it",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    return None
 
 
 def save_checkpoint(model: AdversarialPPO, run_dir: str | Path) -> Path | None:
@@ -208,15 +252,3 @@ def load_checkpoint(
     keyword arguments), e.g. ``adversarial=`` or ``learning_rate=`` for a continued run.
     """
     return AdversarialPPO.load(path, env=env, device=device, demo_source=demo_source, **settings)
-
-
-def resume(run_dir: str | Path, **overrides: Any) -> AdversarialPPO:
-    """Continue a (killed) run from its newest checkpoint; returns the trained model.
-
-    ``num_timesteps`` and all weights continue from the checkpoint; training runs until the
-    config's ``total_steps``. Keyword overrides go to :func:`hoi_agents.cli.train.run_training`
-    (``total_steps``, ``n_envs``, ``progress_bar``).
-    """
-    from hoi_agents.cli.train import resume_training  # deferred: train imports this module
-
-    return resume_training(Path(run_dir), **overrides)

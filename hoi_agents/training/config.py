@@ -1,9 +1,10 @@
-"""Run configuration of the skill-prior trainer: frozen dataclasses and a YAML loader.
+"""Run configuration of the skill-prior trainer: frozen dataclasses built from mappings.
 
 The dataclass defaults are the paper's values (Braun et al. 2024, §3 and appendix B.3) and,
 where the paper is silent, ASE's (``ase_humanoid.yaml``, Peng et al. 2022); every field
 docstring names its source. Presets in ``hoi_agents/training/presets/`` list only their
-overrides of these defaults, with the reason for each group.
+overrides of these defaults, with the reason for each group; reading and writing config files
+(of every kind) is :mod:`hoi_agents.training.config_files`.
 """
 
 from __future__ import annotations
@@ -12,15 +13,39 @@ import dataclasses
 import types
 import typing
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-import yaml
+from hoi_agents.training.ranges import FINITE, NON_NEGATIVE, POSITIVE, UNIT, Range, check_ranges
 
-PRESET_DIR = Path(__file__).with_name("presets")
 KINDS = ("hand", "body")
 """The skill priors: the hand prior and the body prior."""
 VEC_ENVS = ("dummy", "subproc", "multi", "auto")
+#: Ranges of :class:`PPOConfig`'s numeric fields (``target_kl`` may also be None).
+PPO_RANGES = {
+    "learning_rate": POSITIVE,
+    "gamma": Range(0.0, 1.0, high_open=False),
+    "gae_lambda": UNIT,
+    "clip_range": POSITIVE,
+    "ent_coef": NON_NEGATIVE,
+    "vf_coef": NON_NEGATIVE,
+    "max_grad_norm": POSITIVE,
+    "log_std_init": FINITE,
+    "target_kl": POSITIVE,
+}
+#: Ranges of :class:`DiscConfig`'s numeric fields.
+DISC_RANGES = {
+    "learning_rate": POSITIVE,
+    "enc_learning_rate": POSITIVE,
+    "grad_penalty": NON_NEGATIVE,
+    "logit_reg": NON_NEGATIVE,
+    "weight_decay": NON_NEGATIVE,
+    "enc_weight_decay": NON_NEGATIVE,
+    "disc_coef": NON_NEGATIVE,
+    "enc_coef": NON_NEGATIVE,
+    "replay_keep_prob": Range(0.0, 1.0, high_open=False),
+    "norm_clip": POSITIVE,
+    "max_grad_norm": POSITIVE,
+}
 
 
 @dataclass(frozen=True)
@@ -91,8 +116,7 @@ class PPOConfig:
                 f"ppo.n_steps/batch_size/n_epochs must be >= 1, got "
                 f"{self.n_steps}/{self.batch_size}/{self.n_epochs}"
             )
-        if not 0.0 < self.gamma <= 1.0:
-            raise ValueError(f"ppo.gamma must be in (0, 1], got {self.gamma}")
+        check_ranges("ppo", self, PPO_RANGES, optional=("target_kl",))
 
 
 @dataclass(frozen=True)
@@ -170,6 +194,9 @@ class DiscConfig:
                 f"disc needs history_len >= 1, batch_size >= 2, minibatches >= 0, got "
                 f"{self.history_len}/{self.batch_size}/{self.minibatches}"
             )
+        if self.replay_capacity < 1:
+            raise ValueError(f"disc.replay_capacity must be >= 1, got {self.replay_capacity}")
+        check_ranges("disc", self, DISC_RANGES)
 
 
 @dataclass(frozen=True)
@@ -436,42 +463,6 @@ def from_mapping(cls: type, data: dict[str, Any], prefix: str, source: str) -> A
         raise ValueError(f"{source}: {exc}") from exc
 
 
-def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> RunConfig:
-    """Build a validated :class:`RunConfig` from a (YAML) mapping; missing keys take defaults."""
-    if not isinstance(data, dict):
-        raise ValueError(f"{source}: top level must be a mapping, got {type(data).__name__}")
-    from hoi_agents.training.hoi_config import HOI_KIND, HOIRunConfig
-
-    if data.get("kind") == HOI_KIND:
-        return from_mapping(HOIRunConfig, data, "", source)
-    return from_mapping(RunConfig, data, "", source)
-
-
-def preset_names() -> list[str]:
-    """Names of the shipped presets (``hand_smoke``, ``body_cpu``, …)."""
-    return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
-
-
-def load_config(path_or_preset: str | Path) -> RunConfig:
-    """Load a YAML file or a preset name (``hand_smoke``, ``body_paper``, …).
-
-    Raises:
-        ValueError: Unknown preset/file, unknown key (named with the file), or bad value.
-    """
-    path = Path(path_or_preset)
-    if not path.is_file():
-        preset = PRESET_DIR / f"{path_or_preset}.yaml"
-        if not preset.is_file():
-            raise ValueError(
-                f"config {str(path_or_preset)!r} is neither a file nor a preset; "
-                f"presets: {', '.join(preset_names())}"
-            )
-        path = preset
-    with open(path, encoding="utf-8") as fh:
-        data = yaml.safe_load(fh) or {}
-    return config_from_dict(data, source=str(path))
-
-
 def config_to_dict(cfg: Any) -> dict[str, Any]:
     """Plain-python (YAML-safe) dict of a config dataclass; tuples become lists."""
 
@@ -483,9 +474,3 @@ def config_to_dict(cfg: Any) -> dict[str, Any]:
         return v
 
     return plain(dataclasses.asdict(cfg))
-
-
-def dump_config(cfg: RunConfig, path: str | Path) -> None:
-    """Write ``cfg`` as YAML (round-trips through :func:`load_config`)."""
-    with open(path, "w", encoding="utf-8") as fh:
-        yaml.safe_dump(config_to_dict(cfg), fh, sort_keys=False)

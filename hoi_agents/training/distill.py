@@ -48,7 +48,8 @@ from hoi_agents.training.checkpoint import (
     load_checkpoint,
     new_run_dir,
 )
-from hoi_agents.training.config import config_from_dict, config_to_dict, dump_config
+from hoi_agents.training.config import config_to_dict
+from hoi_agents.training.config_files import config_from_dict, dump_config
 from hoi_agents.training.prior import FrozenPrior, resolve_checkpoint
 
 DEFAULT_DRIVE: Mapping[str, Any] = {"share": 1.0, "mode": "wrist_target"}

@@ -1,7 +1,8 @@
 """Run configuration of the hand-object policy (paper §4.2): stages, env, PPO, the run.
 
-The YAML loader and the shared field types live in :mod:`hoi_agents.training.config`;
-``load_config`` returns an :class:`HOIRunConfig` for ``kind: hoi``.
+The shared field types live in :mod:`hoi_agents.training.config`;
+:func:`~hoi_agents.training.config_files.load_config` returns an :class:`HOIRunConfig` for
+``kind: hoi``.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hoi_agents.training.config import EnvConfig, PPOConfig, RunConfig, from_mapping
+from hoi_agents.training.ranges import FINITE, check_ranges
 
 HOI_KIND = "hoi"
 
@@ -81,6 +83,10 @@ class HOIPPOConfig(PPOConfig):
     """Actor hidden widths (paper: 3 layers; widths ours)."""
     vf_net_arch: tuple[int, ...] = (1024, 512)
     """Critic hidden widths."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_ranges("ppo", self, {"log_std_held": FINITE}, optional=("log_std_held",))
 
 
 def _latent_env_config() -> Any:

@@ -239,6 +239,36 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         pair[np.ix_(obj_geoms, hand)] = self._geom_hand[None, hand]
         self._hand_object_pair = pair.ravel()
         self._geom_pair_stride = np.array([m.ngeom, 1])
+        # Geom pair (flat) -> whether it is the object against a support: a geom of neither
+        # the humanoid nor the object (the floor, the table).
+        humanoid = np.isin(m.body_rootid[m.geom_bodyid], m.body_rootid[self._body_ids])
+        support = np.flatnonzero(~humanoid & ~is_object)
+        on_support = np.zeros((m.ngeom, m.ngeom), dtype=bool)
+        on_support[np.ix_(obj_geoms, support)] = on_support[np.ix_(support, obj_geoms)] = True
+        self._object_support_pair = on_support.ravel()
+
+    @property
+    def actuator_qpos_index(self) -> np.ndarray:
+        """``(nu,)`` ``qpos`` address of each actuator's hinge, in actuator order (a copy)."""
+        return self._act_qpos.copy()
+
+    @property
+    def pd_offset(self) -> np.ndarray:
+        """``(nu,)`` the reference of the body residuals (rad; a copy).
+
+        The PD target of a zero action for each non-finger hinge: the centre of the limits or
+        :attr:`standing_hinges` (``pd_reference``). Finger targets are residuals around the
+        current finger angles and do not use it.
+        """
+        return self._pd_offset.copy()
+
+    @property
+    def half_range(self) -> np.ndarray:
+        """``(nu,)`` half of each actuator's control range (rad; a copy).
+
+        A body residual of 1 moves the PD target this far from :attr:`pd_offset`.
+        """
+        return self._half.copy()
 
     def standing_qpos(self) -> np.ndarray:
         """``qpos`` of the standing pose: ``qpos0`` with :attr:`standing_hinges`."""
@@ -373,6 +403,18 @@ class HumanoidEnv(MujocoEnv, EzPickle):
             out[self._hand_object_pair.take(pairs)] = True
         return out[:-1]
 
+    def object_supported(self) -> bool:
+        """Whether the object touches a support, from the contact list.
+
+        A support is any geom of neither the humanoid nor the object (the table, the floor).
+        False without an object.
+        """
+        n = self.data.ncon
+        if not n or self._object_body < 0:
+            return False
+        pairs = self.data.contact.geom[:n] @ self._geom_pair_stride
+        return bool(self._object_support_pair.take(pairs).any())
+
     def _validate_init_qpos(self, init_qpos: Any) -> np.ndarray:
         """``init_qpos`` as a finite ``(N, nq)`` array (one row allowed as ``(nq,)``).
 
@@ -439,6 +481,10 @@ class HumanoidEnv(MujocoEnv, EzPickle):
     def _get_reset_info(self) -> dict[str, Any]:
         snap = self._reset_snapshot
         return {"disc_obs": snap.disc_obs, "sim_unstable": False, **self._step_info(snap)}
+
+    def current_observation(self) -> np.ndarray:
+        """The observation of the current state (e.g. after :meth:`set_state`)."""
+        return self._observation()
 
     def _observation(self) -> np.ndarray:
         """The observation of the current state (e.g. after :meth:`set_state`)."""

@@ -374,6 +374,11 @@ class BodyPriorEnv(HumanoidEnv):
         return out
 
     @property
+    def external_script(self) -> ScriptedPoses:
+        """The scripted poses of the driven hinges (``mode="poses"``; its draws and targets)."""
+        return self._script
+
+    @property
     def external_load_kg(self) -> float:
         """The load (kg) pulling the right hand down this episode (0 when none)."""
         return self._external_load
@@ -475,6 +480,21 @@ class BodyPriorEnv(HumanoidEnv):
     def wrist_target(self) -> np.ndarray:
         """The current wrist target ``t_h`` (world, read-only)."""
         return self._targets[1]
+
+    def set_targets(self, root_target: np.ndarray, wrist_target: np.ndarray) -> None:
+        """Replace the current root and wrist targets (world, ``(3,)`` each).
+
+        They hold until the next resampling (every ``TARGET_PERIOD_S``) or reset; the next
+        step's observation, reward and infos use them.
+
+        Raises:
+            ValueError: A target is not a finite 3-vector.
+        """
+        targets = np.array((root_target, wrist_target), dtype=np.float64)
+        if targets.shape != (2, 3) or not np.all(np.isfinite(targets)):
+            raise ValueError(f"root_target and wrist_target must be finite 3-vectors, got "
+                             f"{root_target!r} and {wrist_target!r}")  # fmt: skip
+        self._set_targets(targets)
 
     def _set_targets(self, targets: np.ndarray) -> None:
         # NOTE: a new array per sampling (never written in place): a step's snapshot keeps

@@ -70,6 +70,11 @@ class StateFrame:
         return (StateFrame, (self._data, self._names, self._view is None))
 
     @property
+    def data(self) -> mujoco.MjData:
+        """The MjData whose arrays :meth:`array` reads."""
+        return self._data
+
+    @property
     def zero_copy(self) -> bool:
         """Whether :meth:`array` is a view of MjData's memory (no copy per step)."""
         return self._view is not None

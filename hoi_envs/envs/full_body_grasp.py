@@ -127,7 +127,7 @@ _REACH_YAW_MEMO: dict[bytes, tuple[float, float]] = {}
 built again in the same process reuses the search (about 0.2 s per reference)."""
 
 
-def _reference_rotations_obj(ref: GraspReference) -> np.ndarray:
+def reference_rotations_obj(ref: GraspReference) -> np.ndarray:
     """(16, 3, 3) hand joint rotations in the object frame from the reference's pose."""
     rots = np.zeros((len(HAND_JOINTS), 3, 3))
     rots[0] = ref.wrist_rot_obj
@@ -592,7 +592,7 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     def _index_references(self) -> None:
         """The per-reference constants of :attr:`references` (object frame)."""
-        self._ref_rot_obj = [_reference_rotations_obj(r) for r in self.references]
+        self._ref_rot_obj = [reference_rotations_obj(r) for r in self.references]
         # A_bar of the reward's hand pose: the fingers' parent-relative rotations do not
         # depend on the object's pose; row 0 (the wrist, object frame) is turned per step.
         self._ref_pose_obj = []
@@ -612,13 +612,13 @@ class FullBodyGraspEnv(HumanoidEnv):
     def _keep_reachable(self, tolerance: float, name: str) -> None:
         """Keep the references the right arm reaches from the grasp stance (``reference_reach``).
 
-        From the grasp stance (:meth:`_stance_reach_error`), the object at the reference's yaw. A
+        From the grasp stance (:meth:`stance_reach_error`), the object at the reference's yaw. A
         reference is kept when :meth:`ReachStart.reach_error` is at most ``tolerance``; when
         none is, the one with the smallest error is kept and a warning names the object.
         """
         errors = self.reference_reach_errors
         if errors is None:
-            errors = [self._stance_reach_error(i, y) for i, y in enumerate(self.reference_yaws)]
+            errors = [self.stance_reach_error(i, y) for i, y in enumerate(self.reference_yaws)]
             self.reference_reach_errors = errors
         keep = [i for i, e in enumerate(errors) if e <= tolerance]
         if not keep:
@@ -643,10 +643,10 @@ class FullBodyGraspEnv(HumanoidEnv):
         digest = key.digest()
         if digest not in _REACH_YAW_MEMO:
             axis = self._ref_rot_obj[index][0][:, 1]
-            yaw, best = minimise_over_yaw(lambda y: self._stance_reach_error(index, y)
+            yaw, best = minimise_over_yaw(lambda y: self.stance_reach_error(index, y)
                                           + self.reach_facing * facing_cost(axis, y))  # fmt: skip
             # The reach error alone at that yaw (the objective's value without the facing term).
-            error = best if self.reach_facing == 0.0 else self._stance_reach_error(index, yaw)
+            error = best if self.reach_facing == 0.0 else self.stance_reach_error(index, yaw)
             _REACH_YAW_MEMO[digest] = (yaw, error)
         return _REACH_YAW_MEMO[digest]
 
@@ -659,8 +659,22 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._place_object(q, np.array([q[0], q[1] - GRASP_STANCE_DISTANCE]), yaw)
         return q
 
-    def _stance_reach_error(self, index: int, yaw: float) -> float:
-        """:meth:`ReachStart.reach_error` of reference ``index`` from the grasp stance."""
+    def stance_reach_error(self, index: int, yaw: float) -> float:
+        """:meth:`ReachStart.reach_error` of reference ``index`` from the grasp stance.
+
+        Args:
+            index: Index into :attr:`references`.
+            yaw: The object's yaw (rad) at the stance (:data:`GRASP_STANCE_DISTANCE` away).
+
+        Returns:
+            The mean wrist/knuckle distance (m) the reach IK leaves from the reference.
+
+        Raises:
+            RuntimeError: The env has no reach IK (:attr:`reach_solver` is None).
+        """
+        if self._reach is None:
+            raise RuntimeError("stance_reach_error needs the reach IK: object_yaw='reach', "
+                               "reference_reach, reach_start or grasp_start")  # fmt: skip
         q = self._stance_qpos(yaw)
         pos = q[self._obj_qadr : self._obj_qadr + 3]
         points = reference_in_world(self._ref_points_obj[index], pos, rot_z(yaw))
@@ -710,6 +724,8 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._prev_contacts = np.zeros(N_HAND_JOINTS, dtype=bool)
         self._wrist_hist: list[list[float]] = [[0.0, 0.0, 0.0]] * WRIST_HISTORY
         self._obj_init = np.zeros(3)
+        self._step_targets = np.zeros((2, 3))  # the trajectory's, from the reset on
+        self._step_targets.setflags(write=False)
 
     def _set_reference(self, index: int, noise: np.ndarray) -> None:
         """The episode's reference and the per-episode constants the steps read of it."""
@@ -741,10 +757,30 @@ class FullBodyGraspEnv(HumanoidEnv):
         grip = grip_for(self._grips, self.references[self.ref_index].approach)
         return grip.open_ctrl[self._ref_finger_cols]
 
-    def _object_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """Object world position and rotation (from the kinematics of the current state)."""
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Object world position ``(3,)`` and rotation ``(3, 3)`` (copies).
+
+        From the kinematics of the current state.
+        """
         b = self._object_body
         return self.data.xpos[b].copy(), self.data.xmat[b].reshape(3, 3).copy()
+
+    @property
+    def object_start_position(self) -> np.ndarray:
+        """The object's world position at the start of the episode (a copy).
+
+        The phase heuristic and the ``"lifted"`` trajectory start measure from it.
+        """
+        return self._obj_init.copy()
+
+    @property
+    def reach_solver(self) -> ReachStart | None:
+        """The reach IK of reach starts, grasped starts and the reach yaws (None without).
+
+        Built when ``object_yaw="reach"``, ``reference_reach``, ``reach_start`` or
+        ``grasp_start`` needs it.
+        """
+        return self._reach
 
     def reference_world(self) -> tuple[np.ndarray, np.ndarray]:
         """The episode's grasp reference in the world, at the object's current pose.
@@ -753,7 +789,7 @@ class FullBodyGraspEnv(HumanoidEnv):
             ``(21, 3)`` positions of the 16 hand joints (wrist first, in ``HAND_JOINTS`` order)
             and the 5 fingertips, and the ``(16, 3, 3)`` joint rotations.
         """
-        pos, rot = self._object_pose()
+        pos, rot = self.object_pose()
         local = self._ref_points_obj[self.ref_index] + self._ref_noise
         return reference_in_world(local, pos, rot), rot @ self._ref_rot_obj[self.ref_index]
 
@@ -821,7 +857,7 @@ class FullBodyGraspEnv(HumanoidEnv):
 
     def _pose_reach_start(self, q: np.ndarray, retreat: float) -> None:
         """Move spine and right arm to the reference's pre-grasp (kept if accepted)."""
-        pos, rot = self._object_pose()
+        pos, rot = self.object_pose()
         points = reference_in_world(self._ref_points, pos, rot)
         reached = self._reach.pose(q, points, pos, retreat)
         if reached is None:
@@ -843,7 +879,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         self._place_table(q[self._obj_qadr : self._obj_qadr + 2])
         d.qpos[:] = q
         mujoco.mj_kinematics(m, d)
-        pos, rot = self._object_pose()
+        pos, rot = self.object_pose()
         reached = self._reach.pose(q, reference_in_world(self._ref_points_obj[self.ref_index],
                                    pos, rot), pos, 0.0, check_penetration=False)  # fmt: skip
         if reached is None:
@@ -879,7 +915,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         mujoco.mj_kinematics(self.model, self.data)
 
     def _make_trajectory(self, rng: np.random.Generator) -> Trajectory:
-        pos, rot = self._object_pose()
+        pos, rot = self.object_pose()
         wrist0 = (self._ref_points @ rot.T + pos)[0]  # reference_in_world(), the wrist
         if self.fixed_trajectory is not None:
             traj = self.fixed_trajectory
@@ -897,7 +933,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         # NOTE: plain lists (never edited in place): the jerk is plain-float arithmetic.
         self._wrist_hist = [*self._wrist_hist[1:], wrist.tolist()]
         traj = self.trajectory
-        if self.target_index < len(traj) and (self.target_index or self._manipulating()):
+        if self.target_index < len(traj) and (self.target_index or self.manipulating()):
             d = wrist - traj.wrist_targets[self.target_index]
             r = self.reward_config.target_reached_radius
             if float(d @ d) <= r * r:  # target_reached()
@@ -905,7 +941,7 @@ class FullBodyGraspEnv(HumanoidEnv):
                 self.target_index += 1
                 self._set_targets()
 
-    def _manipulating(self) -> bool:
+    def manipulating(self) -> bool:
         """Whether the first target may count (``trajectory_start``).
 
         With ``"lifted"``: the object held off its support (lifted more than
@@ -918,6 +954,16 @@ class FullBodyGraspEnv(HumanoidEnv):
             return False
         return bool(self.hand_object_contacts().any())
 
+    @property
+    def root_target(self) -> np.ndarray:
+        """The active root target ``t_b`` of the trajectory (world, read-only)."""
+        return self._step_targets[0]
+
+    @property
+    def wrist_target(self) -> np.ndarray:
+        """The active wrist target ``t_h`` of the trajectory (world, read-only)."""
+        return self._step_targets[1]
+
     def _targets(self) -> tuple[np.ndarray, np.ndarray]:
         i = min(self.target_index, len(self.trajectory) - 1)
         return self.trajectory.root_targets[i], self.trajectory.wrist_targets[i]
@@ -925,6 +971,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     def _set_targets(self) -> None:
         # NOTE: a new array per target (never written in place): snapshots keep theirs.
         self._step_targets = np.array(self._targets())
+        self._step_targets.setflags(write=False)
 
     def _snapshot(self) -> GraspSnapshot:
         src = self._frame.array()

@@ -5,6 +5,7 @@ The environments and the evaluation script only wire these together; :mod:`.tabl
 the paper's Table 2 layout in display units.
 """
 
+from hoi_envs.metrics.broad_phase import FclBroadPhase, grid_reach
 from hoi_envs.metrics.contact import CONTACT_THRESHOLD, contact_ratio, signed_distance
 from hoi_envs.metrics.grasp import GRASP_HOLD_S, SUPPORT_TOLERANCE, grasp_success_from_track
 from hoi_envs.metrics.ground import (
@@ -33,7 +34,6 @@ from hoi_envs.metrics.hand_shapes import (
 from hoi_envs.metrics.interpenetration import (
     DEFAULT_VOXEL_PITCH,
     EVAL_FRAMES,
-    FclBroadPhase,
     Interpenetration,
     approach_frames,
     interpenetration,
@@ -100,6 +100,7 @@ __all__ = [
     "foot_skating",
     "gaussian_smooth",
     "grasp_success_from_track",
+    "grid_reach",
     "ground_distance",
     "interpenetration",
     "lowest_heights",

@@ -79,3 +79,110 @@ def grasp_success_from_track(
     lowest = track[:needed] - float(lowest_offset)
     support = float(ground_z) if table_height is None else float(table_height)
     return bool(np.all(lowest > support + tolerance))
+
+
+# --------------------------------------------------------------------------- simulated grasps
+# The figures of a physics rollout, decided from the simulated track itself: the env's
+# per-step grasp status, a rollout's summary, the hand-object report, the synthesis output
+# and the evaluation protocol all call these, so they agree on every episode.
+
+CARRY_HEIGHT: Final[float] = 0.10
+"""Height (m) above its start at which a held object counts as *carried*.
+
+Ours, for figures from grasped starts: there a hand held still raises the object by 2-7 cm
+as hand and arm settle under their PD targets (measured on the four default objects), enough
+for the 1 cm lift of a grasp success, and random actions fling it up to 8 cm without
+holding it; 10 cm with hand contact is a lift neither does."""
+
+
+def held_off_table(
+    object_z: float, object_z0: float, hand_touches: bool, on_support: bool = False
+) -> bool:
+    """Whether the object is lifted off its support with the hand on it.
+
+    Lifted: its centre more than :data:`SUPPORT_TOLERANCE` above its starting height and
+    touching no support (an object tipped onto an edge raises its centre but still rests
+    on the table).
+
+    Args:
+        object_z: Height of the object's centre (m).
+        object_z0: Its height at the start of the episode (m).
+        hand_touches: Whether any hand body touches the object.
+        on_support: Whether the object touches the table or the floor.
+    """
+    return bool(hand_touches and not on_support and object_z - object_z0 > SUPPORT_TOLERANCE)
+
+
+def hold_frames(fps: float, hold_s: float = GRASP_HOLD_S) -> int:
+    """Consecutive frames a held object must last: ``ceil(hold_s * fps) + 1``.
+
+    The same count as :func:`grasp_success_from_track` (``hold_s`` spans that many frames).
+    """
+    return int(np.ceil(check_positive(hold_s, "hold_s") * check_positive(fps, "fps") - 1e-9)) + 1
+
+
+def longest_run(mask: np.ndarray) -> int:
+    """Length of the longest stretch of consecutive ``True`` in ``mask`` (0 when none)."""
+    m = np.asarray(mask, dtype=bool).ravel()
+    if not m.any():
+        return 0
+    edges = np.flatnonzero(np.diff(np.r_[0, m.astype(np.int8), 0]))
+    return int(np.max(edges[1::2] - edges[::2]))
+
+
+def _bool_track(track: np.ndarray | None, name: str, n: int, default: bool) -> np.ndarray:
+    if track is None:
+        return np.full(n, default)
+    out = np.asarray(track, dtype=bool)
+    if out.shape != (n,):
+        raise ValueError(f"{name} must be a ({n},) track beside object_z, got {out.shape}")
+    return out
+
+
+def _z_track(object_z: np.ndarray) -> np.ndarray:
+    z = as_array(object_z, "object_z", shape="(T,)", ndims=(1,))
+    if not len(z):
+        raise ValueError("object_z must be a non-empty (T,) track")
+    return z
+
+
+def held_frames_mask(
+    object_z: np.ndarray, hand_contact: np.ndarray, on_support: np.ndarray | None = None
+) -> np.ndarray:
+    """``(T,)`` frames in which the object is held off its support (:func:`held_off_table`).
+
+    Args:
+        object_z: ``(T,)`` heights of the object's centre; frame 0 is its start.
+        hand_contact: ``(T,)`` whether any hand body touches the object.
+        on_support: ``(T,)`` whether the object touches the table or the floor (None:
+            unknown, decided by height alone).
+    """
+    z = _z_track(object_z)
+    contact = _bool_track(hand_contact, "hand_contact", len(z), True)
+    support = _bool_track(on_support, "on_support", len(z), False)
+    return contact & ~support & (z - z[0] > SUPPORT_TOLERANCE)
+
+
+def held_grasp_success(
+    object_z: np.ndarray,
+    hand_contact: np.ndarray,
+    fps: float,
+    hold_s: float = GRASP_HOLD_S,
+    on_support: np.ndarray | None = None,
+) -> bool:
+    """Grasp success of a simulated episode (paper 5.2.2).
+
+    The object was lifted off the table and held for ``hold_s`` without dropping: some
+    :func:`hold_frames` consecutive frames of :func:`held_frames_mask`.
+    """
+    held = held_frames_mask(object_z, hand_contact, on_support)
+    return longest_run(held) >= hold_frames(fps, hold_s)
+
+
+def carried_seconds(
+    object_z: np.ndarray, hand_contact: np.ndarray, fps: float, height: float = CARRY_HEIGHT
+) -> float:
+    """Longest stretch (s) in which the object was ``height`` above its start, in hand."""
+    z = _z_track(object_z)
+    contact = _bool_track(hand_contact, "hand_contact", len(z), True)
+    return longest_run(contact & (z - z[0] > height)) / check_positive(fps, "fps")

@@ -7,11 +7,22 @@
   inside both. Voxel centres lie on a world-aligned lattice ``(k + 1/2) * pitch``, so pieces
   of the hand share voxels and their overlaps are not counted twice.
 
-Cost control, cheapest first: per hand piece an AABB test against the object and a
-bounding-sphere test against the object's SDF; optionally an FCL broad phase
-(:class:`FclBroadPhase`); then hand containment on the piece's voxels (analytic for
-primitives and convex pieces) and the object SDF evaluated coarse-to-fine (blocks of
-``4^3`` voxels wholly inside / outside the object are decided from one lookup).
+Which library computes what: FCL (python-fcl) answers collision and distance between solid
+convex geometry -- the hand's pieces and the object's convex collision pieces
+(:class:`~hoi_envs.metrics.broad_phase.FclBroadPhase`) -- and so decides which hand pieces
+are measured; the object's
+signed-distance grid (:class:`~hoi_envs.metrics.sdf.ObjectSDF`) gives the depth ID and, voxel
+by voxel, the volume IV. FCL's own penetration depth is never used (see
+:class:`FclBroadPhase`).
+
+Cost control, cheapest first (:func:`measured_pieces`): per hand piece an AABB test against
+the object and a bounding-sphere test against the object's SDF; then, when given, the FCL
+stage (:class:`FclBroadPhase`: the piece within the grid's reach of a convex object piece);
+then hand containment on the piece's voxels (analytic for primitives and convex pieces) and
+the object SDF evaluated coarse-to-fine (blocks of ``4^3`` voxels wholly inside / outside the
+object are decided from one lookup; the blocks lie on a world-aligned lattice too, so a
+voxel's answer does not depend on which other pieces are measured). The evaluation protocol
+(:mod:`hoi_envs.metrics.protocol`) runs the FCL stage by default.
 
 Protocol helpers pick the evaluated frames: :func:`approach_frames` (last five frames of
 the approach) and :func:`manipulation_frames` (five evenly spaced frames), averaged with
@@ -24,13 +35,13 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Final
 
-import fcl
 import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
 from hoi_envs.metrics._validation import check_positive
-from hoi_envs.metrics.hand_shapes import ConvexPiece, HandShape, MeshShape, as_hand_shapes
+from hoi_envs.metrics.broad_phase import FclBroadPhase
+from hoi_envs.metrics.hand_shapes import HandShape, MeshShape, as_hand_shapes
 from hoi_envs.metrics.sdf import ObjectSDF, validate_points
 
 DEFAULT_VOXEL_PITCH: Final[float] = 0.002
@@ -59,46 +70,6 @@ class Interpenetration:
     def as_dict(self) -> dict[str, float]:
         """Returns the fields as a plain dict (for JSON)."""
         return asdict(self)
-
-
-class FclBroadPhase:
-    """Boolean hand-object overlap test with python-fcl on *solid convex* geometry.
-
-    NOTE: FCL's penetration depth between meshes (BVH-BVH) is unreliable (it
-    overestimates several-fold) and its ``distance`` returns -1 for colliding pairs, so
-    only the boolean collision result is used here, never a depth. Also, BVH (triangle
-    soup) models only collide *surfaces*: a finger fully inside an object mesh would not
-    collide. The object is therefore represented by convex solids (its convex hull by
-    default, or the given convex decomposition), which makes the test conservative: no
-    collision with the hull implies no penetration.
-    """
-
-    def __init__(
-        self, object_mesh: trimesh.Trimesh, convex_pieces: Sequence[trimesh.Trimesh] | None = None
-    ) -> None:
-        """Builds FCL convex objects of the object in its own frame.
-
-        Args:
-            object_mesh: Object mesh (object frame); its hull is used without pieces.
-            convex_pieces: Optional convex decomposition of the object (object frame).
-        """
-        meshes = [object_mesh] if not convex_pieces else list(convex_pieces)
-        self._objects = [ConvexPiece.from_trimesh(m).fcl_object() for m in meshes]
-        self._request = fcl.CollisionRequest()
-
-    def set_object_pose(self, rotation: np.ndarray, translation: np.ndarray) -> None:
-        """Places the object in the world."""
-        tf = fcl.Transform(np.asarray(rotation, float), np.asarray(translation, float))
-        for obj in self._objects:
-            obj.setTransform(tf)
-
-    def collides(self, shape: HandShape) -> bool:
-        """Whether the solid ``shape`` overlaps any solid object piece."""
-        hand = shape.fcl_object()
-        return any(
-            fcl.collide(hand, obj, self._request, fcl.CollisionResult()) > 0
-            for obj in self._objects
-        )
 
 
 def _world_aabb(sdf: ObjectSDF, rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
@@ -181,6 +152,76 @@ def _mesh_contains_voxels(shape: MeshShape, idx: np.ndarray, lo: np.ndarray, pit
     return result
 
 
+def _pose(rotation: np.ndarray | None, translation: np.ndarray | None):
+    rot = np.eye(3) if rotation is None else np.asarray(rotation, float)
+    trans = np.zeros(3) if translation is None else np.asarray(translation, float)
+    if rot.shape != (3, 3) or trans.shape != (3,):
+        raise ValueError(
+            f"object_rotation must be (3, 3) and object_translation (3,), got {rot.shape}, "
+            f"{trans.shape}"
+        )
+    return rot, trans
+
+
+def _measured(
+    shapes: Sequence[HandShape],
+    object_sdf: ObjectSDF,
+    rot: np.ndarray,
+    trans: np.ndarray,
+    broad_phase: FclBroadPhase | None,
+) -> list[int]:
+    obj_box = _world_aabb(object_sdf, rot, trans)
+    slack = 0.5 * float(object_sdf.spacing.max())
+    kept, posed = [], False
+    for i, shape in enumerate(shapes):
+        box = shape.aabb()
+        if np.any(box[0] > obj_box[1]) or np.any(box[1] < obj_box[0]):
+            continue
+        centre, radius = shape.bounding_sphere()
+        centre_sdf = object_sdf.query_world(centre[None], rot, trans)[0]
+        if centre_sdf > radius + slack:
+            continue
+        # A piece whose centre the grid puts inside the object holds a point the grid counts
+        # as inside: it is measured without asking FCL.
+        if broad_phase is not None and centre_sdf >= 0.0:
+            if not posed:
+                broad_phase.set_object_pose(rot, trans)
+                posed = True
+            if not broad_phase.within_margin(shape):
+                continue
+        kept.append(i)
+    return kept
+
+
+def measured_pieces(
+    hand: object,
+    object_sdf: ObjectSDF,
+    *,
+    object_rotation: np.ndarray | None = None,
+    object_translation: np.ndarray | None = None,
+    broad_phase: FclBroadPhase | None = None,
+) -> list[int]:
+    """Indices of the hand pieces that :func:`interpenetration` measures (voxels, depth).
+
+    A piece is skipped when its AABB misses the object's, when its bounding sphere lies
+    outside the object by the SDF, or, with ``broad_phase``, when FCL finds it farther than
+    the broad phase's margin from every convex object piece.
+
+    Args:
+        hand: The posed hand, as for :func:`interpenetration`.
+        object_sdf: The object's signed-distance grid (object frame).
+        object_rotation: ``(3, 3)`` object-to-world rotation (default identity).
+        object_translation: ``(3,)`` object position (default origin).
+        broad_phase: Optional :class:`FclBroadPhase` of the same object; asked only about
+            pieces whose centre the grid puts outside the object (the others are kept).
+
+    Returns:
+        Indices into :func:`~hoi_envs.metrics.hand_shapes.as_hand_shapes` of ``hand``.
+    """
+    rot, trans = _pose(object_rotation, object_translation)
+    return _measured(as_hand_shapes(hand), object_sdf, rot, trans, broad_phase)
+
+
 def interpenetration(
     hand: object,
     object_sdf: ObjectSDF,
@@ -199,13 +240,15 @@ def interpenetration(
             from :mod:`hoi_envs.metrics.hand_shapes`, or a sequence of shapes / convex
             trimesh pieces (analytic containment, a few ms per frame).
         object_sdf: The object's signed-distance grid (object frame).
-        points: ``(N, 3)`` hand vertices for the depth; default: each piece's
+        points: ``(N, 3)`` hand vertices for the depth; default: each measured piece's
             ``surface_points()`` (mesh vertices for a mesh hand).
         pitch: Voxel edge (m) of the volume estimate.
         object_rotation: ``(3, 3)`` object-to-world rotation (default identity).
         object_translation: ``(3,)`` object position (default origin).
-        broad_phase: Optional :class:`FclBroadPhase` of the same object; its pose is set
-            from ``object_rotation`` / ``object_translation`` here.
+        broad_phase: Optional :class:`FclBroadPhase` of the same object (FCL decides which
+            pieces are measured, :func:`measured_pieces`); its pose is set from
+            ``object_rotation`` / ``object_translation`` once a piece reaches it. Built with
+            :meth:`FclBroadPhase.for_sdf` of ``object_sdf`` it leaves the result unchanged.
 
     Returns:
         The :class:`Interpenetration` (m^3, m).
@@ -215,31 +258,14 @@ def interpenetration(
     """
     shapes = as_hand_shapes(hand)
     pitch = check_positive(pitch, "pitch")
-    rot = np.eye(3) if object_rotation is None else np.asarray(object_rotation, float)
-    trans = np.zeros(3) if object_translation is None else np.asarray(object_translation, float)
-    if rot.shape != (3, 3) or trans.shape != (3,):
-        raise ValueError(
-            f"object_rotation must be (3, 3) and object_translation (3,), got {rot.shape}, "
-            f"{trans.shape}"
-        )
-    if broad_phase is not None:
-        broad_phase.set_object_pose(rot, trans)
+    rot, trans = _pose(object_rotation, object_translation)
     obj_box = _world_aabb(object_sdf, rot, trans)
-    slack = 0.5 * float(object_sdf.spacing.max())
-
     active = []
-    for shape in shapes:
-        box = shape.aabb()
-        if np.any(box[0] > obj_box[1]) or np.any(box[1] < obj_box[0]):
-            continue
-        centre, radius = shape.bounding_sphere()
-        if object_sdf.query_world(centre[None], rot, trans)[0] > radius + slack:
-            continue
-        if broad_phase is not None and not broad_phase.collides(shape):
-            continue
+    for i in _measured(shapes, object_sdf, rot, trans, broad_phase):
+        box = shapes[i].aabb()
         i_lo = np.ceil(np.maximum(box[0], obj_box[0]) / pitch - 0.5).astype(np.int64)
         i_hi = np.floor(np.minimum(box[1], obj_box[1]) / pitch - 0.5).astype(np.int64)
-        active.append((shape, i_lo, i_hi))
+        active.append((shapes[i], i_lo, i_hi))
 
     if points is None:
         depth_points = [s.surface_points() for s, _, _ in active]
@@ -254,7 +280,8 @@ def interpenetration(
     if not active:
         return Interpenetration(volume=0.0, depth=depth)
     # One boolean lattice over all pieces: union without sorting, shared voxels count once.
-    lo = np.min([a for _, a, _ in active], axis=0)
+    # Its origin is a multiple of the block size, so blocks lie on a world-aligned lattice.
+    lo = np.min([a for _, a, _ in active], axis=0) // _BLOCK * _BLOCK
     hi = np.max([b for _, _, b in active], axis=0)
     dims = -(-(hi - lo + 1) // _BLOCK) * _BLOCK
     occ = np.zeros(dims, dtype=bool)

@@ -11,12 +11,25 @@ metric pure functions of :mod:`hoi_envs.metrics` are evaluated on what that give
   bodies (right wrist + fingers) for the contact ratio CR and the depth ID;
 * the solid hand of the interpenetration volume IV is the union of the hand geoms
   (:func:`~hoi_envs.metrics.shapes_from_mujoco`), the object is a signed-distance grid
-  (:class:`~hoi_envs.metrics.ObjectSDF`, cached on disk per object) posed per frame;
+  (:class:`~hoi_envs.metrics.ObjectSDF`, cached on disk per object) posed per frame. FCL
+  computes collision and distance: each hand piece against the object's convex collision
+  pieces (the asset's convex decomposition, ``ObjectAsset.collision_meshes``;
+  :class:`~hoi_envs.metrics.FclBroadPhase`), which decides the pieces that are measured
+  (:attr:`EvaluationConfig.fcl_broad_phase`); the SDF grid gives the depth ID and the voxel
+  count of IV, with or without that stage the same figures. CR and the contact of the phase
+  split stay one SDF lookup of all hand points per frame: choosing their candidates by FCL
+  distance (within 5 mm) gives the same CR but costs more than the lookup;
 * the phase split: the approach runs up to and including the first frame with hand-object
   contact (a hand vertex within 5 mm), or up to the first frame the record's ``phase``
   reaches GRASP, or up to a given index; the manipulation phase is the rest. IV/ID use
   the last five approach frames and five evenly spaced manipulation frames, GD/FS/CR all
-  frames of a phase, TTR the manipulation phase (when the record has wrist targets);
+  frames of a phase, TTR the manipulation phase (when the record has wrist targets; with
+  their activation frames, all of them count: :func:`~hoi_envs.metrics.targets_reached`);
+* grasp success of a physics rollout (a record with the simulation's ``hand_contact``):
+  decided from the simulated track itself with
+  :func:`~hoi_envs.metrics.grasp.held_grasp_success`, the rule the env and the rollout
+  summaries use (lifted off the table and held 0.5 s); ``info.grasp.method`` is
+  ``"simulation"``;
 * grasp success for kinematic motions (appendix C.1): the last frame with hand-object
   contact is initialised in simulation *without the table*, the PD targets are the frame's
   hinge angles, and for 0.5 s the object must not drop to the ground
@@ -24,7 +37,7 @@ metric pure functions of :mod:`hoi_envs.metrics` are evaluated on what that give
   :data:`~hoi_envs.metrics.grasp_test.GRASP_MAX_DROP`. NOTE: we hold the pelvis in place
   during this test (:attr:`EvaluationConfig.grasp_fix_root`): a kinematic pose that floats
   or penetrates the floor would otherwise fall or be thrown by ground contacts, failing
-  the grasp for reasons that are not the grasp's.
+  the grasp for reasons that are not the grasp's. ``info.grasp.method`` is ``"hold_test"``.
 
 With the user's own SMPL-X model file (``smplx_model``, never shipped), the "vertices" are
 the paper's: the SMPL-X mesh posed by linear blend skinning of the record's parameters and
@@ -63,6 +76,8 @@ from hoi_envs.metrics import (
     DEFAULT_VOXEL_PITCH,
     EVAL_FRAMES,
     GRASP_HOLD_S,
+    FclBroadPhase,
+    Interpenetration,
     MeshShape,
     approach_frames,
     foot_skating,
@@ -83,6 +98,7 @@ from hoi_envs.metrics.aggregation import (
     aggregate,
     nan_metrics,
 )
+from hoi_envs.metrics.grasp import held_grasp_success
 from hoi_envs.metrics.grasp_test import GRASP_MAX_DROP, hold_test
 from hoi_envs.metrics.object_sdf import object_sdf
 from hoi_envs.metrics.smplx_vertices import SMPLXVertices
@@ -112,6 +128,12 @@ class EvaluationConfig:
             docstring).
         grasp_max_drop: See :data:`~hoi_envs.metrics.grasp_test.GRASP_MAX_DROP`.
         sample_seed: Seed of the surface samples (same seed, same points).
+        fcl_broad_phase: Test each hand piece against the object's convex collision pieces
+            with FCL before the SDF grid measures it (:class:`~hoi_envs.metrics.FclBroadPhase`
+            with the grid's reach as margin); off, only the AABB and bounding-sphere tests
+            pick the pieces. IV and ID are the same either way. On by default: FCL skips the
+            voxel work of pieces near, but not touching, the object, at about the cost of
+            the cheap tests alone (``benchmarks/metrics_cost.py``).
     """
 
     sdf_resolution: int = DEFAULT_RESOLUTION
@@ -123,6 +145,7 @@ class EvaluationConfig:
     grasp_fix_root: bool = True
     grasp_max_drop: float = GRASP_MAX_DROP
     sample_seed: int = 0
+    fcl_broad_phase: bool = True
 
 
 # --------------------------------------------------------------------------- smoothing
@@ -178,8 +201,16 @@ class MotionEvaluator:
             parameters and ``betas`` (module docstring); otherwise surface points of the
             simulated humanoid's geoms.
 
+    Attributes:
+        broad_phase: The FCL stage of IV / ID (:class:`~hoi_envs.metrics.FclBroadPhase` of
+            the object's convex collision pieces), None when
+            :attr:`EvaluationConfig.fcl_broad_phase` is off.
+
     Raises:
         SMPLXModelError: If ``smplx_model`` is given but not a valid SMPL-X model file.
+        ValueError: If the FCL stage is on and a convex collision piece of ``obj`` is
+            degenerate (flat, fewer than 4 vertices); the message names the object and the
+            piece index.
     """
 
     def __init__(
@@ -194,12 +225,19 @@ class MotionEvaluator:
         self.body = body or neutral_body()
         self.config = config or EvaluationConfig()
         cfg = self.config
+        self.sdf = object_sdf(obj, cfg.sdf_resolution, sdf_cache_dir)
+        # NOTE: built before the scenes, so a degenerate collision piece is reported by
+        # name and index here rather than by the MuJoCo compiler.
+        self.broad_phase = (
+            FclBroadPhase.for_sdf(self.sdf, obj.load_collision_meshes(), name=obj.name)
+            if cfg.fcl_broad_phase
+            else None
+        )
         self.model = build_scene(SceneConfig(variant="full", body=self.body, object=obj))
         self.data = mujoco.MjData(self.model)
         self.grasp_model = build_scene(
             SceneConfig(variant="full", body=self.body, object=obj, table=False)
         )
-        self.sdf = object_sdf(obj, cfg.sdf_resolution, sdf_cache_dir)
         m = self.model
         density, seed = cfg.surface_density, cfg.sample_seed
         self.body_samples = sample_geom_surface_points(
@@ -269,27 +307,47 @@ class MotionEvaluator:
             "obj_pos": pos,
         }
 
+    def frame_interpenetration(
+        self,
+        qpos: np.ndarray,
+        hand_points: np.ndarray,
+        object_rotation: np.ndarray,
+        object_translation: np.ndarray,
+    ) -> Interpenetration:
+        """IV and ID of one frame, as the protocol measures each evaluated frame.
+
+        Args:
+            qpos: ``(nq,)`` state of the evaluation scene (poses the hand geoms).
+            hand_points: ``(Nh, 3)`` world hand points of the frame (:meth:`replay`'s
+                ``hand``): the vertices of ID, and with ``smplx_model`` the hand mesh.
+            object_rotation: ``(3, 3)`` object-to-world rotation.
+            object_translation: ``(3,)`` object position.
+        """
+        if self.smplx is not None:
+            mesh = trimesh.Trimesh(hand_points, self.smplx.hand_faces, process=False)
+            shapes: Any = MeshShape(mesh)
+        else:
+            m, d = self.model, self.data
+            d.qpos[:] = qpos
+            mujoco.mj_kinematics(m, d)
+            shapes = shapes_from_mujoco(m, d, self.hand_geoms)
+        return interpenetration(
+            shapes,
+            self.sdf,
+            points=hand_points,
+            pitch=self.config.voxel_pitch,
+            object_rotation=object_rotation,
+            object_translation=object_translation,
+            broad_phase=self.broad_phase,
+        )
+
     def _interpenetration(self, replay: dict[str, np.ndarray], frames: np.ndarray) -> tuple:
-        m, d = self.model, self.data
-        results = []
-        for t in frames:
-            if self.smplx is not None:
-                mesh = trimesh.Trimesh(replay["hand"][t], self.smplx.hand_faces, process=False)
-                shapes: Any = MeshShape(mesh)
-            else:
-                d.qpos[:] = replay["qpos"][t]
-                mujoco.mj_kinematics(m, d)
-                shapes = shapes_from_mujoco(m, d, self.hand_geoms)
-            results.append(
-                interpenetration(
-                    shapes,
-                    self.sdf,
-                    points=replay["hand"][t],
-                    pitch=self.config.voxel_pitch,
-                    object_rotation=replay["obj_rot"][t],
-                    object_translation=replay["obj_pos"][t],
-                )
+        results = [
+            self.frame_interpenetration(
+                replay["qpos"][t], replay["hand"][t], replay["obj_rot"][t], replay["obj_pos"][t]
             )
+            for t in frames
+        ]
         mean = mean_interpenetration(results)
         return mean.volume, mean.depth
 
@@ -327,7 +385,13 @@ class MotionEvaluator:
         return n if not hit.size else int(hit[0]) + 1
 
     def _phase_metrics(
-        self, record: MotionRecord, rep: dict[str, np.ndarray], start: int, end: int, approach: bool
+        self,
+        record: MotionRecord,
+        rep: dict[str, np.ndarray],
+        start: int,
+        end: int,
+        approach: bool,
+        info: dict[str, Any] | None = None,
     ) -> dict[str, float]:
         keys = APPROACH_METRICS if approach else MANIPULATION_METRICS
         out = nan_metrics(keys)
@@ -349,6 +413,8 @@ class MotionEvaluator:
             else:
                 res = targets_reached(rep["wrist"][sl], record.wrist_targets, record.fps)
             out["ttr"] = res.ttr
+            if info is not None:
+                info["targets_reached"] = {"reached": res.n_success, "given": res.n_targets}
         return out
 
     def evaluate(
@@ -365,7 +431,9 @@ class MotionEvaluator:
             record: The motion (with object poses).
             approach_end: End (exclusive) of the approach phase; default from the record's
                 phase or the first hand-object contact.
-            grasp_frame: Frame of the grasp test; default the last frame with contact.
+            grasp_frame: Frame of the grasp test; default the last frame with contact. Not
+                used for a physics rollout's record (one with ``hand_contact``), whose grasp
+                success is decided from its simulated track.
             smooth_sigma: Gaussian smoothing (frames) applied first; 0 for none.
 
         Returns:
@@ -373,6 +441,19 @@ class MotionEvaluator:
             cr, ttr}, "info": {...}}`` in SI units (m, m^3, fractions); NaN where a metric
             is undefined (e.g. an empty manipulation phase, TTR without targets).
         """
+        simulated = record.hand_contact is not None and record.has_object
+        # NOTE: a simulated grasp is a fact of the simulation: it is decided on the track
+        # as simulated, before any smoothing of the motion.
+        sim_success = (
+            held_grasp_success(
+                record.object_transl[:, 2],
+                record.hand_contact,
+                record.fps,
+                on_support=record.on_support,
+            )
+            if simulated
+            else None
+        )
         if smooth_sigma:
             record = smooth_record(record, smooth_sigma)
         rep = self.replay(record)
@@ -380,18 +461,23 @@ class MotionEvaluator:
         contact_frames = rep["hand_sdf"] <= self.config.contact_threshold
         in_contact = contact_frames.any(axis=1)
         split = self.phase_split(record, in_contact, approach_end)
+        targets: dict[str, Any] = {}
         approach = self._phase_metrics(record, rep, 0, split, approach=True)
-        manipulation = self._phase_metrics(record, rep, split, n, approach=False)
+        manipulation = self._phase_metrics(record, rep, split, n, approach=False, info=targets)
         contacts = np.flatnonzero(in_contact)
-        if grasp_frame is None and contacts.size:
+        if grasp_frame is None and contacts.size and not simulated:
             grasp_frame = int(contacts[-1])
         grasp: dict[str, Any] = {"frame": grasp_frame}
-        if grasp_frame is None:
-            grasp.update(success=False, reason="no hand-object contact in the motion")
+        if simulated:
+            grasp.update(method="simulation", success=bool(sim_success))
+        elif grasp_frame is None:
+            grasp.update(
+                method="hold_test", success=False, reason="no hand-object contact in the motion"
+            )
         else:
             if not 0 <= int(grasp_frame) < n:
                 raise ValueError(f"grasp_frame must be in [0, {n}), got {grasp_frame}")
-            grasp.update(self.grasp_test(rep["qpos"][int(grasp_frame)]))
+            grasp.update(method="hold_test", **self.grasp_test(rep["qpos"][int(grasp_frame)]))
         approach["success"] = float(grasp["success"])
         gd_parts = {
             phase: ground_distance(rep["lowest_z"][sl]).as_dict() if sl.stop > sl.start else None
@@ -406,6 +492,7 @@ class MotionEvaluator:
             "manipulation_frames": [split, n],
             "first_contact_frame": int(contacts[0]) if contacts.size else None,
             "grasp": grasp,
+            **targets,
             "ground_distance": gd_parts,
             "vertices": "smplx_mesh" if self.smplx is not None else "sim_geoms",
             "config": asdict(self.config),

@@ -5,7 +5,11 @@ The manipulation task shows the agent one target of a trajectory at a time. A ta
 :data:`TARGET_WINDOW_S` after the target was activated; otherwise it is a failure. Either
 way the next target is activated (in the sequential protocol: on the frame after the
 target was reached, or on the frame after its window closed).
-``TTR = N_success / N_total``.
+
+``TTR = N_reached / N_given``: the share of the trajectory's targets reached. Every target
+the trajectory gives counts, so a target the episode never activated (it ended first, or
+the agent never got past an earlier target) and a target whose window the track cuts short
+count as not reached, as a missed one does.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ TARGET_WINDOW_S: Final[float] = 0.2
 """Time (s) after activation within which a target must be reached (paper: 0.2 s)."""
 
 NOT_EVALUATED: Final[int] = -1
-"""Status of a target the track ended before deciding (not counted in ``N_total``)."""
+"""Status of a target the track ended before deciding, or never activated (not reached)."""
 
 
 @dataclass(frozen=True)
@@ -32,16 +36,17 @@ class TargetsReached:
     """Result of :func:`targets_reached`.
 
     Attributes:
-        ttr: ``n_success / n_total`` (NaN when no target was evaluated).
+        ttr: ``n_success / n_targets``.
         n_success: Targets reached in time.
-        n_total: Targets decided (reached, or missed after a full window).
-        status: ``(n,)`` per target: 1 reached, 0 missed, :data:`NOT_EVALUATED` undecided.
+        n_targets: Targets the trajectory gave (all of ``targets``).
+        status: ``(n,)`` per target: 1 reached, 0 missed after a full window,
+            :data:`NOT_EVALUATED` never activated or cut short by the end of the track.
         activation_frames: ``(n,)`` frame each target was activated (-1 if never).
     """
 
     ttr: float
     n_success: int
-    n_total: int
+    n_targets: int
     status: np.ndarray
     activation_frames: np.ndarray
 
@@ -64,18 +69,19 @@ def targets_reached(
         targets: ``(n, 3)`` target positions in activation order.
         fps: Frame rate (Hz).
         start_frames: Optional ``(n,)`` activation frame of every target (as logged by the
-            env). Without it the sequential protocol is replayed: target 0 on frame 0 and
-            each next one on the frame after the previous one was reached or missed.
+            env; -1 for a target the env never activated). Without it the sequential
+            protocol is replayed: target 0 on frame 0 and each next one on the frame after
+            the previous one was reached or missed.
         radius: Reach distance (m).
         window_s: Reach time window (s).
 
     Returns:
         The :class:`TargetsReached`. Targets whose window the track cuts short without a
-        reach are not evaluated (they neither succeed nor fail).
+        reach, and targets never activated, are not reached.
 
     Raises:
-        ValueError: On malformed arrays, non-positive fps/radius/window or start frames
-            that are not ``(n,)`` non-negative integers.
+        ValueError: On malformed arrays, an empty ``targets``, non-positive
+            fps/radius/window or start frames that are not ``(n,)`` integers >= -1.
     """
     w = as_array(wrist, "wrist", shape="(T, 3)", ndims=(2,))
     check_last_dim(w, "wrist", 3, shape="(T, 3)")
@@ -87,10 +93,14 @@ def targets_reached(
     n_frames, n = len(w), len(tg)
     if start_frames is not None:
         starts = np.asarray(start_frames)
-        if starts.shape != (n,) or not np.issubdtype(starts.dtype, np.integer) or starts.min() < 0:
+        if (
+            starts.shape != (n,)
+            or not np.issubdtype(starts.dtype, np.integer)
+            or (n and starts.min() < -1)
+        ):
             raise ValueError(
-                f"start_frames must be ({n},) non-negative integers, got {starts.shape} "
-                f"{starts.dtype}"
+                f"start_frames must be ({n},) integers >= -1 (-1: never activated), got "
+                f"{starts.shape} {starts.dtype}"
             )
 
     status = np.full(n, NOT_EVALUATED, dtype=np.int64)
@@ -99,8 +109,12 @@ def targets_reached(
     for k in range(n):
         if start_frames is not None:
             a = int(starts[k])
+            if a < 0:
+                continue
         if a >= n_frames:
-            break
+            if start_frames is None:
+                break
+            continue
         activation[k] = a
         end = min(a + window, n_frames - 1)
         dist = np.linalg.norm(w[a : end + 1] - tg[k], axis=1)
@@ -114,6 +128,4 @@ def targets_reached(
         elif start_frames is None:
             break
     n_success = int(np.sum(status == 1))
-    n_total = int(np.sum(status >= 0))
-    ttr = n_success / n_total if n_total else float("nan")
-    return TargetsReached(ttr, n_success, n_total, status, activation)
+    return TargetsReached(n_success / n, n_success, n, status, activation)

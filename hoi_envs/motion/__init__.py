@@ -2,6 +2,8 @@
 
 * :mod:`~hoi_envs.motion.clip` -- :class:`MotionClip`, ``.npz`` storage, resampling,
   windows, conversion to ``qpos``;
+* :mod:`~hoi_envs.motion.archive` -- :func:`read_npz`, the one reader of every motion
+  ``.npz`` (a bad file raises one error naming it and what is wrong);
 * :mod:`~hoi_envs.motion.playback` -- features of a clip from the environments' own code;
 * :mod:`~hoi_envs.motion.library` -- the open default library (finger clips, procedural
   body clips, DeepMimic retargets), generated at first use and cached on disk;
@@ -20,6 +22,8 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
+    "NpzFileError": "archive",
+    "read_npz": "archive",
     "ClipFormatError": "clip",
     "MotionClip": "clip",
     "load_npz": "clip",

@@ -68,7 +68,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def _is_file_spec(spec: str) -> bool:
-    return spec.endswith(".npz") or "/" in spec or Path(spec).exists()
+    return spec.endswith((".npz", ".bvh")) or "/" in spec or Path(spec).exists()
 
 
 def _load(spec: str) -> MotionClip:
@@ -103,22 +103,23 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def _cmd_render(args: argparse.Namespace) -> int:
     from hoi_envs.motion.playback import clip_states, playback_env
-    from hoi_envs.util.rendering import FollowCamera, make_renderer, render_frame, write_video
+    from hoi_envs.util.rendering import FollowCamera, VideoWriter, make_renderer, render_frame
 
+    if args.every < 1:
+        raise ValueError(f"--every must be a whole number >= 1, got {args.every}")
     clip = _load(args.clip)
     env = playback_env(clip.category)
     qpos, qvel, _ = clip_states(clip, clip.category)
     camera = FollowCamera(**HAND_CAMERA) if clip.category == "hand" else FollowCamera()
     renderer = make_renderer(env.model, args.width, args.height)
-    frames = []
     try:
-        for t in range(0, qpos.shape[0], args.every):
-            env.set_state(qpos[t], qvel[t])
-            frames.append(render_frame(renderer, env.data, camera))
+        with VideoWriter(args.out, clip.fps / args.every) as video:
+            for t in range(0, qpos.shape[0], args.every):
+                env.set_state(qpos[t], qvel[t])
+                video.append(render_frame(renderer, env.data, camera))
     finally:
         renderer.close()
-    codec = write_video(frames, args.out, clip.fps / args.every)
-    print(f"wrote {args.out}: {len(frames)} frames, {codec}")
+    print(f"wrote {args.out}: {video.frames} frames, {video.codec}")
     return 0
 
 

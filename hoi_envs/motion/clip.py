@@ -30,6 +30,7 @@ from typing import Final, NamedTuple
 import mujoco
 import numpy as np
 
+from hoi_envs.motion.archive import NpzFileError, read_npz
 from hoi_envs.util.io import write_npz
 from hoi_envs.util.rotations import axis_angle_to_quat, quat_normalize, quat_to_axis_angle
 from smplx_assets.humanoid.mjcf import CANONICAL_TO_WORLD_QUAT
@@ -214,54 +215,72 @@ def save_npz(clip: MotionClip, path: str | os.PathLike) -> Path:
     return write_npz(path, **arrays)
 
 
+def _format_hint(arrays: dict[str, np.ndarray]) -> str:
+    """What a file lacking the clip keys is instead, when its keys tell (else ``""``)."""
+    if {"transl", "global_orient", "body_pose"} <= set(arrays):
+        return (
+            "; this file is an SMPL-X motion (hoi_envs.motion.export's format), which "
+            "`python -m hoi_agents.render --motion` and `python -m hoi_agents.evaluate "
+            "--motion` read"
+        )
+    return ""
+
+
+def _scalar(where: str, arrays: dict[str, np.ndarray], key: str, kind: type) -> int | float:
+    try:
+        return kind(np.asarray(arrays[key]).reshape(()))
+    except (TypeError, ValueError) as exc:
+        raise ClipFormatError(
+            f"{where}: {key!r} must be a single number, got {arrays[key]!r}"
+        ) from exc
+
+
 def load_npz(path: str | os.PathLike) -> MotionClip:
     """Read a clip written by :func:`save_npz`.
 
     Raises:
-        ClipFormatError: Naming the file and the key, on a missing key, an unsupported
-            version, wrong shapes, non-finite values, zero frames or unknown joints.
-        FileNotFoundError: If the file does not exist.
+        ClipFormatError: Naming the file and the key, on a file that is not a readable
+            ``.npz`` (empty, truncated, corrupt, a BVH or other text file: the message says
+            which, and how to import a BVH), a missing key, an unsupported version, wrong
+            shapes, non-finite values, zero frames or unknown joints.
+        FileNotFoundError: If the file does not exist or is a directory.
     """
     path = Path(path)
     where = f"clip file {path}"
     try:
-        npz = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        if not path.exists():
-            raise FileNotFoundError(f"{where}: no such file") from exc
-        raise ClipFormatError(f"{where}: not a readable .npz file ({exc})") from exc
-    with npz:
-        missing = [k for k in _REQUIRED_KEYS if k not in npz.files]
-        if missing:
-            raise ClipFormatError(
-                f"{where}: missing key(s) {missing}; a clip file has {list(_REQUIRED_KEYS)}"
-            )
-        version = int(npz["version"])
-        if version != CLIP_FORMAT_VERSION:
-            raise ClipFormatError(
-                f"{where}: 'version' is {version}; this code reads version {CLIP_FORMAT_VERSION}"
-            )
-        names = (
-            [str(n) for n in np.atleast_1d(npz["joint_names"])] if npz["joint_names"].size else []
+        npz = read_npz(path, where)
+    except NpzFileError as exc:
+        raise ClipFormatError(str(exc)) from exc
+    missing = [k for k in _REQUIRED_KEYS if k not in npz]
+    if missing:
+        raise ClipFormatError(
+            f"{where}: missing key(s) {missing} (it has {sorted(npz)}); a clip file has "
+            f"{list(_REQUIRED_KEYS)}{_format_hint(npz)}"
         )
-        jr = np.asarray(npz["joint_rot"], dtype=np.float64)
-        if jr.ndim != 3 or jr.shape[1:] != (len(names), 3):
-            raise ClipFormatError(
-                f"{where}: 'joint_rot' must have shape (T, {len(names)}, 3) for the "
-                f"{len(names)} 'joint_names', got {jr.shape}"
-            )
-        if len(set(names)) != len(names):
-            raise ClipFormatError(f"{where}: 'joint_names' has duplicates: {names}")
-        clip = MotionClip.__new__(MotionClip)
-        clip.name = str(npz["name"])
-        clip.fps = float(npz["fps"])
-        clip.category = str(npz["category"])
-        clip.source = str(npz["source"])
-        clip.root_pos = npz["root_pos"]
-        clip.root_rot = npz["root_rot"]
-        clip.joint_rot = {n: jr[:, k] for k, n in enumerate(names)}
-        for key in _OPTIONAL_KEYS:
-            setattr(clip, key, npz[key] if key in npz.files else None)
+    version = _scalar(where, npz, "version", int)
+    if version != CLIP_FORMAT_VERSION:
+        raise ClipFormatError(
+            f"{where}: 'version' is {version}; this code reads version {CLIP_FORMAT_VERSION}"
+        )
+    names = [str(n) for n in np.atleast_1d(npz["joint_names"])] if npz["joint_names"].size else []
+    jr = np.asarray(npz["joint_rot"], dtype=np.float64)
+    if jr.ndim != 3 or jr.shape[1:] != (len(names), 3):
+        raise ClipFormatError(
+            f"{where}: 'joint_rot' must have shape (T, {len(names)}, 3) for the "
+            f"{len(names)} 'joint_names', got {jr.shape}"
+        )
+    if len(set(names)) != len(names):
+        raise ClipFormatError(f"{where}: 'joint_names' has duplicates: {names}")
+    clip = MotionClip.__new__(MotionClip)
+    clip.name = str(npz["name"])
+    clip.fps = _scalar(where, npz, "fps", float)
+    clip.category = str(npz["category"])
+    clip.source = str(npz["source"])
+    clip.root_pos = npz["root_pos"]
+    clip.root_rot = npz["root_rot"]
+    clip.joint_rot = {n: jr[:, k] for k, n in enumerate(names)}
+    for key in _OPTIONAL_KEYS:
+        setattr(clip, key, npz.get(key))
     clip.validate(where)
     return clip
 

@@ -26,8 +26,13 @@ key                   shape       meaning
 ``object_orient``     (T, 3)      object rotation, axis-angle: ``x_world = R x_obj + t``
 ``phase``             (T,)        task phase ``eta`` per frame (optional)
 ``wrist_targets``     (n, 3)      trajectory targets of the right wrist (optional)
-``wrist_target_frames``  (n,)     frame each target was activated (optional)
+``wrist_target_frames``  (n,)     frame each target was activated, -1: never (optional)
 ``table_pos``         (3,)        world position of the table body (optional)
+``hand_contact``      (T,)        whether the simulated hand touched the object (optional;
+                                  a physics rollout's own contacts, from which the
+                                  evaluation decides its grasp success)
+``on_support``        (T,)        whether the simulated object touched the table or the
+                                  floor (optional, with ``hand_contact``)
 ====================  ==========  ===========================================================
 
 The conversion to and from simulation ``qpos`` (:func:`record_from_qpos`,
@@ -47,6 +52,7 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from hoi_envs.motion.archive import NpzFileError, read_npz
 from hoi_envs.util.io import write_npz
 from smplx_assets.humanoid.pose import PoseConverter
 
@@ -114,8 +120,13 @@ class MotionRecord:
         object_orient: ``(T, 3)`` object axis-angle, if any (given with ``object_transl``).
         phase: ``(T,)`` task phase ``eta`` per frame, if known.
         wrist_targets: ``(n, 3)`` right-wrist trajectory targets, if any.
-        wrist_target_frames: ``(n,)`` activation frame of each target, if known.
+        wrist_target_frames: ``(n,)`` activation frame of each target (-1: never
+            activated), if known.
         table_pos: ``(3,)`` world position of the table body, if known.
+        hand_contact: ``(T,)`` whether the simulated hand touched the object in each frame
+            (a physics rollout's own contacts), if known.
+        on_support: ``(T,)`` whether the simulated object touched the table or the floor in
+            each frame, if known.
 
     Raises:
         MotionFormatError: On wrong shapes, non-finite values, zero frames or a
@@ -136,6 +147,8 @@ class MotionRecord:
     wrist_targets: np.ndarray | None = None
     wrist_target_frames: np.ndarray | None = None
     table_pos: np.ndarray | None = None
+    hand_contact: np.ndarray | None = None
+    on_support: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         def put(name: str, value: object) -> None:
@@ -179,11 +192,11 @@ class MotionRecord:
                 n is None
                 or frames.shape != (n,)
                 or not np.issubdtype(frames.dtype, np.integer)
-                or (n and frames.min() < 0)
+                or (n and frames.min() < -1)
             ):
                 raise MotionFormatError(
-                    f"wrist_target_frames must be ({n},) non-negative integers beside "
-                    f"wrist_targets, got shape {frames.shape} dtype {frames.dtype}"
+                    f"wrist_target_frames must be ({n},) integers >= -1 (-1: never activated) "
+                    f"beside wrist_targets, got shape {frames.shape} dtype {frames.dtype}"
                 )
             put("wrist_target_frames", frames.astype(np.int64))
         if self.table_pos is not None:
@@ -191,6 +204,17 @@ class MotionRecord:
             if pos.shape != (3,) or not np.all(np.isfinite(pos)):
                 raise MotionFormatError(f"table_pos must be a finite (3,) array, got {pos}")
             put("table_pos", pos)
+        for key in ("hand_contact", "on_support"):
+            track = getattr(self, key)
+            if track is None:
+                continue
+            track = np.asarray(track)
+            if track.shape != (t,) or track.dtype.kind not in "bui":
+                raise MotionFormatError(
+                    f"{key} must be a ({t},) boolean array, got shape {track.shape} "
+                    f"dtype {track.dtype}"
+                )
+            put(key, track.astype(bool))
 
     @property
     def n_frames(self) -> int:
@@ -252,11 +276,29 @@ def save_smplx_npz(path: str | os.PathLike, record: MotionRecord) -> Path:
         "wrist_targets": record.wrist_targets,
         "wrist_target_frames": record.wrist_target_frames,
         "table_pos": record.table_pos,
+        "hand_contact": record.hand_contact,
+        "on_support": record.on_support,
     }
     arrays.update({k: v for k, v in optional.items() if v is not None})
     if record.object_name is not None:
         arrays["object_name"] = np.array(record.object_name)
     return write_npz(path, **arrays)
+
+
+_BVH_NEXT_STEP: Final[str] = (
+    ", then write the clip as an SMPL-X motion with `python -m hoi_envs.motion export "
+    "CLIP.npz OUT.npz`"
+)
+
+
+def _format_hint(path: Path, keys: set[str]) -> str:
+    """What a file lacking the SMPL-X keys is instead, when its keys tell (else ``""``)."""
+    if {"root_pos", "root_rot", "joint_rot"} <= keys:
+        return (
+            "; this file is a motion-library clip: write it as an SMPL-X motion with "
+            f"`python -m hoi_envs.motion export {path} OUT.npz`"
+        )
+    return ""
 
 
 def load_smplx_npz(path: str | os.PathLike) -> MotionRecord:
@@ -266,62 +308,65 @@ def load_smplx_npz(path: str | os.PathLike) -> MotionRecord:
     read from ``mocap_frame_rate`` (or ``mocap_framerate`` / ``fps``).
 
     Raises:
-        MotionFormatError: The file is unreadable, a required key is missing, or a key has
-            the wrong shape, non-finite values or zero frames; the message names the file
-            and the key.
+        FileNotFoundError: The file does not exist or is a directory.
+        MotionFormatError: The file is not a readable ``.npz`` (empty, truncated, corrupt,
+            a BVH or other text file: the message says which, and how to import a BVH), a
+            required key is missing, or a key has the wrong shape, non-finite values or
+            zero frames; the message names the file and the key.
     """
     path = Path(path)
     try:
-        npz = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise MotionFormatError(f"{path}: not a readable .npz file ({exc})") from exc
-    with npz:
-        keys = set(npz.files)
-        missing = [k for k in _REQUIRED if k not in keys]
-        fps_key = next((k for k in _FPS_KEYS if k in keys), None)
-        if fps_key is None:
-            missing.append("mocap_frame_rate")
-        if missing:
+        npz = read_npz(path, bvh_next_step=_BVH_NEXT_STEP)
+    except NpzFileError as exc:
+        raise MotionFormatError(str(exc)) from exc
+    keys = set(npz)
+    missing = [k for k in _REQUIRED if k not in keys]
+    fps_key = next((k for k in _FPS_KEYS if k in keys), None)
+    if fps_key is None:
+        missing.append("mocap_frame_rate")
+    if missing:
+        raise MotionFormatError(
+            f"{path}: missing key(s) {missing} (it has {sorted(keys)}); an SMPL-X motion needs "
+            f"{list(_REQUIRED)} and a frame rate ({' / '.join(_FPS_KEYS)})"
+            f"{_format_hint(path, keys)}"
+        )
+    try:
+        version = int(npz["hoi_format_version"]) if "hoi_format_version" in keys else None
+        if version is not None and version > FORMAT_VERSION:
             raise MotionFormatError(
-                f"{path}: missing key(s) {missing}; an SMPL-X motion needs {list(_REQUIRED)} "
-                f"and a frame rate ({' / '.join(_FPS_KEYS)})"
+                f"key 'hoi_format_version' is {version}; this toolkit reads up to {FORMAT_VERSION}"
             )
+        fps_arr = npz[fps_key]
+        if fps_arr.size != 1:
+            raise MotionFormatError(f"key {fps_key!r} must be a scalar, got {fps_arr.shape}")
+        fields: dict[str, object] = {
+            k: npz[k]
+            for k in (
+                *_REQUIRED,
+                "left_hand_pose",
+                "betas",
+                "object_transl",
+                "object_orient",
+                "phase",
+                "wrist_targets",
+                "wrist_target_frames",
+                "table_pos",
+                "hand_contact",
+                "on_support",
+            )
+            if k in keys
+        }
+        if "object_name" in keys:
+            fields["object_name"] = str(npz["object_name"])
         try:
-            version = int(npz["hoi_format_version"]) if "hoi_format_version" in keys else None
-            if version is not None and version > FORMAT_VERSION:
-                raise MotionFormatError(
-                    f"key 'hoi_format_version' is {version}; this toolkit reads up to "
-                    f"{FORMAT_VERSION}"
-                )
-            fps_arr = npz[fps_key]
-            if fps_arr.size != 1:
-                raise MotionFormatError(f"key {fps_key!r} must be a scalar, got {fps_arr.shape}")
-            fields: dict[str, object] = {
-                k: npz[k]
-                for k in (
-                    *_REQUIRED,
-                    "left_hand_pose",
-                    "betas",
-                    "object_transl",
-                    "object_orient",
-                    "phase",
-                    "wrist_targets",
-                    "wrist_target_frames",
-                    "table_pos",
-                )
-                if k in keys
-            }
-            if "object_name" in keys:
-                fields["object_name"] = str(npz["object_name"])
-            try:
-                fps = float(fps_arr.reshape(()))
-            except (TypeError, ValueError) as exc:
-                raise MotionFormatError(f"key {fps_key!r} is not a number: {fps_arr!r}") from exc
-            if not np.isfinite(fps) or fps <= 0:
-                raise MotionFormatError(f"key {fps_key!r} must be positive, got {fps}")
-            return MotionRecord(fps=fps, **fields)
-        except MotionFormatError as exc:
-            raise MotionFormatError(f"{path}: {exc}") from None
+            fps = float(fps_arr.reshape(()))
+        except (TypeError, ValueError) as exc:
+            raise MotionFormatError(f"key {fps_key!r} is not a number: {fps_arr!r}") from exc
+        if not np.isfinite(fps) or fps <= 0:
+            raise MotionFormatError(f"key {fps_key!r} must be positive, got {fps}")
+        return MotionRecord(fps=fps, **fields)
+    except MotionFormatError as exc:
+        raise MotionFormatError(f"{path}: {exc}") from None
 
 
 # --------------------------------------------------------------------------- qpos <-> record
@@ -354,6 +399,8 @@ def record_from_qpos(
     wrist_targets: np.ndarray | None = None,
     wrist_target_frames: np.ndarray | None = None,
     table_pos: np.ndarray | None = None,
+    hand_contact: np.ndarray | None = None,
+    on_support: np.ndarray | None = None,
 ) -> MotionRecord:
     """A :class:`MotionRecord` from simulation states.
 
@@ -372,6 +419,8 @@ def record_from_qpos(
         wrist_targets: ``(n, 3)`` wrist targets.
         wrist_target_frames: ``(n,)`` activation frames of the targets.
         table_pos: ``(3,)`` table body position.
+        hand_contact: ``(T,)`` simulated hand-object contact per state.
+        on_support: ``(T,)`` simulated object-support (table, floor) contact per state.
 
     Returns:
         The record.
@@ -412,6 +461,8 @@ def record_from_qpos(
         wrist_targets=wrist_targets,
         wrist_target_frames=wrist_target_frames,
         table_pos=table_pos,
+        hand_contact=hand_contact,
+        on_support=on_support,
     )
 
 

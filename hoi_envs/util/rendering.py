@@ -7,16 +7,23 @@ NOTE: creating a MuJoCo GL context and then letting torch load triton segfaults;
 ``torch._dynamo`` before the first ``mujoco.Renderer`` avoids it. :func:`make_renderer`
 does that when torch is installed.
 
-Video: H.264 through the ffmpeg binary of ``imageio-ffmpeg`` when available (plays
-everywhere), else OpenCV's ``mp4v`` (OpenCV's wheel has no H.264 encoder).
+Video: :class:`VideoWriter` streams frames to the encoder as they are rendered (no clip is
+held in memory): H.264 through the ffmpeg binary of ``imageio-ffmpeg`` when available
+(plays everywhere), else OpenCV's ``mp4v`` (OpenCV's wheel has no H.264 encoder).
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import os
 import shutil
 import subprocess
+import tempfile
+from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
 
 import numpy as np
 
@@ -99,51 +106,229 @@ def render_frame(renderer, data, camera: FollowCamera | str | None = None) -> np
     return renderer.render().copy()
 
 
-def _ffmpeg_exe() -> str | None:
+@functools.lru_cache(maxsize=1)
+def _h264_ffmpeg() -> str | None:
+    """An ffmpeg binary with the libx264 encoder (imageio-ffmpeg's, else one on PATH)."""
     try:
         import imageio_ffmpeg
 
-        return imageio_ffmpeg.get_ffmpeg_exe()
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
     except (ImportError, RuntimeError):
-        return shutil.which("ffmpeg")
+        exe = shutil.which("ffmpeg")
+    if exe is None:
+        return None
+    try:
+        listed = subprocess.run([exe, "-hide_banner", "-encoders"], capture_output=True,
+                                timeout=30, check=False)  # fmt: skip
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return exe if b"libx264" in listed.stdout else None
 
 
-def write_video(frames: list[np.ndarray] | np.ndarray, path: str | os.PathLike, fps: float) -> str:
-    """Write RGB frames as an mp4; returns the codec used (``"h264"`` or ``"mp4v"``).
+class _VideoAbortedError(Exception):
+    """Ends the temporary file's :func:`atomic_path` block of an aborted video."""
 
-    The file appears atomically (written to a temporary name, then renamed).
+
+class VideoWriter:
+    """An mp4 encoder fed one RGB frame at a time; only the encoder's own buffer is held.
+
+    Frames go down a pipe to ffmpeg (H.264, ``yuv420p``, odd sizes padded to even) as they
+    are appended, or to OpenCV's ``mp4v`` writer when no ffmpeg with libx264 is found. The
+    file is written under a temporary name beside ``path`` and renamed to ``path`` by
+    :meth:`close`: a failed or interrupted render (an exception in the ``with`` block,
+    :meth:`abort`, a killed process) leaves nothing under ``path``.
+
+    Use as a context manager::
+
+        with VideoWriter("out.mp4", fps=30) as video:
+            for frame in frames:
+                video.append(frame)
+        video.codec  # "h264" or "mp4v"
+
+    Args:
+        path: The mp4 file.
+        fps: Frame rate (Hz), > 0.
+
+    Attributes:
+        path: The mp4 file.
+        fps: Frame rate (Hz).
+        frames: Frames appended so far.
+        codec: ``"h264"`` or ``"mp4v"`` once the first frame chose the encoder, else None.
+        aborted: Whether :meth:`abort` ended the writer (nothing was written).
 
     Raises:
-        ValueError: If there are no frames or they are not (H, W, 3) uint8.
+        ValueError: If ``fps`` is not positive.
     """
-    frames = [np.asarray(f) for f in frames]
-    if not frames:
-        raise ValueError(f"no frames to write to {path}")
-    h, w = frames[0].shape[:2]
-    if any(f.shape != (h, w, 3) or f.dtype != np.uint8 for f in frames):
-        raise ValueError("frames must all be (H, W, 3) uint8 of the same size")
-    if fps <= 0:
-        raise ValueError(f"fps must be positive, got {fps}")
-    codec = "h264"
-    with atomic_path(path) as tmp_path:
-        tmp = str(tmp_path)
-        exe = _ffmpeg_exe()
-        ok = False
-        if exe is not None:
-            cmd = [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24"]
-            cmd += ["-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-an", "-vcodec", "libx264"]
-            cmd += ["-pix_fmt", "yuv420p", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", tmp]
-            proc = subprocess.run(cmd, input=b"".join(f.tobytes() for f in frames), check=False)
-            ok = proc.returncode == 0 and os.path.getsize(tmp) > 0
-        if not ok:
+
+    def __init__(self, path: str | os.PathLike, fps: float) -> None:
+        if not fps > 0:
+            raise ValueError(f"fps must be positive, got {fps}")
+        self.path = Path(path)
+        self.fps = float(fps)
+        self.frames = 0
+        self.codec: str | None = None
+        self.aborted = False
+        self._size: tuple[int, int] | None = None
+        self._proc: subprocess.Popen | None = None
+        self._log: IO[bytes] | None = None
+        self._cv2_writer: Any = None
+        self._stack = contextlib.ExitStack()
+        self._tmp = self._stack.enter_context(atomic_path(self.path))
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+    @property
+    def size(self) -> tuple[int, int] | None:
+        """Frame size ``(width, height)`` in pixels (None before the first frame)."""
+        return self._size
+
+    def _start(self, w: int, h: int) -> None:
+        exe = _h264_ffmpeg()
+        if exe is None:
             import cv2
 
-            codec = "mp4v"
-            writer = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-            for f in frames:
-                writer.write(f[:, :, ::-1])
-            writer.release()
-    return codec
+            self.codec = "mp4v"
+            fourcc = cv2.VideoWriter_fourcc(*"mp4v")
+            self._cv2_writer = cv2.VideoWriter(str(self._tmp), fourcc, self.fps, (w, h))
+            if not self._cv2_writer.isOpened():
+                raise OSError(f"OpenCV cannot write an mp4v video to {self.path}")
+            return
+        self.codec = "h264"
+        cmd = [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24"]
+        cmd += ["-s", f"{w}x{h}", "-r", f"{self.fps:g}", "-i", "-", "-an", "-vcodec", "libx264"]
+        cmd += ["-pix_fmt", "yuv420p", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", str(self._tmp)]
+        # NOTE: ffmpeg's messages go to a file: a pipe nobody reads could fill and block it.
+        self._log = tempfile.TemporaryFile()
+        self._proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                      stderr=self._log)  # fmt: skip
+
+    def _ffmpeg_said(self) -> str:
+        if self._log is None:
+            return ""
+        self._log.seek(0)
+        return self._log.read().decode(errors="replace").strip()
+
+    def append(self, frame: np.ndarray) -> None:
+        """Encode one frame.
+
+        Args:
+            frame: ``(H, W, 3)`` uint8 RGB, the size of the first frame.
+
+        Raises:
+            ValueError: A frame of another shape or dtype (nothing is written then, once
+                the writer is left or aborted).
+            OSError: The encoder stopped (its message is included).
+        """
+        frame = np.asarray(frame)
+        if self._size is None:
+            if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
+                raise ValueError(
+                    f"frames must be (H, W, 3) uint8, got {frame.shape} {frame.dtype} "
+                    f"for {self.path}"
+                )
+            self._size = (frame.shape[1], frame.shape[0])
+            self._start(*self._size)
+        w, h = self._size
+        if frame.shape != (h, w, 3) or frame.dtype != np.uint8:
+            raise ValueError(
+                f"frames must all be (H, W, 3) uint8 of the same size: frame {self.frames} "
+                f"is {frame.shape} {frame.dtype}, the first was {(h, w, 3)} uint8 ({self.path})"
+            )
+        if self._cv2_writer is not None:
+            self._cv2_writer.write(np.ascontiguousarray(frame[:, :, ::-1]))
+        else:
+            try:
+                self._proc.stdin.write(np.ascontiguousarray(frame).tobytes())
+            except OSError as exc:  # a broken pipe: ffmpeg has exited
+                self._proc.wait()
+                raise OSError(
+                    f"ffmpeg stopped while writing {self.path} at frame {self.frames}: "
+                    f"{self._ffmpeg_said() or exc}"
+                ) from exc
+        self.frames += 1
+
+    def close(self) -> str:
+        """Finish the file and rename it to :attr:`path`; returns the codec.
+
+        Raises:
+            ValueError: If no frame was appended (nothing is written).
+            OSError: The encoder failed (nothing is written; its message is included).
+            RuntimeError: The writer was aborted.
+        """
+        if self._stack is None:
+            if self.aborted:
+                raise RuntimeError(f"video {self.path} was aborted; nothing was written")
+            return self.codec
+        try:
+            if self.frames == 0:
+                raise ValueError(f"no frames to write to {self.path}")
+            if self._cv2_writer is not None:
+                self._cv2_writer.release()
+                self._cv2_writer = None
+            else:
+                try:
+                    self._proc.stdin.close()
+                except OSError:  # a broken pipe: ffmpeg has exited, its code says why
+                    pass
+                rc = self._proc.wait()
+                if rc != 0:
+                    raise OSError(
+                        f"ffmpeg failed ({rc}) writing {self.path}: {self._ffmpeg_said()}"
+                    )
+            if os.path.getsize(self._tmp) == 0:
+                raise OSError(f"the {self.codec} encoder wrote an empty file for {self.path}")
+        except BaseException:
+            self.abort()
+            raise
+        stack, self._stack = self._stack, None
+        self._close_log()
+        stack.close()
+        return self.codec
+
+    def abort(self) -> None:
+        """Stop encoding and remove the temporary file; :attr:`path` is left as it was."""
+        if self._proc is not None:
+            if self._proc.poll() is None:
+                self._proc.kill()
+            with contextlib.suppress(OSError):
+                self._proc.stdin.close()
+            self._proc.wait()
+        if self._cv2_writer is not None:
+            self._cv2_writer.release()
+            self._cv2_writer = None
+        self._close_log()
+        if self._stack is not None:
+            stack, self._stack = self._stack, None
+            self.aborted = True
+            # atomic_path removes its temporary file when its block ends in an exception.
+            exc = _VideoAbortedError(f"video {self.path} aborted")
+            stack.__exit__(type(exc), exc, None)
+
+    def _close_log(self) -> None:
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+
+
+def write_video(frames: Iterable[np.ndarray], path: str | os.PathLike, fps: float) -> str:
+    """Write RGB frames as an mp4 through :class:`VideoWriter`; returns the codec.
+
+    ``frames`` may be a generator: each frame is encoded as it comes, none is kept.
+
+    Raises:
+        ValueError: If there are no frames or they are not (H, W, 3) uint8 of one size.
+    """
+    with VideoWriter(path, fps) as video:
+        for frame in frames:
+            video.append(frame)
+    return video.codec
 
 
 def write_png(frame: np.ndarray, path: str | os.PathLike) -> None:

@@ -13,10 +13,11 @@ from pathlib import Path
 
 import trimesh
 
-PROCESSING_VERSION: int = 2
+PROCESSING_VERSION: int = 3
 """Bumped whenever the pipeline's output changes; part of every cache key (2: holes
 closed, degenerate faces kept where dropping them opens the mesh, pieces clipped to the
-hull)."""
+hull; 3: meshes still open after repair weighed and decomposed as the solid of their
+outline, simplified pieces a subset of their hull's vertices)."""
 
 
 def content_hash(*parts: bytes | str | float | int | dict) -> str:

@@ -6,7 +6,8 @@ goes through CoACD (:func:`convex_decomposition`), whose pieces are clipped to t
 convex hull (CoACD's pieces may bulge out of the surface by up to a sampling cell). Files
 that ship V-HACD hulls as separate bodies go through :func:`hull_pieces` instead, one piece
 per stored body. Pieces are capped (:func:`merge_pieces`) and simplified to few vertices
-(:func:`simplify_hull`): MuJoCo collides the convex hull of each mesh geom anyway.
+(:func:`simplify_hull`, a subset of each piece's hull vertices, so no piece grows): MuJoCo
+collides the convex hull of each mesh geom anyway.
 
 Quadric decimation needs the ``fast_simplification`` package (used through trimesh);
 without it :func:`vertex_cluster_decimate` is the fallback.
@@ -137,37 +138,50 @@ def decimate(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh:
     return trimesh.Trimesh(out.vertices, out.faces, process=False)
 
 
-def farthest_points(points: np.ndarray, k: int) -> np.ndarray:
-    """Indices of ``k`` points chosen by farthest-point sampling (deterministic)."""
-    points = np.asarray(points, dtype=float)
-    start = int(np.argmax(np.linalg.norm(points - points.mean(axis=0), axis=1)))
-    chosen = [start]
-    dist = np.linalg.norm(points - points[start], axis=1)
-    for _ in range(min(k, len(points)) - 1):
-        nxt = int(np.argmax(dist))
-        chosen.append(nxt)
-        dist = np.minimum(dist, np.linalg.norm(points - points[nxt], axis=1))
-    return np.array(chosen)
+def _plane_offsets(hull: trimesh.Trimesh) -> np.ndarray:
+    """``d`` of each face plane ``n . x = d`` of a convex mesh (outward normals ``n``)."""
+    return np.einsum("ij,ij->i", hull.face_normals, hull.triangles[:, 0])
+
+
+def _seed_simplex(points: np.ndarray) -> list[int]:
+    """Indices of 4 points spanning a large tetrahedron: extreme, far, off-line, off-plane."""
+    a = int(np.argmin(points[:, 0]))
+    b = int(np.argmax(np.linalg.norm(points - points[a], axis=1)))
+    ab = points[b] - points[a]
+    c = int(np.argmax(np.linalg.norm(np.cross(points - points[a], ab), axis=1)))
+    n = np.cross(ab, points[c] - points[a])
+    d = int(np.argmax(np.abs((points - points[a]) @ n)))
+    return [a, b, c, d]
 
 
 def simplify_hull(piece: trimesh.Trimesh, max_vertices: int) -> trimesh.Trimesh:
-    """Convex hull of a piece with at most ~``max_vertices`` vertices.
+    """Convex hull of at most ``max_vertices`` of the vertices of ``piece``'s hull.
 
-    With quadric decimation, the hull is decimated to ``2 * max_vertices - 4`` faces (the
-    face count of a closed triangulated hull with that many vertices) and hulled again;
-    without it (vertex clustering shrinks hulls badly), the hull of ``max_vertices``
-    farthest-point-sampled hull vertices is used.
+    Vertices are inserted greedily (a truncated quickhull): from a seed tetrahedron, the hull
+    vertex farthest outside the current hull is added until ``max_vertices`` are chosen or
+    every vertex is inside. The result is the hull of a subset of the piece's own hull
+    vertices, so it lies inside the piece and never sticks out of the mesh; the greedy order
+    keeps the inset small (a 3.5 cm sphere: 4.2 mm at 32 vertices, 1.9 mm at 64). Decimating
+    the hull instead (quadric placement puts each vertex where the neighbouring tangent planes
+    meet, outside a curved surface) made that sphere's hull stick out by 5 mm.
     """
     hull = piece.convex_hull
-    if len(hull.vertices) <= max_vertices:
+    points = np.asarray(hull.vertices, dtype=float)
+    if len(points) <= max_vertices:
         return hull
     try:
-        if decimator() == "vertex_cluster":
-            points = hull.vertices[farthest_points(hull.vertices, max_vertices)]
-        else:
-            points = decimate(hull, max(2 * max_vertices - 4, 4)).vertices
-        return trimesh.convex.convex_hull(points)
-    except Exception:  # reduction collapsed it flat: keep the full hull
+        chosen = _seed_simplex(points)
+        out = trimesh.convex.convex_hull(points[chosen])
+        tol = 1e-9 * float(np.max(hull.extents))
+        while len(chosen) < max_vertices:
+            outside = np.max(points @ out.face_normals.T - _plane_offsets(out), axis=1)
+            k = int(np.argmax(outside))
+            if outside[k] <= tol:
+                break
+            chosen.append(k)
+            out = trimesh.convex.convex_hull(points[chosen])
+        return out
+    except Exception:  # qhull fails on a flat seed: keep the full hull
         return hull
 
 
@@ -217,10 +231,7 @@ def clip_to_hull(piece: trimesh.Trimesh, hull: trimesh.Trimesh) -> trimesh.Trime
     from scipy.spatial import HalfspaceIntersection
 
     faces = np.vstack([piece.face_normals, hull.face_normals])
-    offsets = np.concatenate([
-        np.einsum("ij,ij->i", piece.face_normals, piece.triangles[:, 0]),
-        np.einsum("ij,ij->i", hull.face_normals, hull.triangles[:, 0]),
-    ])  # fmt: skip
+    offsets = np.concatenate([_plane_offsets(piece), _plane_offsets(hull)])
     # Chebyshev centre: the interior point farthest from every plane (n.x <= d).
     norm = np.linalg.norm(faces, axis=1, keepdims=True)
     res = linprog(

@@ -13,7 +13,8 @@ Three kinds of source (:mod:`smplx_assets.objects.sources`):
 repaired, scaled to metres, decimated, decomposed into convex pieces and weighed at
 constant density (:mod:`~smplx_assets.objects.mesh`, :mod:`~smplx_assets.objects.pipeline`),
 then cached under a content hash (:mod:`~smplx_assets.objects.cache`). A mesh whose mass
-comes from an approximation (holes closed, a voxel union of pieces) warns with
+comes from an approximation (holes closed, the outline of a mesh left open, a voxel union
+of pieces) warns with
 :class:`~smplx_assets.objects.mesh.MeshApproximationWarning`; the method is in the
 entry's ``meta.json`` (``mass_method``).
 
@@ -39,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from hoi_envs.util.io import cache_dir as io_cache_dir
+from smplx_assets.common.io import cache_dir as io_cache_dir
 from smplx_assets.objects import cache as oc
 from smplx_assets.objects import decomposition as dc
 from smplx_assets.objects import mesh as mp

@@ -1,10 +1,11 @@
 """Mass properties of an object at constant density: exact for closed meshes, else a grid.
 
 :func:`mass_properties`: a watertight mesh whose bodies do not overlap is integrated
-exactly (divergence theorem); otherwise (a mesh still open after repair, or overlapping
-bodies such as V-HACD hulls, whose summed volumes would count the overlaps twice) the
-solid is taken to be the union of the convex collision pieces and integrated on a voxel
-grid (:func:`grid_mass_properties`, about 1% error), with a
+exactly (divergence theorem); otherwise (overlapping bodies such as V-HACD hulls, whose
+summed volumes would count the overlaps twice, or an open mesh, which the pipeline closes
+first with :mod:`~smplx_assets.objects.solid`) the solid is taken to be the union of the
+convex collision pieces and integrated on a voxel grid (:func:`grid_mass_properties`,
+about 1% error), with a
 :class:`~smplx_assets.objects.mesh.MeshApproximationWarning`. Either way, mass = volume x
 density.
 """
@@ -30,7 +31,9 @@ class MassProperties:
         mass: Mass (kg) = volume x density.
         com: Centre of mass (3,) in the frame of the mesh it was computed from.
         inertia: Inertia tensor (3, 3) about the centre of mass (kg m^2).
-        method: ``"exact"`` (watertight mesh) or ``"grid"`` (union of convex pieces).
+        method: ``"exact"`` (watertight mesh), ``"grid"`` (union of convex pieces) or
+            ``"outline"`` (exact, on the closed solid of an open mesh's outline; set by
+            :func:`~smplx_assets.objects.pipeline.process_mesh`).
     """
 
     volume: float

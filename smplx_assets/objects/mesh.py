@@ -9,6 +9,8 @@ and duplicate faces, and drops zero-area faces only where that does not open the
 zero-area sliver between two T-joined faces is part of a closed surface); it makes the
 winding consistent and closes the holes of an open mesh (:func:`fill_holes`), so that an
 open can or bottle gets the volume of the closed solid and not that of its open surface.
+Holes it cannot close (a boundary that is not a simple loop) are left to
+:mod:`~smplx_assets.objects.solid`, which fills the outline on a grid.
 """
 
 from __future__ import annotations
@@ -229,12 +231,22 @@ def check_extent(mesh: trimesh.Trimesh, label: str, scale: float) -> None:
 
     Raises:
         ObjectError: Largest extent outside ``[MIN_EXTENT, MAX_EXTENT]``; the message names the
-            mesh, the extent, the scale and a scale that would give 10 cm.
+            mesh, the extent, the scale, a scale that would give 10 cm and where a scale
+            is accepted (``--scale`` of ``python -m smplx_assets objects info``, ``scale=`` of
+            ``load_object``; commands without a scale option need the file in metres).
     """
     ext = float(np.max(mesh.extents))
     if not MIN_EXTENT <= ext <= MAX_EXTENT:
-        hint = scale * 0.1 / ext if ext > 0 else float("nan")
+        if ext > 0:
+            hint = f"{scale * 0.1 / ext:.3g}"
+            fix = (
+                f"scale {hint} gives 10 cm: pass '--scale {hint}' to 'python -m smplx_assets "
+                f"objects info' or scale={hint} to load_object, or save the mesh in metres "
+                "for commands without a scale option"
+            )
+        else:
+            fix = "the mesh is a single point"
         raise ObjectError(
             f"mesh {label!r}: largest extent {ext:.4g} m at scale {scale:g} is outside the "
-            f"valid range [{MIN_EXTENT:g}, {MAX_EXTENT:g}] m (scale={hint:.3g} gives 10 cm)"
+            f"valid range [{MIN_EXTENT:g}, {MAX_EXTENT:g}] m; {fix}"
         )

@@ -1,13 +1,15 @@
 """The object pipeline after repair: collision pieces, mass properties, visual mesh.
 
-:func:`process_mesh` runs, on a repaired mesh in metres (z up): the convex collision
-pieces (:mod:`~smplx_assets.objects.decomposition`), the mass properties
-(:mod:`~smplx_assets.objects.mass`), the decimated visual mesh, and moves everything so
-the centre of mass is the origin (the object frame).
+:func:`process_mesh` runs, on a repaired mesh in metres (z up): the closed solid of a mesh
+still open after repair (:mod:`~smplx_assets.objects.solid`), the solid's convex collision
+pieces (:mod:`~smplx_assets.objects.decomposition`) and mass properties
+(:mod:`~smplx_assets.objects.mass`), the decimated visual mesh (of the mesh as given), and
+moves everything so the centre of mass is the origin (the object frame).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -17,6 +19,7 @@ import trimesh
 from smplx_assets.objects.decomposition import DecompositionParams, collision_pieces, decimate
 from smplx_assets.objects.mass import MassProperties, grid_mass_properties, mass_properties
 from smplx_assets.objects.mesh import MeshApproximationWarning
+from smplx_assets.objects.solid import closed_solid
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,10 @@ def process_mesh(
 ) -> ProcessedMesh:
     """Pieces, mass and visual mesh of a repaired, scaled mesh (metres, z up).
 
+    A mesh that is not watertight is replaced, for the pieces and the mass, by the solid
+    its outline encloses (:func:`~smplx_assets.objects.solid.closed_solid`; mass method
+    ``"outline"``); the visual mesh stays the mesh as given.
+
     Args:
         mesh: The visual/solid mesh.
         density: Density (kg/m^3).
@@ -68,8 +75,11 @@ def process_mesh(
         )
         props = grid_mass_properties(pieces, density)
     else:
-        pieces = collision_pieces(mesh, p)
-        props = mass_properties(mesh, pieces, density, label)
+        solid = closed_solid(mesh, label)
+        pieces = collision_pieces(solid, p)
+        props = mass_properties(solid, pieces, density, label)
+        if solid is not mesh:
+            props = dataclasses.replace(props, method="outline")
     visual = decimate(mesh, max_faces)
     shift = -props.com
     visual.apply_translation(shift)

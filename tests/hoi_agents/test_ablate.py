@@ -22,14 +22,8 @@ from hoi_agents.training.ablations import (
     variant_config,
 )
 from hoi_agents.training.checkpoint import checkpoint_timesteps, list_checkpoints
-from hoi_agents.training.config import (
-    KINDS,
-    PRESET_DIR,
-    config_to_dict,
-    dump_config,
-    load_config,
-    preset_names,
-)
+from hoi_agents.training.config import KINDS, config_to_dict
+from hoi_agents.training.config_files import PRESET_DIR, dump_config, load_config, preset_names
 
 REQUIRED = {
     "hand": {

@@ -13,7 +13,7 @@ from hoi_agents.hierarchical.ablate import HOIAblation
 from hoi_agents.training.ablation_runner import train_variant
 from hoi_agents.training.ablations import Variant, load_variants, variant_config
 from hoi_agents.training.checkpoint import checkpoint_timesteps, list_checkpoints
-from hoi_agents.training.config import load_config
+from hoi_agents.training.config_files import load_config
 from hoi_agents.training.hoi_config import HOIRunConfig
 from hoi_envs.envs.base import PD_REFERENCES
 from hoi_envs.envs.full_body_grasp import FullBodyGraspEnv

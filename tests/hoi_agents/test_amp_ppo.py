@@ -1,5 +1,6 @@
 import csv
 import dataclasses
+import threading
 
 import gymnasium as gym
 import numpy as np
@@ -39,7 +40,8 @@ def make_env(n_envs=2, reward="zero", max_steps=1000, seed=0):
     return LatentVecEnvWrapper(venv, dim=DIM, seed=seed)
 
 
-def make_model(env, rewards=None, demo=True, n_steps=16, diversity=0.01, policy=None):
+def make_model(env, rewards=None, demo=True, n_steps=16, diversity=0.01, policy=None,
+               demo_source=None):  # fmt: skip
     adv = AdversarialConfig(
         latent=LatentConfig(dim=DIM),
         disc=DiscConfig(hidden=(8, 8, 8), learning_rate=1e-3, batch_size=16, minibatches=2,
@@ -52,7 +54,7 @@ def make_model(env, rewards=None, demo=True, n_steps=16, diversity=0.01, policy=
         "MlpPolicy",
         env,
         adversarial=adv,
-        demo_source=toy.demo_source("hand", 1) if demo else None,
+        demo_source=demo_source or (toy.demo_source("hand", 1) if demo else None),
         n_steps=n_steps,
         batch_size=16,
         n_epochs=1,
@@ -128,7 +130,7 @@ def test_timeout_bootstrap_preserved(reward, w_task):
 def test_transitions_and_latents_align_with_rollout_buffer():
     model = make_model(make_env(max_steps=6), RewardConfig(0.0, 0.0, 1.0))
     collect(model)
-    buf, ro = model.rollout_buffer, model._rollout
+    buf, ro = model.rollout_buffer, model.last_rollout
     trans = ro["transitions"].reshape(model.n_steps, model.n_envs, 8)
     np.testing.assert_allclose(trans[..., :4], buf.observations[..., :4])  # φ(s_t) = obs_t
     starts = buf.episode_starts.astype(bool)
@@ -148,7 +150,7 @@ def test_task_reward_only_is_plain_ppo():
     model = make_model(make_env(reward="neg_dist"), RewardConfig(task_reward_only=True), demo=False)
     before = {k: v.clone() for k, v in model.discriminator.state_dict().items()}
     collect(model)
-    trans = model._rollout["transitions"].reshape(model.n_steps, model.n_envs, 8)
+    trans = model.last_rollout["transitions"].reshape(model.n_steps, model.n_envs, 8)
     np.testing.assert_allclose(
         model.rollout_buffer.rewards, -np.linalg.norm(trans[..., 4:6], axis=-1), rtol=1e-5
     )
@@ -209,17 +211,23 @@ def _trained_three_updates(concurrent: bool):
     return model
 
 
+def _update_threads() -> set[threading.Thread]:
+    return {t for t in threading.enumerate() if t.name.startswith("disc-update")}
+
+
 def test_concurrent_updates_equal_sequential_updates_bitwise():
+    before = _update_threads()
     seq = _trained_three_updates(concurrent=False)
+    assert not _update_threads() - before  # the sequential updates start no thread
     con = _trained_three_updates(concurrent=True)
-    assert seq._update_pool is None and con._update_pool is not None
+    assert len(_update_threads() - before) == 1  # the discriminator's update thread
     for name in ("policy", "discriminator"):
         _assert_same(getattr(seq, name).state_dict(), getattr(con, name).state_dict(), name)
     for name in ("disc_optimizer", "enc_optimizer"):
         _assert_same(getattr(seq, name).state_dict(), getattr(con, name).state_dict(), name)
     _assert_same(seq.policy.optimizer.state_dict(), con.policy.optimizer.state_dict())
-    assert np.array_equal(seq._agent_replay.oldest_first(), con._agent_replay.oldest_first())
-    assert seq._adv_rng.bit_generator.state == con._adv_rng.bit_generator.state
+    assert np.array_equal(seq.agent_replay.oldest_first(), con.agent_replay.oldest_first())
+    assert seq.adversarial_rng.bit_generator.state == con.adversarial_rng.bit_generator.state
     logged_seq, logged_con = seq.logger.name_to_value, con.logger.name_to_value
     assert "disc/loss" in logged_con and "train/diversity_bonus" in logged_con
     assert {k: v for k, v in logged_seq.items() if not k.startswith("time/")} == {
@@ -228,8 +236,8 @@ def test_concurrent_updates_equal_sequential_updates_bitwise():
 
 
 def test_built_models_update_concurrently_with_more_than_one_worker():
-    from hoi_agents.cli.train import build_env, build_model
-    from hoi_agents.training.config import load_config
+    from hoi_agents.training.config_files import load_config
+    from hoi_agents.training.run import build_env, build_model
 
     cfg = load_config("hand_smoke").replace(
         rewards={"task_reward_only": True}, env={"n_envs": 2, "n_workers": 1}
@@ -260,7 +268,6 @@ def test_ppo_update_equals_sb3_when_extra_terms_are_off():
     ours = {k: v.clone() for k, v in model.policy.state_dict().items()}
     model.policy.load_state_dict(state)
     model.policy.optimizer.load_state_dict(opt)
-    model._n_updates -= 3
     np.random.seed(5)  # noqa: NPY002  (SB3 shuffles minibatches with np.random)
     PPO.train(model)
     _assert_same(ours, model.policy.state_dict())
@@ -345,10 +352,7 @@ def test_demo_constant_features_are_masked_and_saved(tmp_path):
             x[:, [2, 6]] = 0.25  # vx never changes in the demos
             return x
 
-    model = make_model(make_env())
-    model.demo_source = HalfConstantDemo()
-    model.disc_input_mask = None
-    model._setup_model()
+    model = make_model(make_env(), demo_source=HalfConstantDemo())
     assert model.disc_input_mask.tolist() == [True, True, False, True, True, True, False, True]
     assert model.discriminator.input_dim == 6
     model.learn(model.n_steps * model.n_envs)

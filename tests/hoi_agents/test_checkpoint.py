@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import toy_adversarial_env as toy
 
-from hoi_agents.cli.train import main, run_training
+from hoi_agents.cli.train import main
 from hoi_agents.training.checkpoint import (
     atomic_save,
     latest_checkpoint,
@@ -19,10 +19,10 @@ from hoi_agents.training.checkpoint import (
     load_checkpoint,
     new_run_dir,
     read_best,
-    resume,
 )
-from hoi_agents.training.config import dump_config
+from hoi_agents.training.config_files import dump_config
 from hoi_agents.training.prior import load_prior, resolve_checkpoint
+from hoi_agents.training.run import resume_training, run_training
 
 TOY_DIR = Path(toy.__file__).parent
 
@@ -55,8 +55,11 @@ def test_smoke_training_end_to_end(tmp_path):
     obs, z = np.random.default_rng(0).normal(size=(5, 4)), np.eye(8)[:5]
     actions = prior(obs, z)
     assert actions.shape == (5, 2)
-    np.testing.assert_array_equal(prior(obs[0], z[0]), actions[0])
-    np.testing.assert_array_equal(prior(obs, 3 * z), actions)  # latents are normalised
+    # NOTE: one row and a batch of five take different CPU matrix kernels (the BLAS blocks
+    # by batch size), so float32 results agree to rounding, not bit for bit (seen: 1.9e-9).
+    np.testing.assert_allclose(prior(obs[0], z[0]), actions[0], rtol=1e-6, atol=1e-7)
+    # latents are normalised
+    np.testing.assert_allclose(prior(obs, 3 * z), actions, rtol=1e-6, atol=1e-7)
     expected, _ = model.predict(np.concatenate([obs, z], 1).astype(np.float32), deterministic=True)
     np.testing.assert_allclose(actions, expected, rtol=1e-5, atol=1e-7)  # float32 nets
 
@@ -106,7 +109,7 @@ def test_resume_after_kill(tmp_path):
     latest = latest_checkpoint(run_dir)
     t_ckpt = load_checkpoint(latest).num_timesteps
     per_update = cfg.ppo.n_steps * cfg.env.n_envs
-    model = resume(run_dir, total_steps=t_ckpt + 2 * per_update)
+    model = resume_training(run_dir, total_steps=t_ckpt + 2 * per_update)
     assert model.num_timesteps == t_ckpt + 2 * per_update
     with open(run_dir / "logs" / "seg-001" / "progress.csv") as fh:
         first = next(csv.DictReader(fh))
@@ -154,7 +157,7 @@ def test_a_resumed_run_records_its_own_config(tmp_path):
     changed = cfg.replace(name="seeded", total_steps=256, diversity={"weight": 0.25},
                           ppo={"n_epochs": 3, "learning_rate": 7e-5})  # fmt: skip
     dump_config(changed, seeded / "config.yaml")
-    model = resume(seeded)
+    model = resume_training(seeded)
     assert model.num_timesteps == 256
     # The fine-tune's settings, not the checkpoint's, are the ones it trains with.
     assert model.adversarial.diversity.weight == 0.25 != cfg.diversity.weight

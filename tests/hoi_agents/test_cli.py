@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from hoi_agents.training.config import dump_config, load_config
+from hoi_agents.training.config_files import dump_config, load_config
 from hoi_envs.util.cli import HelpFormatter
 
 PARSERS = {
@@ -79,18 +79,18 @@ def test_train_resume_reads_the_kind_from_the_run(hand_run, capsys):
     assert "kind (hand, body or hoi) is required" in capsys.readouterr().err
 
 
-def test_plots_module_owns_the_learning_curves():
+def test_the_learning_curves_live_below_the_command_lines():
     import hoi_agents.cli.plots as plots
-    import hoi_agents.cli.train as train
+    import hoi_agents.training.curves as curves
 
-    assert train.plot_learning_curves is plots.plot_learning_curves
-    tree = ast.parse(Path(plots.__file__).read_text())
+    assert plots.plot_learning_curves is curves.plot_learning_curves
+    tree = ast.parse(Path(curves.__file__).read_text())
     imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
-    assert "hoi_agents.cli.train" not in imported
+    assert not any(m.startswith("hoi_agents.cli") for m in imported if m)
 
 
 def test_learning_curves_from_log_segments(tmp_path):
-    from hoi_agents.cli.plots import plot_learning_curves
+    from hoi_agents.training.curves import plot_learning_curves
 
     seg = tmp_path / "logs" / "seg-000"
     seg.mkdir(parents=True)
@@ -102,7 +102,7 @@ def test_learning_curves_from_log_segments(tmp_path):
 
 
 def test_panels_without_logged_points_are_left_out():
-    from hoi_agents.cli.plots import CURVES, curves_with_data
+    from hoi_agents.training.curves import CURVES, curves_with_data
 
     assert ("teacher-action loss", ("train/drive_bc_loss",)) in CURVES
     series = {"reward/task": [(1, 0.5)], "disc/demo_acc": [(1, 0.9)], "train/drive_bc_loss": []}

@@ -6,18 +6,15 @@ import pytest
 import yaml
 
 from hoi_agents.training.config import (
-    PRESET_DIR,
     AdversarialConfig,
     DiscConfig,
     LatentConfig,
     PolicyConfig,
     RunConfig,
     config_to_dict,
-    dump_config,
-    load_config,
-    preset_names,
     upgrade_adversarial,
 )
+from hoi_agents.training.config_files import PRESET_DIR, dump_config, load_config, preset_names
 from hoi_agents.training.hoi_config import HOI_KIND, HOIRunConfig
 from hoi_envs.envs.external_drive import ExternalDrive
 from hoi_envs.task.rewards import BodyPriorRewardConfig
@@ -220,6 +217,6 @@ def test_bad_values_rejected(tmp_path):
 
 
 def test_dump_round_trip(tmp_path):
-    cfg = load_config("body_cpu").replace(env={"kwargs": {"a": 1}}, total_steps=7)
+    cfg = load_config("body_cpu").replace(env={"kwargs": {"reset_noise": 0.05}}, total_steps=7)
     dump_config(cfg, tmp_path / "c.yaml")
     assert load_config(tmp_path / "c.yaml") == cfg

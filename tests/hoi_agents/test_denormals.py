@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import torch as th
 
-from hoi_agents.cli.train import build_env, build_model
-from hoi_agents.training.config import load_config
+from hoi_agents.training.config_files import load_config
+from hoi_agents.training.run import build_env, build_model
 
 
 def test_model_setup_flushes_denormals():

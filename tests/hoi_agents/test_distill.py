@@ -9,7 +9,7 @@ import pytest
 
 from hoi_agents.cli.distill import main as distill_main
 from hoi_agents.training.checkpoint import list_checkpoints
-from hoi_agents.training.config import load_config
+from hoi_agents.training.config_files import load_config
 from hoi_agents.training.distill import collect_driven, distill_drive
 from hoi_agents.training.prior import load_prior
 

@@ -2,6 +2,7 @@ import json
 
 import numpy as np
 import pytest
+from bad_motion_files import BAD_KINDS, write_bad_file
 
 from hoi_agents.cli.evaluate import main, output_dir
 from hoi_envs.motion.export import load_smplx_npz, record_from_qpos, save_smplx_npz
@@ -128,3 +129,19 @@ def test_policy_rollout_deterministic(tmp_path, body_prior_run):
     assert not rec.right_hand_pose.any()  # the body prior has no finger joints
     other = load_smplx_npz(tmp_path / "p1" / "motions" / "episode_001.npz")
     assert not np.allclose(other.body_pose, rec.body_pose)  # another seed and latent
+
+
+@pytest.fixture(scope="module")
+def real_motion(tmp_path_factory):
+    return _motion(tmp_path_factory.mktemp("real") / "real.npz")
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_KINDS))
+def test_bad_motion_files_exit_2_naming_the_file(tmp_path, capsys, real_motion, kind):
+    bad = write_bad_file(kind, tmp_path, real_motion)
+    out = tmp_path / "eval"
+    assert main(_args(out, "--motion", str(real_motion), str(bad))) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "\n" not in err and "Traceback" not in err
+    assert str(bad) in err and BAD_KINDS[kind] in err, err
+    assert not out.exists()

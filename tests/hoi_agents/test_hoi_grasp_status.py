@@ -8,11 +8,10 @@ import pytest
 from hoi_agents.hierarchical.grasp_status import (
     GRASP_CONTACT_SHARE,
     GRASP_REACH_M,
-    held_off_table,
-    hold_frames,
     obs_block,
     stage1_grasp,
 )
+from hoi_envs.metrics.grasp import held_off_table, hold_frames
 
 
 def test_constants_pinned():

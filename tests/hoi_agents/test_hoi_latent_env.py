@@ -13,12 +13,12 @@ from hoi_agents.adversarial.latents import normalize_latents
 from hoi_agents.hierarchical.grasp_status import obs_block
 from hoi_agents.hierarchical.latent_env import (
     BODY_GOAL_SIZE,
-    FINGER_BLEND_SQUEEZE,
     LatentEnvConfig,
     LatentGraspEnv,
     pd_offset,
 )
 from hoi_agents.training.prior import load_prior
+from hoi_envs.grasp.hand_sim import CLOSED_POSE
 from smplx_assets.humanoid.skeleton import HAND_JOINTS
 
 
@@ -101,11 +101,11 @@ def test_pd_targets_are_the_prior_envs_targets(priors, rng, same_reference):
         target = base.pd_targets(low)
         np.testing.assert_allclose(target[e.body_index], body_env.pd_targets(body(b_obs, z_b)),
                                    atol=1e-9)  # fmt: skip
-        wrist = [k for k, i in enumerate(e.hand_index) if not e._is_finger[i]]
+        wrist = [k for k, i in enumerate(e.hand_index) if i not in base.finger_actuators]
         assert len(wrist) == 3
         expected = hand_env.pd_targets(hand(h_obs, z_h))[wrist]
         np.testing.assert_allclose(target[e.hand_index[wrist]], expected, atol=1e-9)
-        converted = not np.allclose(pd_offset(base)[e.body_index], e._prior_offset[e.body_index])
+        converted = not np.allclose(pd_offset(base)[e.body_index], pd_offset(body_env))
         assert converted != same_reference  # the conversion is exercised exactly when needed
     finally:
         e.close()
@@ -263,8 +263,9 @@ def test_hold_residuals_own_their_hinges_and_hold_the_pose_at_zero(priors, rng):
     n_z = body.latent_dim + hand.latent_dim
     obs, _ = e.reset(seed=0)
     idx = e.residual_index
-    q = base.data.qpos[base._act_qpos[idx]]
-    start = np.clip((q - e._env_offset[idx]) / e._half[idx], -1.0, 1.0)
+    q = base.data.qpos[base.actuator_qpos_index[idx]]
+    offset, half = base.pd_offset[idx], base.half_range[idx]
+    start = np.clip((q - offset) / half, -1.0, 1.0)
     # Before any step the held targets are the reset pose, whatever z says.
     for _ in range(2):
         got = e.decode(obs, np.concatenate([rng.normal(size=n_z), np.zeros(6)]))
@@ -282,15 +283,16 @@ def test_hold_residuals_own_their_hinges_and_hold_the_pose_at_zero(priors, rng):
     e.substep_hook = lambda info: applied.append(base.data.ctrl[idx].copy())
     e.step(np.concatenate([z, res]))
     expect = np.clip(start + 0.25 * np.clip(res, -1, 1), -1.0, 1.0)
-    np.testing.assert_allclose(e._held, expect, atol=1e-12)
-    target = e._env_offset[idx] + expect * e._half[idx]
-    np.testing.assert_allclose(applied[-1], np.clip(target, base._ctrl_lo[idx], base._ctrl_hi[idx]),
+    np.testing.assert_allclose(e.held_targets, expect, atol=1e-12)
+    target = offset + expect * half
+    np.testing.assert_allclose(applied[-1], np.clip(target, *base.model.actuator_ctrlrange[idx].T),
                                atol=1e-9)  # fmt: skip
     e.step(np.concatenate([z, np.zeros(6)]))
-    np.testing.assert_allclose(e._held, expect, atol=1e-12)
+    np.testing.assert_allclose(e.held_targets, expect, atol=1e-12)
     for _ in range(10):
         e.step(np.concatenate([z, np.ones(6)]))
-    assert np.all(e._held <= 1.0) and np.isclose(e._held.max(), 1.0)
+    held = e.held_targets
+    assert np.all(held <= 1.0) and np.isclose(held.max(), 1.0)
     with pytest.raises(ValueError, match="residual_mode"):
         LatentEnvConfig(residual_joints=joints, residual_mode="add")
     e.close()
@@ -335,9 +337,9 @@ def test_finger_blend_mixes_the_hand_prior_with_the_reference_pose(priors, rng):
     target = e.finger_blend_target()
     assert np.all(np.abs(target - ref) <= 0.3 + 1e-12)
     # towards the closed hand, by at most the squeeze: all the way where it is nearer
-    closed = e._closed
+    names = [base.actuator_names[i] for i in f]
+    closed = np.array([CLOSED_POSE[n[:-2]]["xyz".index(n[-1])] for n in names])
     np.testing.assert_allclose(target, ref + np.clip(closed - ref, -0.3, 0.3))
-    assert FINGER_BLEND_SQUEEZE == 0.0
     assert np.any(target != ref)
     to_ref = base.finger_action_to(target)
     # b = -1: the hand prior alone; b = +1: the fingers' way to the reference; 0: halfway.
@@ -385,13 +387,17 @@ def test_finger_blend_opens_to_the_references_preshape(priors, rng):
     e = make(priors, finger_blend=True, finger_blend_open="preshape")
     n_z = body.latent_dim + hand.latent_dim
     grips = hand_grips(neutral_body())
+    # GraspReference.hand_qpos's and the grips' columns: the hand's 48 hinges by name.
+    hinges = [f"{j}_{a}" for j in HAND_JOINTS for a in "xyz"]
+    names = e.unwrapped.actuator_names
+    cols = [hinges.index(names[i]) for i in e.unwrapped.finger_actuators]
     seen = set()
     for seed in range(4):
         obs, _ = e.reset(seed=seed)
         base = e.unwrapped
         ref = base.references[base.ref_index]
         seen.add(ref.approach)
-        want = grip_for(grips, ref.approach).open_ctrl[base._ref_finger_cols]
+        want = grip_for(grips, ref.approach).open_ctrl[cols]
         np.testing.assert_allclose(base.reference_preshape_hinges, want, atol=1e-9)
         f = e.finger_index
         z = rng.normal(size=n_z)
@@ -412,12 +418,12 @@ def test_finger_blend_ramp_limits_the_weights_change_per_decision(priors):
     n_z = body.latent_dim + hand.latent_dim
     e = make(priors, finger_blend=True, finger_blend_ramp_s=0.2, llc_steps=2)
     e.reset(seed=0)
-    assert e._blend_w == 0.0  # a standing start: open
+    assert e.blend_weight == 0.0  # a standing start: open
     step = 2 / 30 / 0.2  # two 30 Hz steps per decision over 0.2 s: a third per decision
     seen = []
     for b in (1.0, 1.0, 1.0, 1.0, -1.0, 0.0):
         e.step(np.append(np.zeros(n_z), b))
-        seen.append(e._blend_w)
+        seen.append(e.blend_weight)
     np.testing.assert_allclose(seen, [step, 2 * step, 1.0, 1.0, 1.0 - step, 0.5], atol=1e-12)
     e.close()
     held = LatentGraspEnv(
@@ -427,14 +433,14 @@ def test_finger_blend_ramp_limits_the_weights_change_per_decision(priors):
     starts = []
     for seed in range(3):
         held.reset(seed=seed)
-        starts.append((held.unwrapped.grasped_start, held._blend_w))
+        starts.append((held.unwrapped.grasped_start, held.blend_weight))
     assert any(g for g, _ in starts)  # the object in the hand: the blend starts closed
     assert all(w == (1.0 if g else 0.0) for g, w in starts)
     held.close()
     now = make(priors, finger_blend=True)  # 0: the action's weight at once
     now.reset(seed=0)
     now.step(np.append(np.zeros(n_z), 0.5))
-    assert now._blend_w == 0.75
+    assert now.blend_weight == 0.75
     now.close()
     for bad in (-0.1, float("nan")):
         with pytest.raises(ValueError, match="finger_blend_ramp_s"):

@@ -8,12 +8,14 @@ import pytest
 from hoi_agents.hierarchical.rollout import CARRY_HEIGHT, Rollout
 
 
-def _run(object_z, contact, fps=10.0):
+def _run(object_z, contact, fps=10.0, on_support=None):
     n = len(object_z)
+    support = np.zeros(n, dtype=bool) if on_support is None else np.asarray(on_support)
     return Rollout(
         qpos=np.zeros((n, 1)), phase=np.zeros(n), wrist=np.zeros((n, 3)),
         target_index=np.zeros(n, dtype=int), object_z=np.asarray(object_z, dtype=float),
-        hand_contact=np.asarray(contact, dtype=bool), wrist_targets=np.zeros((1, 3)),
+        hand_contact=np.asarray(contact, dtype=bool), on_support=support,
+        wrist_targets=np.zeros((1, 3)),
         table_pos=np.zeros(3), fps=fps, grasp_reached=False, grasp_frame=-1,
         grasp_success=False, terminated=False, policy_steps=n, wall_s=1.0,
     )  # fmt: skip
@@ -49,9 +51,12 @@ def test_stage1_hold_seconds_is_the_longest_run_of_held_decisions():
     assert run.summary()["stage1_hold_s"] == pytest.approx(0.2)
 
 
-def test_longest_run():
-    from hoi_agents.hierarchical.rollout import longest_run
-
-    assert longest_run(np.array([], dtype=bool)) == 0
-    assert longest_run(np.array([False, True, True, False, True])) == 2
-    assert longest_run(np.ones(5, dtype=bool)) == 5
+def test_held_grasp_success_needs_half_a_second_off_the_table_in_hand():
+    z0, up = 0.8, 0.83
+    # 10 fps: 0.5 s is 6 consecutive frames (both ends included)
+    run = _run([z0] + [up] * 6, [True] * 7)
+    assert run.held_grasp_success()
+    assert not _run([z0] + [up] * 5, [True] * 6).held_grasp_success()
+    # tipped onto an edge: the centre rose, but the object still rests on the table
+    tipped = _run([z0] + [up] * 6, [True] * 7, on_support=[True] * 7)
+    assert not tipped.held_grasp_success()

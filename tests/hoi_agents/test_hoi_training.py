@@ -17,7 +17,7 @@ from hoi_agents.hierarchical.trainer import (
     run_hoi_training,
 )
 from hoi_agents.training.checkpoint import list_checkpoints
-from hoi_agents.training.config import load_config
+from hoi_agents.training.config_files import load_config
 from hoi_agents.training.hoi_config import HOIRunConfig
 
 pytestmark = pytest.mark.xdist_group("hoi_training")

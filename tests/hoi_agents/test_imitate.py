@@ -18,7 +18,7 @@ from hoi_agents.hierarchical.trainer import (
     run_hoi_training,
 )
 from hoi_agents.training.checkpoint import list_checkpoints
-from hoi_agents.training.config import load_config
+from hoi_agents.training.config_files import load_config
 from hoi_agents.training.prior import PRETRAINED_DIR as PRETRAINED
 from hoi_agents.training.prior import resolve_checkpoint
 
@@ -205,12 +205,12 @@ def test_a_run_killed_in_its_imitation_phase_resumes_from_its_cache(tmp_path, mo
     near = {"kwargs": {"init_distance": [0.3, 0.45]}}
     cfg = load_config("hoi_smoke").replace(policy=POLICY, imitate_episodes=1, imitate_epochs=2,
                                            env=near)  # fmt: skip
-    from hoi_agents.cli import train as cli_train
+    from hoi_agents.hierarchical import trainer
 
     def killed(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli_train, "_learn", killed)  # killed after the imitation's rollouts
+    monkeypatch.setattr(trainer, "learn", killed)  # killed after the imitation's rollouts
     with pytest.raises(KeyboardInterrupt):
         run_hoi_training(cfg, tmp_path, progress_bar=False)
     monkeypatch.undo()

@@ -12,9 +12,9 @@ import toy_adversarial_env as toy
 import hoi_agents
 from hoi_agents.adversarial.latents import sample_latents
 from hoi_agents.adversarial.style_rewards import style_reward
-from hoi_agents.cli.train import run_training
 from hoi_agents.training.checkpoint import latest_checkpoint
 from hoi_agents.training.prior import load_prior, resolve_checkpoint
+from hoi_agents.training.run import run_training
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ import pytest
 
 from hoi_agents.cli.report import SPREAD_STARTS
 from hoi_agents.cli.report import main as report_main
-from hoi_agents.cli.train import run_training
-from hoi_agents.training.config import load_config
+from hoi_agents.training.config_files import load_config
+from hoi_agents.training.run import run_training
 
 # Figures measured from the training logs and the clock, not from the rollouts.
 _TIMING_KEYS = {"training"}

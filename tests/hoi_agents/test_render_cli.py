@@ -3,6 +3,7 @@ import json
 import cv2
 import numpy as np
 import pytest
+from bad_motion_files import BAD_KINDS, write_bad_file
 
 from hoi_agents.cli.render import active_targets, main
 from hoi_envs.motion.export import record_from_qpos, save_smplx_npz
@@ -71,7 +72,53 @@ def test_bad_arguments(tmp_path, motion, capsys):
     with pytest.raises(SystemExit):
         main(["--motion", str(path), "--out", str(tmp_path / "x.mp4"), "--fps", "fast"])
     assert main(["--motion", str(tmp_path / "none.npz"), "--out", str(tmp_path / "x.mp4")]) == 2
-    assert "not a readable" in capsys.readouterr().err
+    assert "none.npz: no such file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_KINDS))
+def test_bad_motion_files_exit_2_naming_the_file(tmp_path, motion, capsys, kind):
+    bad = write_bad_file(kind, tmp_path, motion[0])
+    out = tmp_path / "x.mp4"
+    assert main(["--motion", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "\n" not in err and "Traceback" not in err
+    assert str(bad) in err and BAD_KINDS[kind] in err, err
+    assert not out.exists()
+
+
+def test_frames_stream_to_the_encoder_as_they_are_rendered(tmp_path, motion, monkeypatch):
+    """Each frame reaches the writer before the next one is rendered: no clip in memory."""
+    import hoi_agents.cli.render as render_cli
+    from hoi_envs.util.rendering import VideoWriter
+
+    rendered = []
+
+    class CountingRenderer:
+        def __init__(self, renderer):
+            self._renderer = renderer
+
+        def render(self):
+            rendered.append(1)
+            return self._renderer.render()
+
+        def __getattr__(self, name):
+            return getattr(self._renderer, name)
+
+    class CheckedWriter(VideoWriter):
+        def append(self, frame):
+            assert len(rendered) == self.frames + 1  # only the frame just rendered is pending
+            super().append(frame)
+
+    make = render_cli.make_renderer
+    monkeypatch.setattr(render_cli, "make_renderer", lambda *a: CountingRenderer(make(*a)))
+    monkeypatch.setattr(render_cli, "VideoWriter", CheckedWriter)
+    out = tmp_path / "s.mp4"
+    summary = render_cli.render_motion(motion[1], out, width=64, height=48)
+    assert summary["frames"] == len(rendered) == N
+    assert (summary["width"], summary["height"]) == (64, 48)
+    count, first = _frames(out)
+    assert count == N and first.shape == (48, 64, 3)
+    assert [p.name for p in tmp_path.iterdir()] == ["s.mp4"]  # no temporary file left
 
 
 def test_render_policy_rollout(tmp_path, capsys, body_prior_run):

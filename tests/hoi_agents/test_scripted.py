@@ -108,20 +108,23 @@ def test_the_wrist_target_stays_where_the_reference_was_when_the_closing_began(e
     base = env.unwrapped
     ctrl = sc.ScriptedGrasp(env)
     ctrl(obs)
-    ctrl.phase, ctrl._closing = "align", True
+    ctrl.start_closing()
+    assert ctrl.phase == "align" and ctrl.closing
     ref_pos, ref_rot = (x[0].copy() for x in base.reference_world())
-    np.testing.assert_allclose(ctrl._targets()[0], ref_pos)
+    np.testing.assert_allclose(ctrl.wrist_target()[0], ref_pos)
     q = base.data.qpos
     adr = base.model.jnt_qposadr[base.model.body("object").jntadr[0]]
     q[adr : adr + 3] += [0.03, -0.02, 0.01]  # the object moves: the reference with it
     mujoco.mj_forward(base.model, base.data)
     assert np.linalg.norm(base.reference_world()[0][0] - ref_pos) > 0.03
-    target_pos, target_rot, _ = ctrl._targets()
+    target_pos, target_rot, _ = ctrl.wrist_target()
     np.testing.assert_allclose(target_pos, ref_pos)
     np.testing.assert_allclose(target_rot, ref_rot)
+    blend = env.body_prior.latent_dim + env.hand_prior.latent_dim + env.n_residual_actions
+    assert ctrl(obs)[blend] == 1.0  # the fingers close
 
 
-def test_the_lift_rises_from_where_the_wrist_was_held(env):
+def test_the_lift_rises_from_where_the_wrist_was_held(env, monkeypatch):
     stage = env.stage
     env.set_stage(2)
     try:
@@ -131,16 +134,21 @@ def test_the_lift_rises_from_where_the_wrist_was_held(env):
         ctrl(obs)
         held_pos = base.reference_world()[0][0] + np.array([0.02, 0.0, -0.01])
         held_rot = Rotation.from_euler("z", 0.3).as_matrix()
-        ctrl.phase, ctrl._closing, ctrl._frozen = "align", True, (held_pos, held_rot)
-        ctrl.grasped_at = ctrl._k - sc.SETTLE_DECISIONS
-        ctrl._update_phase(True)
+        ctrl.start_closing(hold=(held_pos, held_rot))
+        monkeypatch.setattr(sc, "stage1_grasp", lambda *args: True)  # grasped from now on
+        for _ in range(sc.SETTLE_DECISIONS):
+            ctrl(obs)
+            assert ctrl.phase == "align"
+        ctrl(obs)  # the lift's first decision, at zero rise
         assert ctrl.phase == "lift"
-        target_pos, target_rot, _ = ctrl._targets()
-        np.testing.assert_allclose(target_pos, held_pos)  # the rise starts there, at zero
-        np.testing.assert_allclose(target_rot, held_rot)
-        ctrl._k += round(sc.LIFT_S / env.decision_s)
+        target_pos, target_rot, _ = ctrl.wrist_target()
+        one = sc.LIFT_HEIGHT * env.decision_s / sc.LIFT_S  # one decision into the rise
+        np.testing.assert_allclose(target_pos, held_pos + np.array([0.0, 0.0, one]))
+        np.testing.assert_allclose(target_rot, held_rot)  # the rise starts there
+        for _ in range(round(sc.LIFT_S / env.decision_s)):
+            ctrl(obs)
         top = held_pos + np.array([0.0, 0.0, sc.LIFT_HEIGHT])
-        np.testing.assert_allclose(ctrl._targets()[0], top, atol=1e-9)
+        np.testing.assert_allclose(ctrl.wrist_target()[0], top, atol=1e-9)
     finally:
         env.set_stage(stage)
 

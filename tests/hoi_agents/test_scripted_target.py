@@ -114,7 +114,7 @@ def test_closing_snaps_the_target_onto_the_reference_then_holds_it(env):
     # the orientation turns towards the reference's at the full rate (here far off it)
     turn = cfg.wrist_turn_speed * env.decision_s
     assert angle(moved[1]) < angle(env.wrist_target[1]) - 0.5 * turn
-    env._blend_w = 0.4  # closing under way: the target stays, wherever the object goes
+    env.blend_weight = 0.4  # closing under way: the target stays, wherever the object goes
     _place_reference(env, np.array([0.0, 0.05, 0.03]))
     a = st.TargetGrasp(env)(obs)
     assert a[-7] == 1.0
@@ -123,7 +123,7 @@ def test_closing_snaps_the_target_onto_the_reference_then_holds_it(env):
 
 def test_the_lift_rises_at_its_speed_while_grasped_and_within_its_lead(env, monkeypatch):
     obs, _ = env.reset(seed=2)
-    env._blend_w = st.BLEND_CLOSED  # a policy's inexact "closed" counts as closed
+    env.blend_weight = st.BLEND_CLOSED  # a policy's inexact "closed" counts as closed
     teacher = st.TargetGrasp(env)
     monkeypatch.setattr(st, "stage1_grasp", lambda *args: False)
     np.testing.assert_array_equal(teacher(obs)[_wrist_part(env)], 0.0)  # not grasped: hold
@@ -131,5 +131,5 @@ def test_the_lift_rises_at_its_speed_while_grasped_and_within_its_lead(env, monk
     up = st.LIFT_SPEED / env.config.wrist_speed  # per unit of the linear action
     np.testing.assert_allclose(teacher(obs)[_wrist_part(env)], [0, 0, up, 0, 0, 0], atol=1e-6)
     pos, rot = env.wrist_pose()
-    env._target = (pos + np.array([0.0, 0.0, st.LIFT_LEAD]), Rotation.identity().as_matrix())
+    env.wrist_target = (pos + np.array([0.0, 0.0, st.LIFT_LEAD]), Rotation.identity().as_matrix())
     np.testing.assert_array_equal(teacher(obs)[_wrist_part(env)], 0.0)  # far enough ahead

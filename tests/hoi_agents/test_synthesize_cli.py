@@ -8,13 +8,14 @@ import shutil
 import numpy as np
 import pytest
 
-from hoi_agents.cli.synthesize import contact_sheet, main, trajectory_of_kind
+from hoi_agents.cli.synthesize import main, trajectory_of_kind
 from hoi_agents.hierarchical.report import build_report, report_markdown
 from hoi_agents.hierarchical.rollout import HOIPolicy, rollout, zero_policy
 from hoi_agents.hierarchical.trainer import run_hoi_training
-from hoi_agents.training.config import load_config
+from hoi_agents.training.config_files import load_config
 from hoi_envs.motion.export import load_smplx_npz
 from hoi_envs.task.trajectories import Trajectory
+from hoi_envs.util.contact_sheet import KEEP_PER_TILE, contact_sheet
 
 pytestmark = pytest.mark.xdist_group("hoi_synthesize")
 
@@ -120,7 +121,8 @@ def test_trajectory_file_is_used(policy, tmp_path):
     out = tmp_path / "o"
     assert main(["--object", "sphere", "--trajectory", str(path), "--policy", str(pol.folder),
                  "--out", str(out), "--no-video", "--no-paper-metrics", *TINY]) == 0  # fmt: skip
-    assert json.loads((out / "metrics.json").read_text())["rollout"]["targets"] == 4
+    # the TTR's targets: the trajectory's targets after the grasp target (target 0)
+    assert json.loads((out / "metrics.json").read_text())["rollout"]["targets"] == 3
 
 
 def test_report_has_policy_and_baselines(policy):
@@ -214,3 +216,80 @@ def test_report_scripted_row_needs_the_wrist_twist(policy):
     # The smoke policy has no wrist_control: refused before any rollout, the switch named.
     with pytest.raises(ValueError, match="missing: wrist_control"):
         build_report(policy, objects=["sphere"], episodes=1, scripted=True)
+
+
+def test_out_naming_a_file_is_refused_before_anything_runs(tmp_path, capsys, monkeypatch):
+    import hoi_agents.hierarchical.rollout as rollout_module
+    import smplx_assets.objects.library as objects
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("the synthesis started despite a bad --out")
+
+    monkeypatch.setattr(objects, "load_object", must_not_run)
+    monkeypatch.setattr(rollout_module, "HOIPolicy", must_not_run)
+    existing = tmp_path / "result.mp4"
+    existing.write_bytes(b"keep me")
+    assert main(["--object", "sphere", "--out", str(existing), *TINY]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {existing} is an existing file" in err
+    assert main(["--object", "sphere", "--out", str(existing / "sub" / "dir"), *TINY]) == 2
+    assert f"{existing} is a file, not a folder" in capsys.readouterr().err
+    assert existing.read_bytes() == b"keep me" and list(tmp_path.iterdir()) == [existing]
+
+
+def test_synthesis_streams_its_video_and_cleans_stale_staging(policy, tmp_path, monkeypatch):
+    import subprocess
+    import sys
+
+    import cv2
+
+    import hoi_agents.cli.synthesize as synth
+    import hoi_agents.hierarchical.rollout as rollout_module
+    import hoi_envs.util.rendering as rendering
+    from hoi_envs.util.staging import _host
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".demo.staging-{_host()}-{dead.pid}-abcd_123"
+    stale.mkdir()
+    (stale / "synthesis.mp4").write_bytes(b"half a video")
+
+    rendered, runs, held = [], [], []
+    render_frame, rollout = rendering.render_frame, rollout_module.rollout
+
+    def counting_render(*args, **kwargs):
+        rendered.append(1)
+        return render_frame(*args, **kwargs)
+
+    class CheckedWriter(rendering.VideoWriter):
+        def append(self, frame):
+            assert len(rendered) == self.frames + 1  # each frame is encoded as it is rendered
+            super().append(frame)
+
+    class CheckedSheet(synth.ContactSheet):
+        def add(self, frame):
+            super().add(frame)
+            held.append(self.held)
+
+    monkeypatch.setattr(rendering, "render_frame", counting_render)
+    monkeypatch.setattr(rendering, "VideoWriter", CheckedWriter)
+    monkeypatch.setattr(synth, "ContactSheet", CheckedSheet)
+
+    def recorded_rollout(*args, **kwargs):
+        runs.append(rollout(*args, **kwargs))
+        return runs[-1]
+
+    monkeypatch.setattr(rollout_module, "rollout", recorded_rollout)
+    out = tmp_path / "demo"
+    argv = ["--object", "sphere", "--policy", str(policy), "--out", str(out),
+            "--no-paper-metrics", *TINY]  # fmt: skip
+    assert main(argv) == 0
+    frames = json.loads((out / "metrics.json").read_text())["rollout"]["frames"]
+    assert len(rendered) == frames and runs[0].frames == []  # the rollout kept no frames
+    assert 0 < max(held) <= KEEP_PER_TILE * 12 + 1  # the sheet's bound, whatever the length
+    cap = cv2.VideoCapture(str(out / "synthesis.mp4"))
+    decoded = 0
+    while cap.read()[0]:
+        decoded += 1
+    assert decoded == frames and cap.get(cv2.CAP_PROP_FRAME_WIDTH) == 64
+    assert [p.name for p in tmp_path.iterdir()] == ["demo"]  # stale staging folder removed

@@ -134,14 +134,15 @@ def test_a_twist_moves_the_held_targets_by_its_dls_step_and_the_wrist_that_way(p
         n = env.action_space.shape[0]
         up = np.zeros(n)
         up[-4] = 0.5  # linear z: 0.15 m/s
-        before = env._held.copy()
+        before = env.held_targets
         expect = env.twist_step(up[-6:])
-        J = wc.wrist_jacobian(base.model, base.data, wrist, env._twist_dofs)
-        dq = expect * env._half[env.residual_index]
+        J = wc.wrist_jacobian(base.model, base.data, wrist,
+                              wc.hinge_dofs(base.model, env.residual_index))  # fmt: skip
+        dq = expect * base.half_range[env.residual_index]
         dt = env.config.llc_steps / 30.0
         np.testing.assert_allclose((J @ dq)[:3], [0.0, 0.0, 0.15 * dt], atol=2e-4)
         env.step(up)
-        np.testing.assert_allclose(env._held, np.clip(before + expect, -1, 1), atol=1e-12)
+        np.testing.assert_allclose(env.held_targets, np.clip(before + expect, -1, 1), atol=1e-12)
         z0 = base.data.xpos[wrist, 2]
         for _ in range(15):
             env.step(up)
@@ -152,58 +153,63 @@ def test_a_twist_moves_the_held_targets_by_its_dls_step_and_the_wrist_that_way(p
 
 def test_the_env_takes_the_held_targets_at_their_bounds_out_of_the_twist(priors):
     steps = {}
-    for clamp in (True, False):
-        env = make(priors, wrist_control=True, twist_clamp=clamp)
+    for clamp in (True, False, None):  # None: the default
+        env = make(priors, wrist_control=True, **({} if clamp is None else {"twist_clamp": clamp}))
         try:
             env.reset(seed=0)
             forward = np.zeros(env.action_space.shape[0])
             forward[-6] = 1.0
             free = env.twist_step(forward[-6:])
             top = int(np.argmax(np.abs(free)))
-            env._held[top] = np.sign(free[top])  # the hinge doing most of it at its bound
-            before = env._held.copy()
+            held = env.held_targets
+            held[top] = np.sign(free[top])  # the hinge doing most of it at its bound
+            env.set_held_targets(held)  # (clipped to its bound)
+            before = env.held_targets
             clamped = env.twist_step(forward[-6:], before)
             env.step(forward)
-            steps[clamp] = env._held - before
-            if clamp:
-                assert clamped[top] == 0.0 and np.abs(clamped).max() > 0.0
-                np.testing.assert_allclose(steps[clamp], np.clip(before + clamped, -1, 1) - before,
+            steps[clamp] = env.held_targets - before
+            bounds = env.held_bounds
+            if clamp is False:
+                np.testing.assert_allclose(steps[clamp], np.clip(before + free, *bounds) - before,
                                            atol=1e-12)  # fmt: skip
             else:
-                np.testing.assert_allclose(steps[clamp], np.clip(before + free, -1, 1) - before,
+                assert clamped[top] == 0.0 and np.abs(clamped).max() > 0.0
+                np.testing.assert_allclose(steps[clamp],
+                                           np.clip(before + clamped, *bounds) - before,
                                            atol=1e-12)  # fmt: skip
         finally:
             env.close()
-    assert LatentEnvConfig().twist_clamp  # the default
+    np.testing.assert_array_equal(steps[None], steps[True])  # the default clamps
     # The other hinges make up the share the bound dropped.
     assert np.abs(steps[True]).sum() > np.abs(steps[False]).sum()
 
 
 def test_held_targets_stay_within_the_control_range_with_hold_limits(priors):
     standing = {"pd_reference": "standing"}  # a reference off the ranges' centres
-    env = make(priors, standing, wrist_control=True)
+    env = make(priors, standing, wrist_control=True)  # the default hold_limits
     legacy = make(priors, standing, wrist_control=True, hold_limits=False)
     try:
-        assert LatentEnvConfig().hold_limits  # the default
         idx = env.residual_index
-        lo, hi = env._held_bounds
+        lo, hi = env.held_bounds
         ctrl_lo, ctrl_hi = env.unwrapped.model.actuator_ctrlrange[idx].T
-        off, half = env._env_offset[idx], env._half[idx]
+        off, half = env.unwrapped.pd_offset[idx], env.unwrapped.half_range[idx]
         np.testing.assert_allclose(lo, np.maximum((ctrl_lo - off) / half, -1.0))
         np.testing.assert_allclose(hi, np.minimum((ctrl_hi - off) / half, 1.0))
         elbow = env.unwrapped.actuator_names.index("right_elbow_y")
         k = int(np.flatnonzero(idx == elbow)[0])
         # The elbow's flexion hinge goes 0.05 rad past straight, a standing reference of 0.
         assert lo[k] == pytest.approx(-0.05 / half[k]) and hi[k] == 1.0
-        np.testing.assert_array_equal(legacy._held_bounds[0], -1.0)
-        np.testing.assert_array_equal(legacy._held_bounds[1], 1.0)
+        np.testing.assert_array_equal(legacy.held_bounds[0], -1.0)
+        np.testing.assert_array_equal(legacy.held_bounds[1], 1.0)
+        obs, _ = env.reset(seed=0)
+        legacy.reset(seed=0)
         for e in (env, legacy):
-            e.reset(seed=0)
-            e._move_held_targets(np.full(len(idx), -5.0))  # far past every lower bound
-            np.testing.assert_array_equal(e._held, e._held_bounds[0])
-            e._move_held_targets(np.full(len(idx), 5.0))
-            np.testing.assert_array_equal(e._held, e._held_bounds[1])
-        ctrl = env.decode(env._obs, np.zeros(env.action_space.shape[0]))
+            e.set_held_targets(np.full(len(idx), -5.0))  # far past every lower bound
+            np.testing.assert_array_equal(e.held_targets, e.held_bounds[0])
+            e.set_held_targets(np.full(len(idx), 5.0))
+            np.testing.assert_array_equal(e.held_targets, e.held_bounds[1])
+        # All held targets at their upper bounds: the PD targets stay in the control range.
+        ctrl = env.decode(obs, np.zeros(env.action_space.shape[0]))
         q_ctrl = off + ctrl[idx] * half
         assert np.all(q_ctrl <= ctrl_hi + 1e-12) and np.all(q_ctrl >= ctrl_lo - 1e-12)
     finally:
@@ -261,14 +267,15 @@ def test_twist_joint_weights_reach_the_twist_step_and_are_checked(priors):
     env = make(priors, wrist_control=True, twist_joint_weights={"spine1": 0.01})
     try:
         env.reset(seed=0)
-        np.testing.assert_allclose(env._twist_weights[:3], 0.01)
-        np.testing.assert_allclose(env._twist_weights[3:], 1.0)
+        np.testing.assert_allclose(env.twist_weights[:3], 0.01)
+        np.testing.assert_allclose(env.twist_weights[3:], 1.0)
         twist = np.array([0.5, 0.0, 0.5, 0.0, 0.0, 0.0])
         base = env.unwrapped
-        J = wc.wrist_jacobian(base.model, base.data, env._wrist_body, env._twist_dofs)
-        dq = env.twist_step(twist) * env._half[env.residual_index]
+        J = wc.wrist_jacobian(base.model, base.data, base.model.body("right_wrist").id,
+                              wc.hinge_dofs(base.model, env.residual_index))  # fmt: skip
+        dq = env.twist_step(twist) * base.half_range[env.residual_index]
         expect = wc.dls_step(J, np.concatenate((np.eye(3) @ [0.15, 0, 0.15], np.zeros(3))),
-                             weights=env._twist_weights)  # fmt: skip
+                             weights=env.twist_weights)  # fmt: skip
         assert np.abs(dq[:3]).max() < 0.2 * np.abs(dq[3:]).max()
         assert expect.shape == dq.shape
     finally:
@@ -288,14 +295,14 @@ def test_without_residual_actions_only_the_twist_moves_the_held_targets(priors):
         assert off.n_residual_actions == 0 and on.n_residual_actions == 3 * len(ARM)
         assert off.action_space.shape[0] == on.action_space.shape[0] - 3 * len(ARM)
         off.reset(seed=0)
-        held = off._held.copy()
+        held = off.held_targets
         off.step(np.zeros(off.action_space.shape))
-        np.testing.assert_array_equal(off._held, held)  # zero action: held where they start
+        np.testing.assert_array_equal(off.held_targets, held)  # zero action: held where they start
         up = np.zeros(off.action_space.shape)
         up[-4] = 0.5
         expect = off.twist_step(up[-6:])
         off.step(up)
-        np.testing.assert_allclose(off._held, np.clip(held + expect, -1, 1), atol=1e-12)
+        np.testing.assert_allclose(off.held_targets, np.clip(held + expect, -1, 1), atol=1e-12)
     finally:
         on.close()
         off.close()

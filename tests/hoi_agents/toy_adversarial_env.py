@@ -15,7 +15,8 @@ import numpy as np
 from gymnasium import spaces
 
 from hoi_agents.adversarial.demo import ArrayDemoSource
-from hoi_agents.training.config import RunConfig, load_config
+from hoi_agents.training.config import RunConfig
+from hoi_agents.training.config_files import load_config
 
 ENV_ID = "ToyPoint-v0"
 MODULE_ENV_ID = f"toy_adversarial_env:{ENV_ID}"
@@ -45,7 +46,7 @@ class ToyPointEnv(gym.Env):
         self.state = np.zeros(4)
         self.target = np.zeros(2)
 
-    def _info(self) -> dict:
+    def step_info(self) -> dict:
         info = {"disc_obs": self.state.astype(np.float32), "enc_cond": self.target.copy()}
         if self.labels:
             info["drive_action"] = teacher_action(self.state)
@@ -55,7 +56,7 @@ class ToyPointEnv(gym.Env):
         super().reset(seed=seed)
         self.state = np.concatenate([self.np_random.uniform(-0.5, 0.5, 2), np.zeros(2)])
         self.target = self.np_random.uniform(-1, 1, 2).astype(np.float32)
-        return self.state.astype(np.float32), self._info()
+        return self.state.astype(np.float32), self.step_info()
 
     def step(self, action):
         a = np.clip(np.asarray(action, np.float64), -1, 1)
@@ -65,7 +66,7 @@ class ToyPointEnv(gym.Env):
         dist = float(np.linalg.norm(pos))
         reward = {"neg_dist": -dist, "zero": 0.0, "one": 1.0}[self.reward_kind]
         terminated = self.terminate_radius is not None and dist > self.terminate_radius
-        return self.state.astype(np.float32), reward, terminated, False, self._info()
+        return self.state.astype(np.float32), reward, terminated, False, self.step_info()
 
 
 def teacher_action(state: np.ndarray) -> np.ndarray:

@@ -155,7 +155,7 @@ def test_hand_prior_starts_near_a_reference_pose():
 
     env = gym.make("hoi_envs:HandPrior-v0", reset_noise=0.0).unwrapped
     env.reset(seed=0)
-    q = env.data.qpos[env._act_qpos]
+    q = env.data.qpos[env.actuator_qpos_index]
     dists = np.abs(env.reference_poses - q).max(axis=1)
     assert dists.min() < 1e-9
     assert len(env.reference_poses) == len(SYNERGY_POSES)
@@ -201,9 +201,9 @@ def test_hand_features_see_the_wrist_rotation():
     wrist_6d = obs[:6]
     np.testing.assert_allclose(wrist_6d, [1, 0, 0, 0, 1, 0], atol=1e-6)  # at rest: identity
     q = env.data.qpos.copy()
-    q[env._act_qpos[env.actuator_names.index("right_wrist_z")]] = 0.5
+    q[env.actuator_qpos_index[env.actuator_names.index("right_wrist_z")]] = 0.5
     env.set_state(q, np.zeros(env.model.nv))
-    assert not np.allclose(env._observation()[:6], wrist_6d)
+    assert not np.allclose(env.current_observation()[:6], wrist_6d)
 
 
 def test_body_prior_reference_state_initialisation():
@@ -228,7 +228,7 @@ def test_pd_reference_standing_holds_the_standing_pose_at_zero_action():
     np.testing.assert_allclose(centre.pd_targets(np.zeros(57)), 0.5 * (lo + hi))
     env = gym.make("hoi_envs:BodyPrior-v0", pd_reference="standing", reset_noise=0.0).unwrapped
     env.reset(seed=0)
-    standing = env.standing_qpos()[env._act_qpos]
+    standing = env.standing_qpos()[env.actuator_qpos_index]
     assert (
         standing[env.actuator_names.index("right_shoulder_z")] == STANDING_POSE["right_shoulder_z"]
     )

@@ -1,8 +1,13 @@
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
+import trimesh
 
+from hoi_envs.metrics import FclBroadPhase, posed_points, shapes_from_mujoco
 from hoi_envs.metrics.aggregation import APPROACH_METRICS, aggregate
+from hoi_envs.metrics.interpenetration import measured_pieces
 from hoi_envs.metrics.protocol import (
     EvaluationConfig,
     MotionEvaluator,
@@ -170,3 +175,94 @@ def test_evaluate_many_aggregates(evaluator, tmp_path):
     assert set(agg["approach"]) == set(APPROACH_METRICS)
     with pytest.raises(ValueError, match="names"):
         evaluate_many([a], evaluator.obj, names=["x", "y"])
+
+
+# --------------------------------------------------------------------------- FCL stage
+
+
+@pytest.fixture(scope="module")
+def mug_pair(tmp_path_factory):
+    """Default evaluators of the procedural mug (14 convex pieces) with and without FCL.
+
+    NOTE: the default grid (48^3, ~2 s to build): a coarser grid's reach (one cell diagonal,
+    10 mm at 24^3) leaves the FCL stage nothing to reject near these fingers.
+    """
+    obj, cache = load_object("mug_procedural"), tmp_path_factory.mktemp("sdf_mug")
+    on = MotionEvaluator(obj, sdf_cache_dir=cache)
+    off_cfg = EvaluationConfig(fcl_broad_phase=False)
+    return on, MotionEvaluator(obj, config=off_cfg, sdf_cache_dir=cache)
+
+
+def _hand_points(ev, q):
+    d = mujoco.MjData(ev.model)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(ev.model, d)
+    return posed_points(ev.model, d, ev.hand_samples)
+
+
+def _object_at_gap(ev, q, quat, direction, gap):
+    """``q`` with the object at orientation ``quat``, moved along ``direction`` from the hand
+    until the closest hand point is ``gap`` from it (negative: inside), by bisection;
+    ``gap=None``: the object's centre at the hand's centre."""
+    pts = _hand_points(ev, q)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    rot = rot.reshape(3, 3)
+    centre = pts.mean(axis=0) - rot @ (0.5 * (ev.obj.bounds[0] + ev.obj.bounds[1]))
+    lo, hi = 0.0, 0.0 if gap is None else 0.5
+    for _ in range(40 if gap is not None else 0):
+        s = 0.5 * (lo + hi)
+        inside = ev.sdf.query_world(pts, rot, centre + s * direction).min() < gap
+        lo, hi = (s, hi) if inside else (lo, s)
+    out = q.copy()
+    adr = _obj_adr(ev.model)
+    out[adr : adr + 3] = centre + hi * direction
+    out[adr + 3 : adr + 7] = quat
+    return out
+
+
+def test_fcl_stage_leaves_iv_id_cr_unchanged(mug_pair, rng):
+    on, off = mug_pair
+    assert isinstance(on.broad_phase, FclBroadPhase) and off.broad_phase is None
+    assert len(on.broad_phase.pieces) == len(on.obj.collision_meshes) == 14
+    m = on.model
+    names = ("index", "middle", "ring", "pinky")
+    fingers = [j for j in range(m.njnt) if m.joint(j).name.startswith("right_")
+               and any(f in m.joint(j).name for f in names)]  # fmt: skip
+    # Approach (frames 0-4) far to touching, manipulation (5-9) deep, in contact and near;
+    # the object at a random orientation, so that its AABB is loose.
+    gaps = [0.08, 0.009, 0.007, -0.001, -0.003, None, -0.002, 0.008, 0.011, None]
+    q = _standing(on, len(gaps))
+    for t, gap in enumerate(gaps):
+        for j in fingers:
+            q[t, m.jnt_qposadr[j]] = np.clip(rng.uniform(0.0, 1.2), *m.jnt_range[j])
+        quat, direction = rng.normal(size=4), rng.normal(size=3)
+        quat, direction = quat / np.linalg.norm(quat), direction / np.linalg.norm(direction)
+        q[t] = _object_at_gap(on, q[t], quat, direction, gap)
+    rec = record_from_qpos(q, m, on.body.smplx_pelvis, FPS, object_name="mug_procedural")
+    with_fcl, without = on.evaluate(rec, approach_end=5), off.evaluate(rec, approach_end=5)
+    for phase in ("approach", "manipulation"):
+        for key in ("iv", "id", "cr"):
+            assert with_fcl[phase][key] == without[phase][key], (phase, key)
+        assert with_fcl[phase]["iv"] > 0.0 and with_fcl[phase]["cr"] > 0.0
+    rejected = 0
+    d = mujoco.MjData(m)
+    for t, (obj_rot, obj_pos) in enumerate(zip(rec.object_rotations(), rec.object_transl)):
+        d.qpos[:] = q[t]
+        mujoco.mj_kinematics(m, d)
+        shapes = shapes_from_mujoco(m, d, on.hand_geoms)
+        pose = {"object_rotation": obj_rot, "object_translation": obj_pos}
+        kept = measured_pieces(shapes, on.sdf, broad_phase=on.broad_phase, **pose)
+        rejected += len(measured_pieces(shapes, on.sdf, **pose)) - len(kept)
+    assert rejected > 0  # the FCL stage dropped pieces the cheap tests kept
+
+
+def test_degenerate_collision_piece_names_object_and_piece(tmp_path):
+    box = load_object("box")
+    flat = tmp_path / "flat.obj"
+    square = [[0, 0, 0], [0.05, 0, 0], [0, 0.05, 0], [0.05, 0.05, 0]]
+    trimesh.Trimesh(square, [[0, 1, 2], [1, 3, 2]], process=False).export(flat)
+    bad = dataclasses.replace(box, collision_meshes=(box.collision_meshes[0], flat))
+    cfg = EvaluationConfig(sdf_resolution=24)
+    with pytest.raises(ValueError, match="object 'box': convex collision piece 1 is flat"):
+        MotionEvaluator(bad, config=cfg, sdf_cache_dir=tmp_path)

@@ -50,9 +50,12 @@ def test_off_changes_nothing_bitwise():
 def test_off_targets_are_the_base_pd_targets():
     env = _env()
     env.reset(seed=0)
+    assert len(env.finger_actuators) == 0  # the body variant: every hinge a body residual
     a = np.random.default_rng(0).uniform(-1, 1, env.action_space.shape)
-    base = HumanoidEnv._pd_targets_into(env, a, np.empty(env.model.nu))
-    np.testing.assert_array_equal(env.pd_targets(a), base)
+    lo, hi = env.model.actuator_ctrlrange.T
+    np.testing.assert_allclose(
+        env.pd_targets(a), np.clip(env.pd_offset + env.half_range * a, lo, hi), rtol=0, atol=1e-12
+    )
 
 
 def test_driven_hinges_are_the_spine_and_right_arm():
@@ -66,7 +69,7 @@ def _driven_run(env, seed: int, actions: np.ndarray) -> np.ndarray:
     """The driven hinges' PD targets of each step (asserted to follow the script)."""
     env.reset(seed=seed)
     ext = env.external_actuators
-    start = env.data.qpos[env._act_qpos[ext]].copy()
+    start = env.data.qpos[env.actuator_qpos_index[ext]].copy()
     np.testing.assert_array_equal(env.external_targets, start)  # no jump at the start
     seen = []
     for a in actions:
@@ -87,7 +90,7 @@ def test_driven_targets_follow_the_script_whatever_the_action():
     for run in runs[1:]:
         np.testing.assert_array_equal(run, runs[0])
     ext = env.external_actuators
-    lo, hi = env._ctrl_lo[ext], env._ctrl_hi[ext]
+    lo, hi = env.model.actuator_ctrlrange[ext].T
     assert np.all(runs[0] >= lo) and np.all(runs[0] <= hi)
     # it moves, smoothly: a minimum-jerk move peaks at 1.875 x its span / its duration
     step = np.abs(np.diff(runs[0], axis=0))
@@ -108,7 +111,7 @@ def test_driven_poses_stay_in_the_shrunk_ranges():
     env.reset(seed=2)
     start = env.external_targets
     rest = env.standing_hinges[ext]
-    lo, hi = env._ctrl_lo[ext], env._ctrl_hi[ext]
+    lo, hi = env.model.actuator_ctrlrange[ext].T
     targets = []
     for _ in range(150):
         env.step(np.zeros(env.model.nu))
@@ -210,7 +213,7 @@ def _script(env, n: int = 3000, seed: int = 0) -> tuple[np.ndarray, list[str]]:
     """``n`` pose draws of ``env``'s script and the driven hinges' names."""
     rng = np.random.default_rng(seed)
     names = [env.actuator_names[i] for i in env.external_actuators]
-    return np.array([env._script.sample_pose(rng) for _ in range(n)]), names
+    return np.array([env.external_script.sample_pose(rng) for _ in range(n)]), names
 
 
 def test_new_options_at_their_defaults_change_nothing_bitwise():
@@ -230,7 +233,7 @@ def test_spine_axis_amplitude_sets_each_axis_range():
                                "spine_axis_amplitude": (0.0, 0.5, 1.0)})  # fmt: skip
     poses, names = _script(env)
     ext = env.external_actuators
-    lo, hi, rest = env._ctrl_lo[ext], env._ctrl_hi[ext], env.standing_hinges[ext]
+    (lo, hi), rest = env.model.actuator_ctrlrange[ext].T, env.standing_hinges[ext]
     for k, name in enumerate(names):
         scale = {"x": 0.0, "y": 0.5, "z": 1.0}[name[-1]] if name.startswith("spine") else 0.0
         a, b = rest[k] + scale * (lo[k] - rest[k]), rest[k] + scale * (hi[k] - rest[k])
@@ -247,7 +250,7 @@ def test_reach_draws_lie_around_the_reach_pose():
                                "reach_pose": REACH, "reach_spread": spread})  # fmt: skip
     poses, names = _script(env)
     ext = env.external_actuators
-    lo, hi = env._ctrl_lo[ext], env._ctrl_hi[ext]
+    lo, hi = env.model.actuator_ctrlrange[ext].T
     for name, reach in REACH.items():
         k = names.index(name)
         a, b = reach + spread * (lo[k] - reach), reach + spread * (hi[k] - reach)

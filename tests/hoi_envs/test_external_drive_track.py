@@ -190,7 +190,7 @@ def test_reported_actions_change_with_the_wrist_target():
     env.reset(seed=1)
     ext = env.external_actuators
     first = env.drive_labels()[ext]
-    env._set_targets(env._targets + np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.2]]))
+    env.set_targets(env.root_target, env.wrist_target + np.array([0.0, 0.0, 0.2]))
     assert not np.allclose(env.drive_labels()[ext], first)
 
 

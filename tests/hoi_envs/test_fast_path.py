@@ -73,9 +73,10 @@ def _terms(info, keys):
 def test_hand_prior_fast_path_equals_reference():
     def check(env, obs, info, reward, terminated, state):
         pos, rot, _, angvel = _kin(env)
-        _close(obs, F.hand_features(pos, rot, angvel, env._mount_rot))
+        mount = env.data.xmat[env.model.body("hand_mount").id].reshape(3, 3)
+        _close(obs, F.hand_features(pos, rot, angvel, mount))
         tips = env.fingertip_positions()
-        _close(info["disc_obs"], F.hand_disc_features(pos, rot, angvel, tips, env._mount_rot))
+        _close(info["disc_obs"], F.hand_disc_features(pos, rot, angvel, tips, mount))
         assert set(info) == HAND_INFO
         if reward is not None:
             assert reward == 0.0 and terminated is False
@@ -117,8 +118,9 @@ def test_body_prior_fast_path_equals_reference(pd_reference):
 def _object_in_hand(env, state):
     """Teleport the object onto the right wrist (touching the hand), zero velocity."""
     q, v = env.data.qpos.copy(), env.data.qvel.copy()
-    wrist = env.data.xpos[env._body_ids[env._wrist]]
-    a, b = env._obj_qadr, env._obj_vadr
+    m = env.model
+    wrist = env.data.xpos[m.body("right_wrist").id]
+    a, b = int(m.joint("object_root").qposadr[0]), int(m.joint("object_root").dofadr[0])
     q[a : a + 3] = wrist
     v[b : b + 6] = 0.0
     env.set_state(q, v)
@@ -132,19 +134,20 @@ def _grasp_checker():
 
     def check(env, obs, info, reward, terminated, state):
         pos, rot, linvel, angvel = _kin(env)
-        obj_pos, obj_rot = env._object_pose()
-        v = env.data.qvel[env._obj_vadr : env._obj_vadr + 6]
+        obj_pos, obj_rot = env.object_pose()
+        v = env.data.joint("object_root").qvel
         ref_pos, ref_rot = env.reference_world()
         forces = env.contact_forces()
         contacts = env.hand_object_contacts()
         ref = env.references[env.ref_index]
-        root_t, wrist_t = env._targets()
+        i = min(env.target_index, len(env.trajectory) - 1)  # the active target
+        root_t, wrist_t = env.trajectory.root_targets[i], env.trajectory.wrist_targets[i]
         m, d = env.model, env.data
-        table = env._table_geom
+        table = m.geom("table_top").id
         table_rot = d.geom_xmat[table].reshape(3, 3)
         wrist_table = F.wrist_table_distance(pos[hand[0]], d.geom_xpos[table], table_rot,
                                              m.geom_size[table])  # fmt: skip
-        phase = phase_of(pos[hand[0]], obj_pos, env._obj_init,
+        phase = phase_of(pos[hand[0]], obj_pos, env.object_start_position,
                          bool(np.any(contacts & ref.target_contacts)), env.n_success)  # fmt: skip
         hoi = F.hoi_features(
             root_pos=pos[0], root_rot=rot[0], obj_pos=obj_pos, obj_rot=obj_rot,
@@ -244,7 +247,7 @@ def test_reset_forward_stages_give_the_same_rollout_as_mj_forward(env_id):
         obs, _ = env.reset(seed=5)
         if full:
             mujoco.mj_forward(env.model, env.data)
-            obs = env._observation()
+            obs = env.current_observation()
         env.action_space.seed(5)
         out = [obs]
         for _ in range(40):
@@ -254,7 +257,7 @@ def test_reset_forward_stages_give_the_same_rollout_as_mj_forward(env_id):
                 obs, _ = env.reset()
                 if full:
                     mujoco.mj_forward(env.model, env.data)
-                    obs = env._observation()
+                    obs = env.current_observation()
                 out.append(obs)
         runs.append(np.concatenate(out))
     np.testing.assert_array_equal(runs[0], runs[1])

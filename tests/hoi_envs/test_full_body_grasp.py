@@ -11,12 +11,17 @@ from hoi_envs.envs.full_body_grasp import (
     INIT_DISTANCE_RANGE,
     OBJECT_EDGE_OFFSET,
     FullBodyGraspEnv,
-    _reference_rotations_obj,
+    reference_rotations_obj,
 )
 from hoi_envs.task.phase import PHASE_VALUES, Phase
 from hoi_envs.task.rewards import TARGET_REACHED_RADIUS
 from hoi_envs.task.trajectories import Trajectory
 from smplx_assets.scene import TABLE_HALF_SIZE, TABLE_HEIGHT
+
+
+def _table(env: FullBodyGraspEnv) -> np.ndarray:
+    """The table's mocap position (a view: writing it moves the table)."""
+    return env.data.mocap_pos[env.model.body("table").mocapid[0]]
 
 
 @pytest.fixture(scope="module")
@@ -29,11 +34,11 @@ def env():
 def test_object_on_table_in_front_and_table_moves_with_it(env):
     for seed in range(3):
         env.reset(seed=seed)
-        obj, _ = env._object_pose()
+        obj, _ = env.object_pose()
         root = env.data.qpos[:3]
         dist = np.linalg.norm(obj[:2] - root[:2])
         assert INIT_DISTANCE_RANGE[0] - 0.1 < dist < INIT_DISTANCE_RANGE[1] + 0.1
-        table = env.data.mocap_pos[env._table_mocap]
+        table = _table(env)
         # The table moves with the object: the object sits OBJECT_EDGE_OFFSET from its edge.
         assert table[1] + TABLE_HALF_SIZE[1] - obj[1] == pytest.approx(OBJECT_EDGE_OFFSET)
         assert table[2] + TABLE_HALF_SIZE[2] == pytest.approx(TABLE_HEIGHT)
@@ -44,10 +49,10 @@ def test_reference_follows_the_object(env):
     env.reset(seed=0)
     ref_pos, ref_rot = env.reference_world()
     ref = env.references[env.ref_index]
-    obj_pos, obj_rot = env._object_pose()
+    obj_pos, obj_rot = env.object_pose()
     np.testing.assert_allclose(ref_pos[0], obj_rot @ ref.wrist_pos_obj + obj_pos, atol=1e-12)
     np.testing.assert_allclose(ref_rot[0], obj_rot @ ref.wrist_rot_obj, atol=1e-12)
-    rots = _reference_rotations_obj(ref)
+    rots = reference_rotations_obj(ref)
     for r in rots:  # proper rotations
         np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-9)
     env.noise = True
@@ -56,14 +61,14 @@ def test_reference_follows_the_object(env):
 def test_stage_one_fixes_the_object():
     e = FullBodyGraspEnv(stage=1, noise=False)
     e.reset(seed=0)
-    start, _ = e._object_pose()
-    e.data.mocap_pos[e._table_mocap][2] = -5.0  # pull the table away
+    start, _ = e.object_pose()
+    _table(e)[2] = -5.0  # pull the table away
     for _ in range(20):
         e.step(np.zeros(105))
-    np.testing.assert_allclose(e._object_pose()[0], start, atol=0.01)
+    np.testing.assert_allclose(e.object_pose()[0], start, atol=0.01)
     free = FullBodyGraspEnv(stage=2, noise=False)
     free.reset(seed=0)
-    free.data.mocap_pos[free._table_mocap][2] = -5.0
+    _table(free)[2] = -5.0
     dropped = False
     for _ in range(20):
         _, _, terminated, _, info = free.step(np.zeros(105))
@@ -78,14 +83,13 @@ def test_stage_one_fixes_the_object():
 def test_a_drop_is_reported_but_goes_on_without_terminate_on_drop():
     e = FullBodyGraspEnv(stage=2, noise=False, terminate_on_drop=False, pd_reference="standing")
     e.reset(seed=0)
-    e.data.mocap_pos[e._table_mocap][2] = -5.0  # the object falls to the floor
+    _table(e)[2] = -5.0  # the object falls to the floor
     seen = []
     for _ in range(40):
         _, _, terminated, _, info = e.step(np.zeros(105))
         seen.append(info["object_dropped"])
         assert not terminated  # standing under PD: neither a fall nor the drop ends it
     assert seen[-1] and sum(seen) >= 10
-    assert FullBodyGraspEnv(noise=False).terminate_on_drop is True
 
 
 def test_targets_advance_when_the_wrist_reaches_them():
@@ -93,20 +97,22 @@ def test_targets_advance_when_the_wrist_reaches_them():
     traj = Trajectory(np.zeros((3, 3)), np.stack([wrist, wrist + 0.5, wrist + 1.0]))
     e = FullBodyGraspEnv(trajectory=traj, noise=False, trajectory_start="reached")
     e.reset(seed=0)
-    k = e.kinematics()
-    far = np.linalg.norm(k.pos[e._wrist] - traj.wrist_targets[0]) > TARGET_REACHED_RADIUS
+    at = e.kinematics().pos[e.joint_names.index("right_wrist")]
+    far = np.linalg.norm(at - traj.wrist_targets[0]) > TARGET_REACHED_RADIUS
     assert far and e.target_index == 0
+    np.testing.assert_array_equal(e.wrist_target, traj.wrist_targets[0])
     # Put the target on the wrist: the next step counts it and activates the next one.
-    e.trajectory = Trajectory(traj.root_targets, np.stack([k.pos[e._wrist], wrist + 0.5,
-                                                           wrist + 1.0]))  # fmt: skip
+    e.trajectory = Trajectory(traj.root_targets, np.stack([at, wrist + 0.5, wrist + 1.0]))
     _, _, _, _, info = e.step(np.zeros(105))
     assert info["n_success"] == 1 and info["target_index"] == 1
+    np.testing.assert_array_equal(e.wrist_target, wrist + 0.5)
+    np.testing.assert_array_equal(e.root_target, traj.root_targets[1])
 
 
 def test_tpose_init_and_observation_blocks():
     e = FullBodyGraspEnv(init="tpose", noise=False)
     obs, info = e.reset(seed=0)
-    assert np.allclose(e.data.qpos[e._act_qpos], 0.0)
+    assert np.allclose(e.data.qpos[e.actuator_qpos_index], 0.0)
     assert e.observation_structure["contact_forces"] == 39
     assert e.observation_structure["body"] == 319 and e.observation_structure["hand"] == 192
     assert info["disc_obs_body"].shape == (229,) and info["disc_obs_hand"].shape == (159,)
@@ -120,7 +126,7 @@ def test_init_distance_sets_the_root_to_object_distance():
     e = FullBodyGraspEnv(init_distance=(0.4, 0.45), noise=False)
     for seed in range(5):
         e.reset(seed=seed)
-        root, obj = e.data.qpos[:2], e._object_pose()[0][:2]
+        root, obj = e.data.qpos[:2], e.object_pose()[0][:2]
         assert 0.4 - 1e-9 <= np.linalg.norm(root - obj) <= 0.45 + 1e-9
     assert FullBodyGraspEnv(noise=False).init_distance == INIT_DISTANCE_RANGE == (0.6, 1.5)
     for bad in ((0.5, 0.4), (0.0, 1.0), (0.5,), (0.4, 0.5, 0.6)):
@@ -175,20 +181,6 @@ def test_references_under_the_table_are_refused_or_dropped():
     assert len(FullBodyGraspEnv(grasp_references=low, noise=False).references) == len(low)
 
 
-def test_hand_object_pair_table(env):
-    m = env.model
-    obj = m.geom_bodyid == env._object_body
-    hand = env._geom_hand
-    table = env._hand_object_pair.reshape(m.ngeom, m.ngeom)  # flat: ngeom * g1 + g2
-    none = 16  # the spare slot of the pairs that are not hand-object
-    for g1 in range(m.ngeom):
-        for g2 in range(m.ngeom):
-            want = hand[g1] if hand[g1] >= 0 and obj[g2] else none
-            want = hand[g2] if hand[g2] >= 0 and obj[g1] else want
-            assert table[g1, g2] == want
-    assert (table < none).sum() == 2 * (hand >= 0).sum() * obj.sum()
-
-
 def test_reference_finger_hinges_are_the_references_hand_qpos_by_name(env):
     hand = gym.make("hoi_envs:HandPrior-v0").unwrapped
     hand_names = list(hand.actuator_names)  # the hand variant: GraspReference.hand_qpos's order
@@ -223,20 +215,20 @@ def test_targets_wait_for_the_object_to_be_held_by_default():
     e = FullBodyGraspEnv(noise=False, stage=2)
     assert e.trajectory_start == "lifted"
     e.reset(seed=0)
-    k = e.kinematics()
-    wrist = k.pos[e._wrist]
+    wrist = e.kinematics().pos[e.joint_names.index("right_wrist")]
     # The first target on the wrist, the object on the table: not counted.
     e.trajectory = Trajectory(e.trajectory.root_targets[:2], np.stack([wrist, wrist + 0.5]))
     _, _, _, _, info = e.step(np.zeros(105))
     assert info["n_success"] == 0 and info["target_index"] == 0
     # Lifted but untouched: not counted either.
-    z0 = e._obj_init[2]
-    e.data.xpos[e._object_body, 2] = z0 + 2 * SUPPORT_TOLERANCE
-    assert not e.hand_object_contacts().any() and not e._manipulating()
+    z0 = e.object_start_position[2]
+    obj = e.model.body("object").id
+    e.data.xpos[obj, 2] = z0 + 2 * SUPPORT_TOLERANCE
+    assert not e.hand_object_contacts().any() and not e.manipulating()
     touching = np.ones(16, dtype=bool)
     e.hand_object_contacts = lambda: touching  # the hand on it (contacts stubbed)
-    assert e._manipulating()  # lifted and held: the manipulation phase
-    e.data.xpos[e._object_body, 2] = z0
-    assert not e._manipulating()  # held but on the table
+    assert e.manipulating()  # lifted and held: the manipulation phase
+    e.data.xpos[obj, 2] = z0
+    assert not e.manipulating()  # held but on the table
     with pytest.raises(ValueError, match="trajectory_start"):
         FullBodyGraspEnv(trajectory_start="never")

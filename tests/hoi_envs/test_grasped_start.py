@@ -24,6 +24,11 @@ def env():
     e.close()
 
 
+def _table(env: FullBodyGraspEnv) -> np.ndarray:
+    """The table's mocap position (a view: writing it moves the table)."""
+    return env.data.mocap_pos[env.model.body("table").mocapid[0]]
+
+
 def _grasped_seed(e: FullBodyGraspEnv) -> int:
     for seed in range(20):
         e.reset(seed=seed)
@@ -63,7 +68,7 @@ def test_grasped_start_holds_the_reference_in_the_hand_on_the_table(env):
     _grasped_seed(env)
     m, d = env.model, env.data
     ref = env.references[env.ref_index]
-    ob = env._object_body
+    ob = m.body("object").id
     # Every hand joint sits at the reference in the object's frame (wrist pose + hinges).
     hand = [m.body(j).id for j in HAND_JOINTS]
     local = (d.xpos[hand] - d.xpos[ob]) @ d.xmat[ob].reshape(3, 3)
@@ -72,9 +77,10 @@ def test_grasped_start_holds_the_reference_in_the_hand_on_the_table(env):
     rot = d.xmat[ob].reshape(3, 3)
     assert tilt(rot) <= gs.GRASPED_MAX_TILT
     # The table top meets the object's lowest point.
-    top = d.mocap_pos[env._table_mocap][2] + TABLE_HALF_SIZE[2]
-    assert top == pytest.approx(lowest_point(env._object_points, d.xpos[ob], rot)
-                                - OBJECT_TABLE_GAP, abs=1e-9)  # fmt: skip
+    top = _table(env)[2] + TABLE_HALF_SIZE[2]
+    hull = env.object_asset.load_mesh().convex_hull.vertices  # bounds the object from below
+    assert top == pytest.approx(lowest_point(hull, d.xpos[ob], rot) - OBJECT_TABLE_GAP,
+                                abs=1e-9)  # fmt: skip
     assert not env.object_dropped()
     # The fingers' PD targets are the reference's hinges.
     np.testing.assert_allclose(d.ctrl[env.finger_actuators], env.reference_finger_hinges,
@@ -85,14 +91,35 @@ def test_grasped_object_stays_in_the_hand_without_the_table(env):
     """Physics: PD targets at the start pose and the reference hinges hold the object."""
     _grasped_seed(env)
     m, d = env.model, env.data
-    w, ob = env._body_ids[env._wrist], env._object_body
-    d.mocap_pos[env._table_mocap][2] -= 5.0
+    w, ob = m.body("right_wrist").id, m.body("object").id
+    _table(env)[2] -= 5.0
     rel0 = d.xmat[w].reshape(3, 3).T @ (d.xpos[ob] - d.xpos[w])
     for _ in range(60):  # 0.5 s
         mujoco.mj_step(m, d)
     rel = d.xmat[w].reshape(3, 3).T @ (d.xpos[ob] - d.xpos[w])
     assert np.linalg.norm(rel - rel0) < 0.02
     assert env.hand_object_contacts().any()
+
+
+def test_hand_object_contacts_are_the_contact_lists_hand_object_pairs(env):
+    """The hand bodies in a hand-object pair of MuJoCo's contact list, and no other."""
+    m, d = env.model, env.data
+    hand = {m.body(j).id: k for k, j in enumerate(HAND_JOINTS)}
+    obj = m.body("object").id
+    seen = other = 0
+    _grasped_seed(env)
+    for _ in range(10):
+        want = np.zeros(len(HAND_JOINTS), dtype=bool)
+        for g1, g2 in d.contact.geom[: d.ncon]:
+            b1, b2 = m.geom_bodyid[g1], m.geom_bodyid[g2]
+            for b, partner in ((b1, b2), (b2, b1)):
+                if b in hand and partner == obj:
+                    want[hand[b]] = True
+            other += int(b1 not in hand and b2 not in hand)
+        np.testing.assert_array_equal(env.hand_object_contacts(), want)
+        seen += int(want.sum())
+        env.step(np.zeros(env.model.nu))
+    assert seen > 0 and other > 0  # hand-object contacts and others (feet, table) were there
 
 
 def test_rejected_grasped_start_falls_back_to_the_plain_start(monkeypatch):
@@ -103,11 +130,12 @@ def test_rejected_grasped_start_falls_back_to_the_plain_start(monkeypatch):
         e.reset(seed=0)
         assert not e.grasped_start
         d = e.data
-        assert d.mocap_pos[e._table_mocap][2] + TABLE_HALF_SIZE[2] == pytest.approx(TABLE_HEIGHT)
-        humanoid = slice(0, e._obj_qadr)
+        assert _table(e)[2] + TABLE_HALF_SIZE[2] == pytest.approx(TABLE_HEIGHT)
+        obj_qpos = int(e.model.joint("object_root").qposadr[0])
+        humanoid = slice(0, obj_qpos)
         np.testing.assert_allclose(d.qpos[humanoid], e.standing_qpos()[humanoid])
-        assert d.qpos[e._obj_qadr + 2] == pytest.approx(TABLE_HEIGHT - e._object_bottom
-                                                        + OBJECT_TABLE_GAP)  # fmt: skip
+        bottom = float(e.object_asset.bounds[0][2])  # the object's lowest point, object frame
+        assert d.qpos[obj_qpos + 2] == pytest.approx(TABLE_HEIGHT - bottom + OBJECT_TABLE_GAP)
     finally:
         e.close()
 

@@ -19,7 +19,7 @@ def test_path_through_targets_with_a_miss():
     # target 2 activated on frame 8 (x = 0.16, 0.14 away), reached a frame or two later.
     assert res.status.tolist() == [1, 0, 1]
     assert res.activation_frames.tolist() == [0, 1, 8]
-    assert (res.n_success, res.n_total) == (2, 3)
+    assert (res.n_success, res.n_targets) == (2, 3)
     assert res.ttr == pytest.approx(2 / 3)
 
 
@@ -36,11 +36,29 @@ def test_start_frames_and_unfinished_targets():
     wrist = np.zeros((10, 3))
     targets = np.array([[0.1, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     res = tr.targets_reached(wrist, targets, fps=30, start_frames=np.array([0, 2, 50]))
+    # A target activated after the track ends is given but not reached.
     assert res.status.tolist() == [1, 0, tr.NOT_EVALUATED]
-    assert res.n_total == 2 and res.ttr == 0.5
-    # Sequential protocol: a target still open when the track ends is not counted.
+    assert res.n_targets == 3 and res.ttr == pytest.approx(1 / 3)
+    # A target the env never activated (-1) counts as not reached, and so does one whose
+    # window the end of the track cuts short.
+    res = tr.targets_reached(wrist, targets, fps=30, start_frames=np.array([0, -1, 8]))
+    assert res.status.tolist() == [1, tr.NOT_EVALUATED, 1]
+    assert res.activation_frames.tolist() == [0, -1, 8] and res.ttr == pytest.approx(2 / 3)
     res = tr.targets_reached(wrist[:4], targets[1:2], fps=30)
-    assert res.n_total == 0 and np.isnan(res.ttr)
+    assert res.status.tolist() == [tr.NOT_EVALUATED] and res.ttr == 0.0
+
+
+def test_ttr_is_reached_over_given_targets():
+    """21 of 60 targets reached is a TTR of 0.35, whatever was left undecided."""
+    fps, n = 30, 60
+    targets = np.zeros((n, 3))
+    targets[:, 0] = np.arange(n)  # 1 m apart: only the wrist's own position can reach one
+    wrist = np.zeros((21, 3))
+    wrist[:, 0] = np.arange(21)
+    starts = np.full(n, -1)
+    starts[:22] = np.arange(22)  # target 21 activated on the last frame + 1: undecided
+    res = tr.targets_reached(wrist, targets, fps, start_frames=starts)
+    assert (res.n_success, res.n_targets) == (21, 60) and res.ttr == pytest.approx(0.35)
 
 
 def test_errors():
@@ -50,3 +68,5 @@ def test_errors():
         tr.targets_reached(np.zeros((5, 3)), np.zeros((0, 3)), fps=30)
     with pytest.raises(ValueError, match="start_frames"):
         tr.targets_reached(np.zeros((5, 3)), np.zeros((2, 3)), 30, start_frames=np.array([0]))
+    with pytest.raises(ValueError, match="-1"):
+        tr.targets_reached(np.zeros((5, 3)), np.zeros((2, 3)), 30, start_frames=np.array([0, -2]))

@@ -371,7 +371,14 @@ def test_cli_import_info_export_render(tmp_path, capsys):
     mp4 = tmp_path / "walk.mp4"
     assert main(["render", str(clip_file), str(mp4), "--width", "64", "--height", "48",
                  "--every", "5"]) == 0  # fmt: skip
-    assert mp4.stat().st_size > 0
+    assert "2 frames" in capsys.readouterr().out
+    import cv2
+
+    cap = cv2.VideoCapture(str(mp4))
+    assert [cap.read()[0] for _ in range(3)] == [True, True, False]  # frames 0 and 5
+    assert (cap.get(cv2.CAP_PROP_FRAME_WIDTH), cap.get(cv2.CAP_PROP_FPS)) == (64, 6)
+    assert main(["render", str(clip_file), str(mp4), "--every", "0"]) == 2
+    assert "--every must be" in capsys.readouterr().err
     # Bad inputs: a directory as the BVH, a directory as the clip, a joint map missing joints.
     assert main(["import", "bvh", str(tmp_path), "--out", str(out)]) == 2
     assert "is a directory" in capsys.readouterr().err

@@ -15,7 +15,6 @@ from hoi_envs.envs.reach_start import (
     minimise_over_yaw,
 )
 from hoi_envs.motion.rig import BodyRig, PointTask, solve_point_ik
-from hoi_envs.task.features import reference_in_world
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +47,7 @@ def test_posture_weight_lookup_by_hinge_joint_and_spine_axis():
 
 def _standing_hinges(env: FullBodyGraspEnv) -> np.ndarray:
     """qpos addresses of the hinges a reach start must leave at the standing pose."""
-    moved = set(env._reach.qpos_adr.tolist())
+    moved = set(env.reach_solver.qpos_adr.tolist())
     m = env.model
     adr = [int(m.jnt_qposadr[j]) for j in range(m.njnt)
            if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]  # fmt: skip
@@ -63,17 +62,18 @@ def test_reach_start_puts_the_wrist_at_the_pre_grasp_and_moves_only_spine_and_ar
         if not env.reached_start:
             continue
         accepted += 1
-        pos, rot = env._object_pose()
-        ref = reference_in_world(env._ref_points, pos, rot)
+        pos, _ = env.object_pose()
+        ref = env.reference_world()[0]
         wrist = env.data.xpos[env.model.body("right_wrist").id]
         away = (ref[0] - pos) / np.linalg.norm(ref[0] - pos)
         target = ref[0] + rs.PRE_GRASP_RETREAT * away
         assert np.linalg.norm(wrist - target) <= rs.REACH_TOLERANCE + 1e-9
         # Legs, left arm and fingers keep the standing pose; the PD targets hold the pose.
-        np.testing.assert_allclose(env.data.qpos[keep], env._standing[keep], atol=1e-12)
-        np.testing.assert_allclose(env.data.ctrl, env._clip_ctrl(env.data.qpos[env._act_qpos]))
+        np.testing.assert_allclose(env.data.qpos[keep], env.standing_qpos()[keep], atol=1e-12)
+        q = env.data.qpos[env.actuator_qpos_index]
+        np.testing.assert_allclose(env.data.ctrl, np.clip(q, *env.model.actuator_ctrlrange.T))
         mujoco.mj_fwdPosition(env.model, env.data)
-        assert not env._reach.penetrates(env.data)
+        assert not env.reach_solver.penetrates(env.data)
     assert accepted >= 4, f"only {accepted} of 12 reach starts accepted"
 
 
@@ -83,8 +83,8 @@ def test_rejected_reach_start_falls_back_to_standing():
         for seed in range(3):  # 1.4 m away: no reach can touch the reference
             e.reset(seed=seed)
             assert not e.reached_start
-            np.testing.assert_array_equal(e.data.qpos[e._reach.qpos_adr],
-                                          e._standing[e._reach.qpos_adr])  # fmt: skip
+            adr = e.reach_solver.qpos_adr
+            np.testing.assert_array_equal(e.data.qpos[adr], e.standing_qpos()[adr])
     finally:
         e.close()
 
@@ -117,12 +117,12 @@ def test_reach_start_needs_the_standing_start():
 def test_point_ik_reaches_a_reachable_point_moving_only_its_dofs(env):
     m = env.model
     data = mujoco.MjData(m)
-    q0 = env._standing.copy()
+    q0 = env.standing_qpos()
     data.qpos[:] = q0
     mujoco.mj_kinematics(m, data)
     wrist = m.body("right_wrist").id
     goal = data.xpos[wrist] + np.array([0.0, -0.1, 0.15])  # forward and up: within reach
-    r = env._reach
+    r = env.reach_solver
     q, err = solve_point_ik(m, data, q0, [PointTask("right_wrist", np.zeros(3), goal)], r.dofs,
                             r.lo, r.hi, 1e-4, None, 200)  # fmt: skip
     data.qpos[:] = q
@@ -145,18 +145,21 @@ def test_reach_poses_stay_within_what_the_actions_can_command(pd_reference):
     e = FullBodyGraspEnv(object_name="mug_procedural", stage=1, init_distance=(0.3, 0.4),
                          reach_start=1.0, pd_reference=pd_reference)  # fmt: skip
     try:
-        act = np.flatnonzero(np.isin(e._act_qpos, e._reach.qpos_adr))
-        lo = np.maximum(e._ctrl_lo, e._pd_offset - e._half)[act]
-        hi = np.minimum(e._ctrl_hi, e._pd_offset + e._half)[act]
+        act_qpos = e.actuator_qpos_index
+        act = np.flatnonzero(np.isin(act_qpos, e.reach_solver.qpos_adr))
+        ctrl_lo, ctrl_hi = e.model.actuator_ctrlrange.T
+        offset, half = e.pd_offset[act], e.half_range[act]
+        lo = np.maximum(ctrl_lo[act], offset - half)
+        hi = np.minimum(ctrl_hi[act], offset + half)
         seen = 0
         for seed in range(6):
             e.reset(seed=seed)
             if e.reached_start:
                 seen += 1
-                q = e.data.qpos[e._act_qpos[act]]
+                q = e.data.qpos[act_qpos[act]]
                 assert np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9)
                 # The env's own action space reaches the pose: the PD targets are the pose.
-                a = (q - e._pd_offset[act]) / e._half[act]
+                a = (q - offset) / half
                 assert np.all(np.abs(a) <= 1 + 1e-9)
         assert seen >= 1
     finally:
@@ -173,7 +176,7 @@ def test_bounds_leaving_no_angle_are_refused(env):
 def test_reach_error_is_zero_for_the_humanoids_own_hand_pose(env):
     """A 'reference' read off a reachable arm pose is reached exactly (analytic case)."""
     env.reset(seed=0)
-    q = env._standing.copy()
+    q = env.standing_qpos()
     m, d = env.model, mujoco.MjData(env.model)
     posed = q.copy()
     for hinge, angle in (("right_shoulder_y", 0.6), ("right_elbow_y", 0.5), ("spine1_x", 0.2)):
@@ -183,9 +186,9 @@ def test_reach_error_is_zero_for_the_humanoids_own_hand_pose(env):
     from smplx_assets.humanoid.skeleton import HAND_JOINTS
 
     points = d.xpos[[m.body(j).id for j in HAND_JOINTS]]
-    assert env._reach.reach_error(q, points) < 0.005
+    assert env.reach_solver.reach_error(q, points) < 0.005
     far = points + np.array([0.0, -1.0, 0.0])  # a metre beyond the arm
-    assert env._reach.reach_error(q, far) > 0.5
+    assert env.reach_solver.reach_error(q, far) > 0.5
 
 
 def test_reference_reach_keeps_only_reachable_references():
@@ -226,8 +229,7 @@ def test_reach_retreat_draws_the_pre_grasp_distance_from_its_range():
         e.reset(seed=seed)
         if not e.reached_start:
             continue
-        pos, rot = e._object_pose()
-        ref = reference_in_world(e._ref_points, pos, rot)
+        ref = e.reference_world()[0]
         seen.append(float(np.linalg.norm(e.data.xpos[wrist] - ref[0])))
     assert len(seen) >= 3
     # The wrist sits a drawn distance back (IK tolerance aside), not the fixed 6 cm.
@@ -260,7 +262,7 @@ def test_minimise_over_yaw_finds_an_analytic_minimum_and_wraps():
 
 
 def _object_yaw(e):
-    w, _, _, z = e.data.qpos[e._obj_qadr + 3 : e._obj_qadr + 7]
+    w, _, _, z = e.data.joint("object_root").qpos[3:7]
     return 2.0 * np.arctan2(z, w)
 
 
@@ -280,8 +282,8 @@ def test_object_yaw_reach_turns_each_reference_to_its_best_reach():
     assert unturned.reference_yaws == [0.0] * len(unturned.references)
     grid = np.linspace(-np.pi, np.pi, YAW_SEARCH_STEPS, endpoint=False)
     for i, (yaw, err) in enumerate(zip(reach.reference_yaws, reach.reference_reach_errors)):
-        assert err == pytest.approx(reach._stance_reach_error(i, yaw))
-        assert err <= min(reach._stance_reach_error(i, y) for y in grid) + 1e-12
+        assert err == pytest.approx(reach.stance_reach_error(i, yaw))
+        assert err <= min(reach.stance_reach_error(i, y) for y in grid) + 1e-12
         assert err <= unturned.reference_reach_errors[i] + 1e-12
     # Measured: some of the cylinder's references are out of reach unturned, none turned.
     assert max(reach.reference_reach_errors) < REFERENCE_REACH_TOLERANCE
@@ -308,9 +310,8 @@ def test_object_yaw_reach_turns_each_reference_to_its_best_reach():
 
 
 def test_facing_cost_is_zero_from_the_humanoid_one_from_the_far_side():
-    from hoi_envs.envs.full_body_grasp import REACH_FACING_DEFAULT, facing_cost
+    from hoi_envs.envs.full_body_grasp import facing_cost
 
-    assert REACH_FACING_DEFAULT == 0.0
     toward = np.array([0.0, 1.0, 0.0])  # world +y: from the object to the humanoid
     assert facing_cost(toward, 0.0) == pytest.approx(0.0)
     assert facing_cost(toward, np.pi) == pytest.approx(1.0)
@@ -320,7 +321,7 @@ def test_facing_cost_is_zero_from_the_humanoid_one_from_the_far_side():
 
 
 def test_reach_facing_trades_a_little_reach_for_an_approach_from_the_humanoid():
-    from hoi_envs.envs.full_body_grasp import facing_cost
+    from hoi_envs.envs.full_body_grasp import facing_cost, reference_rotations_obj
 
     kw = {"object_name": "cylinder", "init_distance": (0.3, 0.45), "stage": 1, "noise": False}
     plain = FullBodyGraspEnv(**kw)
@@ -328,10 +329,10 @@ def test_reach_facing_trades_a_little_reach_for_an_approach_from_the_humanoid():
     assert facing.reach_facing == 0.02 and plain.reach_facing == 0.0
     costs = {}
     for name, e in (("plain", plain), ("facing", facing)):
-        costs[name] = [facing_cost(e._ref_rot_obj[i][0][:, 1], y)
-                       for i, y in enumerate(e.reference_yaws)]  # fmt: skip
+        approach = [reference_rotations_obj(r)[0][:, 1] for r in e.references]  # wrist y axes
+        costs[name] = [facing_cost(a, y) for a, y in zip(approach, e.reference_yaws)]
         for i, (yaw, err) in enumerate(zip(e.reference_yaws, e.reference_reach_errors)):
-            assert err == pytest.approx(e._stance_reach_error(i, yaw))  # the reach error alone
+            assert err == pytest.approx(e.stance_reach_error(i, yaw))  # the reach error alone
     # Measured: the reach error alone turns the approach away (costs 0.70-0.73); with the
     # weight every approach comes from the humanoid's side (0.007-0.015) for 4.5-5.5 mm more.
     assert max(costs["facing"]) < 0.1 < min(costs["plain"])

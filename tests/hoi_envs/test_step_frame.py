@@ -93,18 +93,21 @@ def test_env_copies_read_their_own_state(env_id):
 
     env = gym.make(f"hoi_envs:{env_id}").unwrapped
     twin = copy.deepcopy(env)  # EzPickle: a new env from the same arguments
-    assert twin._frame._data is twin.data and twin.data is not env.data
+    assert twin.data is not env.data
     env.reset(seed=2)
     twin.reset(seed=2)
     a = np.full(env.action_space.shape, 0.3, dtype=np.float32)
     obs = env.step(a)[0]
     np.testing.assert_array_equal(twin.step(a)[0], obs)
-    assert not np.array_equal(twin.step(-a)[0], obs)
-    np.testing.assert_array_equal(env._observation(), obs)  # the original stays
-    frame = pickle.loads(pickle.dumps(env._frame))  # a copied frame reads its copied data
-    assert frame.zero_copy and frame._data is not env.data
+    assert not np.array_equal(twin.step(-a)[0], obs)  # the twin's step reads the twin's state
+    np.testing.assert_array_equal(env.current_observation(), obs)  # the original stays
+    frame = pickle.loads(pickle.dumps(StateFrame(env.data, NAMES)))  # reads its copied data
+    assert frame.zero_copy and frame.data is not env.data
     np.testing.assert_array_equal(frame.array().take(frame.index("xpos", [2]))[0],
                                   env.data.xpos[2])  # fmt: skip
+    before = frame.array().copy()
+    env.step(a)
+    np.testing.assert_array_equal(frame.array(), before)
 
 
 @pytest.mark.parametrize("env_id", ["HandPrior-v0", "BodyPrior-v0", "FullBodyGrasp-v0"])
@@ -112,10 +115,21 @@ def test_envs_step_the_same_on_a_copied_state_frame(env_id, monkeypatch):
     # Where MuJoCo's arrays are not one block the frame is a per-step copy: same outputs.
     import hoi_envs.envs.frame as frame_module
 
+    made: list[StateFrame] = []
+    init = frame_module.StateFrame.__init__
+
+    def recording_init(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        made.append(self)
+
+    monkeypatch.setattr(frame_module.StateFrame, "__init__", recording_init)
     envs = [gym.make(f"hoi_envs:{env_id}").unwrapped]
+    n = len(made)
     monkeypatch.setattr(frame_module, "_MAX_SPAN", 0)
     envs.append(gym.make(f"hoi_envs:{env_id}").unwrapped)
-    assert envs[0]._frame.zero_copy and not envs[1]._frame.zero_copy
+    for env, frames in zip(envs, (made[:n], made[n:]), strict=True):
+        assert frames and all(f.data is env.data for f in frames)
+    assert all(f.zero_copy for f in made[:n]) and not any(f.zero_copy for f in made[n:])
     outs = []
     for env in envs:
         obs, info = env.reset(seed=4)

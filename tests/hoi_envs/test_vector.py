@@ -9,7 +9,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
 import hoi_envs
-from hoi_envs.vector import MultiEnvSubprocVecEnv, _split, make_vec_env
+from hoi_envs.vector import MultiEnvSubprocVecEnv, make_vec_env, split_contiguous
 from hoi_envs.vector_link import SharedStepArrays
 from hoi_envs.vector_worker import WorkerError
 
@@ -27,9 +27,9 @@ def _run(venv, steps, seed=0):
 
 
 def test_split_is_contiguous_and_balanced():
-    assert _split(5, 2) == [range(0, 3), range(3, 5)]
-    assert _split(4, 4) == [range(i, i + 1) for i in range(4)]
-    assert sum(len(r) for r in _split(17, 3)) == 17
+    assert split_contiguous(5, 2) == [range(0, 3), range(3, 5)]
+    assert split_contiguous(4, 4) == [range(i, i + 1) for i in range(4)]
+    assert sum(len(r) for r in split_contiguous(17, 3)) == 17
 
 
 def test_vec_env_contract_and_same_rollouts_as_dummy():

@@ -316,25 +316,18 @@ def test_hull_pieces_and_merge_cap() -> None:
     np.testing.assert_allclose(covered, soup.bounds)
 
 
-@pytest.mark.parametrize("quadric", [True, False])
-def test_simplify_hull_caps_vertices(quadric: bool, monkeypatch: pytest.MonkeyPatch) -> None:
-    if not quadric:
-        monkeypatch.setattr(dc, "decimator", lambda: "vertex_cluster")
-    elif dc.decimator() == "vertex_cluster":
-        pytest.skip("fast_simplification is not installed")
+def test_simplify_hull_keeps_a_subset_of_the_hull_vertices() -> None:
     sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
-    hull = dc.simplify_hull(sphere, 24)
-    assert len(hull.vertices) <= 30
+    hull = dc.simplify_hull(sphere, 32)
+    assert len(hull.vertices) == 32
     assert hull.is_watertight and dc.is_convex(hull)
-    # A sphere is the worst case; farthest-point sampling loses more than quadric decimation.
-    assert hull.volume == pytest.approx(sphere.volume, rel=0.15 if quadric else 0.3)
-    assert hull.volume <= sphere.volume
-
-
-def test_farthest_points_spread_out() -> None:
-    line = np.linspace(0, 1, 101)[:, None] * np.array([[1.0, 0, 0]])
-    idx = dc.farthest_points(line, 3)
-    np.testing.assert_allclose(sorted(line[idx, 0]), [0.0, 0.5, 1.0])
+    # Every vertex is one of the sphere's: nothing sticks out (quadric placement: 5 mm).
+    gap = np.min(np.linalg.norm(hull.vertices[:, None] - sphere.vertices[None], axis=2), axis=1)
+    np.testing.assert_allclose(gap, 0.0, atol=1e-12)
+    # A sphere is the worst case for an inscribed hull: 32 vertices hold ~80% of it.
+    assert 0.78 * sphere.volume < hull.volume < sphere.volume
+    box = trimesh.creation.box(extents=BOX)
+    assert len(dc.simplify_hull(box, 32).vertices) == 8
 
 
 def test_content_hash_changes_with_every_part() -> None:

@@ -113,3 +113,21 @@ def test_grid_mass_warns(tmp_path: Path):
         props = mass_properties(both, [a, b.convex_hull], 700.0, "pair")
     assert props.method == "grid"
     assert props.volume == pytest.approx(0.06 * 0.04 * 0.04, rel=0.05)
+
+
+HULL_TOLERANCE = 1e-3
+"""Largest distance (m) a collision piece's vertex may lie outside the object's mesh."""
+
+
+@pytest.mark.parametrize("name", ["sphere", "capsule", "cylinder", "mug_procedural"])
+def test_collision_pieces_stay_inside_the_mesh(name: str):
+    from smplx_assets.objects.sources import PRIMITIVES
+
+    asset = load_object(name)
+    mesh = asset.load_mesh()
+    assert len(mesh.faces) == len(PRIMITIVES[name]().faces)  # the primitive, not decimated
+    outside = max(
+        float(-trimesh.proximity.signed_distance(mesh, piece.vertices).min())
+        for piece in asset.load_collision_meshes()
+    )
+    assert outside <= HULL_TOLERANCE, f"{name}: a piece sticks out {outside * 1e3:.2f} mm"

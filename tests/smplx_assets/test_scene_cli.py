@@ -113,6 +113,27 @@ def test_cli_info_and_bad_input(capsys):
     assert "height" in capsys.readouterr().err
 
 
+def test_extent_error_suggests_a_scale_the_objects_cli_accepts(tmp_path, capsys):
+    import re
+    import shlex
+
+    import trimesh
+
+    from smplx_assets.__main__ import build_parser
+
+    path = tmp_path / "box_mm.stl"
+    trimesh.creation.box(extents=(80.0, 60.0, 50.0)).export(path)  # millimetres
+    assert cli_main(["objects", "info", str(path)]) == 2
+    err = capsys.readouterr().err
+    found = re.search(r"'([^']*)' to 'python -m smplx_assets (objects info)'", err)
+    assert found, err
+    argv = [*found.group(2).split(), str(path), *shlex.split(found.group(1))]
+    assert build_parser().parse_args(argv).scale == pytest.approx(0.1 / 80.0)
+    assert cli_main(argv) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert max(info["extents"]) == pytest.approx(0.1, rel=1e-9)
+
+
 def test_video_writer_round_trip(tmp_path):
     import cv2
 

@@ -11,13 +11,13 @@ shipped library; files are written atomically and never overwrite an existing fi
 from __future__ import annotations
 
 import os
-import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from hoi_envs.motion.archive import NpzFileError, read_npz
 from hoi_envs.motion.clip import ClipFormatError
 
 __all__ = [
@@ -45,17 +45,14 @@ def load_archive(path: str | os.PathLike, *, allow_pickle: bool) -> dict[str, An
             load files you trust (GRAB ships its nested dicts pickled).
 
     Raises:
-        FileNotFoundError: The file does not exist.
-        ImportFormatError: The file is not a readable ``.npz`` archive.
+        FileNotFoundError: The file does not exist or is a directory.
+        ImportFormatError: The file is not a readable ``.npz`` archive (the message says
+            why: :func:`~hoi_envs.motion.archive.read_npz`).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file")
     try:
-        with np.load(path, allow_pickle=allow_pickle) as npz:
-            return {k: npz[k] for k in npz.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, AttributeError) as exc:
-        raise ImportFormatError(f"{path}: not a readable .npz archive ({exc})") from exc
+        return read_npz(path, allow_pickle=allow_pickle)
+    except NpzFileError as exc:
+        raise ImportFormatError(str(exc)) from exc
 
 
 def get_array(

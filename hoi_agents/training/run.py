@@ -1,0 +1,188 @@
+"""A skill prior's run: its env, its model, starting it in a new run folder and resuming it.
+
+``python -m hoi_agents.train {hand,body}`` calls :func:`run_training`; ``--resume RUN``
+calls :func:`resume_training`. Both train with :func:`hoi_agents.training.run_loop.learn`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+from hoi_agents.adversarial.amp_ppo import AdversarialPPO
+from hoi_agents.adversarial.demo import DemoSource
+from hoi_agents.adversarial.latents import LatentVecEnvWrapper
+from hoi_agents.training.checkpoint import load_checkpoint, new_run_dir, newest_intact_checkpoint
+from hoi_agents.training.config import RunConfig, config_to_dict
+from hoi_agents.training.config_files import dump_config, load_config
+from hoi_agents.training.env_kwargs import check_env_kwargs
+from hoi_agents.training.run_loop import apply_overrides, learn
+
+
+def build_vec_env(cfg: RunConfig) -> VecEnv:
+    """The configured vectorised env (Monitor per env), without the latent wrapper.
+
+    Uses ``hoi_envs.make_vec_env`` (``auto``/``multi``: ``n_workers`` processes with several
+    envs each) when the installed ``hoi_envs`` has it, else SB3's ``make_vec_env``
+    (``subproc``, ``multi``: one process per env).
+    """
+    e = cfg.env
+    hoi_make = getattr(importlib.import_module("hoi_envs"), "make_vec_env", None)
+    if hoi_make is not None:
+        return hoi_make(e.id, e.n_envs, n_workers=e.n_workers, seed=cfg.seed,
+                        env_kwargs=dict(e.kwargs), vec_env_cls=e.vec_env)  # fmt: skip
+    vec = e.vec_env if e.vec_env != "auto" else ("dummy" if e.n_workers == 1 else "subproc")
+    return make_vec_env(
+        e.id,
+        n_envs=e.n_envs,
+        seed=cfg.seed,
+        env_kwargs=dict(e.kwargs),
+        vec_env_cls=DummyVecEnv if vec == "dummy" else SubprocVecEnv,
+    )
+
+
+def build_env(cfg: RunConfig) -> LatentVecEnvWrapper:
+    """:func:`build_vec_env` wrapped with the latent sampler."""
+    return LatentVecEnvWrapper(
+        build_vec_env(cfg), cfg.latent.dim, cfg.latent.steps_min, cfg.latent.steps_max,
+        seed=cfg.seed,
+    )  # fmt: skip
+
+
+def load_factory(dotted: str) -> Callable[..., DemoSource]:
+    """Import ``"package.module:function"`` (or ``"package.module.function"``).
+
+    Raises:
+        ValueError: If the path cannot be imported or does not name a callable.
+    """
+    module_name, sep, attr = dotted.partition(":")
+    if not sep:
+        module_name, _, attr = dotted.rpartition(".")
+    try:
+        obj = getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise ValueError(
+            f"cannot import demo-source factory {dotted!r} (expected 'module:function'): {exc}"
+        ) from exc
+    if not callable(obj):
+        raise ValueError(f"demo-source factory {dotted!r} is not callable: {obj!r}")
+    return obj
+
+
+def make_demo_source(cfg: RunConfig) -> DemoSource | None:
+    """Call the configured factory ``(kind, history_len)``; None with ``task_reward_only``."""
+    if cfg.rewards.task_reward_only:
+        return None
+    return load_factory(cfg.demo_source_factory)(cfg.kind, cfg.disc.history_len)
+
+
+def build_model(
+    cfg: RunConfig, env: LatentVecEnvWrapper, demo_source: DemoSource | None
+) -> AdversarialPPO:
+    """A fresh :class:`AdversarialPPO` from the config.
+
+    The discriminator update runs beside the PPO update (a second thread) when the env has
+    more than one worker: ``n_workers`` is the number of cores the run may use.
+    """
+    p = cfg.ppo
+    return AdversarialPPO(
+        "MlpPolicy",
+        env,
+        demo_source=demo_source,
+        policy_kwargs={
+            "net_arch": {"pi": list(p.pi_net_arch), "vf": list(p.vf_net_arch)},
+            "log_std_init": p.log_std_init,
+        },
+        seed=cfg.seed,
+        device=cfg.device,
+        verbose=0,
+        **training_settings(cfg),
+    )
+
+
+def training_settings(cfg: RunConfig) -> dict[str, Any]:
+    """The model attributes the config sets that a resumed run may change (not the nets).
+
+    :func:`build_model` builds with them and :func:`resume_training` loads the checkpoint
+    with them, so a continued run trains with its ``config.yaml`` (e.g. a fine-tune with
+    another diversity weight) rather than the settings pickled in the checkpoint.
+    """
+    p = cfg.ppo
+    return {
+        "adversarial": cfg.adversarial,
+        "fixed_log_std": p.fixed_log_std,
+        "run_config": config_to_dict(cfg),
+        "concurrent_updates": cfg.env.n_workers > 1,
+        "n_steps": p.n_steps,
+        "batch_size": p.batch_size,
+        "n_epochs": p.n_epochs,
+        "learning_rate": p.learning_rate,
+        "gamma": p.gamma,
+        "gae_lambda": p.gae_lambda,
+        "clip_range": p.clip_range,
+        "ent_coef": p.ent_coef,
+        "vf_coef": p.vf_coef,
+        "max_grad_norm": p.max_grad_norm,
+        "target_kl": p.target_kl,
+    }
+
+
+def run_training(
+    cfg: RunConfig, out: str | Path = "runs", progress_bar: bool = True
+) -> tuple[AdversarialPPO, Path]:
+    """Start a new run under ``out``; returns the model and the run directory.
+
+    Raises:
+        ValueError: ``cfg.env.kwargs`` has a key the env does not take (no folder is made).
+    """
+    check_env_kwargs(cfg.env.id, cfg.env.kwargs, f"config {cfg.name!r}")
+    run_dir = new_run_dir(out, cfg.name)
+    dump_config(cfg, run_dir / "config.yaml")
+    env = build_env(cfg)
+    try:
+        model = build_model(cfg, env, make_demo_source(cfg))
+        learn(model, cfg, run_dir, resumed=False, progress_bar=progress_bar)
+    finally:
+        env.close()
+    return model, run_dir
+
+
+def resume_training(
+    run_dir: str | Path,
+    total_steps: int | None = None,
+    n_envs: int | None = None,
+    progress_bar: bool = False,
+) -> AdversarialPPO:
+    """Continue ``run_dir`` from its newest checkpoint until ``total_steps``.
+
+    The run's ``config.yaml`` (with the overrides) is the config the continued run trains
+    with and the one its new checkpoints record (``run_config``, the env :func:`load_prior
+    <hoi_agents.training.prior.load_prior>` rebuilds), also where the checkpoint it continues
+    from recorded another (a run seeded with another run's checkpoint, e.g. to fine-tune a
+    prior in a changed env).
+
+    A run with no checkpoint yet (killed before its first) starts again from step 0 in the
+    same folder; a truncated or corrupt newest checkpoint is set aside with a warning and
+    the run continues from the one before it
+    (:func:`~hoi_agents.training.checkpoint.newest_intact_checkpoint`).
+    """
+    run_dir = Path(run_dir)
+    cfg = apply_overrides(load_config(run_dir / "config.yaml"), total_steps, n_envs)
+    ckpt = newest_intact_checkpoint(run_dir)
+    env = build_env(cfg)
+    try:
+        demo_source = make_demo_source(cfg)
+        if ckpt is None:
+            model = build_model(cfg, env, demo_source)
+        else:
+            model = load_checkpoint(ckpt, env=env, demo_source=demo_source, device=cfg.device,
+                                    **training_settings(cfg))  # fmt: skip
+        learn(model, cfg, run_dir, resumed=ckpt is not None, progress_bar=progress_bar)
+    finally:
+        env.close()
+    return model
