@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from smplx_assets.contact import ContactModel, contact_model
 from smplx_assets.humanoid.body import BodySpec, neutral_body
 from smplx_assets.humanoid.mjcf import BITS, SolverOptions, Variant, _f, _v, humanoid_mjcf
 
@@ -37,9 +38,6 @@ TABLE_HALF_SIZE: tuple[float, float, float] = (0.35, 0.30, 0.02)
 
 TABLE_DISTANCE: float = 0.8
 """Default distance (m) from the humanoid's root to the table centre, in front (-y)."""
-
-OBJECT_FRICTION: tuple[float, float, float] = (1.0, 0.01, 0.001)
-"""Sliding, torsional, rolling friction of the object (MuJoCo ``friction``)."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +58,8 @@ class SceneConfig:
         floor: Include the floor plane.
         options: Solver options.
         all_contacts: Every geom pair collides (benchmark baseline).
+        contact: Contact model or its name (:mod:`smplx_assets.contact`; default
+            :data:`~smplx_assets.contact.DEFAULT_CONTACT_MODEL`).
     """
 
     variant: Variant = "full"
@@ -74,6 +74,10 @@ class SceneConfig:
     floor: bool = True
     options: SolverOptions = field(default_factory=SolverOptions)
     all_contacts: bool = False
+    contact: ContactModel | str | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "contact", contact_model(self.contact))
 
     @property
     def has_table(self) -> bool:
@@ -188,8 +192,7 @@ def _object(asset: ET.Element, wb: ET.Element, eq: ET.Element, cfg: SceneConfig)
             mesh=f"object_col{k}",
             contype=str(1 if cfg.all_contacts else BITS.object),
             conaffinity=str(0xFFFF if cfg.all_contacts else BITS.human | BITS.floor | BITS.table),
-            friction=_v(OBJECT_FRICTION),
-            condim="4",
+            **cfg.contact.object_geom_attributes(),
             mass="0",
             group="3",
             rgba="0.25 0.55 0.85 0.3",
@@ -229,6 +232,7 @@ def scene_mjcf(cfg: SceneConfig | None = None, *, include: str | None = None) ->
             options=cfg.options,
             all_contacts=cfg.all_contacts,
             model_name="hoi_scene",
+            contact=cfg.contact,
         )
     else:
         root = ET.Element("mujoco", model="hoi_scene")

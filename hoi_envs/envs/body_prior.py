@@ -47,6 +47,7 @@ from hoi_envs.task.rewards import (
 from hoi_envs.task.step_reward import body_prior_step_reward
 from hoi_envs.util.options import dataclass_option
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
+from smplx_assets.contact import DEFAULT_CONTACT_MODEL
 from smplx_assets.scene import SceneConfig
 
 TARGET_ROOT_RANGE: tuple[float, float] = (0.0, 1.5)
@@ -192,6 +193,7 @@ class BodyPriorEnv(HumanoidEnv):
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` |
     | ``external_drive`` | ``None`` (off); :class:`ExternalDrive` or its fields (below) |
     | ``render_mode``, ``width``, ``height`` | None, 640, 480 |
+    | ``contact_model`` | ``DEFAULT_CONTACT_MODEL`` (:mod:`smplx_assets.contact`) |
 
     ``external_drive`` fields (:class:`~hoi_envs.envs.external_drive.ExternalDrive`):
 
@@ -215,6 +217,10 @@ class BodyPriorEnv(HumanoidEnv):
     | ``report_actions`` | False | reach: ``info["drive_action"]`` every step (teacher labels) |
 
     See also :mod:`hoi_envs.envs.base` (PD control, contact forces, divergence).
+
+    ``contact_model`` names the contact settings (cones, no-slip pass, hand and object contact
+    parameters); ``"legacy"`` replays checkpoints trained before they were chosen by
+    measurement.
 
     ## Version history
     * v0: initial version.
@@ -240,9 +246,10 @@ class BodyPriorEnv(HumanoidEnv):
         render_mode: str | None = None,
         width: int = DEFAULT_RENDER_SIZE[0],
         height: int = DEFAULT_RENDER_SIZE[1],
+        contact_model: str = DEFAULT_CONTACT_MODEL,
     ) -> None:
         super().__init__(
-            scene=SceneConfig(variant="body"),
+            scene=SceneConfig(variant="body", contact=contact_model),
             pd_reference=pd_reference,
             render_mode=render_mode,
             width=width,

@@ -65,6 +65,7 @@ from hoi_envs.task.trajectories import TARGET_NOISE_M, Trajectory, add_noise, pr
 from hoi_envs.util.options import dataclass_option
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from hoi_envs.util.rotations import axis_angle_to_matrix, matrix_to_quat, rot_z
+from smplx_assets.contact import DEFAULT_CONTACT_MODEL
 from smplx_assets.humanoid.body import neutral_body
 from smplx_assets.humanoid.skeleton import HAND_JOINTS, HUMANOID_JOINTS, HUMANOID_PARENTS
 from smplx_assets.objects.library import load_object
@@ -328,6 +329,11 @@ class FullBodyGraspEnv(HumanoidEnv):
     | ``reward_config`` | :class:`hoi_envs.task.rewards.HOIRewardConfig` or its fields |
     | ``pd_reference`` | ``"limits_centre"`` (paper) or ``"standing"`` (as the body prior's) |
     | ``render_mode``, ``width``, ``height`` | None, 640, 480 |
+    | ``contact_model`` | ``DEFAULT_CONTACT_MODEL`` (:mod:`smplx_assets.contact`) |
+
+    ``contact_model`` names the contact settings (cones, no-slip pass, hand and object contact
+    parameters); ``"legacy"`` replays checkpoints trained before they were chosen by
+    measurement. The grasp references are synthesised with the same settings.
 
     ## Version history
     * v0: initial version.
@@ -376,6 +382,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         render_mode: str | None = None,
         width: int = DEFAULT_RENDER_SIZE[0],
         height: int = DEFAULT_RENDER_SIZE[1],
+        contact_model: str = DEFAULT_CONTACT_MODEL,
     ) -> None:
         if stage not in (1, 2):
             raise ValueError(f"stage must be 1 (object fixed) or 2 (free), got {stage!r}")
@@ -417,7 +424,7 @@ class FullBodyGraspEnv(HumanoidEnv):
                              f"{reach_facing!r}")  # fmt: skip
         obj = load_object(object_name)
         super().__init__(
-            scene=SceneConfig(variant="full", object=obj),
+            scene=SceneConfig(variant="full", object=obj, contact=contact_model),
             pd_reference=pd_reference,
             render_mode=render_mode,
             width=width,
@@ -459,7 +466,11 @@ class FullBodyGraspEnv(HumanoidEnv):
             grasp_references = load_references(grasp_references)
         if isinstance(trajectory, (str, os.PathLike)):
             trajectory = Trajectory.from_npz(trajectory)
-        refs = list(grasp_references) if grasp_references else load_grasps(obj)
+        refs = (
+            list(grasp_references)
+            if grasp_references
+            else load_grasps(obj, contact=self._scene.contact)
+        )
         self.references = self._usable_references(refs, object_name)
         self._index_references()
         self.fixed_trajectory = trajectory

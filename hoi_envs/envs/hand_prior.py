@@ -21,6 +21,7 @@ from hoi_envs.task.features import (
     HAND_FINGER_PARENTS,
 )
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
+from smplx_assets.contact import DEFAULT_CONTACT_MODEL
 from smplx_assets.scene import SceneConfig
 
 DEFAULT_RESET_NOISE: float = 0.1
@@ -81,8 +82,13 @@ class HandPriorEnv(HumanoidEnv):
     | ``reference_poses`` | synergy poses | ``(N, 48)`` hinge-angle poses to start from |
     | ``reset_noise`` | 0.1 | uniform noise (rad) on the starting pose |
     | ``render_mode``, ``width``, ``height`` | None, 640, 480 | rendering |
+    | ``contact_model`` | ``DEFAULT_CONTACT_MODEL`` | by name (:mod:`smplx_assets.contact`) |
 
     See also :mod:`hoi_envs.envs.base` (PD control, divergence).
+
+    ``contact_model`` names the contact settings (cones, no-slip pass, hand and object contact
+    parameters); ``"legacy"`` replays checkpoints trained before they were chosen by
+    measurement.
 
     ## Version history
     * v0: initial version.
@@ -98,8 +104,11 @@ class HandPriorEnv(HumanoidEnv):
         render_mode: str | None = None,
         width: int = DEFAULT_RENDER_SIZE[0],
         height: int = DEFAULT_RENDER_SIZE[1],
+        contact_model: str = DEFAULT_CONTACT_MODEL,
     ) -> None:
-        scene = SceneConfig(variant="hand", floor=False, hand_self_collision=True)
+        scene = SceneConfig(
+            variant="hand", floor=False, hand_self_collision=True, contact=contact_model
+        )
         super().__init__(
             scene=scene,
             render_mode=render_mode,

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -23,6 +24,7 @@ from hoi_envs.grasp.synthesis import (
     synthesize_grasps,
 )
 from hoi_envs.util.io import cache_dir as io_cache_dir
+from smplx_assets.contact import ContactModel, contact_model
 from smplx_assets.humanoid.body import BodySpec, neutral_body
 from smplx_assets.objects.library import ObjectAsset
 
@@ -38,10 +40,17 @@ def _body_key(body: BodySpec) -> str:
 
 
 def cache_key(
-    obj: ObjectAsset, body: BodySpec, n_keep: int, n_directions: int, seed: int, hold_s: float
+    obj: ObjectAsset,
+    body: BodySpec,
+    n_keep: int,
+    n_directions: int,
+    seed: int,
+    hold_s: float,
+    contact: ContactModel | str | None = None,
 ) -> str:
-    """Cache key: object content hash, body, synthesiser version and every parameter."""
+    """Cache key: object content hash, body, synthesiser version, contact model, parameters."""
     params = {
+        "contact": dataclasses.asdict(contact_model(contact)),
         "object": obj.content_hash,
         "body": _body_key(body),
         "version": SYNTHESIZER_VERSION,
@@ -63,6 +72,7 @@ def load_grasps(
     hold_s: float = GRASP_HOLD_S,
     cache: bool = True,
     cache_dir: os.PathLike | str | None = None,
+    contact: ContactModel | str | None = None,
 ) -> list[GraspReference]:
     """Grasp references of an object, synthesised on the first call and cached.
 
@@ -80,6 +90,8 @@ def load_grasps(
         hold_s: See :func:`synthesize_grasps`.
         cache: Read and write the cache (``False``: always simulate, write nothing).
         cache_dir: Cache directory.
+        contact: Contact model of the simulation (default
+            :data:`~smplx_assets.contact.DEFAULT_CONTACT_MODEL`).
 
     Raises:
         GraspSynthesisError: No candidate held the object (failures are not cached).
@@ -88,11 +100,13 @@ def load_grasps(
     check_arguments(n_keep, n_directions, hold_s)
     asset = resolve_object(obj)
     body = body or neutral_body()
-    kwargs = {"n_keep": n_keep, "n_directions": n_directions, "seed": seed, "body": body}
+    kwargs = {"n_keep": n_keep, "n_directions": n_directions, "seed": seed, "body": body,
+              "contact": contact}  # fmt: skip
     if not cache:
         return synthesize_grasps(asset, hold_s=hold_s, **kwargs)
     root = Path(cache_dir) if cache_dir is not None else io_cache_dir("grasps")
-    path = root / f"{asset.name}-{cache_key(asset, body, n_keep, n_directions, seed, hold_s)}.npz"
+    key = cache_key(asset, body, n_keep, n_directions, seed, hold_s, contact)
+    path = root / f"{asset.name}-{key}.npz"
     if path.exists():
         return load_references(path)
     refs = synthesize_grasps(asset, hold_s=hold_s, **kwargs)

@@ -72,6 +72,7 @@ from hoi_envs.grasp.hand_sim import THUMB_BODIES, GraspSim, synthesis_model
 from hoi_envs.grasp.reference import GraspReference
 from hoi_envs.grasp.verify import close_lift
 from hoi_envs.util.rotations import matrix_to_axis_angle
+from smplx_assets.contact import ContactModel
 from smplx_assets.humanoid.body import BodySpec, neutral_body
 from smplx_assets.humanoid.pose import PoseConverter
 from smplx_assets.objects.library import ObjectAsset, load_object
@@ -85,11 +86,12 @@ __all__ = [
     "synthesize_grasps",
 ]
 
-SYNTHESIZER_VERSION: Final[int] = 4
+SYNTHESIZER_VERSION: Final[int] = 5
 """Bump when the procedure changes: it is part of the cache key (2: references whose wrist
 starts above the support kept first; 3: the tripod grip with thumb opposition, pre-shaped
 hands, squeezed reference hinges; 4: the shake as an inertial load, references that close
-on the free object kept before the others)."""
+on the free object kept before the others; 5: every grip closes with the thumb pad facing
+the finger pads, and the pinch and lateral grips join the power and tripod grips)."""
 
 START_CLEARANCE_M: Final[float] = 0.02
 """References whose wrist lies at least this far above the object's lowest point are kept
@@ -197,14 +199,20 @@ def _search(
 
 
 def _simulate(
-    obj: ObjectAsset, body: BodySpec, n_keep: int, n_directions: int, seed: int, hold_s: float
+    obj: ObjectAsset,
+    body: BodySpec,
+    n_keep: int,
+    n_directions: int,
+    seed: int,
+    hold_s: float,
+    contact: ContactModel | str | None = None,
 ) -> tuple[list[GraspReference], dict[str, int]]:
     """Both search tiers (the table-free one only if the first found nothing).
 
     Returns:
         The kept references and the failure counts by reason (over all tried candidates).
     """
-    sim = synthesis_model(obj, body)
+    sim = synthesis_model(obj, body, contact)
     conv = PoseConverter(sim.model, body.smplx_pelvis)
     failures: dict[str, int] = {}
     results: list[tuple[float, str, Outcome]] = []
@@ -281,6 +289,7 @@ def synthesize_grasps(
     seed: int = 0,
     body: BodySpec | None = None,
     hold_s: float = GRASP_HOLD_S,
+    contact: ContactModel | str | None = None,
 ) -> list[GraspReference]:
     """Synthesise grasp references by simulation (module docstring), best first.
 
@@ -292,6 +301,8 @@ def synthesize_grasps(
         seed: Seed of the approach-direction azimuths.
         body: Body shape (default the neutral body).
         hold_s: Hold-test duration (s); the paper's grasp success window by default.
+        contact: Contact model of the simulation (default
+            :data:`~smplx_assets.contact.DEFAULT_CONTACT_MODEL`).
 
     Returns:
         Up to ``n_keep`` references, best score first. References with ``table_clear``
@@ -306,7 +317,7 @@ def synthesize_grasps(
     check_arguments(n_keep, n_directions, hold_s)
     asset = resolve_object(obj)
     body = body or neutral_body()
-    refs, failures = _simulate(asset, body, n_keep, n_directions, seed, hold_s)
+    refs, failures = _simulate(asset, body, n_keep, n_directions, seed, hold_s, contact)
     if not refs:
         tried = sum(failures.values())
         raise GraspSynthesisError(

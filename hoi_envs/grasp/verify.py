@@ -53,6 +53,7 @@ from hoi_envs.grasp.hand_sim import (
 )
 from hoi_envs.grasp.reference import GraspReference
 from hoi_envs.util.rotations import matrix_to_quat, quat_to_matrix
+from smplx_assets.contact import ContactModel
 from smplx_assets.humanoid.body import BodySpec, neutral_body
 from smplx_assets.humanoid.mjcf import BITS
 from smplx_assets.objects.library import ObjectAsset
@@ -275,7 +276,10 @@ def close_lift(sim: GraspSim, ref: GraspReference, grip: Grip | None = None) -> 
 
 
 def verify_references(
-    obj: ObjectAsset, refs: list[GraspReference], body: BodySpec | None = None
+    obj: ObjectAsset,
+    refs: list[GraspReference],
+    body: BodySpec | None = None,
+    contact: ContactModel | str | None = None,
 ) -> list[ReferenceCheck]:
     """Both checks for each reference of ``obj`` (module docstring), in order.
 
@@ -287,7 +291,7 @@ def verify_references(
             raise ValueError(
                 f"reference for object {ref.object_name!r} given to verify object {obj.name!r}"
             )
-    sim = synthesis_model(obj, body or neutral_body())
+    sim = synthesis_model(obj, body or neutral_body(), contact)
     out = []
     for ref in refs:
         grip = grip_for(sim.grips, ref.approach)

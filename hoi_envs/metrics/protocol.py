@@ -395,6 +395,18 @@ class MotionEvaluator:
     ) -> dict[str, float]:
         keys = APPROACH_METRICS if approach else MANIPULATION_METRICS
         out = nan_metrics(keys)
+        if not approach and record.wrist_targets is not None and len(record.wrist_targets):
+            # NOTE: before the early return: a motion that never reached the manipulation
+            # phase was still given its targets, and reached none of them (TTR 0).
+            if record.wrist_target_frames is not None:
+                res = targets_reached(
+                    rep["wrist"], record.wrist_targets, record.fps, record.wrist_target_frames
+                )
+            else:
+                res = targets_reached(rep["wrist"][start:end], record.wrist_targets, record.fps)
+            out["ttr"] = res.ttr
+            if info is not None:
+                info["targets_reached"] = {"reached": res.n_success, "given": res.n_targets}
         if end <= start:
             return out
         sl = slice(start, end)
@@ -405,16 +417,6 @@ class MotionEvaluator:
         k = self.config.eval_frames
         frames = approach_frames(end, k) if approach else manipulation_frames(start, end, k)
         out["iv"], out["id"] = self._interpenetration(rep, frames)
-        if not approach and record.wrist_targets is not None and len(record.wrist_targets):
-            if record.wrist_target_frames is not None:
-                res = targets_reached(
-                    rep["wrist"], record.wrist_targets, record.fps, record.wrist_target_frames
-                )
-            else:
-                res = targets_reached(rep["wrist"][sl], record.wrist_targets, record.fps)
-            out["ttr"] = res.ttr
-            if info is not None:
-                info["targets_reached"] = {"reached": res.n_success, "given": res.n_targets}
         return out
 
     def evaluate(

@@ -32,6 +32,7 @@ from typing import Final, Literal
 import mujoco
 import numpy as np
 
+from smplx_assets.contact import ContactModel, contact_model
 from smplx_assets.humanoid.actuation import GAIN_GROUPS, JOINT_GROUP, JOINT_LIMITS, hinge_order
 from smplx_assets.humanoid.body import BodySpec, GeomSpec
 from smplx_assets.humanoid.skeleton import (
@@ -94,7 +95,6 @@ class SolverOptions:
     iterations: int = 20
     ls_iterations: int = 8
     tolerance: float = 1e-6
-    cone: str = "pyramidal"
     jacobian: str = "auto"
 
     @staticmethod
@@ -102,8 +102,8 @@ class SolverOptions:
         """MuJoCo's defaults (iterations 100, ls_iterations 50, tolerance 1e-8)."""
         return SolverOptions(iterations=100, ls_iterations=50, tolerance=1e-8)
 
-    def element(self) -> ET.Element:
-        """The ``<option>`` element."""
+    def element(self, contact: ContactModel | None = None) -> ET.Element:
+        """The ``<option>`` element, with the contact model's cone, impratio and no-slip pass."""
         return ET.Element(
             "option",
             timestep=_f(self.timestep),
@@ -112,8 +112,8 @@ class SolverOptions:
             iterations=str(self.iterations),
             ls_iterations=str(self.ls_iterations),
             tolerance=_f(self.tolerance),
-            cone=self.cone,
             jacobian=self.jacobian,
+            **contact_model(contact).option_attributes(),
         )
 
 
@@ -145,8 +145,15 @@ def _check_variant(variant: str) -> None:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
 
 
-def defaults_element(hand_self_collision: bool, all_contacts: bool = False) -> ET.Element:
-    """``<default>`` classes: humanoid geoms, hand geoms, joints per gain group."""
+def defaults_element(
+    hand_self_collision: bool, all_contacts: bool = False, contact: ContactModel | None = None
+) -> ET.Element:
+    """``<default>`` classes: humanoid geoms, hand geoms, joints per gain group.
+
+    The hand geoms carry the contact model's hand settings (condim, friction, solref,
+    solimp, margin).
+    """
+    hand_contact = contact_model(contact).hand_geom_attributes()
     default = ET.Element("default")
     human = ET.SubElement(default, "default", {"class": "humanoid"})
     if all_contacts:
@@ -166,13 +173,11 @@ def defaults_element(hand_self_collision: bool, all_contacts: bool = False) -> E
     ET.SubElement(human, "joint", type="hinge", limited="true")
     hand = ET.SubElement(human, "default", {"class": "hand"})
     if all_contacts:
-        ET.SubElement(hand, "geom", friction="1.2 0.02 0.001")
+        ET.SubElement(hand, "geom", **hand_contact)
     else:
         h_type = ctype | (BITS.hand_self if hand_self_collision else 0)
         h_aff = caff | (BITS.hand_self if hand_self_collision else 0)
-        ET.SubElement(
-            hand, "geom", contype=str(h_type), conaffinity=str(h_aff), friction="1.2 0.02 0.001"
-        )
+        ET.SubElement(hand, "geom", contype=str(h_type), conaffinity=str(h_aff), **hand_contact)
     for name, g in GAIN_GROUPS.items():
         cls = ET.SubElement(human, "default", {"class": f"gain_{name}"})
         ET.SubElement(cls, "joint", armature=_f(g.armature), damping=_f(g.kd))
@@ -303,6 +308,7 @@ def humanoid_mjcf(
     options: SolverOptions | None = None,
     all_contacts: bool = False,
     model_name: str = "hoi_humanoid",
+    contact: ContactModel | str | None = None,
 ) -> ET.Element:
     """The humanoid as a standalone MJCF ``<mujoco>`` element.
 
@@ -313,6 +319,8 @@ def humanoid_mjcf(
         options: Solver options (default :class:`SolverOptions`).
         all_contacts: Every geom pair collides (the benchmark's naive baseline).
         model_name: The model's name attribute.
+        contact: Contact model or its name (default
+            :data:`~smplx_assets.contact.DEFAULT_CONTACT_MODEL`).
 
     Returns:
         The root element; serialise with :func:`to_xml`.
@@ -322,15 +330,16 @@ def humanoid_mjcf(
         hand_self_collision = variant == "hand"
     root = ET.Element("mujoco", model=model_name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="true")
-    root.append((options or SolverOptions()).element())
+    contact = contact_model(contact)
+    root.append((options or SolverOptions()).element(contact))
     ET.SubElement(root, "size", memory="64M")
-    root.append(defaults_element(hand_self_collision, all_contacts))
+    root.append(defaults_element(hand_self_collision, all_contacts, contact))
     root.append(assets_element())
     wb = ET.SubElement(root, "worldbody")
     wb.append(humanoid_body(body, variant))
-    contact = ET.SubElement(root, "contact")
+    excludes = ET.SubElement(root, "contact")
     for b1, b2 in HAND_CONTACT_EXCLUDES:
-        ET.SubElement(contact, "exclude", body1=b1, body2=b2)
+        ET.SubElement(excludes, "exclude", body1=b1, body2=b2)
     root.append(actuators_element(variant))
     root.append(sensors_element(variant))
     # Mass from volume x the body density.

@@ -349,14 +349,15 @@ def test_finger_blend_mixes_the_hand_prior_with_the_reference_pose(priors, rng):
         np.testing.assert_allclose(got[f], (1 - w) * prior[f] + w * to_ref, atol=1e-6)
         body_rows = np.setdiff1d(np.arange(105), f)
         np.testing.assert_allclose(got[body_rows], prior[body_rows], atol=1e-6)
-    # Fully blended without the squeeze, the fingers arrive at the reference pose within a
-    # few decisions (away from the object).
+    # Fully blended without the squeeze, the fingers arrive at the reference pose (away from
+    # the object): a finger moves about 0.125 rad per decision, so the reference's largest
+    # flexion from the start pose (~1.5 rad) takes about 12 decisions.
     zero = make(priors, finger_blend=True)  # the default: no squeeze
     zero.reset(seed=2)
     zb = zero.unwrapped
     np.testing.assert_array_equal(zero.finger_blend_target(), zb.reference_finger_hinges)
     a = np.append(np.zeros(n_z), 1.0)
-    for _ in range(8):
+    for _ in range(20):
         zero.step(a)
     q = zb.data.qpos[zb.model.jnt_qposadr[zb.model.actuator_trnid[f, 0]]]
     assert np.abs(q - zb.reference_finger_hinges).max() < 0.05

@@ -10,7 +10,7 @@ import pytest
 
 from hoi_agents.cli.synthesize import main, trajectory_of_kind
 from hoi_agents.hierarchical.report import build_report, report_markdown
-from hoi_agents.hierarchical.rollout import HOIPolicy, rollout, zero_policy
+from hoi_agents.hierarchical.rollout import SHIPPED_POLICY, HOIPolicy, rollout, zero_policy
 from hoi_agents.hierarchical.trainer import run_hoi_training
 from hoi_agents.training.config_files import load_config
 from hoi_envs.motion.export import load_smplx_npz
@@ -203,8 +203,14 @@ def test_export_drops_the_warm_start_source_from_the_config(policy, tmp_path):
 
 
 def test_synthesize_from_a_grasped_start(policy, tmp_path, capsys):
+    # A policy folder that carries box references whose reach stance keeps the box upright
+    # enough for a grasped start (those of the shipped policy).
+    carried = tmp_path / "policy"
+    shutil.copytree(policy, carried)
+    (carried / "references").mkdir(exist_ok=True)
+    shutil.copy(SHIPPED_POLICY / "references" / "box.npz", carried / "references" / "box.npz")
     out = tmp_path / "held"
-    assert main(["--object", "box", "--policy", str(policy), "--out", str(out), "--grasp-start",
+    assert main(["--object", "box", "--policy", str(carried), "--out", str(out), "--grasp-start",
                  "--no-video", "--no-paper-metrics", *TINY]) == 0  # fmt: skip
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["start"] == "grasped" and "grasped start" in capsys.readouterr().out

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from hoi_agents.training.pretrained import PRETRAINED_DIR
 from hoi_envs.envs import grasped_start as gs
 from hoi_envs.envs.full_body_grasp import OBJECT_TABLE_GAP, FullBodyGraspEnv
 from hoi_envs.envs.grasped_start import lowest_point, object_pose_in_hand, tilt
@@ -15,11 +16,17 @@ from hoi_envs.util.rotations import axis_angle_to_matrix, rot_z
 from smplx_assets.humanoid.skeleton import HAND_JOINTS
 from smplx_assets.scene import TABLE_HALF_SIZE, TABLE_HEIGHT
 
+# NOTE: fixed box references (those the shipped hand-object policy carries, whose reach
+# stance keeps the box within the tilt limit), so these mechanics tests do not depend on
+# what the synthesiser finds today.
+BOX_REFERENCES = PRETRAINED_DIR / "hoi_cpu" / "references" / "box.npz"
+
 
 @pytest.fixture(scope="module")
 def env():
     e = FullBodyGraspEnv(object_name="box", stage=2, init_distance=(0.3, 0.45),
-                         grasp_start=1.0, pd_reference="standing")  # fmt: skip
+                         grasp_start=1.0, pd_reference="standing",
+                         grasp_references=BOX_REFERENCES)  # fmt: skip
     yield e
     e.close()
 

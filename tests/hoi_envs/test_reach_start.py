@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from hoi_agents.training.pretrained import PRETRAINED_DIR
 from hoi_envs.envs import reach_start as rs
 from hoi_envs.envs.full_body_grasp import FullBodyGraspEnv
 from hoi_envs.envs.reach_start import (
@@ -323,7 +324,11 @@ def test_facing_cost_is_zero_from_the_humanoid_one_from_the_far_side():
 def test_reach_facing_trades_a_little_reach_for_an_approach_from_the_humanoid():
     from hoi_envs.envs.full_body_grasp import facing_cost, reference_rotations_obj
 
-    kw = {"object_name": "cylinder", "init_distance": (0.3, 0.45), "stage": 1, "noise": False}
+    # NOTE: the cylinder references the shipped hand-object policy carries (fixed data: the
+    # figures below were measured on them, not on whatever the synthesiser finds today).
+    refs = PRETRAINED_DIR / "hoi_cpu" / "references" / "cylinder.npz"
+    kw = {"object_name": "cylinder", "init_distance": (0.3, 0.45), "stage": 1, "noise": False,
+          "grasp_references": refs}  # fmt: skip
     plain = FullBodyGraspEnv(**kw)
     facing = FullBodyGraspEnv(reach_facing=0.02, **kw)
     assert facing.reach_facing == 0.02 and plain.reach_facing == 0.0
