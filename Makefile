@@ -64,8 +64,8 @@ format: install
 # The shipped hand-object policy synthesises a grasp motion for DEMO_OBJECT into out/demo/
 # (mp4, SMPL-X motion .npz, contact sheet, metrics); any object: python -m hoi_agents.synthesize
 # DEMO_SEED: a held-out episode in which the shipped policy grasps and lifts the free box (it
-# does so in 7 of the 10 held-out box episodes of its report, and the procedural mug in 3:
-# DEMO_OBJECT=mug_procedural DEMO_SEED=10001).
+# does so in all 10 held-out box episodes of its report, carrying it 10 cm up for 4.4-5.0 s;
+# the procedural mug in 4 of 10: DEMO_OBJECT=mug_procedural DEMO_SEED=10000).
 DEMO_OBJECT ?= box
 DEMO_SEED ?= 10003
 DEMO_ARGS ?=

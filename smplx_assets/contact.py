@@ -161,13 +161,11 @@ cones, ``impratio`` 10, 5 no-slip iterations (the Menagerie's grasping scenes us
 
 GRIP: Final[ContactModel] = ELLIPTIC_NOSLIP.replace(
     name="grip",
-    noslip_iterations=0,
     hand_condim=4,
     hand_friction=(1.2, 0.005, 0.0001),
     object_friction=(1.0, 0.005, 0.0001),
 )
-"""The default: elliptic cones with ``impratio`` 10 and finger-pad-sized torsional and
-rolling friction, without the no-slip pass.
+"""The default: :data:`ELLIPTIC_NOSLIP` with finger-pad-sized torsional and rolling friction.
 
 The torque a contact resists about its normal is the torsional coefficient (a length) times
 its normal force: 5 mm is a fingertip pad's radius (the legacy 2 cm acts like a palm-sized
@@ -177,20 +175,22 @@ was already 4). Chosen with the hold benchmark (``benchmarks/grasp_hold.py --qui
 cylinder, sphere, procedural mug, three random meshes; each model on the references
 synthesised under it) and the physics cost per step, in one run:
 
-============================  ======  ======  ======  =======  ============  ===========
-model                         static  carry   shake   pen. mm  cost (hand)   cost (scene)
-============================  ======  ======  ======  =======  ============  ===========
-legacy                        0.50    0.65    0.96    1.3      1.00          1.00
-grip + 5 no-slip iterations   0.96    1.00    0.96    3.6      1.97          1.51
-grip (no no-slip pass)        0.93    1.00    1.00    2.5      1.21          1.36
-grip + 3 mm hand margin       0.92    0.92    1.00    2.3      1.45          1.36
-============================  ======  ======  ======  =======  ============  ===========
+=========================  ======  ======  ======  =======  ===========  ============
+model                      static  carry   shake   pen. mm  cost (hand)  cost (scene)
+=========================  ======  ======  ======  =======  ===========  ============
+legacy                     0.74    0.74    0.91    3.2      1.00         1.00
+elliptic_noslip            0.96    0.96    1.00    4.2      1.69         1.51
+grip                       1.00    1.00    1.00    3.9      1.73         1.52
+grip without no-slip pass  0.89    0.93    1.00    3.6      1.21         1.37
+=========================  ======  ======  ======  =======  ===========  ============
 
-The no-slip pass holds no better here and doubles the held hand's step cost, so it is off.
-Harder contacts (``solimp`` 0.95-0.99) held less (0.82 of the shipped policy's references
-against 1.0) and a hand margin costs more for little less penetration, so ``solref`` /
-``solimp`` stay MuJoCo's defaults (its time constant may not go below two physics steps,
-1/60 s here)."""
+The no-slip pass is kept although it costs: with the shipped hand-object policy on the box
+(seeds 10000-10009) the box stayed 10 cm up for 4.4-5.0 s with it (legacy 0.03-1.8 s),
+0-4.9 s without it (2 of 10 episodes under 2 s; 1 iteration: 2.0-4.9 s; ``impratio`` 5, 20
+or 30 without it: 0-4.9 s). Harder contacts (``solimp`` 0.95-0.99) held 0.82 of that
+policy's references against 1.0 and a 3 mm hand margin lowered the penetration only to
+2.3 mm at 1.45x the cost, so ``solref`` / ``solimp`` stay MuJoCo's defaults (its time
+constant may not go below two physics steps, 1/60 s here)."""
 
 CONTACT_MODELS: Final[dict[str, ContactModel]] = {
     m.name: m for m in (LEGACY, ELLIPTIC_NOSLIP, GRIP)

@@ -111,6 +111,10 @@ VARIANTS: dict[str, str] = dict(
             f"{PY} -m hoi_envs.grasp verify mug_procedural --json out/verify_mug.json",
             f"{PY} -m hoi_envs.grasp verify mug_procedural --json {{T}}/verify_mug.json",
         ),
+        (
+            f"{PY} -m hoi_envs.grasp hold mug_procedural --json out/hold_mug.json",
+            f"{PY} -m hoi_envs.grasp hold mug_procedural --json {{T}}/hold_mug.json",
+        ),
         ("make train-hoi", f"{MAKE} train-hoi {SMOKE}"),
         (
             "make ablate-hoi",

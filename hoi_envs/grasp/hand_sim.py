@@ -18,12 +18,10 @@ import mujoco
 import numpy as np
 
 from hoi_envs.grasp.grips import (
-    OPPOSED_GRIPS,
     PALM_AIM_FRACTIONS,
+    PINCH_DEPTHS_M,
     Grip,
-    OpposedGripSpec,
-    opposed_spec,
-    opposed_targets,
+    pinch_targets,
 )
 from hoi_envs.util.rotations import matrix_to_quat, quat_to_matrix
 from smplx_assets.contact import ContactModel
@@ -49,8 +47,9 @@ STANDOFF_M: Final[float] = 0.005
 """Closest approach of the palm to the object surface when nothing touches earlier (m)."""
 
 N_POWER_ROLLS: Final[int] = 4
-"""Wrist rolls per approach direction of the power grip (the opposed grips':
-:data:`~hoi_envs.grasp.grips.N_OPPOSED_ROLLS`)."""
+N_TRIPOD_ROLLS: Final[int] = 4
+"""Wrist rolls per approach direction of the power and the tripod grip: the tripod holds
+only within about 45 deg of a roll that puts the thumb-index line across the object."""
 
 REPLAY_OFFSETS_M: Final[tuple[float, ...]] = (0.0, 0.001)
 """Object offsets (m, downwards) of the replay tests: exact, and 1 mm lower, so that
@@ -96,35 +95,22 @@ GRAVITY: Final[tuple[float, float, float]] = (0.0, 0.0, -9.81)
 """Gravity switched on for the tests (m/s^2), MuJoCo's default."""
 
 
-OPPOSED_THUMB: Final[dict[str, tuple[float, float, float]]] = {
-    "right_thumb1": (0.8, 0.52, 0.14),
-    "right_thumb2": (1.0, 0.5, -0.2),
-    "right_thumb3": (1.0, 0.29, -0.2),
-}
-"""Thumb hinges (x, y, z, rad) of the closed hand: the tripod's closing thumb
-(:func:`~hoi_envs.grasp.grips.opposed_targets`) on the neutral 1.70 m hand, rounded to 0.01
-rad (within 0.04 rad of the solve for 1.5-1.9 m). The thumb stands out from the palm with its
-pad facing the fingertips' way (``-x``), opposing the finger pads across the object.
-
-NOTE: flexing the thumb instead (``thumb1``-``thumb3`` at their upper ``x`` and ``z``
-limits, the former closed thumb) sweeps its tip across the palm to 1.6 cm from the wrist over
-the ring finger, its pad at right angles to the fist's finger pads (cosine +0.04)."""
-
-
 def _closed_pose() -> dict[str, tuple[float, float, float]]:
-    """Hinge targets of the closed hand: fingers flexed to the limit, thumb opposed.
-
-    Finger flexion at its upper limit, no spread; the thumb at :data:`OPPOSED_THUMB`.
-    """
+    """Finger hinge targets of the closed hand: flexion at its upper limit, no spread."""
     pose: dict[str, tuple[float, float, float]] = {}
     for joint in HAND_JOINTS[1:]:
-        _, _, (_, z_hi) = JOINT_LIMITS[joint]
-        pose[joint] = OPPOSED_THUMB.get(joint, (0.0, 0.0, z_hi))
+        (_, x_hi), _, (_, z_hi) = JOINT_LIMITS[joint]
+        if "thumb" in joint:
+            # Thumb flexion is about +x and +z together (it points -x+z, the palm faces -y);
+            # the CMC (thumb1) also rotates about x to oppose the fingers.
+            pose[joint] = (x_hi, 0.0, z_hi)
+        else:
+            pose[joint] = (0.0, 0.0, z_hi)
     return pose
 
 
 CLOSED_POSE: Final[dict[str, tuple[float, float, float]]] = _closed_pose()
-"""Closing targets (x, y, z hinge angles, rad) per finger joint: the power grip's."""
+"""Closing targets (x, y, z hinge angles, rad) per finger joint."""
 
 OPEN_POSE: Final[dict[str, tuple[float, float, float]]] = {
     "right_thumb1": (-0.5, 0.0, 0.0),
@@ -222,7 +208,10 @@ def synthesis_model(
         [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, t) for t in FINGERTIPS]
     )
     act_qpos = model.jnt_qposadr[trn].copy()
-    grips = _grips(model, body, act_qpos, int(hand_bodies[0]), tip_sites, bid("hand_mount"))
+    grips = (
+        _power_grip(model, body),
+        _tripod_grip(model, act_qpos, int(hand_bodies[0]), tip_sites, bid("hand_mount")),
+    )
     lo, hi = obj.bounds
     return GraspSim(
         model=model,
@@ -249,10 +238,10 @@ def synthesis_model(
 
 
 def hand_grips(body: BodySpec) -> tuple[Grip, ...]:
-    """The grips of :func:`synthesis_model` for ``body``'s hand, no object.
+    """The grips of :func:`synthesis_model` (power, tripod) for ``body``'s hand, no object.
 
     What an env needs to pre-shape the hand for a reference (``Grip.open_ctrl``, hand
-    actuator order); the opposition solves run once per hand in a process.
+    actuator order); the tripod's pinch solve runs once per hand in a process.
     """
     model = compile_model(
         scene_mjcf(SceneConfig(variant="hand", body=body, object=None, table=False, floor=False))
@@ -263,29 +252,14 @@ def hand_grips(body: BodySpec) -> tuple[Grip, ...]:
 
     tips = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, t) for t in FINGERTIPS])
     act_qpos = model.jnt_qposadr[model.actuator_trnid[:, 0]].copy()
-    return _grips(model, body, act_qpos, bid(HAND_JOINTS[0]), tips, bid("hand_mount"))
-
-
-def _grips(
-    model: mujoco.MjModel,
-    body: BodySpec,
-    act_qpos: np.ndarray,
-    wrist: int,
-    tips: np.ndarray,
-    mount: int,
-) -> tuple[Grip, ...]:
-    """The power grip, then the opposed grips of :data:`~hoi_envs.grasp.grips.OPPOSED_GRIPS`."""
-    opposed = tuple(
-        _opposed_grip(model, act_qpos, wrist, tips, mount, spec) for spec in OPPOSED_GRIPS
+    return (
+        _power_grip(model, body),
+        _tripod_grip(model, act_qpos, bid(HAND_JOINTS[0]), tips, bid("hand_mount")),
     )
-    return (_power_grip(model, body), *opposed)
 
 
 def _power_grip(model: mujoco.MjModel, body: BodySpec) -> Grip:
-    """Fist closing with the thumb opposed (:data:`CLOSED_POSE`); aim points on the palm.
-
-    The aim points lie on the palm surface (box geom of the wrist, mount frame).
-    """
+    """Fist closing; aim points on the palm surface (box geom of the wrist, mount frame)."""
     (palm,) = body.geoms["right_wrist"]
     cx, cy, cz = palm.pos
     hx, hy, _ = palm.half_size
@@ -303,36 +277,29 @@ def _power_grip(model: mujoco.MjModel, body: BodySpec) -> Grip:
         on_surface=True,
         offsets=(STANDOFF_M,) * len(points),
         n_rolls=N_POWER_ROLLS,
-        opposition=opposed_spec("tripod").opposition,
     )
 
 
-def _opposed_grip(
-    model: mujoco.MjModel,
-    act_qpos: np.ndarray,
-    wrist: int,
-    tips: np.ndarray,
-    mount: int,
-    spec: OpposedGripSpec,
+def _tripod_grip(
+    model: mujoco.MjModel, act_qpos: np.ndarray, wrist: int, tips: np.ndarray, mount: int
 ) -> Grip:
-    """An opposed grip (:func:`~hoi_envs.grasp.grips.opposed_targets`).
+    """Thumb-index opposition grip (:func:`~hoi_envs.grasp.grips.pinch_targets`).
 
-    Its aim point is the thumb's meeting point in the mount frame.
+    Its aim point is the thumb-index meeting point in the mount frame.
     """
-    closed, opened, point = opposed_targets(model, act_qpos, wrist, tips, spec)
+    closed, opened, point = pinch_targets(model, act_qpos, wrist, tips)
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)  # hinges at zero: wrist frame -> mount frame
     Rm, Rw = data.xmat[mount].reshape(3, 3), data.xmat[wrist].reshape(3, 3)
     p_mount = Rm.T @ (data.xpos[wrist] + Rw @ point - data.xpos[mount])
     return Grip(
-        name=spec.name,
+        name="tripod",
         open_ctrl=opened,
         closed_ctrl=closed,
-        aim_points=np.repeat(p_mount[None], len(spec.depths), axis=0),
+        aim_points=np.repeat(p_mount[None], len(PINCH_DEPTHS_M), axis=0),
         on_surface=False,
-        offsets=spec.depths,
-        n_rolls=spec.n_rolls,
-        opposition=spec.opposition,
+        offsets=PINCH_DEPTHS_M,
+        n_rolls=N_TRIPOD_ROLLS,
     )
 
 

@@ -86,12 +86,12 @@ __all__ = [
     "synthesize_grasps",
 ]
 
-SYNTHESIZER_VERSION: Final[int] = 5
+SYNTHESIZER_VERSION: Final[int] = 4
 """Bump when the procedure changes: it is part of the cache key (2: references whose wrist
 starts above the support kept first; 3: the tripod grip with thumb opposition, pre-shaped
 hands, squeezed reference hinges; 4: the shake as an inertial load, references that close
-on the free object kept before the others; 5: every grip closes with the thumb pad facing
-the finger pads, and the pinch and lateral grips join the power and tripod grips)."""
+on the free object kept before the others). The contact model the references are
+synthesised under is part of the cache key too (:func:`~hoi_envs.grasp.cache.cache_key`)."""
 
 START_CLEARANCE_M: Final[float] = 0.02
 """References whose wrist lies at least this far above the object's lowest point are kept

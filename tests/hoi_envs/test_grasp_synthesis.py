@@ -130,6 +130,33 @@ def test_table_clear_grasps_hold_against_gravity(name, tall_box):
         assert replay_drop(ref, obj=obj) < MAX_SLIP_M
 
 
+def test_tripod_targets_meet_and_open():
+    """The tripod's closing targets bring the thumb tip onto the index tip; its pre-shape
+    holds them PINCH_APERTURE_M apart about the same point."""
+    from hoi_envs.grasp import grips
+    from hoi_envs.grasp.hand_sim import synthesis_model
+    from smplx_assets.humanoid.skeleton import FINGERTIPS
+
+    sim = synthesis_model(load_object("sphere"), neutral_body())
+    tripod = next(g for g in sim.grips if g.name == "tripod")
+    m, d = sim.model, mujoco.MjData(sim.model)
+    thumb, index = (FINGERTIPS.index(f"right_{f}_tip") for f in ("thumb", "index"))
+
+    def tips(ctrl):
+        d.qpos[sim.act_qpos] = ctrl
+        mujoco.mj_kinematics(m, d)
+        return d.site_xpos[sim.tip_sites[thumb]].copy(), d.site_xpos[sim.tip_sites[index]].copy()
+
+    t, i = tips(tripod.closed_ctrl)
+    assert np.linalg.norm(t - i) < 0.005
+    t_o, i_o = tips(tripod.open_ctrl)
+    assert abs(np.linalg.norm(t_o - i_o) - grips.PINCH_APERTURE_M) < 0.01
+    assert np.linalg.norm((t_o + i_o) / 2 - (t + i) / 2) < 0.01
+    lo, hi = m.actuator_ctrlrange.T
+    for ctrl in (tripod.open_ctrl, tripod.closed_ctrl):
+        assert np.all((ctrl >= lo - 1e-9) & (ctrl <= hi + 1e-9))
+
+
 def test_axis_angle_matches_hinges(grasps):
     from hoi_envs.util.rotations import axis_angle_to_matrix, euler_xyz_to_matrix
 

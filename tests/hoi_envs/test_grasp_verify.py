@@ -132,7 +132,7 @@ def test_synthesised_references_close_on_the_free_object(sphere, sphere_refs):
     checks = gv.verify_references(sphere, sphere_refs)
     assert len(checks) == len(sphere_refs) >= 1
     assert all(c.close.held for c in checks)
-    assert all(c.grip == "tripod" for c in checks)  # the sphere's references are tripods
+    assert all(f"_{c.grip}_" in c.approach for c in checks)  # each checked with its own grip
     d = checks[0].to_dict()
     assert set(d) == {"approach", "grip", "replay", "close"}
     assert set(d["close"]) == {"push", "rise", "slip", "contacts", "held"}
