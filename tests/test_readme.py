@@ -41,6 +41,8 @@ VARIANTS: dict[str, str] = dict(
         ("make demo", f"{MAKE} demo OUT={{T}}/out DEMO_ARGS='{SYNTH_FAST}'"),
         # The suite itself: check the recipe.
         ("make test", f"{MAKE} -n test | grep 'pytest -q -n 2 tests'"),
+        # Four runs of the suite: check the recipe.
+        ("make test-matrix", f"{MAKE} -n test-matrix | grep 'HOI_TEST_TORCH_THREADS'"),
         (
             f"{PY} -m smplx_assets write models/ --object mug",
             f"{PY} -m smplx_assets write {{T}}/models --object mug",
