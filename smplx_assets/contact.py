@@ -184,6 +184,11 @@ grip                       1.00    1.00    1.00    3.9      1.73         1.52
 grip without no-slip pass  0.89    0.93    1.00    3.6      1.21         1.37
 =========================  ======  ======  ======  =======  ===========  ============
 
+On the whole library set (the 5 primitives, 5 named meshes and 30 random meshes; 106
+legacy references, 160 grip references) legacy held 0.72 / 0.78 / 0.86 and ``grip``
+0.975 / 0.975 / 0.975, with a median fingertip penetration of 2.6 mm and 5.3 mm and a
+cost of 1.69x (held hand) and 1.51x (full scene).
+
 The no-slip pass is kept although it costs: with the shipped hand-object policy on the box
 (seeds 10000-10009) the box stayed 10 cm up for 4.4-5.0 s with it (legacy 0.03-1.8 s),
 0-4.9 s without it (2 of 10 episodes under 2 s; 1 iteration: 2.0-4.9 s; ``impratio`` 5, 20
