@@ -154,6 +154,7 @@ def synthesize(
     paper_metrics: bool = True,
     progress_bar: bool = True,
     grasp_start: bool = False,
+    scale: float | None = None,
 ) -> tuple[Path, dict[str, Any]]:
     """Synthesise, render, export and evaluate one rollout (module docstring).
 
@@ -173,7 +174,7 @@ def synthesize(
         raise SynthesisError(f"need seconds > 0 and a frame of at least 16x16, got {seconds} s, "
                              f"{width}x{height}")  # fmt: skip
     try:
-        asset = load_object(object_spec)
+        asset = load_object(object_spec, scale=scale)
     except ValueError as exc:
         raise SynthesisError(f"--object: {exc}") from exc
     kind, traj = resolve_trajectory(trajectory)
@@ -183,6 +184,8 @@ def synthesize(
     except (ValueError, FileNotFoundError) as exc:
         raise SynthesisError(f"--policy: {exc}") from exc
     overrides: dict[str, Any] = {"object_name": str(object_spec), "stage": 2}
+    if scale is not None:
+        overrides["object_scale"] = scale
     if grasp_start:
         overrides.update(grasp_start=1.0, reach_start=0.0)
     if traj is not None:
@@ -303,6 +306,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``python -m hoi_agents.synthesize`` argument parser."""
     p = make_parser("python -m hoi_agents.synthesize", __doc__)
     p.add_argument("--object", required=True, help="library object name or mesh file path")
+    p.add_argument("--scale", type=float, default=None,
+                   help="multiplier on the mesh's units (default: library's; files 1)")  # fmt: skip
     p.add_argument("--trajectory", default=None, help="procedural kind or trajectory .npz")
     p.add_argument("--seed", type=int, default=0, help="scene and episode seed")
     p.add_argument("--policy", type=Path, default=None,
@@ -336,6 +341,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 policy=args.policy, seconds=args.seconds, width=args.width, height=args.height,
                 render=not args.no_video, paper_metrics=not args.no_paper_metrics,
                 progress_bar=not args.no_progress_bar, grasp_start=args.grasp_start,
+                scale=args.scale,
             )  # fmt: skip
         except SynthesisError as exc:
             print(f"error: {exc}", file=sys.stderr)

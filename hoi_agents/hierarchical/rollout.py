@@ -110,7 +110,10 @@ class HOIPolicy:
         cfg = self.config if policy_config is None else self.config.replace(policy=policy_config)
         kwargs = {**EVAL_ENV_KWARGS, **overrides}
         name = kwargs.get("object_name", cfg.env.kwargs.get("object_name", DEFAULT_OBJECT))
-        carried = reference_file(self.folder, str(name))
+        # NOTE: a rescaled object is another object: the references carried for the
+        # library object do not fit it.
+        scaled = kwargs.get("object_scale") is not None
+        carried = None if scaled else reference_file(self.folder, str(name))
         if "grasp_references" not in kwargs and carried is not None and carried.is_file():
             kwargs["grasp_references"] = str(carried)
         return make_hoi_env(cfg, self.priors, **kwargs)

@@ -311,6 +311,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     | argument | default |
     |---|---|
     | ``object_name`` | ``DEFAULT_OBJECT`` = ``"mug_procedural"``: a library name or a mesh path |
+    | ``object_scale`` | ``None`` (the library's scale, 1 for files): multiplier on the units |
     | ``grasp_references`` | synthesised + cached (:func:`load_grasps`); or a list / ``.npz`` |
     | ``trajectory`` | procedural (:func:`procedural_trajectory`); or a Trajectory / ``.npz`` |
     | ``stage`` | 2 |
@@ -362,6 +363,7 @@ class FullBodyGraspEnv(HumanoidEnv):
     def __init__(
         self,
         object_name: str = DEFAULT_OBJECT,
+        object_scale: float | None = None,
         grasp_references: list[GraspReference] | str | os.PathLike | None = None,
         trajectory: Trajectory | str | os.PathLike | None = None,
         stage: int = 2,
@@ -422,7 +424,7 @@ class FullBodyGraspEnv(HumanoidEnv):
         if not (np.isfinite(float(reach_facing)) and float(reach_facing) >= 0.0):
             raise ValueError(f"reach_facing must be a finite weight >= 0 (m), got "
                              f"{reach_facing!r}")  # fmt: skip
-        obj = load_object(object_name)
+        obj = load_object(object_name, scale=object_scale)
         super().__init__(
             scene=SceneConfig(variant="full", object=obj, contact=contact_model),
             pd_reference=pd_reference,

@@ -241,7 +241,8 @@ def check_extent(mesh: trimesh.Trimesh, label: str, scale: float) -> None:
             hint = f"{scale * 0.1 / ext:.3g}"
             fix = (
                 f"scale {hint} gives 10 cm: pass '--scale {hint}' to 'python -m smplx_assets "
-                f"objects info' or scale={hint} to load_object, or save the mesh in metres "
+                f"objects info' or 'python -m hoi_agents.synthesize', object_scale={hint} to "
+                f"FullBodyGrasp-v0 or scale={hint} to load_object, or save the mesh in metres "
                 "for commands without a scale option"
             )
         else:

@@ -299,3 +299,23 @@ def test_synthesis_streams_its_video_and_cleans_stale_staging(policy, tmp_path, 
         decoded += 1
     assert decoded == frames and cap.get(cv2.CAP_PROP_FRAME_WIDTH) == 64
     assert [p.name for p in tmp_path.iterdir()] == ["demo"]  # stale staging folder removed
+
+
+def test_the_size_error_suggests_a_scale_synthesize_accepts(policy, tmp_path, capsys):
+    import re
+    import shlex
+
+    import trimesh
+
+    path = tmp_path / "box_mm.stl"
+    trimesh.creation.box(extents=(80.0, 60.0, 50.0)).export(path)  # millimetres
+    out = tmp_path / "mm"
+    args = ["--object", str(path), "--policy", str(policy), "--no-video", "--no-paper-metrics"]
+    assert main([*args, "--out", str(out), *TINY]) == 2
+    err = capsys.readouterr().err
+    found = re.search(r"'([^']*)' to 'python -m smplx_assets objects info' or 'python -m "
+                      r"hoi_agents.synthesize'", err)  # fmt: skip
+    assert found, err
+    assert main([*args, *shlex.split(found.group(1)), "--out", str(out), *TINY]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["rollout"]["frames"] > 1
