@@ -169,3 +169,22 @@ def test_no_layer_imports_one_above_it(layer):
         if name.split(".")[0] in above
     )
     assert not bad, f"{package} may import only the layers below it:\n" + "\n".join(bad)
+
+
+def test_python_fcl_is_imported_only_where_fcl_geometry_is_built():
+    """No module of ours imports python-fcl at module level; only building FCL geometry does
+    (``hand_shapes.load_fcl``). NOTE: trimesh imports it on its own when it is installed."""
+    import ast
+
+    top_level = []
+    for path in module_files(REPO, LAYERS).values():
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in tree.body:
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            if any(n == "fcl" or n.startswith("fcl.") for n in names):
+                top_level.append(str(path))
+    assert not top_level, f"module-level python-fcl imports: {top_level}"

@@ -12,12 +12,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Final
 
-import fcl
 import numpy as np
 import trimesh
 
 from hoi_envs.metrics._validation import check_non_negative
-from hoi_envs.metrics.hand_shapes import ConvexPiece, HandShape
+from hoi_envs.metrics.hand_shapes import ConvexPiece, HandShape, load_fcl
 from hoi_envs.metrics.sdf import ObjectSDF
 
 MIN_PIECE_THICKNESS: Final[float] = 1e-6
@@ -132,6 +131,7 @@ class FclBroadPhase:
             ValueError: If a piece is degenerate (:data:`MIN_PIECE_THICKNESS`; the message
                 names the object and the piece index) or the margin is negative.
         """
+        fcl = load_fcl()
         meshes = list(convex_pieces) if convex_pieces else []
         if not meshes and object_mesh is not None:
             meshes = [object_mesh]
@@ -170,6 +170,7 @@ class FclBroadPhase:
 
     def set_object_pose(self, rotation: np.ndarray, translation: np.ndarray) -> None:
         """Places the object in the world."""
+        fcl = load_fcl()
         rot, trans = np.asarray(rotation, float), np.asarray(translation, float)
         tf = fcl.Transform(rot, trans)
         for obj in self._objects:
@@ -180,6 +181,7 @@ class FclBroadPhase:
 
     def collides(self, shape: HandShape) -> bool:
         """Whether the solid ``shape`` overlaps any solid object piece (margin not applied)."""
+        fcl = load_fcl()
         hand = shape.fcl_object()
         return any(
             fcl.collide(hand, obj, self._collision, fcl.CollisionResult()) > 0
@@ -188,6 +190,7 @@ class FclBroadPhase:
 
     def distance(self, shape: HandShape) -> float:
         """FCL distance (m) from the solid ``shape`` to the nearest object piece, 0 if touching."""
+        fcl = load_fcl()
         hand = shape.fcl_object()
         d = min(
             fcl.distance(hand, obj, self._distance, fcl.DistanceResult()) for obj in self._objects
@@ -200,6 +203,7 @@ class FclBroadPhase:
         Of several pieces, those whose world AABB is farther than ``margin`` from the shape's
         AABB are skipped without FCL; the first piece within the margin ends the test.
         """
+        fcl = load_fcl()
         near: Sequence[int] = range(len(self._objects))
         if len(self._objects) > 1:
             box = shape.aabb()

@@ -16,15 +16,25 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
-import fcl
 import mujoco
 import numpy as np
 import trimesh
 
 from hoi_envs.metrics import surface
 from hoi_envs.metrics.surface import DEFAULT_DENSITY_PER_M2
+
+if TYPE_CHECKING:
+    import fcl
+
+
+def load_fcl():  # the python-fcl module
+    """The ``fcl`` module (python-fcl), imported on first use: only FCL geometry needs it."""
+    import fcl
+
+    return fcl
+
 
 _WINDING_CHUNK: Final[int] = 256
 _EYE: Final[np.ndarray] = np.eye(3)
@@ -65,6 +75,7 @@ class Sphere:
 
     def fcl_object(self) -> fcl.CollisionObject:
         """Solid FCL object at the shape's pose."""
+        fcl = load_fcl()
         return fcl.CollisionObject(fcl.Sphere(self.radius), fcl.Transform(_EYE, self.center))
 
 
@@ -123,6 +134,7 @@ class Capsule:
 
     def fcl_object(self) -> fcl.CollisionObject:
         """Solid FCL object at the shape's pose (FCL capsules also lie along local z)."""
+        fcl = load_fcl()
         geom = fcl.Capsule(self.radius, 2.0 * self.half_length)
         return fcl.CollisionObject(geom, fcl.Transform(self.rotation, self.center))
 
@@ -162,6 +174,7 @@ class Box:
 
     def fcl_object(self) -> fcl.CollisionObject:
         """Solid FCL object at the shape's pose (FCL boxes take full side lengths)."""
+        fcl = load_fcl()
         geom = fcl.Box(*(2.0 * np.asarray(self.half_extents, float)))
         return fcl.CollisionObject(geom, fcl.Transform(self.rotation, self.center))
 
@@ -224,6 +237,7 @@ class ConvexPiece:
 
     def fcl_object(self) -> fcl.CollisionObject:
         """Solid FCL convex object (vertices are already in the world)."""
+        fcl = load_fcl()
         faces = np.hstack([np.full((len(self.faces), 1), 3), self.faces]).ravel()
         geom = fcl.Convex(self.vertices, len(self.faces), faces)
         return fcl.CollisionObject(geom, fcl.Transform())
