@@ -62,7 +62,7 @@ def prior_checkpoint(spec: str, run_dir: Path) -> Path:
 
 def _save_for_inference(ckpt: Path, dest: Path) -> None:
     """Copy of a checkpoint with a fresh optimiser (its state is 2/3 of the file)."""
-    from hoi_agents.hierarchical.trainer import load_hoi_model
+    from hoi_agents.hierarchical.hoi_model import load_hoi_model
 
     model = load_hoi_model(ckpt)
     opt = model.policy.optimizer

@@ -57,6 +57,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from hoi_agents.hierarchical.hoi_env import with_body_pd_reference
 from hoi_agents.hierarchical.latent_env import LatentEnvConfig, joint_mode
 from hoi_agents.hierarchical.rollout import (
     EVAL_ENV_KWARGS,
@@ -67,7 +68,6 @@ from hoi_agents.hierarchical.rollout import (
 )
 from hoi_agents.hierarchical.scripted import check_scripted_config
 from hoi_agents.hierarchical.scripted_target import scripted_teacher
-from hoi_agents.hierarchical.trainer import with_body_pd_reference
 from hoi_envs.metrics import GRASP_HOLD_S
 from hoi_envs.util.cli import make_parser
 from hoi_envs.util.io import json_safe, write_json

@@ -19,8 +19,10 @@ from typing import Any, Final
 
 import numpy as np
 
+from hoi_agents.hierarchical.hoi_env import make_hoi_env
+from hoi_agents.hierarchical.hoi_model import load_hoi_model
 from hoi_agents.hierarchical.latent_env import LatentEnvConfig, LatentGraspEnv
-from hoi_agents.hierarchical.trainer import load_hoi_model, load_hoi_run_config, make_hoi_env
+from hoi_agents.hierarchical.trainer import load_hoi_run_config
 from hoi_agents.training.pretrained import PRETRAINED_DIR
 from hoi_agents.training.prior import load_prior
 from hoi_envs.envs.full_body_grasp import DEFAULT_OBJECT

@@ -19,7 +19,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv
 
 from hoi_agents.hierarchical.callbacks import HOILogger, StageSchedule
-from hoi_agents.hierarchical.hoi_env import build_vec_env, make_hoi_env, with_body_pd_reference
+from hoi_agents.hierarchical.hoi_env import build_vec_env
 from hoi_agents.hierarchical.hoi_model import attach_normalizer, freeze_log_std, load_hoi_model
 from hoi_agents.training.checkpoint import new_run_dir, newest_intact_checkpoint
 from hoi_agents.training.config import config_to_dict
@@ -34,14 +34,10 @@ __all__ = [
     "HOI_CURVES",
     "IMITATION_CACHE",
     "build_model",
-    "build_vec_env",
     "is_hoi_run",
-    "load_hoi_model",
     "load_hoi_run_config",
-    "make_hoi_env",
     "resume_hoi_training",
     "run_hoi_training",
-    "with_body_pd_reference",
 ]
 
 #: Curves of ``learning_curves.png`` for HOI runs: (title, logger keys).

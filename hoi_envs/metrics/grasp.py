@@ -130,9 +130,7 @@ def longest_run(mask: np.ndarray) -> int:
     return int(np.max(edges[1::2] - edges[::2]))
 
 
-def _bool_track(track: np.ndarray | None, name: str, n: int, default: bool) -> np.ndarray:
-    if track is None:
-        return np.full(n, default)
+def _bool_track(track: np.ndarray, name: str, n: int) -> np.ndarray:
     out = np.asarray(track, dtype=bool)
     if out.shape != (n,):
         raise ValueError(f"{name} must be a ({n},) track beside object_z, got {out.shape}")
@@ -158,9 +156,10 @@ def held_frames_mask(
             unknown, decided by height alone).
     """
     z = _z_track(object_z)
-    contact = _bool_track(hand_contact, "hand_contact", len(z), True)
-    support = _bool_track(on_support, "on_support", len(z), False)
-    return contact & ~support & (z - z[0] > SUPPORT_TOLERANCE)
+    held = _bool_track(hand_contact, "hand_contact", len(z)) & (z - z[0] > SUPPORT_TOLERANCE)
+    if on_support is not None:
+        held &= ~_bool_track(on_support, "on_support", len(z))
+    return held
 
 
 def held_grasp_success(
@@ -184,5 +183,5 @@ def carried_seconds(
 ) -> float:
     """Longest stretch (s) in which the object was ``height`` above its start, in hand."""
     z = _z_track(object_z)
-    contact = _bool_track(hand_contact, "hand_contact", len(z), True)
+    contact = _bool_track(hand_contact, "hand_contact", len(z))
     return longest_run(contact & (z - z[0] > height)) / check_positive(fps, "fps")

@@ -9,9 +9,9 @@ import pytest
 
 from hoi_agents.cli.train import main as train_main
 from hoi_agents.hierarchical.callbacks import read_stage
+from hoi_agents.hierarchical.hoi_model import load_hoi_model
 from hoi_agents.hierarchical.trainer import (
     is_hoi_run,
-    load_hoi_model,
     load_hoi_run_config,
     resume_hoi_training,
     run_hoi_training,
@@ -133,7 +133,8 @@ def _saved_source(cfg, venv, path):
 def test_init_from_zeroes_the_residual_rows_when_the_residual_mode_changes(tmp_path):
     import torch as th
 
-    from hoi_agents.hierarchical.trainer import build_model, build_vec_env
+    from hoi_agents.hierarchical.hoi_env import build_vec_env
+    from hoi_agents.hierarchical.trainer import build_model
     from hoi_agents.hierarchical.warm_start import residual_rows
 
     cfg = load_config("hoi_smoke")
@@ -169,7 +170,8 @@ def test_init_from_zeroes_the_residual_rows_when_the_residual_mode_changes(tmp_p
 def test_init_from_copies_the_policy_and_extends_its_actions(smoke_run, tmp_path):
     import torch as th
 
-    from hoi_agents.hierarchical.trainer import build_model, build_vec_env
+    from hoi_agents.hierarchical.hoi_env import build_vec_env
+    from hoi_agents.hierarchical.trainer import build_model
     from hoi_agents.hierarchical.warm_start import copy_policy_weights
 
     source, run_dir = smoke_run
@@ -207,7 +209,7 @@ def test_init_from_copies_the_policy_and_extends_its_actions(smoke_run, tmp_path
 
 
 def test_multi_worker_vec_env_steps_as_the_in_process_one():
-    from hoi_agents.hierarchical.trainer import build_vec_env
+    from hoi_agents.hierarchical.hoi_env import build_vec_env
     from hoi_envs.vector import MultiEnvSubprocVecEnv
 
     cfg = load_config("hoi_smoke").replace(normalize_obs=False)
@@ -266,7 +268,8 @@ def test_residual_and_held_rows_with_blend_and_wrist_twist():
 
 
 def test_log_std_held_sets_only_the_held_rows(tmp_path):
-    from hoi_agents.hierarchical.trainer import build_model, build_vec_env
+    from hoi_agents.hierarchical.hoi_env import build_vec_env
+    from hoi_agents.hierarchical.trainer import build_model
     from hoi_agents.hierarchical.warm_start import held_rows
     from hoi_agents.training.config import config_to_dict
 
@@ -296,7 +299,8 @@ def test_log_std_held_sets_only_the_held_rows(tmp_path):
 def test_init_hold_still_starts_holding_with_the_grasp_closed(tmp_path):
     import torch as th
 
-    from hoi_agents.hierarchical.trainer import build_model, build_vec_env
+    from hoi_agents.hierarchical.hoi_env import build_vec_env
+    from hoi_agents.hierarchical.trainer import build_model
 
     policy = {"residual_joints": ("right_elbow",), "residual_mode": "hold", "finger_blend": True,
               "wrist_control": True}  # fmt: skip

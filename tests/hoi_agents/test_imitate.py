@@ -10,10 +10,10 @@ import pytest
 import torch as th
 
 from hoi_agents.hierarchical import imitate
+from hoi_agents.hierarchical.hoi_env import build_vec_env
 from hoi_agents.hierarchical.trainer import (
     IMITATION_CACHE,
     build_model,
-    build_vec_env,
     resume_hoi_training,
     run_hoi_training,
 )
@@ -176,8 +176,8 @@ def test_teacher_noise_steps_noisy_actions_and_records_clean_labels(tmp_path):
     again = imitate.collect_scripted(noisy_cfg, 1, seed=7)
     np.testing.assert_array_equal(again.obs, noisy.obs)  # the noise is seeded per episode
     # each noisy state is labelled with the teacher's action there, not the stepped one
+    from hoi_agents.hierarchical.hoi_env import make_hoi_env
     from hoi_agents.hierarchical.scripted_target import scripted_teacher
-    from hoi_agents.hierarchical.trainer import make_hoi_env
 
     extra = {"object_name": cfg.objects[0]} if cfg.objects else {}  # episode 0's object
     env = make_hoi_env(cfg, **extra)
