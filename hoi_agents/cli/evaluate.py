@@ -71,7 +71,7 @@ class PolicyEpisode:
         qpos: ``(T, nq)`` states of the env's model, the reset state first.
         model: The env's ``MjModel``.
         record: The motion in our export format (object poses in the evaluation scene).
-        returns: Sum of the env rewards.
+        returns: Sum of the env rewards (NaN for a hand-object rollout, which records none).
         summary: A hand-object rollout's task figures (``Rollout.summary``), None for a prior.
     """
 
