@@ -75,7 +75,7 @@ VARIANTS: dict[str, str] = dict(
         (
             "make report RUN=runs/hand_cpu-000",
             f"{MAKE} report RUN={{T}}/runs/hand_smoke-000 "
-            "REPORT_ARGS='--latents 2 --out {T}/hand_report.json'",
+            "REPORT_ARGS='--latents 2 --no-grasp-test --out {T}/hand_report.json'",
         ),
         (
             "make ablate-body",
@@ -109,6 +109,17 @@ VARIANTS: dict[str, str] = dict(
             f"{MAKE} render POLICY={{T}}/runs/body_smoke-000 OUT={{T}}/out",
         ),
         (f"{PY} -m hoi_envs.motion list", f"{PY} -m hoi_envs.motion list"),
+        # The grasp group synthesises grasps of 200 objects on first use: check the option.
+        (
+            "python -m hoi_envs.motion list --group grasp",
+            f"{PY} -m hoi_envs.motion list --help | grep -- '--group'",
+        ),
+        (
+            f"{PY} -m hoi_agents.report hand --grasp-objects mug random_990 box@1.25 "
+            "path/to/cup.obj",
+            f"{PY} -m hoi_agents.report hand --grasp-objects box@0.8 "
+            "--out {T}/grasp_objects.json",
+        ),
         (
             f"{PY} -m hoi_envs.grasp verify mug_procedural --json out/verify_mug.json",
             f"{PY} -m hoi_envs.grasp verify mug_procedural --json {{T}}/verify_mug.json",

@@ -17,7 +17,14 @@ Hand prior (``HandPrior-v0``), one latent per 5 s episode:
   starts (``fingertip_spread_cm_per_start`` lists each);
 * ``demo_pose_distance_cm``: RMS fingertip distance from each final pose to the closest
   demo pose (lower: reached poses look like the demos);
-* discriminator accuracy on agent and demo transitions.
+* discriminator accuracy on agent and demo transitions;
+* ``latent_grasp``: the latent grasp test (:mod:`hoi_agents.latent_grasp`): the share of
+  grasp references lifted and held 2 s with the prior's fingers on a searched latent
+  (``latent_grasp_share``), on the skill encoder's latent of the reference's closing clip
+  (``encoder_grasp_share``), with the scripted finger blend (``blend_grasp_share``) and at
+  zero action (``zero_grasp_share``), for training objects (``seen``) and the held-out split
+  (``held_out``). ``--grasp-objects NAME|NAME@SCALE|MESH ...`` runs only this test, on any
+  objects (references synthesised on first use), and prints its JSON.
 
 Body prior (``BodyPrior-v0``), 20 ten-second episodes from the env's starts (library
 states with ``init_qpos: library``):
@@ -35,6 +42,7 @@ alignment, diversity bonus, approx KL) from the run's logs when a run folder is 
 Usage::
 
     python -m hoi_agents.report PRIOR [--latents 32] [--episodes 20] [--out FILE]
+    python -m hoi_agents.report hand --grasp-objects mug random_990 my_cup.obj [--out F]
     python -m hoi_agents.report body --env-kwargs '{"external_drive": {"share": 1}}' --out F
 
 ``PRIOR`` is a run directory, a shipped prior folder, a checkpoint or ``hand``/``body``.
@@ -55,6 +63,7 @@ import torch as th
 
 import hoi_envs  # noqa: F401  (registers the envs)
 from hoi_agents.adversarial.latents import sample_latents
+from hoi_agents.latent_grasp import object_grasp_test, split_grasp_test
 from hoi_agents.training.checkpoint import latest_checkpoint
 from hoi_agents.training.prior import FrozenPrior, load_prior
 from hoi_envs.task.features import HAND_DISC_FEATURES_STRUCTURE
@@ -330,11 +339,13 @@ def report(
     episodes: int = 20,
     latest: bool = False,
     env_overrides: Mapping[str, Any] | None = None,
+    grasp_test: bool = False,
 ) -> dict[str, Any]:
     """The report of a prior (see the module docstring); raises ValueError on an unknown kind.
 
     A run directory is scored on its kept-best checkpoint, or its newest with ``latest``.
     ``env_overrides`` (body priors only) replace env kwargs of the checkpoint's env.
+    ``grasp_test`` (hand priors) adds the latent grasp test on the seen and held-out objects.
     """
     run_dir = Path(spec)
     is_run = run_dir.is_dir() and (run_dir / "logs").is_dir()
@@ -344,6 +355,8 @@ def report(
             raise ValueError(f"env overrides {dict(env_overrides)} are for body priors; "
                              f"{prior.source} is a hand prior")  # fmt: skip
         res = hand_report(prior, n_latents=latents)
+        if grasp_test:
+            res["latent_grasp"] = split_grasp_test(prior, _progress)
     elif prior.kind == "body":
         res = body_report(prior, episodes=episodes, env_overrides=env_overrides)
     else:
@@ -353,6 +366,25 @@ def report(
     if is_run:
         res["training"] = training_log_figures(run_dir)
     return res
+
+
+def _progress(line: str) -> None:
+    print(f"latent grasp test: {line}", file=sys.stderr, flush=True)
+
+
+def grasp_objects_report(spec: str | Path, objects: list[str], latest: bool = False) -> dict:
+    """``--grasp-objects``: only the latent grasp test of a hand prior, on these objects.
+
+    Raises:
+        ValueError: The prior is not a hand prior.
+    """
+    run_dir = Path(spec)
+    is_run = run_dir.is_dir() and (run_dir / "logs").is_dir()
+    prior = load_prior(latest_checkpoint(run_dir) if latest and is_run else spec)
+    if prior.kind != "hand":
+        raise ValueError(f"--grasp-objects tests hand priors; {prior.source} is a {prior.kind} "
+                         "prior")  # fmt: skip
+    return {"checkpoint": str(prior.source), **object_grasp_test(prior, objects, _progress)}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -372,6 +404,19 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="JSON",
         help="body: env kwargs over the checkpoint's, a JSON object, e.g. "
         '\'{"external_drive": {"share": 1}}\' (needs --out)',
+    )
+    p.add_argument(
+        "--grasp-objects",
+        nargs="+",
+        default=None,
+        metavar="OBJECT",
+        help="hand: run only the latent grasp test on these objects (library names, "
+        "NAME@SCALE or mesh paths) and print its JSON (written only with --out)",
+    )
+    p.add_argument(
+        "--no-grasp-test",
+        action="store_true",
+        help="hand: leave out the latent grasp test (seen and held-out objects, ~2 min)",
     )
     return p
 
@@ -395,7 +440,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--env-kwargs needs --out (the prior's own report.json is the one of its "
                      "training env)")  # fmt: skip
     try:
-        res = report(args.prior, args.latents, args.episodes, args.latest, args.env_kwargs)
+        if args.grasp_objects:
+            res = grasp_objects_report(args.prior, args.grasp_objects, args.latest)
+            if args.out is not None:
+                write_json(args.out, res, indent=2)
+            print(json.dumps(res, indent=2))
+            return 0
+        res = report(args.prior, args.latents, args.episodes, args.latest, args.env_kwargs,
+                     grasp_test=not args.no_grasp_test)  # fmt: skip
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -27,6 +27,32 @@ from smplx_assets.scene import SceneConfig
 DEFAULT_RESET_NOISE: float = 0.1
 """Uniform noise (rad) added to the reference hand pose at reset (ours)."""
 
+START_POSE_SETS: tuple[str, ...] = ("synergy", "synergy+grasp")
+"""Named sets of starting poses: the synergy poses, or those and the grasp clips' frames."""
+
+GRASP_START_EVERY: int = 4
+"""``"synergy+grasp"`` takes every this many frames of each grasp clip (30 Hz): 7.5 poses
+per second of rest, pre-shape, closing, holding and opening."""
+
+
+def start_poses(name: str, actuator_names: tuple[str, ...], model: mujoco.MjModel) -> np.ndarray:
+    """The ``(N, 48)`` starting poses of a named set (:data:`START_POSE_SETS`).
+
+    Raises:
+        ValueError: An unknown name (lists the valid ones).
+    """
+    if name not in START_POSE_SETS:
+        raise ValueError(f"reference_poses {name!r} is not one of {START_POSE_SETS} or an array")
+    poses = synergy_matrix(actuator_names)
+    if name == "synergy":
+        return poses
+    from hoi_envs.motion.library import GRASP_GROUP
+    from hoi_envs.motion.states import reference_states
+
+    qpos, _ = reference_states(model, "hand", (GRASP_GROUP,))
+    act_qpos = model.jnt_qposadr[model.actuator_trnid[:, 0]]
+    return np.concatenate((poses, qpos[::GRASP_START_EVERY][:, act_qpos]))
+
 
 @dataclass(slots=True)
 class HandPriorSnapshot:
@@ -72,6 +98,10 @@ class HandPriorEnv(HumanoidEnv):
     :data:`hoi_envs.grasp.hand_poses.SYNERGY_POSES`) plus uniform noise of ``reset_noise`` rad,
     clipped to the joint limits; zero velocity.
 
+    ``reference_poses`` names a set (:data:`START_POSE_SETS`): ``"synergy"``, the synergy
+    poses, or ``"synergy+grasp"``, those and every 4th frame of the motion library's grasp
+    clips (rest, pre-shape, closing, holding, opening around synthesised grasps).
+
     ## Episode end
     Never terminates by itself (time limit from the registration: 300 steps = 10 s), except on
     physics divergence (``info["sim_unstable"]``).
@@ -79,7 +109,7 @@ class HandPriorEnv(HumanoidEnv):
     ## Arguments
     | argument | default | meaning |
     |---|---|---|
-    | ``reference_poses`` | synergy poses | ``(N, 48)`` hinge-angle poses to start from |
+    | ``reference_poses`` | ``"synergy"`` | ``(N, 48)`` hinge angles to start from, or a set |
     | ``reset_noise`` | 0.1 | uniform noise (rad) on the starting pose |
     | ``render_mode``, ``width``, ``height`` | None, 640, 480 | rendering |
     | ``contact_model`` | ``DEFAULT_CONTACT_MODEL`` | by name (:mod:`smplx_assets.contact`) |
@@ -99,7 +129,7 @@ class HandPriorEnv(HumanoidEnv):
 
     def __init__(
         self,
-        reference_poses: np.ndarray | None = None,
+        reference_poses: np.ndarray | str | None = None,
         reset_noise: float = DEFAULT_RESET_NOISE,
         render_mode: str | None = None,
         width: int = DEFAULT_RENDER_SIZE[0],
@@ -117,8 +147,10 @@ class HandPriorEnv(HumanoidEnv):
             reference_poses=reference_poses,
             reset_noise=reset_noise,
         )
-        poses = synergy_matrix(self.actuator_names) if reference_poses is None else reference_poses
-        poses = np.asarray(poses, dtype=np.float64)
+        if reference_poses is None or isinstance(reference_poses, str):
+            poses = start_poses(reference_poses or "synergy", self.actuator_names, self.model)
+        else:
+            poses = np.asarray(reference_poses, dtype=np.float64)
         if poses.ndim != 2 or poses.shape[1] != self.model.nu or not np.all(np.isfinite(poses)):
             raise ValueError(
                 f"reference_poses must be a finite (N, {self.model.nu}) array of hinge angles, "

@@ -177,7 +177,7 @@ def place_hand(sim: GraspSim, ref: GraspReference) -> None:
     mujoco.mj_forward(m, d)
 
 
-def lift(sim: GraspSim, step: Step = mujoco.mj_step) -> tuple[float, float]:
+def lift(sim: GraspSim, step: Step = mujoco.mj_step, hold_s: float = HOLD_S) -> tuple[float, float]:
     """Lift the object by :data:`LIFT_M` over :data:`LIFT_S` relative to the table, then hold.
 
     The hand stays still and the table plane is lowered instead: the mount is a mocap body,
@@ -188,7 +188,9 @@ def lift(sim: GraspSim, step: Step = mujoco.mj_step) -> tuple[float, float]:
 
     Args:
         sim: The synthesis model, in the state to lift from (its table plane colliding).
-        step: The physics step (``mujoco.mj_step``; tests pass a kinematic one).
+        step: The physics step (``mujoco.mj_step``; tests pass a kinematic one, a driven
+            hand one that also sets the PD targets).
+        hold_s: Hold after the lift (s).
 
     Returns:
         ``(rise, slip)``: the object's height gain over the table (m) and its largest
@@ -200,7 +202,7 @@ def lift(sim: GraspSim, step: Step = mujoco.mj_step) -> tuple[float, float]:
     plane_z0 = float(m.geom_pos[sim.plane_geom, 2])
     z0 = float(d.xpos[sim.obj_body][2])
     rel0 = object_in_wrist(sim)
-    n_lift, n_hold = max(1, round(LIFT_S / dt)), round(HOLD_S / dt)
+    n_lift, n_hold = max(1, round(LIFT_S / dt)), round(hold_s / dt)
     slip = 0.0
     try:
         for i in range(n_lift + n_hold):

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python -m hoi_envs.motion list [--category hand|body]
+    python -m hoi_envs.motion list [--category hand|body] [--group hand|body|deepmimic|grasp]
     python -m hoi_envs.motion info CLIP
     python -m hoi_envs.motion render CLIP OUT.mp4 [--width W --height H --every N]
     python -m hoi_envs.motion export CLIP OUT.npz
@@ -58,10 +58,16 @@ HAND_CAMERA: dict[str, Any] = {
 """Follow-camera settings for finger clips (the hand is ~20 cm long)."""
 
 
+CLIP_GROUPS = ("hand", "body", "deepmimic", "grasp")
+"""The library's groups (``hoi_envs.motion.library.ALL_GROUPS``; not imported here, so that
+``render`` can select the GL backend before anything imports mujoco)."""
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     from hoi_envs.motion.library import clip_info, list_clips
 
-    for name in list_clips(args.category):
+    groups = None if args.group is None else tuple(args.group)
+    for name in list_clips(args.category, groups):
         info = clip_info(name)
         print(f"{name:28s} {info['category']:5s} {info['seconds']:6.2f} s  {info['source']}")
     return 0
@@ -218,6 +224,14 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("list", help="list the default clips")
     p.add_argument("--category", choices=("hand", "body"), default=None)
+    p.add_argument(
+        "--group",
+        action="append",
+        choices=CLIP_GROUPS,
+        default=None,
+        help="list these groups (repeatable; default: hand, body, deepmimic). The grasp "
+        "group is built on first use: grasps of 200 objects, ~5 s each, cached",
+    )
     p.set_defaults(func=_cmd_list)
     p = sub.add_parser("info", help="show one clip's index entry (or a clip file's figures)")
     p.add_argument("clip", help="library name or clip .npz file")

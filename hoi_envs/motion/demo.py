@@ -119,8 +119,9 @@ def feature_code_hash() -> str:
     return h.hexdigest()[:12]
 
 
-def _cache_path(kind: str) -> Path:
-    return library_dir() / f"features_{kind}_{feature_code_hash()}.npz"
+def _cache_path(kind: str, groups: tuple[str, ...] | None = None) -> Path:
+    tag = kind if groups is None else f"{kind}_{'+'.join(groups)}"
+    return library_dir() / f"features_{tag}_{feature_code_hash()}.npz"
 
 
 def _load_cached(path: Path, names: list[str]) -> list[np.ndarray] | None:
@@ -145,24 +146,32 @@ def _save_cached(path: Path, names: list[str], feats: list[np.ndarray]) -> None:
     )
 
 
-def clip_features(kind: str) -> tuple[list[str], list[np.ndarray], float]:
-    """Names and ``(T_i, D)`` disc features of all default clips of ``kind``, build seconds.
+def clip_features(
+    kind: str, groups: tuple[str, ...] | None = None
+) -> tuple[list[str], list[np.ndarray], float]:
+    """Names and ``(T_i, D)`` disc features of the clips of ``kind``, build seconds.
+
+    Args:
+        kind: ``"hand"`` or ``"body"``.
+        groups: Library groups (default: the default groups,
+            :data:`hoi_envs.motion.library.GROUPS`).
 
     Cached in memory and on disk (see the module docstring).
     """
     if kind not in PLAYBACK_ENVS:
         raise ValueError(f"kind must be one of {tuple(PLAYBACK_ENVS)}, got {kind!r}")
-    if kind in _FEATURES:
-        return _FEATURES[kind]
+    key = kind if groups is None else f"{kind}:{'+'.join(groups)}"
+    if key in _FEATURES:
+        return _FEATURES[key]
     t0 = time.perf_counter()
-    names = list_clips(kind)
-    path = _cache_path(kind)
+    names = list_clips(kind, groups)
+    path = _cache_path(kind, groups)
     feats = _load_cached(path, names)
     if feats is None:
         feats = [clip_disc_features(load_clip(n), kind) for n in names]
         _save_cached(path, names, feats)
     out = (names, feats, time.perf_counter() - t0)
-    _FEATURES[kind] = out
+    _FEATURES[key] = out
     return out
 
 
@@ -179,4 +188,23 @@ def demo_source(kind: str, history_len: int = 1) -> MotionDemoSource:
         ``(n, (history_len + 1) * D)`` float32 rows, oldest frame first.
     """
     names, feats, seconds = clip_features(kind)
+    return MotionDemoSource(feats, history_len, names, build_seconds=seconds)
+
+
+GRASP_DEMO_GROUPS: Final[tuple[str, ...]] = ("hand", "grasp")
+"""Groups of :func:`hand_grasp_demo_source`: the synergy finger clips and the grasp clips."""
+
+
+def hand_grasp_demo_source(kind: str, history_len: int = 1) -> MotionDemoSource:
+    """The hand demo sampler over the finger clips and the grasp clips.
+
+    The factory of hand presets that learn grasping
+    (``demo_source_factory: hoi_envs.motion.demo:hand_grasp_demo_source``).
+
+    Raises:
+        ValueError: ``kind`` is not ``"hand"``.
+    """
+    if kind != "hand":
+        raise ValueError(f"hand_grasp_demo_source serves the hand prior only, got kind {kind!r}")
+    names, feats, seconds = clip_features(kind, GRASP_DEMO_GROUPS)
     return MotionDemoSource(feats, history_len, names, build_seconds=seconds)

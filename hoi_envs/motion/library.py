@@ -6,7 +6,14 @@ Groups of clips, generated in this order (the hand prior waits for the first):
 * ``body`` -- procedural standing, reaching, bending, stepping, turning and
   walk-to-table clips (:mod:`hoi_envs.motion.body_clips`);
 * ``deepmimic`` -- the DeepMimic clips shipped with ``pybullet_data`` (zlib licence),
-  retargeted to our skeleton (:mod:`hoi_envs.motion.deepmimic`); category ``body``.
+  retargeted to our skeleton (:mod:`hoi_envs.motion.deepmimic`); category ``body``;
+* ``grasp`` -- hand clips closing on synthesised grasps of the training objects
+  (:mod:`hoi_envs.motion.grasp_clips`, :func:`hoi_envs.grasp.object_sets.training_objects`);
+  category ``hand``. Building it synthesises grasps for a few hundred objects (about
+  5 s each, once: they are cached), so it is not one of the default groups: it is listed
+  and loaded when asked for by name (``list_clips(groups=("grasp",))``, ``load_clip`` of a
+  ``grasp_`` name, ``python -m hoi_envs.motion list --group grasp``). Its index also lists
+  the references that got no clip, with the reason.
 
 Nothing is downloaded. Clips are written once to ``HOI_CACHE_DIR/motion/<key>/`` (default
 ``~/.cache/hoi/motion``), one ``.npz`` per clip plus an ``index_<group>.json`` (clip names,
@@ -31,10 +38,35 @@ LIBRARY_VERSION: Final[int] = 1
 """Version of the default library; bump when the generators change on purpose."""
 
 GROUPS: Final[tuple[str, ...]] = ("hand", "body", "deepmimic")
-"""Clip groups in generation order."""
+"""The default clip groups, in generation order."""
 
-GROUP_CATEGORY: Final[dict[str, str]] = {"hand": "hand", "body": "body", "deepmimic": "body"}
+GRASP_GROUP: Final[str] = "grasp"
+"""The grasp-clip group: built and listed only when asked for (module docstring)."""
+
+ALL_GROUPS: Final[tuple[str, ...]] = (*GROUPS, GRASP_GROUP)
+"""Every clip group."""
+
+GROUP_CATEGORY: Final[dict[str, str]] = {
+    "hand": "hand",
+    "body": "body",
+    "deepmimic": "body",
+    GRASP_GROUP: "hand",
+}
 """Category (``"hand"``/``"body"``) of every group's clips."""
+
+_GRASP_SOURCES: Final = (
+    "hoi_envs/motion/grasp_clips.py",
+    "hoi_envs/motion/hand_clips.py",
+    "hoi_envs/grasp/object_sets.py",
+    "hoi_envs/grasp/synthesis.py",
+    "hoi_envs/grasp/hand_sim.py",
+    "hoi_envs/grasp/grips.py",
+    "hoi_envs/grasp/candidate.py",
+    "hoi_envs/grasp/cache.py",
+    "hoi_envs/grasp/verify.py",
+    "smplx_assets/contact.py",
+)
+"""Further sources the grasp group depends on (its index file name carries their hash)."""
 
 _GENERATOR_SOURCES: Final = (
     "hoi_envs/motion/clip.py",
@@ -57,8 +89,37 @@ _CLIPS: dict[str, MotionClip] = {}
 _INDEX: dict[str, dict[str, Any]] = {}
 
 
-def _generate(group: str) -> tuple[list[MotionClip], dict[str, dict[str, float]]]:
-    """Clips of a group and their quality figures (name -> figures)."""
+def grasp_clip_objects() -> list:
+    """The objects of the grasp group: :func:`~hoi_envs.grasp.object_sets.training_objects`."""
+    from hoi_envs.grasp.object_sets import training_objects
+    from smplx_assets.objects.library import list_objects
+
+    return training_objects(list_objects())
+
+
+def _generate(group: str) -> tuple[list[MotionClip], dict[str, dict[str, float]], dict]:
+    """Clips of a group, their quality figures (name -> figures) and extra index entries."""
+    if group == GRASP_GROUP:
+        from hoi_envs.motion.grasp_clips import generate_grasp_clips
+        from hoi_envs.motion.quality import hand_clip_quality
+
+        made = generate_grasp_clips(grasp_clip_objects(), progress=_progress)
+        depth = {n: p["penetration_mm"] for n, p in made.provenance.items()}
+        quality = {c.name: {**hand_clip_quality(c), "penetration_mm": depth[c.name]}
+                   for c in made.clips}  # fmt: skip
+        return made.clips, quality, {"provenance": made.provenance, "rejected": made.rejected}
+    clips, quality = _generate_default(group)
+    return clips, quality, {}
+
+
+def _progress(line: str) -> None:
+    import sys
+
+    print(f"grasp clips: {line}", file=sys.stderr, flush=True)
+
+
+def _generate_default(group: str) -> tuple[list[MotionClip], dict[str, dict[str, float]]]:
+    """Clips of a default group and their quality figures (name -> figures)."""
     if group == "hand":
         from hoi_envs.motion.hand_clips import generate_hand_clips
         from hoi_envs.motion.quality import hand_clip_quality
@@ -90,6 +151,18 @@ def library_key() -> str:
     return f"v{LIBRARY_VERSION}-{h.hexdigest()[:12]}"
 
 
+def _index_path(group: str) -> Path:
+    """The group's index file; the grasp group's name carries the hash of its sources."""
+    if group != GRASP_GROUP:
+        return library_dir() / f"index_{group}.json"
+    h = hashlib.sha256()
+    for rel in _GRASP_SOURCES:
+        path = _REPO / rel
+        h.update(rel.encode())
+        h.update(path.read_bytes() if path.exists() else b"")
+    return library_dir() / f"index_{group}_{h.hexdigest()[:12]}.json"
+
+
 def library_dir() -> Path:
     """Directory of the cached default library."""
     return cache_dir("motion") / library_key()
@@ -104,7 +177,7 @@ def _group_index(group: str) -> dict[str, Any]:
     if group in _INDEX:
         return _INDEX[group]
     folder = library_dir()
-    path = folder / f"index_{group}.json"
+    path = _index_path(group)
     index = None
     if path.exists():
         index = json.loads(path.read_text())
@@ -113,7 +186,7 @@ def _group_index(group: str) -> dict[str, Any]:
     if index is None:
         folder.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
-        clips, quality = _generate(group)
+        clips, quality, extra = _generate(group)
         for clip in clips:
             save_npz(clip, folder / f"{clip.name}.npz")
             _CLIPS[clip.name] = clip
@@ -131,23 +204,43 @@ def _group_index(group: str) -> dict[str, Any]:
                 for c in clips
             },
             "build_seconds": time.perf_counter() - t0,
+            **extra,
         }
         _write_json(path, index)
     _INDEX[group] = index
     return index
 
 
-def _groups_of(category: str | None) -> tuple[str, ...]:
+def _groups_of(category: str | None, groups: tuple[str, ...] | None = None) -> tuple[str, ...]:
+    if groups is None:
+        groups = GROUPS
+    bad = [g for g in groups if g not in ALL_GROUPS]
+    if bad:
+        raise ValueError(f"clip group {bad[0]!r} is not one of {ALL_GROUPS}")
     if category is None:
-        return GROUPS
+        return tuple(groups)
     if category not in CATEGORIES:
         raise ValueError(f"category must be one of {CATEGORIES} or None, got {category!r}")
-    return tuple(g for g in GROUPS if GROUP_CATEGORY[g] == category)
+    return tuple(g for g in groups if GROUP_CATEGORY[g] == category)
 
 
-def list_clips(category: str | None = None) -> list[str]:
-    """Names of the default clips (of one category, ``"hand"`` or ``"body"``, or all)."""
-    return [name for g in _groups_of(category) for name in _group_index(g)["clips"]]
+def list_clips(category: str | None = None, groups: tuple[str, ...] | None = None) -> list[str]:
+    """Names of the library's clips.
+
+    Args:
+        category: ``"hand"``, ``"body"`` or None (all).
+        groups: Groups to list (default :data:`GROUPS`; :data:`GRASP_GROUP` is built on the
+            first call that names it).
+
+    Raises:
+        ValueError: An unknown category or group.
+    """
+    return [name for g in _groups_of(category, groups) for name in _group_index(g)["clips"]]
+
+
+def _groups_for(name: str) -> tuple[str, ...]:
+    """Groups that may hold a clip of this name (grasp clips are named ``grasp_...``)."""
+    return ALL_GROUPS if name.startswith("grasp_") else GROUPS
 
 
 def load_clip(name: str) -> MotionClip:
@@ -158,7 +251,7 @@ def load_clip(name: str) -> MotionClip:
     """
     if name in _CLIPS:
         return _CLIPS[name]
-    for g in GROUPS:
+    for g in _groups_for(name):
         if name in _group_index(g)["clips"]:
             clip = load_npz(library_dir() / f"{name}.npz")
             _CLIPS[name] = clip
@@ -170,17 +263,24 @@ def load_clip(name: str) -> MotionClip:
     )
 
 
-def load_clips(category: str) -> list[MotionClip]:
-    """All default clips of a category."""
-    return [load_clip(n) for n in list_clips(category)]
+def load_clips(category: str, groups: tuple[str, ...] | None = None) -> list[MotionClip]:
+    """All clips of a category (of the default groups, or of ``groups``)."""
+    return [load_clip(n) for n in list_clips(category, groups)]
+
+
+def grasp_clip_rejections() -> list[dict]:
+    """The grasp group's references that got no clip, with the reason (builds the group)."""
+    return list(_group_index(GRASP_GROUP).get("rejected", []))
 
 
 def clip_info(name: str) -> dict[str, Any]:
     """Index entry of a clip: frames, seconds, fps, source and quality figures."""
-    for g in GROUPS:
+    for g in _groups_for(name):
         entry = _group_index(g)["clips"].get(name)
         if entry is not None:
-            return {"name": name, "group": g, "category": GROUP_CATEGORY[g], **entry}
+            extra = _group_index(g).get("provenance", {}).get(name)
+            info = {"name": name, "group": g, "category": GROUP_CATEGORY[g], **entry}
+            return info if extra is None else {**info, "provenance": extra}
     raise KeyError(f"no clip {name!r} in the default library")
 
 

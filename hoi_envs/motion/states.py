@@ -18,11 +18,17 @@ from hoi_envs.motion.playback import finite_difference_qvel
 
 
 def reference_states(
-    model: mujoco.MjModel, category: str = "body"
+    model: mujoco.MjModel, category: str = "body", groups: tuple[str, ...] | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(qpos (N, nq), qvel (N, nv))`` of every frame of the default clips of ``category``."""
+    """``(qpos (N, nq), qvel (N, nv))`` of every frame of the clips of ``category``.
+
+    Args:
+        model: The model whose ``qpos`` the frames are converted to.
+        category: ``"body"`` or ``"hand"``.
+        groups: Library groups (default: the default groups).
+    """
     qs, vs = [], []
-    for clip in load_clips(category):
+    for clip in load_clips(category, groups):
         conv = to_qpos(clip, model)
         if len(conv.qpos) < 2:
             continue

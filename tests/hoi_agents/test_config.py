@@ -137,11 +137,19 @@ def test_body_cpu_reach_bc_dense_adds_a_denser_wrist_reward_to_the_teacher_prese
     assert same == bc
 
 
-def test_hand_cpu_div_is_hand_cpu_with_a_stronger_diversity_term_on_one_worker():
+def test_hand_cpu_div_is_synergy_only_hand_cpu_with_a_stronger_diversity_term_on_one_worker():
     base, div = load_config("hand_cpu"), load_config("hand_cpu_div")
     assert div.diversity.weight == 0.1 > base.diversity.weight == 0.01
     assert div.env.n_workers == 1 and div.env.n_envs == base.env.n_envs
-    same = div.replace(name=base.name, env={"n_workers": 2}, diversity={"weight": 0.01})
+    # hand_cpu learns from the grasp clips too; hand_cpu_div fine-tunes the synergy-only prior.
+    assert base.env.kwargs == {"reference_poses": "synergy+grasp"} and not div.env.kwargs
+    assert base.demo_source_factory.endswith(":hand_grasp_demo_source")
+    same = div.replace(
+        name=base.name,
+        env={"n_workers": 2, "kwargs": base.env.kwargs},
+        diversity={"weight": 0.01},
+        demo_source_factory=base.demo_source_factory,
+    )
     assert same == base
 
 

@@ -17,7 +17,7 @@ _TIMING_KEYS = {"training"}
 
 
 def _report(run_dir, out):
-    argv = [str(run_dir), "--latents", "2", "--episodes", "2", "--out", str(out)]
+    argv = [str(run_dir), "--latents", "2", "--episodes", "2", "--no-grasp-test", "--out", str(out)]
     assert report_main(argv) == 0
     return json.loads(out.read_text())
 

@@ -4,7 +4,16 @@ kind: hand
 # 16 envs on two workers (this process and one worker process, MultiEnvSubprocVecEnv), one per
 # core: end to end +13-22 % samples/s over one worker (busy machine, same runs).
 # Two runs sharing the two cores: env.n_workers=1.
-env: {id: "hoi_envs:HandPrior-v0", n_envs: 16, n_workers: 2}
+# Episodes start from the synergy poses and from frames of the grasp clips (rest, pre-shape,
+# closing, holding, opening), so the policy sees the grasp states the discriminator calls real.
+env:
+  id: "hoi_envs:HandPrior-v0"
+  kwargs: {reference_poses: "synergy+grasp"}
+  n_envs: 16
+  n_workers: 2
+# The demo motions: the synergy finger clips and the hand closing on synthesised grasps of
+# 200 training objects (the motion library's grasp group; the held-out split excluded).
+demo_source_factory: "hoi_envs.motion.demo:hand_grasp_demo_source"
 # Small nets and 1k-sample updates fit the CPU; lr 1e-4 moves within an hour where the
 # paper's 2e-5 (tuned for 262k-sample batches) barely does.
 ppo:

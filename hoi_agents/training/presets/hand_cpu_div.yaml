@@ -1,4 +1,5 @@
-# hand_cpu with a 10x stronger diversity objective (ours), to fine-tune a hand_cpu checkpoint
+# The synergy-only hand_cpu (before the grasp clips joined its demos) with a 10x stronger
+# diversity objective (ours), to fine-tune a synergy-only hand_cpu checkpoint
 # by seeding a run folder with it and resuming:
 #   mkdir -p R/checkpoints
 #   git show 5f08c17:hoi_agents/training/pretrained/hand_cpu/checkpoint.zip \
