@@ -10,6 +10,10 @@ shared by the whole run (all xdist workers): the caches are content-addressed an
 atomically, so workers may fill them concurrently, and rebuilding the motion library,
 objects and grasps once per test would multiply the suite's time. A test that needs an
 empty cache sets its own ``HOI_CACHE_DIR`` with ``monkeypatch``.
+
+The motion library's grasp group is built over one small object (``HOI_GRASP_CLIP_OBJECTS``,
+inherited by the commands the tests start): its default set synthesises grasps of 200
+objects, and every env of a hand prior trained on it (the shipped one) starts from its clips.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import pytest
 from hoi_envs.util.io import CACHE_ENV_VAR
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("HOI_GRASP_CLIP_OBJECTS", "sphere@0.8")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 

@@ -89,12 +89,38 @@ _CLIPS: dict[str, MotionClip] = {}
 _INDEX: dict[str, dict[str, Any]] = {}
 
 
-def grasp_clip_objects() -> list:
-    """The objects of the grasp group: :func:`~hoi_envs.grasp.object_sets.training_objects`."""
-    from hoi_envs.grasp.object_sets import training_objects
-    from smplx_assets.objects.library import list_objects
+GRASP_OBJECTS_ENV_VAR: Final[str] = "HOI_GRASP_CLIP_OBJECTS"
+"""Environment variable naming the grasp group's objects instead of the default training set:
+comma-separated ``NAME`` or ``NAME@SCALE`` (e.g. ``box,mug@0.8``); the group's index file
+name carries the set, so each set is built and cached on its own. The test suite sets it to
+one small object."""
 
-    return training_objects(list_objects())
+
+def grasp_clip_objects() -> list:
+    """The grasp group's objects (the variable's, else the default training set).
+
+    :data:`GRASP_OBJECTS_ENV_VAR` when set, else
+    :func:`~hoi_envs.grasp.object_sets.training_objects` of the library.
+
+    Raises:
+        ValueError: The variable names an empty set or a bad scale (names the variable).
+    """
+    import os
+
+    from hoi_envs.grasp.object_sets import parse_object_spec, training_objects
+
+    raw = os.environ.get(GRASP_OBJECTS_ENV_VAR)
+    if raw is None:
+        from smplx_assets.objects.library import list_objects
+
+        return training_objects(list_objects())
+    labels = [x.strip() for x in raw.split(",") if x.strip()]
+    if not labels:
+        raise ValueError(f"{GRASP_OBJECTS_ENV_VAR}={raw!r} names no object")
+    try:
+        return [parse_object_spec(x) for x in labels]
+    except ValueError as e:
+        raise ValueError(f"{GRASP_OBJECTS_ENV_VAR}: {e}") from e
 
 
 def _generate(group: str) -> tuple[list[MotionClip], dict[str, dict[str, float]], dict]:
@@ -152,7 +178,7 @@ def library_key() -> str:
 
 
 def _index_path(group: str) -> Path:
-    """The group's index file; the grasp group's name carries the hash of its sources."""
+    """The group's index file (the grasp group's carries a hash of its sources and objects)."""
     if group != GRASP_GROUP:
         return library_dir() / f"index_{group}.json"
     h = hashlib.sha256()
@@ -160,6 +186,7 @@ def _index_path(group: str) -> Path:
         path = _REPO / rel
         h.update(rel.encode())
         h.update(path.read_bytes() if path.exists() else b"")
+    h.update(",".join(o.label for o in grasp_clip_objects()).encode())
     return library_dir() / f"index_{group}_{h.hexdigest()[:12]}.json"
 
 

@@ -71,7 +71,10 @@ def test_presets_list_only_overrides():
             elif group not in ("name", "kind"):  # a preset always names itself
                 assert value != defaults[group], f"{name}: {group} repeats the default"
     paper = {"hand": load_config("hand_paper"), "body": load_config("body_paper")}
-    assert paper["hand"].replace(name="x") == RunConfig(name="x")
+    # The paper hand preset is the defaults with the grasp clips as its demo motions.
+    grasp = {"demo_source_factory": "hoi_envs.motion.demo:hand_grasp_demo_source",
+             "env": {"kwargs": {"reference_poses": "synergy+grasp"}}}  # fmt: skip
+    assert paper["hand"].replace(name="x") == RunConfig(name="x").replace(**grasp)
     assert paper["body"].disc.cond_dim == 6  # t_b, t_h
     assert paper["body"].env.kwargs["pd_reference"] == "limits_centre"
 

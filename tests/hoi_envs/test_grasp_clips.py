@@ -76,7 +76,7 @@ def tiny_grasp_group(tmp_path_factory):
     from hoi_envs.motion import library
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(library, "grasp_clip_objects", lambda: [ObjectSpec("sphere", 0.8)])
+    mp.setenv(library.GRASP_OBJECTS_ENV_VAR, "sphere@0.8")
     mp.setenv("HOI_CACHE_DIR", str(tmp_path_factory.mktemp("grasp_group_cache")))
     library._INDEX.clear()
     library._CLIPS.clear()
@@ -141,3 +141,19 @@ def test_motion_cli_lists_the_grasp_group(tiny_grasp_group, capsys):
     assert main(["list", "--group", "grasp"]) == 0
     out = capsys.readouterr().out
     assert "grasp_sphere-0.8_" in out and "hand_synergy" not in out
+
+
+def test_grasp_object_set_from_the_environment(monkeypatch):
+    from hoi_envs.motion import library
+
+    monkeypatch.setenv(library.GRASP_OBJECTS_ENV_VAR, "box, mug@0.8")
+    assert library.grasp_clip_objects() == [ObjectSpec("box"), ObjectSpec("mug", 0.8)]
+    path_a = library._index_path(library.GRASP_GROUP)
+    monkeypatch.setenv(library.GRASP_OBJECTS_ENV_VAR, "box")
+    assert library._index_path(library.GRASP_GROUP) != path_a  # each set caches on its own
+    for bad, message in ((" , ", "names no object"), ("box@0", "HOI_GRASP_CLIP_OBJECTS")):
+        monkeypatch.setenv(library.GRASP_OBJECTS_ENV_VAR, bad)
+        with pytest.raises(ValueError, match=message):
+            library.grasp_clip_objects()
+    monkeypatch.delenv(library.GRASP_OBJECTS_ENV_VAR)
+    assert len(library.grasp_clip_objects()) == 200

@@ -1,5 +1,8 @@
 # The paper's scale: every other value is the dataclass default (paper §3 and B.3; ASE where
-# the paper is silent), so this file only names the run and the env.
+# the paper is silent), so this file only names the run, the env and the demo motions.
 name: hand_paper
 kind: hand
-env: {id: "hoi_envs:HandPrior-v0"}
+# The paper's hand motions are GRAB's, full of closures around objects; the open stand-in is
+# the synergy clips and the grasp clips (starts from their frames too).
+env: {id: "hoi_envs:HandPrior-v0", kwargs: {reference_poses: "synergy+grasp"}}
+demo_source_factory: "hoi_envs.motion.demo:hand_grasp_demo_source"
