@@ -10,11 +10,17 @@ table plane colliding, :func:`hoi_envs.grasp.verify.real_table`):
 2. for :data:`CLOSE_DRIVE_S` the fingers are driven by one of three *drivers*:
 
    * ``latent``: the frozen prior at 30 Hz with one latent ``z_h`` held throughout,
-     observing its own ``phi_h`` of the simulated hand (the PD targets follow from its
-     actions exactly as in ``HandPrior-v0``);
+     observing its own ``phi_h`` of the simulated hand; the finger PD targets follow from
+     its actions exactly as in ``HandPrior-v0``, while the wrist's three hinges hold the
+     reference's angles as in the other drivers (the prior drives the fingers: a wrist
+     turn would swing the hand off the object, and placing the hand is the arm's job);
    * ``blend``: the scripted finger blend, PD targets ramped from the pre-shape to the
      reference's hinges (:func:`hoi_envs.grasp.verify.close_to`) and held;
    * ``zero``: the prior's action space at zero action (the fingers hold their angle);
+   * ``clip_blend``: the blend towards the closed pose of the reference's grasp clip
+     (:func:`hoi_envs.motion.grasp_clips.closing_pose`, backed off from the reference where
+     its grasp interpenetrates more than 5 mm): what a prior that reproduced its demos
+     exactly would lift, the ceiling of the ``latent`` share;
 
 3. the table drops :data:`~hoi_envs.grasp.verify.LIFT_M` over
    :data:`~hoi_envs.grasp.verify.LIFT_S` (the hand's lift, see
@@ -43,9 +49,10 @@ import numpy as np
 from hoi_envs.envs.base import FINGER_RESIDUAL_SCALE, FRAME_SKIP
 from hoi_envs.grasp.candidate import APPROACH_SPEED, APPROACH_START_M
 from hoi_envs.grasp.grips import Grip, grip_for
-from hoi_envs.grasp.hand_sim import MAX_SLIP_M, GraspSim
+from hoi_envs.grasp.hand_sim import CLOSE_S, MAX_SLIP_M, SETTLE_S, GraspSim
 from hoi_envs.grasp.reference import GraspReference
 from hoi_envs.grasp.verify import LIFT_M, close_to, lift, place_hand, real_table
+from hoi_envs.motion.grasp_clips import closing_pose
 from hoi_envs.task.features import hand_features
 from hoi_envs.util.rotations import quat_to_matrix
 
@@ -73,8 +80,9 @@ SEARCH_LATENTS: Final[int] = 16
 """Latents tried per reference by :func:`search_latent` (the encoder's and random ones)."""
 SEARCH_SEED: Final[int] = 7
 """Seed of the search's random latents."""
-DRIVERS: Final[tuple[str, ...]] = ("latent", "encoder", "blend", "zero")
-"""The finger drivers reported: searched latent, encoder latent, scripted blend, zero."""
+DRIVERS: Final[tuple[str, ...]] = ("latent", "encoder", "blend", "zero", "clip_blend")
+"""The finger drivers reported: searched latent, encoder latent, scripted blend, zero action
+and the blend to the grasp clip's closed pose."""
 
 
 class HandDriver:
@@ -86,14 +94,18 @@ class HandDriver:
     ``centre + half range x a``, the fingers' to ``angle + FINGER_RESIDUAL_SCALE x half
     range x a``, clipped to the control ranges.
 
+    With ``wrist`` given, the wrist's PD targets are those angles whatever the action.
+
     Args:
         sim: The synthesis model.
         prior: A frozen hand prior (``prior(obs, z)`` -> actions), or None for zero action.
+        wrist: ``(3,)`` wrist hinge targets to hold, or None (the action sets them).
     """
 
-    def __init__(self, sim: GraspSim, prior: Any | None) -> None:
+    def __init__(self, sim: GraspSim, prior: Any | None, wrist: np.ndarray | None = None) -> None:
         self.sim = sim
         self.prior = prior
+        self.wrist = None if wrist is None else np.asarray(wrist, dtype=np.float64)
         m = sim.model
         self.lo, self.hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self.centre = (self.lo + self.hi) / 2
@@ -119,6 +131,8 @@ class HandDriver:
         out = np.where(
             self.is_finger, q + FINGER_RESIDUAL_SCALE * self.half * a, self.centre + self.half * a
         )
+        if self.wrist is not None:
+            out[:3] = self.wrist
         return np.clip(out, self.lo, self.hi)
 
     def act(self, z: np.ndarray | None) -> None:
@@ -213,13 +227,17 @@ def _object_ghosted(sim: GraspSim) -> Iterator[None]:
 
 
 def _close(sim: GraspSim, ref: GraspReference, grip: Grip, driver: HandDriver | None,
-           z: np.ndarray | None, open_ctrl: np.ndarray) -> None:  # fmt: skip
-    """The closing phase of :data:`CLOSE_DRIVE_S` under a driver (None: the blend)."""
+           z: np.ndarray | None, open_ctrl: np.ndarray,
+           goal: np.ndarray | None = None) -> None:  # fmt: skip
+    """The closing phase of :data:`CLOSE_DRIVE_S` under a driver.
+
+    ``driver`` None is the blend to ``goal`` (default the reference's hinges).
+    """
     m, d = sim.model, sim.data
     n = round(CLOSE_DRIVE_S / m.opt.timestep)
     if driver is None:
-        close_to(sim, open_ctrl, ref.hand_qpos)
-        done = round(0.65 / m.opt.timestep)
+        close_to(sim, open_ctrl, ref.hand_qpos if goal is None else goal)
+        done = round((CLOSE_S + SETTLE_S) / m.opt.timestep)
         for _ in range(max(0, n - done)):
             mujoco.mj_step(m, d)
         return
@@ -229,12 +247,17 @@ def _close(sim: GraspSim, ref: GraspReference, grip: Grip, driver: HandDriver | 
 
 
 def run_driver(sim: GraspSim, ref: GraspReference, name: str, driver: HandDriver | None,
-               z: np.ndarray | None = None) -> LatentGraspResult:  # fmt: skip
-    """One reference under one driver (module docstring); ``driver`` None is the blend."""
+               z: np.ndarray | None = None,
+               goal: np.ndarray | None = None) -> LatentGraspResult:  # fmt: skip
+    """One reference under one driver (module docstring).
+
+    ``driver`` None is the blend, towards ``goal`` (default the reference's hinges); the
+    pose error is always to the reference's hinges.
+    """
     grip = grip_for(sim.grips, ref.approach)
     with real_table(sim):
         open_ctrl = _approach(sim, ref, grip)
-        _close(sim, ref, grip, driver, z, open_ctrl)
+        _close(sim, ref, grip, driver, z, open_ctrl, goal)
         err = _pose_error(sim, ref)
         from hoi_envs.grasp.hand_sim import contact_bodies
 
@@ -279,7 +302,7 @@ def search_latent(
     rng = np.random.default_rng(seed)
     rand = rng.normal(size=(n - 1, z_enc.shape[0]))
     cands = np.vstack([z_enc[None], rand / np.linalg.norm(rand, axis=1, keepdims=True)])
-    driver = HandDriver(sim, prior)
+    driver = HandDriver(sim, prior, wrist=ref.hand_qpos[:3])
     grip = grip_for(sim.grips, ref.approach)
     errors = []
     with real_table(sim), _object_ghosted(sim):
@@ -294,9 +317,9 @@ def latent_grasp_test(prior: Any, sim: GraspSim, refs: Sequence[GraspReference],
                       label: str | None = None) -> list[LatentGraspResult]:  # fmt: skip
     """Every driver of :data:`DRIVERS` on every reference of one object's synthesis model."""
     out = []
-    latent = HandDriver(sim, prior)
-    zero = HandDriver(sim, None)
     for ref in refs:
+        latent = HandDriver(sim, prior, wrist=ref.hand_qpos[:3])
+        zero = HandDriver(sim, None, wrist=ref.hand_qpos[:3])
         z, z_enc = search_latent(prior, ref, sim)
         runs = (("latent", latent, z), ("encoder", latent, z_enc), ("blend", None, None),
                 ("zero", zero, None))  # fmt: skip
@@ -305,6 +328,11 @@ def latent_grasp_test(prior: Any, sim: GraspSim, refs: Sequence[GraspReference],
             if label is not None:
                 res = LatentGraspResult(**{**res.to_dict(), "object_name": label})
             out.append(res)
+        hinges, _, _ = closing_pose(sim, ref, grip_for(sim.grips, ref.approach))
+        res = run_driver(sim, ref, "clip_blend", None, goal=hinges)
+        if label is not None:
+            res = LatentGraspResult(**{**res.to_dict(), "object_name": label})
+        out.append(res)
     return out
 
 
