@@ -20,6 +20,16 @@ Vectorised (``speedup_2``): env steps/s of :func:`hoi_envs.vector.make_vec_env` 
 ``n_envs`` envs on 1 worker (in-process ``DummyVecEnv``) and on 2 worker processes
 (``MultiEnvSubprocVecEnv``), wall time, alternating runs; needs two free cores to reach 2x.
 
+Batched (``batched_vs_raw_2core``, skill-prior envs): env steps/s (wall time) of the batched
+core (:func:`hoi_envs.batched.make_batched_vec_env`, ``n_envs`` worlds on 2 threads) and, in
+alternating chunks of the same run, of today's vectorised env on 2 workers (``batched_vs_vec``)
+and of raw ``mj_step x frame_skip`` from the states and controls the batched worlds stepped:
+on two threads with one ``MjData`` each (``raw_2core_steps_per_s``, wall time: what two cores
+give raw stepping in this run, under the same load) and on one core in process CPU time
+(``raw_1core_steps_per_s``; ``batched_vs_2x_raw_1core`` divides by twice it, the ideal of two
+idle cores). ``batched_vs_raw_2core`` = batched / raw on two threads. The batched core on one
+thread runs in the same chunks (``batched_1thread_steps_per_s``).
+
 Prints JSON: ``python benchmarks/env_step.py [--seconds S] [--envs ids] [--n-envs N]``.
 Run from the repository root with ``PYTHONPATH=.`` to measure the working tree.
 """
@@ -29,6 +39,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import threading
 import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -140,6 +151,94 @@ def vec_scaling(env_id: str, seconds: float, n_envs: int) -> dict:
             "speedup_2": rate[2] / rate[1]}  # fmt: skip
 
 
+def _raw_threads(
+    model: mujoco.MjModel, rows: np.ndarray, ctrls: np.ndarray, frame_skip: int, n: int
+) -> float:
+    """Wall seconds of ``mj_step x frame_skip`` from each state row and control, ``n`` threads."""
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+
+    def work(chunk: np.ndarray) -> None:
+        d = mujoco.MjData(model)
+        for k in chunk:
+            mujoco.mj_setState(model, d, rows[k], spec)
+            d.ctrl[:] = ctrls[k]
+            mujoco.mj_step(model, d, nstep=frame_skip)
+
+    chunks = np.array_split(np.arange(len(rows)), n)
+    threads = [threading.Thread(target=work, args=(c,)) for c in chunks]
+    t0 = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return time.perf_counter() - t0
+
+
+def _raw_cpu(model: mujoco.MjModel, rows: np.ndarray, ctrls: np.ndarray, frame_skip: int) -> float:
+    """Process CPU seconds of ``mj_step x frame_skip`` from each state row and control."""
+    spec, d, total = mujoco.mjtState.mjSTATE_INTEGRATION, mujoco.MjData(model), 0.0
+    for row, ctrl in zip(rows, ctrls, strict=True):
+        mujoco.mj_setState(model, d, row, spec)
+        d.ctrl[:] = ctrl
+        t0 = time.process_time()
+        mujoco.mj_step(model, d, nstep=frame_skip)
+        total += time.process_time() - t0
+    return total
+
+
+def batched_scaling(env_id: str, seconds: float, n_envs: int, threads: int = 2) -> dict:
+    """Batched core vs today's vec env vs raw stepping of the same states (module docstring)."""
+    from hoi_envs.batched import make_batched_vec_env
+    from hoi_envs.vector import make_vec_env
+
+    batched = make_batched_vec_env(env_id, n_envs, n_threads=threads, seed=0)
+    one_thread = make_batched_vec_env(env_id, n_envs, n_threads=1, seed=0)
+    vec = make_vec_env(env_id, n_envs=n_envs, n_workers=threads, seed=0)
+    model, frame_skip = batched.env.model, batched.env.frame_skip
+    rng = np.random.default_rng(0)
+    wall = {"batched": 0.0, "batched_1": 0.0, "vec": 0.0, "raw_2": 0.0}
+    steps = dict.fromkeys(wall, 0)
+    raw_cpu = 0.0
+    try:
+        for v in (batched, one_thread, vec):
+            v.reset()
+        shape = (n_envs, *batched.action_space.shape)
+        deadline = time.perf_counter() + 2 * seconds
+        while time.perf_counter() < deadline:
+            rows, ctrls = [], []
+            for _ in range(10):  # batched, its states recorded outside the timing
+                a = rng.uniform(-0.3, 0.3, shape)
+                pre = batched.worlds.state_rows()
+                t0 = time.perf_counter()
+                dones = batched.step(a)[2]
+                wall["batched"] += time.perf_counter() - t0
+                rows.append(pre[~dones])  # the reset worlds' controls are the reset's
+                ctrls.append(batched.worlds.ctrl[~dones])
+            steps["batched"] += 10 * n_envs
+            for key, v in (("batched_1", one_thread), ("vec", vec)):
+                t0 = time.perf_counter()
+                for _ in range(10):
+                    v.step(rng.uniform(-0.3, 0.3, shape))
+                wall[key] += time.perf_counter() - t0
+                steps[key] += 10 * n_envs
+            rows, ctrls = np.concatenate(rows), np.concatenate(ctrls)
+            wall["raw_2"] += _raw_threads(model, rows, ctrls, frame_skip, threads)
+            steps["raw_2"] += len(rows)
+            raw_cpu += _raw_cpu(model, rows, ctrls, frame_skip)
+    finally:
+        for v in (batched, one_thread, vec):
+            v.close()
+    rate = {k: steps[k] / wall[k] for k in wall}
+    raw_1 = steps["raw_2"] / raw_cpu
+    return {"n_envs": n_envs, "threads": threads, "batched_steps_per_s": rate["batched"],
+            "batched_1thread_steps_per_s": rate["batched_1"],
+            "vec_steps_per_s": rate["vec"], "raw_2core_steps_per_s": rate["raw_2"],
+            "raw_1core_steps_per_s": raw_1,
+            "batched_vs_raw_2core": rate["batched"] / rate["raw_2"],
+            "batched_vs_2x_raw_1core": rate["batched"] / (2 * raw_1),
+            "batched_vs_vec": rate["batched"] / rate["vec"]}  # fmt: skip
+
+
 def main() -> None:
     """Print the JSON report."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -148,12 +247,20 @@ def main() -> None:
                    help="comma-separated env ids")  # fmt: skip
     p.add_argument("--n-envs", type=int, default=8, help="envs of the vectorised measurement")
     p.add_argument("--no-vec", action="store_true", help="single-core figures only")
+    p.add_argument("--no-batched", action="store_true", help="skip the batched core")
+    p.add_argument("--batched-only", action="store_true", help="the batched figures only")
     args = p.parse_args()
+    from hoi_envs.batched import BATCHED_ENV_IDS
+
     out = {}
     for env_id in args.envs.split(","):
-        res = single_core(env_id, args.seconds)
-        if not args.no_vec:
-            res.update(vec_scaling(env_id, args.seconds, args.n_envs))
+        res = {}
+        if not args.batched_only:
+            res.update(single_core(env_id, args.seconds))
+            if not args.no_vec:
+                res.update(vec_scaling(env_id, args.seconds, args.n_envs))
+        if not args.no_batched and env_id.rpartition(":")[2] in BATCHED_ENV_IDS:
+            res["batched"] = batched_scaling(env_id, args.seconds, args.n_envs)
         out[env_id] = res
     load = os.getloadavg()[0]
     print(json.dumps({"benchmark": "env_step", "cpu_count": os.cpu_count(),

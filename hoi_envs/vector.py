@@ -62,6 +62,9 @@ VEC_ENV_CLASSES: tuple[str, ...] = ("auto", "dummy", "multi", "subproc")
 * ``"multi"``: :class:`MultiEnvSubprocVecEnv`, ``n_workers`` processes with several envs each;
 * ``"subproc"``: SB3's ``SubprocVecEnv``, one process per env (``n_workers`` must be 1 or
   ``n_envs``).
+
+The batched core (every env a world of one model stepped on a thread pool) is
+:func:`hoi_envs.batched.make_batched_vec_env`.
 """
 
 

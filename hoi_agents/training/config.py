@@ -19,7 +19,7 @@ from hoi_agents.training.ranges import FINITE, NON_NEGATIVE, POSITIVE, UNIT, Ran
 
 KINDS = ("hand", "body")
 """The skill priors: the hand prior and the body prior."""
-VEC_ENVS = ("dummy", "subproc", "multi", "auto")
+VEC_ENVS = ("dummy", "subproc", "multi", "auto", "batched")
 #: Ranges of :class:`PPOConfig`'s numeric fields (``target_kl`` may also be None).
 PPO_RANGES = {
     "learning_rate": POSITIVE,
@@ -60,8 +60,9 @@ class EnvConfig:
     """Parallel envs (paper B.3: 8192 for the priors)."""
     vec_env: str = "auto"
     """``dummy`` (all envs in this process), ``subproc`` (one process per env), ``multi``
-    (``n_workers`` processes, several envs each) or ``auto`` (``dummy`` for one worker, else
-    ``multi``)."""
+    (``n_workers`` processes, several envs each), ``auto`` (``dummy`` for one worker, else
+    ``multi``) or ``batched`` (every env a world of one batched core stepped on ``n_workers``
+    threads; the skill-prior envs only, :mod:`hoi_envs.batched`)."""
     n_workers: int = 1
     """Processes stepping the envs (``n_envs`` split evenly over them), i.e. the cores the run
     may use: with more than one, the discriminator update also runs beside the PPO update."""

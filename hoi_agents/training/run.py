@@ -29,9 +29,15 @@ def build_vec_env(cfg: RunConfig) -> VecEnv:
 
     Uses ``hoi_envs.make_vec_env`` (``auto``/``multi``: ``n_workers`` processes with several
     envs each) when the installed ``hoi_envs`` has it, else SB3's ``make_vec_env``
-    (``subproc``, ``multi``: one process per env).
+    (``subproc``, ``multi``: one process per env); ``batched``:
+    :func:`hoi_envs.batched.make_batched_vec_env` on ``n_workers`` threads.
     """
     e = cfg.env
+    if e.vec_env == "batched":
+        from hoi_envs.batched import make_batched_vec_env
+
+        return make_batched_vec_env(e.id, e.n_envs, n_threads=e.n_workers, seed=cfg.seed,
+                                    env_kwargs=dict(e.kwargs))  # fmt: skip
     hoi_make = getattr(importlib.import_module("hoi_envs"), "make_vec_env", None)
     if hoi_make is not None:
         return hoi_make(e.id, e.n_envs, n_workers=e.n_workers, seed=cfg.seed,

@@ -76,13 +76,16 @@ FALL_HEAD_HEIGHT: float = 0.55
 """Fall rule: head height below this fraction of the body height (0.94 m at 1.70 m)."""
 
 
-def humanoid_fallen(pelvis_z: float, head_z: float, height: float = DEFAULT_HEIGHT) -> bool:
+def humanoid_fallen(pelvis_z: Any, head_z: Any, height: float = DEFAULT_HEIGHT) -> Any:
     """The fall rule of both body envs.
 
     Fallen: the pelvis below ``FALL_PELVIS_HEIGHT`` or the head below ``FALL_HEAD_HEIGHT``
     (fractions of the body ``height``); a fallen or kneeling body crosses both, swaying
-    does not.
+    does not. A bool for scalar heights, a bool array for arrays of them (one per state).
     """
+    if np.ndim(pelvis_z) or np.ndim(head_z):
+        return (np.less(pelvis_z, FALL_PELVIS_HEIGHT * height)
+                | np.less(head_z, FALL_HEAD_HEIGHT * height))  # fmt: skip
     return bool(pelvis_z < FALL_PELVIS_HEIGHT * height or head_z < FALL_HEAD_HEIGHT * height)
 
 
@@ -270,6 +273,11 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         """
         return self._half.copy()
 
+    @property
+    def body_height(self) -> float:
+        """Body height (m) the fall rule scales with (:func:`humanoid_fallen`)."""
+        return self._height
+
     def standing_qpos(self) -> np.ndarray:
         """``qpos`` of the standing pose: ``qpos0`` with :attr:`standing_hinges`."""
         q = self.model.qpos0.copy()
@@ -281,15 +289,23 @@ class HumanoidEnv(MujocoEnv, EzPickle):
         """PD targets from a residual action in [-1, 1] (see module docstring)."""
         return self._pd_targets_into(np.asarray(action, dtype=np.float64), np.empty(self.model.nu))
 
-    def _pd_targets_into(self, a: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """:meth:`pd_targets` of ``a`` written into ``out`` (e.g. ``data.ctrl``)."""
+    def _pd_targets_into(
+        self, a: np.ndarray, out: np.ndarray, qpos: np.ndarray | None = None
+    ) -> np.ndarray:
+        """:meth:`pd_targets` of ``a`` written into ``out`` (e.g. ``data.ctrl``).
+
+        ``qpos`` (default: the current ``data.qpos``) gives the finger angles the finger
+        residuals are added to; ``a``, ``out`` and ``qpos`` may carry a leading batch axis
+        (``(n, nu)`` actions and targets with ``(n, nq)`` positions: one row per state).
+        """
         np.multiply(self._pd_scale, a, out=out)
         f = self._finger_act
         if f is None:
             out += self._pd_offset
         else:
-            out[self._body_act] += self._pd_body_offset
-            out[f] += self.data.qpos[self._finger_qpos]
+            q = self.data.qpos if qpos is None else qpos
+            out[..., self._body_act] += self._pd_body_offset
+            out[..., f] += q[..., self._finger_qpos]
         return np.minimum(np.maximum(out, self._ctrl_lo, out=out), self._ctrl_hi, out=out)
 
     @property

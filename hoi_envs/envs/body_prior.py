@@ -30,14 +30,12 @@ from hoi_envs.envs.external_drive import (
     ScriptedPoses,
     track_targets,
 )
-from hoi_envs.envs.frame import FrameProduct, StateFrame
-from hoi_envs.envs.step_features import BodyRows, joint_batches
+from hoi_envs.envs.frame import StateFrame
+from hoi_envs.envs.prior_steps import BodyPriorPlan
 from hoi_envs.task.features import (
     BODY_DISC_FEATURES_SIZE,
     BODY_FEATURES_SIZE,
     BODY_FEATURES_STRUCTURE,
-    BODY_NONROOT_PARENTS,
-    N_BODY_JOINTS,
 )
 from hoi_envs.task.features.fused import heading_frame
 from hoi_envs.task.rewards import (
@@ -63,6 +61,39 @@ TARGET_PERIOD_S: tuple[float, float] = (2.0, 4.0)
 DEFAULT_RESET_NOISE: float = 0.05
 """Uniform noise (rad) on the starting hinge angles (ours)."""
 
+
+def sample_targets(
+    rng: np.random.Generator, root: np.ndarray, rot_xx: float, rot_yx: float
+) -> tuple[np.ndarray, int]:
+    """New root and wrist targets around a root, and the steps until the next sampling.
+
+    The root target lies ``TARGET_ROOT_RANGE`` m from the root in a uniform direction at the
+    root's height; the wrist target in ``TARGET_WRIST_BOX`` of the root's heading frame; the
+    steps are uniform in ``TARGET_PERIOD_S`` at ``POLICY_HZ``. Draws from ``rng`` in a fixed
+    order (distance, angle, the wrist box's x, y, z, the steps).
+
+    Args:
+        rng: The generator to draw from.
+        root: ``(3,)`` world position of the root.
+        rot_xx: ``R[0, 0]`` of the root's rotation.
+        rot_yx: ``R[1, 0]`` of the root's rotation (with ``rot_xx`` its heading).
+
+    Returns:
+        ``((2, 3) targets (world), steps)``.
+    """
+    heading = heading_frame(float(rot_xx), float(rot_yx))  # == heading_matrix, bitwise
+    dist = rng.uniform(*TARGET_ROOT_RANGE)
+    ang = rng.uniform(-np.pi, np.pi)
+    root_target = np.array([root[0] + dist * np.cos(ang), root[1] + dist * np.sin(ang),
+                            root[2]])  # fmt: skip
+    local = np.array([rng.uniform(*TARGET_WRIST_BOX[0]), rng.uniform(*TARGET_WRIST_BOX[1]), 0])
+    wrist = heading @ local + np.array([root[0], root[1], 0.0])
+    wrist[2] = rng.uniform(*TARGET_WRIST_BOX[2])
+    lo, hi = TARGET_PERIOD_S
+    steps = int(rng.integers(int(lo * POLICY_HZ), int(hi * POLICY_HZ) + 1))
+    return np.array((root_target, wrist)), steps
+
+
 __all__ = [
     "FALL_HEAD_HEIGHT",
     "FALL_PELVIS_HEIGHT",
@@ -70,6 +101,7 @@ __all__ = [
     "BodyPriorEnv",
     "BodyPriorSnapshot",
     "ExternalDrive",
+    "sample_targets",
 ]
 
 
@@ -283,22 +315,13 @@ class BodyPriorEnv(HumanoidEnv):
         self._wrist = self.joint_names.index("right_wrist")
         self._set_targets(np.zeros((2, 3)))
         self._steps_to_resample = 0
-        # The step's plan: joints 1..21 parent-relative, the body rows and the two goal
-        # rows (root and wrist positions, turned into target offsets) in the heading frame.
-        self._frame = StateFrame(self.data, ("xpos", "xmat", "cvel", "subtree_com"))
-        ids = self._body_ids
-        self._plan = FrameProduct()
-        local = joint_batches(self._plan, self._frame, ids[1:N_BODY_JOINTS],
-                              ids[BODY_NONROOT_PARENTS])  # fmt: skip
-        self._body = BodyRows(self._plan, self._frame, ids[:N_BODY_JOINTS], self._root_com, local)
-        self._goal_rows = self._plan.add(self._frame.index("xpos", ids[[0, self._wrist]]), None)
-        self._plan.build()
-        self._obs_index = np.concatenate((self._body.obs_index(),
-                                          self._plan.rows(self._goal_rows).ravel()))  # fmt: skip
-        self._disc_index = self._body.disc_index(self._plan)
-        self._wrist_linvel_row = self._body.linvel_row(self._wrist)
-        self._head_z = self._frame.offsets["xpos"] + 3 * int(self._head_id) + 2
+        self._frame = StateFrame(self.data, BodyPriorPlan.FIELDS)
+        self._step_plan = self.step_plan(self._frame)
         self._init_external_drive(external_drive)
+
+    def step_plan(self, frame: StateFrame) -> BodyPriorPlan:
+        """The step's features on ``frame`` (a frame of this model's data; batchable)."""
+        return BodyPriorPlan(frame, self._body_ids, self._root_com, self._wrist, self._head_id)
 
     # ------------------------------------------------------------------ external drive
     def _init_external_drive(self, value: ExternalDrive | Mapping[str, Any] | None) -> None:
@@ -408,9 +431,11 @@ class BodyPriorEnv(HumanoidEnv):
         # NOTE: mj_resetData clears xfrc_applied before every reset; the load stays all episode.
         self.data.xfrc_applied[self._hand_body, 2] = -GRAVITY * self._external_load
 
-    def _pd_targets_into(self, a: np.ndarray, out: np.ndarray) -> np.ndarray:
+    def _pd_targets_into(
+        self, a: np.ndarray, out: np.ndarray, qpos: np.ndarray | None = None
+    ) -> np.ndarray:
         """The base PD targets, the driven hinges' replaced by the drive's in a driven episode."""
-        out = super()._pd_targets_into(a, out)
+        out = super()._pd_targets_into(a, out, qpos)
         if self._external_driven:
             out[self._external_act] = self._track() if self._tracking else self._script.target
         return out
@@ -463,20 +488,10 @@ class BodyPriorEnv(HumanoidEnv):
 
     # ------------------------------------------------------------------ targets
     def _sample_targets(self) -> None:
-        rng = self.np_random
         root = self.data.xpos[self._body_ids[0]]
         r = self.data.xmat[self._body_ids[0]]
-        heading = heading_frame(float(r[0]), float(r[3]))  # == heading_matrix, bitwise
-        dist = rng.uniform(*TARGET_ROOT_RANGE)
-        ang = rng.uniform(-np.pi, np.pi)
-        root_target = np.array([root[0] + dist * np.cos(ang), root[1] + dist * np.sin(ang),
-                                root[2]])  # fmt: skip
-        local = np.array([rng.uniform(*TARGET_WRIST_BOX[0]), rng.uniform(*TARGET_WRIST_BOX[1]), 0])
-        wrist = heading @ local + np.array([root[0], root[1], 0.0])
-        wrist[2] = rng.uniform(*TARGET_WRIST_BOX[2])
-        self._set_targets(np.array((root_target, wrist)))
-        lo, hi = TARGET_PERIOD_S
-        self._steps_to_resample = int(rng.integers(int(lo * POLICY_HZ), int(hi * POLICY_HZ) + 1))
+        targets, self._steps_to_resample = sample_targets(self.np_random, root, r[0], r[3])
+        self._set_targets(targets)
 
     @property
     def root_target(self) -> np.ndarray:
@@ -487,6 +502,11 @@ class BodyPriorEnv(HumanoidEnv):
     def wrist_target(self) -> np.ndarray:
         """The current wrist target ``t_h`` (world, read-only)."""
         return self._targets[1]
+
+    @property
+    def steps_to_resample(self) -> int:
+        """Steps until the targets are resampled (counted down after each step's reward)."""
+        return self._steps_to_resample
 
     def set_targets(self, root_target: np.ndarray, wrist_target: np.ndarray) -> None:
         """Replace the current root and wrist targets (world, ``(3,)`` each).
@@ -509,11 +529,6 @@ class BodyPriorEnv(HumanoidEnv):
         targets.setflags(write=False)
         self._targets = targets
 
-    def _goal(self, H: np.ndarray) -> np.ndarray:
-        """``trajectory_goal`` of the current targets and state (one product with ``H``)."""
-        pos = self.data.xpos[self._body_ids[[0, self._wrist]]]
-        return ((self._targets - pos) @ H).ravel()
-
     # ------------------------------------------------------------------ hooks
     def _reset_task(self) -> None:
         i = self.np_random.integers(len(self.init_qpos_bank))
@@ -531,27 +546,16 @@ class BodyPriorEnv(HumanoidEnv):
 
     def _snapshot(self) -> BodyPriorSnapshot:
         src = self._frame.array()
-        plan, body = self._plan, self._body
-        V = plan.gather(src)
-        Vf = V.reshape(-1, 3)
-        body.prepare(src, Vf)
-        g = self._goal_rows
-        np.subtract(self._targets, Vf[g], out=Vf[g])
-        r = body.root_rot
-        H = heading_frame(src.item(r), src.item(r + 3))
-        plan.product(src, V, H)
-        ws = plan.workspace
-        obs = ws.take(self._obs_index, mode="wrap")
-        disc = ws.take(self._disc_index, mode="wrap")
-        fallen = humanoid_fallen(obs[BODY_FEATURES_SIZE - 4], src[self._head_z], self._height)
-        return BodyPriorSnapshot(obs, disc, self._targets, Vf[g].tolist(),
-                                 Vf[self._wrist_linvel_row].tolist(), H, fallen)  # fmt: skip
+        f = self._step_plan.features(src, self._targets)
+        fallen = humanoid_fallen(f.root_height, f.head_z, self._height)
+        return BodyPriorSnapshot(f.obs, f.disc_obs, self._targets, f.offsets.tolist(),
+                                 f.wrist_linvel.tolist(), f.H, fallen)  # fmt: skip
 
     def _observation_of(self, snap: BodyPriorSnapshot) -> np.ndarray:
         if snap.targets is self._targets:
             return snap.obs
         obs = snap.obs.copy()  # resampled after the reward: the goal of the new targets
-        obs[BODY_FEATURES_SIZE:] = self._goal(snap.H)
+        obs[BODY_FEATURES_SIZE:] = self._step_plan.goal(self._frame.array(), self._targets, snap.H)
         return obs
 
     def _reward(self, snap: BodyPriorSnapshot) -> tuple[float, dict[str, float]]:

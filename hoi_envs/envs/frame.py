@@ -21,6 +21,7 @@ columns of ``R``), ``w`` and ``w_parent`` times ``P = R_parent`` give the column
 
 from __future__ import annotations
 
+import copy
 import ctypes
 
 import mujoco
@@ -174,34 +175,60 @@ class FrameProduct:
         h, j = self._heading, self._joints
         self.heading = slice(h[0], h[-1] + 1) if h else slice(0, 0)
         self._joint_batches = slice(j[0], j[-1] + 1) if j else slice(0, 0)
-        nm = self.n_batches * ROWS * 3
-        self._ang_start = nm
-        self.extra_start = nm + 3 * len(j)
+        self._ang_start = self.n_batches * ROWS * 3
+        self.extra_start = self._ang_start + 3 * len(j)
         """Workspace offset of the caller's numbers."""
-        self.workspace = np.zeros(self.extra_start + extra)
+        self._extra = extra
+        self._allocate(())
+
+    def _allocate(self, lead: tuple[int, ...]) -> None:
+        """A workspace ``(*lead, size)``: one per state of a batch of ``lead`` states."""
+        nm, e = self._ang_start, self.extra_start
+        self.workspace = np.zeros((*lead, e + self._extra))
         """The flat workspace (its contents change every :meth:`product`)."""
-        self._M = self.workspace[:nm].reshape(self.n_batches, ROWS, 3)
-        self._ang = self.workspace[nm : self.extra_start].reshape(-1, 3)
-        self.extra = self.workspace[self.extra_start :]
+        # NOTE: views that split the last axis only, so they stay views with a batch axis.
+        self._M = self.workspace[..., :nm].reshape(*lead, self.n_batches, ROWS, 3)
+        self._ang = self.workspace[..., nm:e].reshape(*lead, -1, 3)
+        self.extra = self.workspace[..., e:]
         """The caller's part of the workspace."""
 
+    def batched(self, n: int) -> FrameProduct:
+        """This built plan for ``n`` states at once: the same tables, a ``(n, size)`` workspace.
+
+        Its :meth:`gather` and :meth:`product` take flat states ``src (n, L)`` (one row per
+        state, in the layout of the :class:`StateFrame` the plan was built on) and give every
+        array with a leading axis of ``n``; the output index tables apply along the last axis
+        (``workspace.take(index, axis=-1)``).
+        """
+        if not hasattr(self, "v_index"):
+            raise ValueError("batched() needs a built plan: call build() first")
+        if n < 1:
+            raise ValueError(f"a batched plan needs n >= 1 states, got {n}")
+        out = copy.copy(self)
+        out._allocate((n,))
+        return out
+
     def gather(self, src: np.ndarray) -> np.ndarray:
-        """``V (B, ROWS, 3)``: every vector of the plan (a fresh array; callers may edit rows)."""
-        return src.take(self.v_index, mode="wrap")  # NOTE: valid indices; "wrap" is ~2x faster
+        """``V (..., B, ROWS, 3)``: every vector of the plan (a fresh array; callers may edit rows).
+
+        ``src`` is one flat state ``(L,)`` or a batch ``(n, L)`` (:meth:`batched`).
+        """
+        return src.take(self.v_index, axis=-1, mode="wrap")  # NOTE: "wrap" is ~2x faster
 
     def product(self, src: np.ndarray, V: np.ndarray, H: np.ndarray | None) -> np.ndarray:
-        """``M = V @ P`` with the plan's frames and the heading frame ``H`` ``(3, 3)``.
+        """``M = V @ P`` with the plan's frames and the heading frame ``H`` ``(..., 3, 3)``.
 
         Written into the workspace with the joints' local angular velocities; returns ``M``
-        (a view of the workspace, valid until the next call).
+        (a view of the workspace, valid until the next call). With a batched plan every
+        argument has the leading batch axis.
         """
-        P = src.take(self.p_index, mode="wrap")
+        P = src.take(self.p_index, axis=-1, mode="wrap")
         if H is not None:
-            P[self.heading] = H
+            P[..., self.heading, :, :] = H[..., None, :, :]
         M = self._M
         np.matmul(V, P, out=M)
         j = self._joint_batches
-        np.subtract(M[j, 3], M[j, 4], out=self._ang)
+        np.subtract(M[..., j, 3, :], M[..., j, 4, :], out=self._ang)
         return M
 
     # ------------------------------------------------------------------ output indices

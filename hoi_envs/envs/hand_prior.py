@@ -12,14 +12,10 @@ import numpy as np
 from gymnasium import spaces
 
 from hoi_envs.envs.base import HumanoidEnv
-from hoi_envs.envs.frame import FrameProduct, StateFrame
-from hoi_envs.envs.step_features import HandRows, joint_batches
+from hoi_envs.envs.frame import StateFrame
+from hoi_envs.envs.prior_steps import HandPriorPlan
 from hoi_envs.grasp.hand_poses import SYNERGY_POSES, synergy_matrix
-from hoi_envs.task.features import (
-    HAND_DISC_FEATURES_SIZE,
-    HAND_FEATURES_STRUCTURE,
-    HAND_FINGER_PARENTS,
-)
+from hoi_envs.task.features import HAND_DISC_FEATURES_SIZE, HAND_FEATURES_STRUCTURE
 from hoi_envs.util.rendering import DEFAULT_RENDER_SIZE
 from smplx_assets.contact import DEFAULT_CONTACT_MODEL
 from smplx_assets.scene import SceneConfig
@@ -169,17 +165,17 @@ class HandPriorEnv(HumanoidEnv):
         self._mount_rot = self.data.xmat[self.model.body("hand_mount").id].reshape(3, 3).copy()
         if not np.allclose(self._mount_rot @ self._mount_rot.T, np.eye(3), atol=1e-9):
             raise RuntimeError("hand mount rotation is not a rotation matrix")
-        # The step's plan: 16 parent-relative joints (the wrist's parent: the fixed mount,
-        # whose angular velocity is zero), then the joints and fingertips in the wrist frame.
-        self._frame = StateFrame(self.data, ("xpos", "xmat", "cvel", "site_xpos"))
-        ids = self._body_ids
-        parents = np.concatenate(([self.model.body("hand_mount").id], ids[HAND_FINGER_PARENTS]))
-        self._plan = FrameProduct()
-        local = joint_batches(self._plan, self._frame, ids, parents)
-        self._hand = HandRows(self._plan, self._frame, ids, self._tip_sites, local)
-        self._plan.build()
-        self._obs_index = self._hand.obs_index(self._plan)
-        self._disc_index = self._hand.disc_index(self._plan)
+        self._frame = StateFrame(self.data, HandPriorPlan.FIELDS)
+        self._step_plan = self.step_plan(self._frame)
+
+    def step_plan(self, frame: StateFrame) -> HandPriorPlan:
+        """The step's features on ``frame`` (a frame of this model's data; batchable).
+
+        16 parent-relative joints (the wrist's parent: the fixed mount, whose angular
+        velocity is zero), then the joints and fingertips in the wrist frame.
+        """
+        mount = self.model.body("hand_mount").id
+        return HandPriorPlan(frame, self._body_ids, mount, self._tip_sites)
 
     def _reset_task(self) -> None:
         i = self.np_random.integers(len(self.reference_poses))
@@ -192,13 +188,7 @@ class HandPriorEnv(HumanoidEnv):
         self.data.ctrl[:] = pose
 
     def _snapshot(self) -> HandPriorSnapshot:
-        src = self._frame.array()
-        V = self._plan.gather(src)
-        self._hand.prepare(src, V.reshape(-1, 3))
-        self._plan.product(src, V, None)
-        ws = self._plan.workspace
-        return HandPriorSnapshot(ws.take(self._obs_index, mode="wrap"),
-                                 ws.take(self._disc_index, mode="wrap"))  # fmt: skip
+        return HandPriorSnapshot(*self._step_plan.features(self._frame.array()))
 
     def _observation_of(self, snap: HandPriorSnapshot) -> np.ndarray:
         return snap.obs

@@ -84,7 +84,7 @@ class BodyRows:
         self._lin = slice(s + 4 * _NB, s + 5 * _NB + 1)
         self._cross_w = frame.index("cvel", lin, _CROSS_W)
         self._cross_r = frame.index("xpos", lin, _CROSS_R)
-        self._cross_c = frame.index("subtree_com", [root_com], _CROSS_R)[0]
+        self._cross_c = frame.index("subtree_com", [root_com], _CROSS_R)  # (1, 6)
         xp = frame.offsets["xpos"] + 3 * int(root)
         self.root_pos = slice(xp, xp + 3)
         """Flat slice of the root's world position."""
@@ -99,18 +99,19 @@ class BodyRows:
         return self._lin.start + (joint - 1 if joint else _NB)
 
     def prepare(self, src: np.ndarray, Vf: np.ndarray) -> None:
-        """Finish the gathered rows ``Vf`` (``V.reshape(-1, 3)``) before the product.
+        """Finish the gathered rows ``Vf`` (``V`` as ``(..., rows, 3)``) before the product.
 
         Positions become root-relative; the linear velocity rows (``cvel``'s linear part,
-        about the root's subtree COM) become the joints' own: ``v + w x (p - c)``.
+        about the root's subtree COM) become the joints' own: ``v + w x (p - c)``. ``src`` is
+        one flat state ``(L,)`` or a batch ``(n, L)`` (``Vf`` then ``(n, rows, 3)``).
         """
-        Vf[self._x] -= src[self.root_pos]
-        w = src.take(self._cross_w, mode="wrap")  # NOTE: valid indices; "wrap" is faster
-        r = src.take(self._cross_r, mode="wrap")
-        r -= src.take(self._cross_c, mode="wrap")
+        Vf[..., self._x, :] -= src[..., None, self.root_pos]
+        w = src.take(self._cross_w, axis=-1, mode="wrap")  # NOTE: valid indices; "wrap" is faster
+        r = src.take(self._cross_r, axis=-1, mode="wrap")
+        r -= src.take(self._cross_c, axis=-1, mode="wrap")
         w *= r
-        np.subtract(w[:, :3], w[:, 3:], out=r[:, :3])
-        Vf[self._lin] += r[:, :3]
+        np.subtract(w[..., :3], w[..., 3:], out=r[..., :3])
+        Vf[..., self._lin, :] += r[..., :3]
 
     def obs_index(self) -> np.ndarray:
         """Workspace indices of ``phi_b`` (319)."""
@@ -156,8 +157,8 @@ class HandRows:
         """Flat slice of the wrist's world position."""
 
     def prepare(self, src: np.ndarray, Vf: np.ndarray) -> None:
-        """Positions relative to the wrist, before the product."""
-        Vf[self.points] -= src[self.wrist_pos]
+        """Positions relative to the wrist, before the product (``src (L,)`` or ``(n, L)``)."""
+        Vf[..., self.points, :] -= src[..., None, self.wrist_pos]
 
     def obs_index(self, prod: FrameProduct) -> np.ndarray:
         """Workspace indices of ``phi_h`` (192)."""
