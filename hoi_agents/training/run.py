@@ -149,9 +149,12 @@ def run_training(
     check_env_kwargs(cfg.env.id, cfg.env.kwargs, f"config {cfg.name!r}")
     run_dir = new_run_dir(out, cfg.name)
     dump_config(cfg, run_dir / "config.yaml")
+    # NOTE: the demo source first: it builds (once, in this process) the motion-library
+    # groups that the env workers' starting poses read too (the hand's grasp clips).
+    demo_source = make_demo_source(cfg)
     env = build_env(cfg)
     try:
-        model = build_model(cfg, env, make_demo_source(cfg))
+        model = build_model(cfg, env, demo_source)
         learn(model, cfg, run_dir, resumed=False, progress_bar=progress_bar)
     finally:
         env.close()
@@ -180,9 +183,9 @@ def resume_training(
     run_dir = Path(run_dir)
     cfg = apply_overrides(load_config(run_dir / "config.yaml"), total_steps, n_envs)
     ckpt = newest_intact_checkpoint(run_dir)
+    demo_source = make_demo_source(cfg)  # before the env workers (see run_training)
     env = build_env(cfg)
     try:
-        demo_source = make_demo_source(cfg)
         if ckpt is None:
             model = build_model(cfg, env, demo_source)
         else:
