@@ -34,7 +34,27 @@ states with ``init_qpos: library``):
 * ``root_/wrist_target_reduction``: relative reduction ``1 − Σ d_end / Σ d_start`` of the
   horizontal root-target and the wrist-target distance from the start to the end of each
   target window (and the mean distances at both ends);
-* ``alignment`` (encoder conditioned on the targets), ``z_sensitivity_sigma``, style reward.
+* ``alignment`` (encoder conditioned on the targets), ``z_sensitivity_sigma``, style reward;
+* walking (:mod:`hoi_envs.metrics.locomotion`, per target window): ``root_reach_share``, the
+  share of the ``root_reach_windows`` windows whose root target starts 0.6-1.5 m away
+  (horizontal) in which the pelvis comes within 0.25 m of it within 4 s (windows last
+  2-4 s; the last window of an episode cut by the time limit is left out, a fall is a
+  miss); ``time_to_reach_s``, the mean time to first come within 0.25 m over the windows
+  that did; ``heading_error_deg_at_arrival``, the mean angle then between the body's
+  heading (the pelvis heading frame's forward, ``-y``) and the direction from the window's
+  start root to its target;
+* ``foot_skating``: the paper's FS (:func:`hoi_envs.metrics.ground.foot_skating` on points
+  of both feet, the protocol's bodies and density), the mean over episodes, beside
+  ``foot_skating_walking_clips``, the same for the motion library's walking clips (names
+  with ``walk``; their figures under ``walking_clips``), ``foot_skating_vs_clips`` (the
+  ratio) and ``skates_within_2x_clips``;
+* ``steps_per_metre``: foot lift-offs (a foot's lowest point above 3 cm after at least
+  0.1 s planted below 1 cm) per metre of horizontal root path, None under 0.1 m;
+  ``lift_offs_per_half_metre``, ``lift_offs`` and ``root_travel_m``.
+
+``--seed N`` (default 0) seeds the report's latents, env resets, random baseline and demo
+sample (``seed`` in the JSON): reports on seeds other than the fixed one. The latent grasp
+test's references and search are fixed by the objects and :mod:`hoi_agents.latent_grasp`.
 
 Both: samples/s, time split and first/last trends of the logged curves (rewards,
 alignment, diversity bonus, approx KL) from the run's logs when a run folder is given.
@@ -44,6 +64,7 @@ Usage::
     python -m hoi_agents.report PRIOR [--latents 32] [--episodes 20] [--out FILE]
     python -m hoi_agents.report hand --grasp-objects mug random_990 my_cup.obj [--out F]
     python -m hoi_agents.report body --env-kwargs '{"external_drive": {"share": 1}}' --out F
+    python -m hoi_agents.report body --seed 123 --out F
 
 ``PRIOR`` is a run directory, a shipped prior folder, a checkpoint or ``hand``/``body``.
 """
@@ -66,6 +87,9 @@ from hoi_agents.adversarial.latents import sample_latents
 from hoi_agents.latent_grasp import object_grasp_test, split_grasp_test
 from hoi_agents.training.checkpoint import latest_checkpoint
 from hoi_agents.training.prior import FrozenPrior, load_prior
+from hoi_envs.envs.base import POLICY_HZ
+from hoi_envs.metrics.body_track import BodyTrackRecorder, clip_track, walking_clip_names
+from hoi_envs.metrics.locomotion import feet_summary, track_walking, walking_summary
 from hoi_envs.task.features import HAND_DISC_FEATURES_STRUCTURE
 from hoi_envs.util.cli import make_parser
 from hoi_envs.util.io import write_json
@@ -74,6 +98,8 @@ HAND_EPISODE_STEPS: int = 150
 """Steps (5 s) per latent in the hand report: one latent per episode, as ASE evaluates."""
 BODY_EPISODE_STEPS: int = 300
 """Steps (10 s) per body episode: long enough for 2-4 target windows of 2-4 s each."""
+CLIP_SKATING_FACTOR: float = 2.0
+"""``skates_within_2x_clips``: FS at most this many times the walking clips' (ours)."""
 SPREAD_LATENTS: int = 16
 """Latents rolled out from one start for the fingertip spread."""
 SPREAD_STARTS: int = 8
@@ -153,11 +179,14 @@ def disc_accuracy(prior: FrozenPrior, agent: np.ndarray, demo: np.ndarray | None
 
 
 def _demo(prior: FrozenPrior, n: int, seed: int) -> np.ndarray | None:
-    from hoi_envs.motion import demo_source
+    """``n`` demo transitions of the motions the prior was trained on (its config's factory)."""
+    from hoi_agents.training.run import load_factory
 
     if prior.kind is None:
         return None
-    return demo_source(prior.kind, prior.history_len).sample(n, np.random.default_rng(seed))
+    run = dict(getattr(prior.model, "run_config", None) or {})
+    factory = load_factory(run.get("demo_source_factory") or "hoi_envs.motion:demo_source")
+    return factory(prior.kind, prior.history_len).sample(n, np.random.default_rng(seed))
 
 
 def _spread_cm(tips: np.ndarray) -> float:
@@ -247,6 +276,23 @@ def reduction(windows: np.ndarray) -> float | None:
     return float(1.0 - windows[:, 1].sum() / windows[:, 0].sum())
 
 
+def walking_clips_figures() -> dict[str, Any]:
+    """The feet's walking figures of the library's walking clips, pooled (no targets)."""
+    names = walking_clip_names()
+    tracks = [track_walking(*clip_track(name)) for name in names]
+    return {"clips": names, **(feet_summary(tracks) if tracks else {})}
+
+
+def _vs_clips(fs: float, clips_fs: float | None) -> dict[str, Any]:
+    """A row's FS beside the walking clips' (the ratio None where the clips' FS is 0)."""
+    within = None if clips_fs is None else fs <= CLIP_SKATING_FACTOR * clips_fs
+    return {
+        "foot_skating_walking_clips": clips_fs,
+        "foot_skating_vs_clips": fs / clips_fs if clips_fs else None,
+        "skates_within_2x_clips": within,
+    }
+
+
 def body_report(prior: FrozenPrior, episodes: int = 20, steps: int = BODY_EPISODE_STEPS,
                 seed: int = 0, env_overrides: Mapping[str, Any] | None = None,
                 ) -> dict[str, Any]:  # fmt: skip
@@ -254,15 +300,25 @@ def body_report(prior: FrozenPrior, episodes: int = 20, steps: int = BODY_EPISOD
 
     ``env_overrides`` replace the stored env kwargs of the checkpoint for all three (e.g.
     ``{"external_drive": {"share": 1.0}}``: every episode's trunk and right arm driven).
+    ``seed`` seeds the latents, the env resets (``seed + i`` for episode ``i``), the random
+    baseline, the demo sample and the z-sensitivity latents.
     """
     overrides = dict(env_overrides or {})
-    env = prior.make_env(max_episode_steps=steps, **overrides)
+    # The recorder only reads each state (pelvis pose, foot points) for the walking figures.
+    env = BodyTrackRecorder(prior.make_env(max_episode_steps=steps, **overrides))
     zs = sample_latents(episodes, prior.latent_dim, np.random.default_rng(seed))
     demo = _demo(prior, 4096, seed)
+    clips = walking_clips_figures()
     out: dict[str, Any] = {"kind": "body", "episodes": episodes, "episode_s": steps / 30.0,
-                           "env_kwargs": {**prior.env_kwargs, **overrides}}  # fmt: skip
+                           "seed": seed, "env_kwargs": {**prior.env_kwargs, **overrides},
+                           "walking_clips": clips}  # fmt: skip
     for name, act in baseline_actors(prior, seed).items():
-        runs = [rollout(env, act, z, steps, seed + i) for i, z in enumerate(zs)]
+        runs, walks = [], []
+        for i, z in enumerate(zs):
+            runs.append(rollout(env, act, z, steps, seed + i))
+            # An episode that did not fall ended at the time limit: its last window is cut.
+            walks.append(track_walking(env.track(), POLICY_HZ, env.targets,
+                                       last_window_cut=not runs[-1]["terminated"]))  # fmt: skip
         lengths = [len(r["infos"]) for r in runs]
         pairs = [_windows(r["infos"]) for r in runs]
         root = np.concatenate([p[0] for p in pairs])
@@ -284,8 +340,10 @@ def body_report(prior: FrozenPrior, episodes: int = 20, steps: int = BODY_EPISOD
         res.update(disc_accuracy(prior, agent, demo if name == "prior" else None))
         if name == "prior":
             res["z_sensitivity_sigma"] = z_sensitivity(
-                prior, np.concatenate([r["obs"] for r in runs])
+                prior, np.concatenate([r["obs"] for r in runs]), seed
             )
+        res.update(walking_summary(walks))
+        res.update(_vs_clips(res["foot_skating"], clips.get("foot_skating")))
         out[name] = res
     env.close()
     return out
@@ -340,12 +398,14 @@ def report(
     latest: bool = False,
     env_overrides: Mapping[str, Any] | None = None,
     grasp_test: bool = False,
+    seed: int = 0,
 ) -> dict[str, Any]:
     """The report of a prior (see the module docstring); raises ValueError on an unknown kind.
 
     A run directory is scored on its kept-best checkpoint, or its newest with ``latest``.
     ``env_overrides`` (body priors only) replace env kwargs of the checkpoint's env.
     ``grasp_test`` (hand priors) adds the latent grasp test on the seen and held-out objects.
+    ``seed`` (body priors only; 0 is the fixed seed) seeds the body report.
     """
     run_dir = Path(spec)
     is_run = run_dir.is_dir() and (run_dir / "logs").is_dir()
@@ -354,11 +414,12 @@ def report(
         if env_overrides:
             raise ValueError(f"env overrides {dict(env_overrides)} are for body priors; "
                              f"{prior.source} is a hand prior")  # fmt: skip
-        res = hand_report(prior, n_latents=latents)
+        res = hand_report(prior, n_latents=latents, seed=seed)
+        res["seed"] = seed
         if grasp_test:
             res["latent_grasp"] = split_grasp_test(prior, _progress)
     elif prior.kind == "body":
-        res = body_report(prior, episodes=episodes, env_overrides=env_overrides)
+        res = body_report(prior, episodes=episodes, seed=seed, env_overrides=env_overrides)
     else:
         raise ValueError(f"{prior.source}: config kind {prior.kind!r}; expected hand or body")
     res["checkpoint"] = str(prior.source)
@@ -393,6 +454,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("prior", help="run directory, shipped prior folder, checkpoint, hand or body")
     p.add_argument("--latents", type=int, default=32, help="hand: fresh latents (episodes)")
     p.add_argument("--episodes", type=int, default=20, help="body: 10 s episodes")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the latents, env resets and random baseline (default 0)",
+    )
     p.add_argument("--out", type=Path, default=None, help="JSON file (default PRIOR/report.json)")
     p.add_argument(
         "--latest", action="store_true", help="a run's newest checkpoint, not its kept-best one"
@@ -439,6 +506,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.env_kwargs and args.out is None:
         parser.error("--env-kwargs needs --out (the prior's own report.json is the one of its "
                      "training env)")  # fmt: skip
+    if args.grasp_objects and args.seed:
+        parser.error("--seed seeds the report's rollouts; --grasp-objects takes none")
     try:
         if args.grasp_objects:
             res = grasp_objects_report(args.prior, args.grasp_objects, args.latest)
@@ -447,7 +516,7 @@ def main(argv: list[str] | None = None) -> int:
             print(json.dumps(res, indent=2))
             return 0
         res = report(args.prior, args.latents, args.episodes, args.latest, args.env_kwargs,
-                     grasp_test=not args.no_grasp_test)  # fmt: skip
+                     grasp_test=not args.no_grasp_test, seed=args.seed)  # fmt: skip
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

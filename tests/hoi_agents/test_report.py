@@ -72,3 +72,44 @@ def test_report_cli_env_kwargs_errors(tmp_path, capsys):
     out = tmp_path / "r.json"
     assert main(["hand", "--env-kwargs", '{"a": 1}', "--out", str(out)]) == 2
     assert "are for body priors" in capsys.readouterr().err and not out.exists()
+
+
+WALKING_KEYS = ("root_reach_share", "root_reach_windows", "time_to_reach_s",
+                "heading_error_deg_at_arrival", "foot_skating", "foot_skating_walking_clips",
+                "foot_skating_vs_clips", "skates_within_2x_clips", "steps_per_metre",
+                "lift_offs_per_half_metre", "upright_share")  # fmt: skip
+
+
+def test_body_report_walking_figures_for_all_rows():
+    from hoi_agents.cli.report import body_report
+    from hoi_agents.training.prior import load_prior
+
+    res = body_report(load_prior("body"), episodes=1, steps=12, seed=3)
+    assert res["seed"] == 3
+    clips = res["walking_clips"]
+    assert clips["clips"] and clips["foot_skating"] >= 0 and clips["steps_per_metre"] > 0
+    for row in ("prior", "zero_action", "random_action"):
+        assert set(WALKING_KEYS) <= set(res[row]), row
+        assert 0.0 <= res[row]["foot_skating"] <= 1.0
+        assert res[row]["foot_skating_walking_clips"] == clips["foot_skating"]
+
+
+def test_report_cli_seed(capsys):
+    from hoi_agents.cli.report import build_parser, main
+
+    assert build_parser().parse_args(["body"]).seed == 0
+    assert build_parser().parse_args(["body", "--seed", "7"]).seed == 7
+    with pytest.raises(SystemExit):
+        main(["hand", "--grasp-objects", "mug", "--seed", "7"])
+    assert "--grasp-objects takes none" in capsys.readouterr().err
+
+
+def test_hand_report_seed_changes_the_rollouts_not_the_keys():
+    from hoi_agents.cli.report import hand_report
+    from hoi_agents.training.prior import load_prior
+
+    prior = load_prior("hand")
+    a = hand_report(prior, n_latents=2, steps=6, seed=0)
+    b = hand_report(prior, n_latents=2, steps=6, seed=5)
+    assert set(a) == set(b)
+    assert a["prior"]["alignment"] != b["prior"]["alignment"]
