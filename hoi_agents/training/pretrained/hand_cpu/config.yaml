@@ -46,14 +46,17 @@ policy:
   kl_adaptive_target: 0.1
   lr_min: 1.0e-06
   lr_max: 0.001
+  drive_bc_coef: 0.0
+  drive_bc_key: drive_action
 name: hand_cpu
 kind: hand
 env:
   id: hoi_envs:HandPrior-v0
-  kwargs: {}
+  kwargs:
+    reference_poses: synergy+grasp
   n_envs: 16
-  vec_env: dummy
-  n_workers: 1
+  vec_env: auto
+  n_workers: 2
 ppo:
   n_steps: 64
   batch_size: 512
@@ -74,9 +77,9 @@ ppo:
   - 256
   - 256
   target_kl: null
-total_steps: 5380960
+total_steps: 20000000
 checkpoint_every: 25
 best_metric: enc/alignment
 seed: 0
-demo_source_factory: hoi_envs.motion:demo_source
+demo_source_factory: hoi_envs.motion.demo:hand_grasp_demo_source
 device: cpu
