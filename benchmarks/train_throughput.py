@@ -10,8 +10,11 @@ concurrently). The same model also trains with its discriminator update after th
 update instead of beside it, in alternating chunks (``e2e_samples_per_s_sequential_updates``,
 ``concurrent_over_sequential``). ``--options`` adds learning settings other than the
 preset's (they change what is learned), each alternating with the preset in its own run:
-``epochs2`` (``ppo.n_epochs=2``), ``disc4`` (``disc.minibatches=4``). Wall-clock; the
-machine's other load hits all figures alike. Prints JSON::
+``epochs2`` (``ppo.n_epochs=2``), ``disc4`` (``disc.minibatches=4``). The preset also
+trains on the batched core (``env.vec_env: batched``, :mod:`hoi_envs.batched`, the preset's
+``n_workers`` as threads) in the same alternation: ``e2e_samples_per_s_batched`` and
+``batched_over_vec`` (over the preset's vectorised envs); ``--no-batched`` leaves it out.
+Wall-clock; the machine's other load hits all figures alike. Prints JSON::
 
     python benchmarks/train_throughput.py [--updates 6] [--kinds hand body] [--options epochs2]
 
@@ -114,15 +117,19 @@ class _Run:
         self.env.close()
 
 
-def end_to_end(cfg: RunConfig, updates: int, options: list[str]) -> dict[str, float]:
+def end_to_end(cfg: RunConfig, updates: int, options: list[str],
+               batched: bool = True) -> dict[str, float]:  # fmt: skip
     """Samples/s of the preset (concurrent updates, as shipped) and of its alternatives.
 
-    Chunks of two updates alternate between the preset, the preset with sequential updates
-    and each option's own model.
+    Chunks of two updates alternate between the preset, the preset with sequential updates,
+    each option's own model and (``batched``) the preset on the batched core.
     """
     runs = {"": _Run(cfg)}
     for name in options:
         runs[name] = _Run(cfg.replace(**OPTIONS[name]))
+    if batched:
+        options = [*options, "batched"]
+        runs["batched"] = _Run(cfg.replace(env={"vec_env": "batched"}))
     tallies = {"": _Tally(), "_sequential_updates": _Tally()}
     tallies.update({f"_{name}": _Tally() for name in options})
     try:
@@ -140,7 +147,8 @@ def end_to_end(cfg: RunConfig, updates: int, options: list[str]) -> dict[str, fl
     base = out["e2e_samples_per_s"]
     out["concurrent_over_sequential"] = base / out["e2e_samples_per_s_sequential_updates"]
     for name in options:
-        out[f"{name}_over_preset"] = out[f"e2e_samples_per_s_{name}"] / base
+        key = "batched_over_vec" if name == "batched" else f"{name}_over_preset"
+        out[key] = out[f"e2e_samples_per_s_{name}"] / base
     return out
 
 
@@ -154,6 +162,8 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=1, help="torch threads of the trainer")
     p.add_argument("--env-seconds", type=float, default=4.0,
                    help="env-only stepping per worker count and prior")  # fmt: skip
+    p.add_argument("--no-batched", action="store_true",
+                   help="leave out the preset on the batched core")  # fmt: skip
     args = p.parse_args()
     th.set_num_threads(args.threads)
     out: dict[str, object] = {"torch_threads": args.threads, "cpu_count": os.cpu_count(),
@@ -169,7 +179,7 @@ def main() -> None:
             "env_steps_per_s_2_workers": two,
             "env_speedup_2_workers": two / one,
         }
-        res.update(end_to_end(cfg, args.updates, args.options))
+        res.update(end_to_end(cfg, args.updates, args.options, batched=not args.no_batched))
         env_rate = one if cfg.env.n_workers == 1 else two
         res["e2e_over_env"] = res["e2e_samples_per_s"] / env_rate
         out[kind] = res
