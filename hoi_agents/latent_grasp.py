@@ -5,8 +5,9 @@ with the object free on a table (:func:`hoi_envs.grasp.hand_sim.synthesis_model`
 table plane colliding, :func:`hoi_envs.grasp.verify.real_table`):
 
 1. the hand in the reference grip's pre-shape approaches the reference's wrist pose from
-   :data:`~hoi_envs.grasp.candidate.APPROACH_START_M` along the palm normal, as in
-   :func:`hoi_envs.grasp.verify.close_lift`;
+   :data:`~hoi_envs.grasp.candidate.APPROACH_START_M` along the palm normal
+   (:func:`hoi_envs.grasp.verify.approach_preshaped`, as in
+   :func:`~hoi_envs.grasp.verify.close_lift`);
 2. for :data:`CLOSE_DRIVE_S` the fingers are driven by one of three *drivers*:
 
    * ``latent``: the frozen prior at 30 Hz with one latent ``z_h`` held throughout,
@@ -47,14 +48,12 @@ import mujoco
 import numpy as np
 
 from hoi_envs.envs.base import FINGER_RESIDUAL_SCALE, FRAME_SKIP
-from hoi_envs.grasp.candidate import APPROACH_SPEED, APPROACH_START_M
 from hoi_envs.grasp.grips import Grip, grip_for
-from hoi_envs.grasp.hand_sim import CLOSE_S, MAX_SLIP_M, SETTLE_S, GraspSim
+from hoi_envs.grasp.hand_sim import CLOSE_S, MAX_SLIP_M, SETTLE_S, GraspSim, contact_bodies
 from hoi_envs.grasp.reference import GraspReference
-from hoi_envs.grasp.verify import LIFT_M, close_to, lift, place_hand, real_table
+from hoi_envs.grasp.verify import LIFT_M, approach_preshaped, close_to, lift, real_table
 from hoi_envs.motion.grasp_clips import closing_pose
 from hoi_envs.task.features import hand_features
-from hoi_envs.util.rotations import quat_to_matrix
 
 __all__ = [
     "CLOSE_DRIVE_S",
@@ -187,26 +186,6 @@ class LatentGraspResult:
         return asdict(self)
 
 
-def _approach(sim: GraspSim, ref: GraspReference, grip: Grip) -> np.ndarray:
-    """Place the hand in the pre-shape and approach the reference pose; the open targets."""
-    m, d = sim.model, sim.data
-    place_hand(sim, ref)
-    R_m = quat_to_matrix(d.mocap_quat[sim.mocap])
-    away = R_m[:, 1]  # object centre -> palm: the palm normal (mount -y) faces the object
-    target = d.mocap_pos[sim.mocap].copy()
-    open_ctrl = ref.hand_qpos.copy()
-    open_ctrl[3:] = grip.open_ctrl[3:]  # the wrist hinges keep the reference's angles
-    d.qpos[sim.act_qpos] = open_ctrl
-    d.ctrl[:] = open_ctrl
-    d.mocap_pos[sim.mocap] = target + APPROACH_START_M * away
-    mujoco.mj_forward(m, d)
-    n = max(1, round(APPROACH_START_M / (APPROACH_SPEED * m.opt.timestep)))
-    for k in range(n):
-        d.mocap_pos[sim.mocap] = target + APPROACH_START_M * (1.0 - (k + 1) / n) * away
-        mujoco.mj_step(m, d)
-    return open_ctrl
-
-
 def _pose_error(sim: GraspSim, ref: GraspReference) -> float:
     q = sim.data.qpos[sim.act_qpos]
     return float(np.mean(np.abs(q[3:] - ref.hand_qpos[3:])))
@@ -256,11 +235,9 @@ def run_driver(sim: GraspSim, ref: GraspReference, name: str, driver: HandDriver
     """
     grip = grip_for(sim.grips, ref.approach)
     with real_table(sim):
-        open_ctrl = _approach(sim, ref, grip)
+        open_ctrl = approach_preshaped(sim, ref, grip)
         _close(sim, ref, grip, driver, z, open_ctrl, goal)
         err = _pose_error(sim, ref)
-        from hoi_envs.grasp.hand_sim import contact_bodies
-
         contacts = int(contact_bodies(sim).sum())
         step = mujoco.mj_step if driver is None else driver.stepper(z)
         rise, slip = lift(sim, step=step, hold_s=LIFT_HOLD_S)
@@ -307,7 +284,7 @@ def search_latent(
     errors = []
     with real_table(sim), _object_ghosted(sim):
         for z in cands:
-            open_ctrl = _approach(sim, ref, grip)
+            open_ctrl = approach_preshaped(sim, ref, grip)
             _close(sim, ref, grip, driver, z, open_ctrl)
             errors.append(_pose_error(sim, ref))
     return cands[int(np.argmin(errors))], z_enc

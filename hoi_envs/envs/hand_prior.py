@@ -42,12 +42,24 @@ def start_poses(name: str, actuator_names: tuple[str, ...], model: mujoco.MjMode
     poses = synergy_matrix(actuator_names)
     if name == "synergy":
         return poses
-    from hoi_envs.motion.library import GRASP_GROUP
-    from hoi_envs.motion.states import reference_states
+    from hoi_envs.motion.library import GRASP_GROUP, grasp_clip_objects
 
-    qpos, _ = reference_states(model, "hand", (GRASP_GROUP,))
-    act_qpos = model.jnt_qposadr[model.actuator_trnid[:, 0]]
-    return np.concatenate((poses, qpos[::GRASP_START_EVERY][:, act_qpos]))
+    key = (name, actuator_names, tuple(o.label for o in grasp_clip_objects()))
+    if key not in _START_POSES:
+        from hoi_envs.motion.states import reference_states
+
+        qpos, _ = reference_states(model, "hand", (GRASP_GROUP,))
+        act_qpos = model.jnt_qposadr[model.actuator_trnid[:, 0]]
+        grasp = qpos[::GRASP_START_EVERY][:, act_qpos]
+        grasp.setflags(write=False)
+        _START_POSES[key] = grasp
+    return np.concatenate((poses, _START_POSES[key]))
+
+
+_START_POSES: dict[tuple[str, tuple[str, ...], tuple[str, ...]], np.ndarray] = {}
+"""Grasp-clip starting poses per set, actuator layout and grasp-group objects, converted
+once per process (about 1 s; every env of a vectorised run would otherwise convert the same
+clips again)."""
 
 
 @dataclass(slots=True)

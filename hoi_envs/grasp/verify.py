@@ -64,6 +64,7 @@ __all__ = [
     "LIFT_S",
     "LiftResult",
     "ReferenceCheck",
+    "approach_preshaped",
     "close_lift",
     "close_to",
     "lift",
@@ -249,29 +250,42 @@ def close_to(sim: GraspSim, start: np.ndarray, goal: np.ndarray) -> None:
         mujoco.mj_step(m, d)
 
 
+def approach_preshaped(sim: GraspSim, ref: GraspReference, grip: Grip) -> np.ndarray:
+    """Fresh state with the hand in ``grip``'s pre-shape, moved in to ``ref``'s wrist pose.
+
+    The mount starts :data:`~hoi_envs.grasp.candidate.APPROACH_START_M` back along the palm
+    normal and approaches at :data:`~hoi_envs.grasp.candidate.APPROACH_SPEED`; the wrist
+    hinges keep the reference's angles.
+
+    Returns:
+        The pre-shape's PD targets (where a closing starts from).
+    """
+    m, d = sim.model, sim.data
+    place_hand(sim, ref)
+    R_m = quat_to_matrix(d.mocap_quat[sim.mocap])
+    away = R_m[:, 1]  # object centre -> palm: the palm normal (mount -y) faces the object
+    target = d.mocap_pos[sim.mocap].copy()
+    open_ctrl = ref.hand_qpos.copy()
+    open_ctrl[3:] = grip.open_ctrl[3:]  # the wrist hinges keep the reference's angles
+    d.qpos[sim.act_qpos] = open_ctrl
+    d.ctrl[:] = open_ctrl
+    d.mocap_pos[sim.mocap] = target + APPROACH_START_M * away
+    mujoco.mj_forward(m, d)
+    n = max(1, round(APPROACH_START_M / (APPROACH_SPEED * m.opt.timestep)))
+    for k in range(n):
+        d.mocap_pos[sim.mocap] = target + APPROACH_START_M * (1.0 - (k + 1) / n) * away
+        mujoco.mj_step(m, d)
+    return open_ctrl
+
+
 def close_lift(sim: GraspSim, ref: GraspReference, grip: Grip | None = None) -> LiftResult:
     """Approach in the grip's pre-shape, close on the free object, then lift (module doc)."""
-    m, d = sim.model, sim.data
     grip = grip or grip_for(sim.grips, ref.approach)
-    dt = m.opt.timestep
     with real_table(sim):
-        place_hand(sim, ref)
-        R_m = quat_to_matrix(d.mocap_quat[sim.mocap])
-        away = R_m[:, 1]  # object centre -> palm: the palm normal (mount -y) faces the object
-        target = d.mocap_pos[sim.mocap].copy()
-        open_ctrl = ref.hand_qpos.copy()
-        open_ctrl[3:] = grip.open_ctrl[3:]  # the wrist hinges keep the reference's angles
-        d.qpos[sim.act_qpos] = open_ctrl
-        d.ctrl[:] = open_ctrl
-        d.mocap_pos[sim.mocap] = target + APPROACH_START_M * away
-        mujoco.mj_forward(m, d)
-        p0 = d.xpos[sim.obj_body].copy()
-        n = max(1, round(APPROACH_START_M / (APPROACH_SPEED * dt)))
-        for k in range(n):
-            d.mocap_pos[sim.mocap] = target + APPROACH_START_M * (1.0 - (k + 1) / n) * away
-            mujoco.mj_step(m, d)
+        p0 = sim.obj_qpos0[:3].copy()
+        open_ctrl = approach_preshaped(sim, ref, grip)
         close_to(sim, open_ctrl, ref.hand_qpos)
-        push = float(np.linalg.norm(d.xpos[sim.obj_body] - p0))
+        push = float(np.linalg.norm(sim.data.xpos[sim.obj_body] - p0))
         contacts = int(contact_bodies(sim).sum())
         rise, slip = lift(sim)
     return LiftResult(push=push, rise=rise, slip=slip, contacts=contacts)

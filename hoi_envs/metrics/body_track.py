@@ -21,6 +21,7 @@ import numpy as np
 from hoi_envs.metrics.locomotion import BodyTrack
 from hoi_envs.metrics.surface import (
     DEFAULT_DENSITY_PER_M2,
+    body_geoms,
     posed_points,
     sample_geom_surface_points,
 )
@@ -31,14 +32,6 @@ LEFT_FOOT_BODIES: Final[tuple[str, ...]] = ("left_ankle", "left_foot")
 """Bodies whose geoms make the left foot."""
 RIGHT_FOOT_BODIES: Final[tuple[str, ...]] = ("right_ankle", "right_foot")
 """Bodies whose geoms make the right foot."""
-
-
-def _geoms_of(model: mujoco.MjModel, bodies: tuple[str, ...]) -> np.ndarray:
-    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies]
-    missing = [b for b, i in zip(bodies, ids) if i < 0]
-    if missing:
-        raise ValueError(f"the model has no bodies {missing}; the feet need {bodies}")
-    return np.flatnonzero(np.isin(model.geom_bodyid, ids) & (model.geom_type != 0))
 
 
 class BodyTrackReader:
@@ -62,7 +55,7 @@ class BodyTrackReader:
             raise ValueError(f"the model has no root body {ROOT_BODY!r}")
         self._feet = [
             sample_geom_surface_points(
-                model, geom_ids=_geoms_of(model, bodies), density_per_m2=density_per_m2,
+                model, geom_ids=body_geoms(model, bodies), density_per_m2=density_per_m2,
                 seed=seed,
             )
             for bodies in (LEFT_FOOT_BODIES, RIGHT_FOOT_BODIES)

@@ -102,6 +102,7 @@ from hoi_envs.metrics.grasp import held_grasp_success
 from hoi_envs.metrics.grasp_test import GRASP_MAX_DROP, hold_test
 from hoi_envs.metrics.object_sdf import object_sdf
 from hoi_envs.metrics.smplx_vertices import SMPLXVertices
+from hoi_envs.metrics.surface import body_geoms
 from hoi_envs.motion.export import MotionRecord, qpos_from_record
 from hoi_envs.task.phase import PHASE_VALUES, Phase
 from smplx_assets.humanoid.body import BodySpec, neutral_body
@@ -178,14 +179,6 @@ def smooth_record(record: MotionRecord, sigma_frames: float) -> MotionRecord:
 # --------------------------------------------------------------------------- evaluator
 
 
-def _geoms_of(model: mujoco.MjModel, bodies: Sequence[str]) -> np.ndarray:
-    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies]
-    missing = [b for b, i in zip(bodies, ids) if i < 0]
-    if missing:
-        raise ValueError(f"model has no bodies {missing}")
-    return np.flatnonzero(np.isin(model.geom_bodyid, ids) & (model.geom_type != 0))
-
-
 class MotionEvaluator:
     """Evaluates motions with one object (models, samples and SDF are built once).
 
@@ -241,12 +234,12 @@ class MotionEvaluator:
         m = self.model
         density, seed = cfg.surface_density, cfg.sample_seed
         self.body_samples = sample_geom_surface_points(
-            m, geom_ids=_geoms_of(m, HUMANOID_JOINTS), density_per_m2=density, seed=seed
+            m, geom_ids=body_geoms(m, HUMANOID_JOINTS), density_per_m2=density, seed=seed
         )
         self.foot_samples = sample_geom_surface_points(
-            m, geom_ids=_geoms_of(m, FOOT_BODIES), density_per_m2=density, seed=seed
+            m, geom_ids=body_geoms(m, FOOT_BODIES), density_per_m2=density, seed=seed
         )
-        self.hand_geoms = _geoms_of(m, HAND_JOINTS)
+        self.hand_geoms = body_geoms(m, HAND_JOINTS)
         self.hand_samples = sample_geom_surface_points(
             m, geom_ids=self.hand_geoms, density_per_m2=density, seed=seed
         )

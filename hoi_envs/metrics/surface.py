@@ -130,6 +130,19 @@ def primitive_area(kind: str, size: np.ndarray) -> float:
     raise ValueError(f"kind must be one of sphere/capsule/cylinder/box/ellipsoid, got {kind!r}")
 
 
+def body_geoms(model: mujoco.MjModel, bodies: Sequence[str]) -> np.ndarray:
+    """Ids of the non-plane geoms of the named bodies.
+
+    Raises:
+        ValueError: The model lacks some of the bodies (names them).
+    """
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies]
+    missing = [b for b, i in zip(bodies, ids, strict=True) if i < 0]
+    if missing:
+        raise ValueError(f"the model has no bodies {missing} (of {tuple(bodies)})")
+    return np.flatnonzero(np.isin(model.geom_bodyid, ids) & (model.geom_type != 0))
+
+
 @dataclass(frozen=True)
 class GeomSurfaceSamples:
     """Surface samples of a set of geoms, in each geom's local frame.

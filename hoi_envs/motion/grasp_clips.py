@@ -29,6 +29,7 @@ Every clip carries its provenance (object, scale, grip, approach, hand height) i
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -356,7 +357,10 @@ def _clip_qpos(hand: _HandModel, to_qpos: np.ndarray, ref, grip, relaxed: np.nda
     return grasp_clip_qpos(rest, pre, np.clip(closed, lo, hi), rng, lo, hi, fps=fps)
 
 
-_HAND_CACHE: list[_HandModel] = []
+@functools.cache
+def _hand_model() -> _HandModel:
+    """The ``hand`` model variant, built once per process."""
+    return _HandModel()
 
 
 def closing_clip(ref, grip, seed: int = 0) -> tuple[MotionClip, dict[str, float]]:
@@ -365,9 +369,7 @@ def closing_clip(ref, grip, seed: int = 0) -> tuple[MotionClip, dict[str, float]
     The same construction as the library's grasp clips, seeded by ``seed`` instead of the
     clip's place in the library (e.g. to infer a latent from a reference's own closing).
     """
-    if not _HAND_CACHE:
-        _HAND_CACHE.append(_HandModel())
-    hand = _HAND_CACHE[0]
+    hand = _hand_model()
     relaxed = hand.pose(_synergy("relaxed"))
     q, phases = _clip_qpos(hand, _actuator_to_qpos(hand), ref, grip, relaxed, seed)
     return qpos_to_hand_clip(hand, q, f"closing_{ref.approach}", DEFAULT_FPS), phases
