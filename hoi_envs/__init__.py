@@ -22,6 +22,7 @@ _ENVS = {
     "HandPrior-v0": ("hoi_envs.envs.hand_prior:HandPriorEnv", EPISODE_STEPS),
     "BodyPrior-v0": ("hoi_envs.envs.body_prior:BodyPriorEnv", EPISODE_STEPS),
     "FullBodyGrasp-v0": ("hoi_envs.envs.full_body_grasp:FullBodyGraspEnv", GRASP_EPISODE_STEPS),
+    "BodyTracking-v0": ("hoi_envs.envs.body_tracking:BodyTrackingEnv", EPISODE_STEPS),
 }
 
 for _id, (_entry, _steps) in _ENVS.items():

@@ -14,6 +14,7 @@ empty cache sets its own ``HOI_CACHE_DIR`` with ``monkeypatch``.
 The motion library's grasp group is built over one small object (``HOI_GRASP_CLIP_OBJECTS``,
 inherited by the commands the tests start): its default set synthesises grasps of 200
 objects, and every env of a hand prior trained on it (the shipped one) starts from its clips.
+Likewise the walk group holds 4 walks (``HOI_WALK_CLIPS``; ``BodyTracking-v0`` tracks them).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from hoi_envs.util.io import CACHE_ENV_VAR
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("HOI_GRASP_CLIP_OBJECTS", "sphere@0.8")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+os.environ.setdefault("HOI_WALK_CLIPS", "4")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -115,6 +115,15 @@ VARIANTS: dict[str, str] = dict(
             f"{PY} -m hoi_envs.motion list --help | grep -- '--group'",
         ),
         (
+            "python -m hoi_envs.motion list --group walk",
+            f"{PY} -m hoi_envs.motion list --group walk",
+        ),
+        (
+            "python -m hoi_agents.train body --config track_cpu",
+            f"{PY} -m hoi_agents.train body --config track_smoke --out {{T}}/runs "
+            "--no-progress-bar",
+        ),
+        (
             f"{PY} -m hoi_agents.report hand --grasp-objects mug random_990 box@1.25 "
             "path/to/cup.obj",
             f"{PY} -m hoi_agents.report hand --grasp-objects box@0.8 "

@@ -66,7 +66,9 @@ Usage::
     python -m hoi_agents.report body --env-kwargs '{"external_drive": {"share": 1}}' --out F
     python -m hoi_agents.report body --seed 123 --out F
 
-``PRIOR`` is a run directory, a shipped prior folder, a checkpoint or ``hand``/``body``.
+``PRIOR`` is a run directory, a shipped prior folder, a checkpoint or ``hand``/``body``. A
+motion tracker (a ``BodyTracking-v0`` run) gets the tracker figures of
+:mod:`hoi_agents.tracking_report`.
 """
 
 from __future__ import annotations
@@ -75,7 +77,7 @@ import argparse
 import csv
 import json
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -85,11 +87,18 @@ import torch as th
 import hoi_envs  # noqa: F401  (registers the envs)
 from hoi_agents.adversarial.latents import sample_latents
 from hoi_agents.latent_grasp import object_grasp_test, split_grasp_test
+from hoi_agents.report_rollouts import (
+    baseline_actors,
+    rollout,
+    vs_clips,
+    walking_clips_figures,
+)
+from hoi_agents.tracking_report import is_tracker, tracker_report
 from hoi_agents.training.checkpoint import latest_checkpoint
 from hoi_agents.training.prior import FrozenPrior, load_prior
 from hoi_envs.envs.base import POLICY_HZ
-from hoi_envs.metrics.body_track import BodyTrackRecorder, clip_track, walking_clip_names
-from hoi_envs.metrics.locomotion import feet_summary, track_walking, walking_summary
+from hoi_envs.metrics.body_track import BodyTrackRecorder
+from hoi_envs.metrics.locomotion import track_walking, walking_summary
 from hoi_envs.task.features import HAND_DISC_FEATURES_STRUCTURE
 from hoi_envs.util.cli import make_parser
 from hoi_envs.util.io import write_json
@@ -98,15 +107,11 @@ HAND_EPISODE_STEPS: int = 150
 """Steps (5 s) per latent in the hand report: one latent per episode, as ASE evaluates."""
 BODY_EPISODE_STEPS: int = 300
 """Steps (10 s) per body episode: long enough for 2-4 target windows of 2-4 s each."""
-CLIP_SKATING_FACTOR: float = 2.0
-"""``skates_within_2x_clips``: FS at most this many times the walking clips' (ours)."""
 SPREAD_LATENTS: int = 16
 """Latents rolled out from one start for the fingertip spread."""
 SPREAD_STARTS: int = 8
 """Starts the fingertip spread is measured from, each with its own 16 latents (ours): the
 spread from one start depends on that start (2.2-3.2 cm for one prior over 8 starts)."""
-#: ``(obs (B, obs_dim), z (B, dim)) -> actions (B, act_dim)``.
-Actor = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def _fingertip_slice() -> slice:
@@ -116,39 +121,6 @@ def _fingertip_slice() -> slice:
             return slice(start, start + size)
         start += size
     raise KeyError("fingertip_pos")  # pragma: no cover
-
-
-def baseline_actors(prior: FrozenPrior, seed: int = 0) -> dict[str, Actor]:
-    """The trained prior and the zero- and random-action baselines, by name."""
-    rng = np.random.default_rng(seed)
-    low, high = prior.action_low, prior.action_high
-
-    def zero(obs: np.ndarray, z: np.ndarray) -> np.ndarray:
-        return np.zeros((len(obs), prior.act_dim), np.float32)
-
-    def random(obs: np.ndarray, z: np.ndarray) -> np.ndarray:
-        return rng.uniform(low, high, size=(len(obs), prior.act_dim)).astype(np.float32)
-
-    return {"prior": prior, "zero_action": zero, "random_action": random}
-
-
-def rollout(env, act: Actor, z: np.ndarray, steps: int, seed: int) -> dict[str, Any]:
-    """One episode with a fixed latent: observations, disc transitions, conditions, infos."""
-    obs, info = env.reset(seed=seed)
-    obs_l, prev, nxt, cond, infos = [], [], [], [], []
-    terminated = False
-    for _ in range(steps):
-        last = info["disc_obs"]
-        obs_l.append(obs)
-        obs, _, terminated, truncated, info = env.step(act(obs[None], z[None])[0])
-        prev.append(last)
-        nxt.append(info["disc_obs"])
-        cond.append(info.get("enc_cond", np.zeros(0)))
-        infos.append(info)
-        if terminated or truncated:
-            break
-    return {"obs": np.array(obs_l), "transitions": np.concatenate([prev, nxt], axis=1),
-            "cond": np.array(cond), "infos": infos, "terminated": bool(terminated)}  # fmt: skip
 
 
 def alignment(prior: FrozenPrior, runs: list[dict[str, Any]], zs: np.ndarray) -> float:
@@ -276,23 +248,6 @@ def reduction(windows: np.ndarray) -> float | None:
     return float(1.0 - windows[:, 1].sum() / windows[:, 0].sum())
 
 
-def walking_clips_figures() -> dict[str, Any]:
-    """The feet's walking figures of the library's walking clips, pooled (no targets)."""
-    names = walking_clip_names()
-    tracks = [track_walking(*clip_track(name)) for name in names]
-    return {"clips": names, **(feet_summary(tracks) if tracks else {})}
-
-
-def _vs_clips(fs: float, clips_fs: float | None) -> dict[str, Any]:
-    """A row's FS beside the walking clips' (the ratio None where the clips' FS is 0)."""
-    within = None if clips_fs is None else fs <= CLIP_SKATING_FACTOR * clips_fs
-    return {
-        "foot_skating_walking_clips": clips_fs,
-        "foot_skating_vs_clips": fs / clips_fs if clips_fs else None,
-        "skates_within_2x_clips": within,
-    }
-
-
 def body_report(prior: FrozenPrior, episodes: int = 20, steps: int = BODY_EPISODE_STEPS,
                 seed: int = 0, env_overrides: Mapping[str, Any] | None = None,
                 ) -> dict[str, Any]:  # fmt: skip
@@ -343,7 +298,7 @@ def body_report(prior: FrozenPrior, episodes: int = 20, steps: int = BODY_EPISOD
                 prior, np.concatenate([r["obs"] for r in runs]), seed
             )
         res.update(walking_summary(walks))
-        res.update(_vs_clips(res["foot_skating"], clips.get("foot_skating")))
+        res.update(vs_clips(res["foot_skating"], clips.get("foot_skating")))
         out[name] = res
     env.close()
     return out
@@ -410,7 +365,12 @@ def report(
     run_dir = Path(spec)
     is_run = run_dir.is_dir() and (run_dir / "logs").is_dir()
     prior = load_prior(latest_checkpoint(run_dir) if latest and is_run else spec)
-    if prior.kind == "hand":
+    if is_tracker(prior):
+        if env_overrides or grasp_test:
+            raise ValueError(f"{prior.source} is a motion tracker: its report takes no env "
+                             "overrides or grasp test")  # fmt: skip
+        res = tracker_report(prior, episodes=episodes, seed=seed)
+    elif prior.kind == "hand":
         if env_overrides:
             raise ValueError(f"env overrides {dict(env_overrides)} are for body priors; "
                              f"{prior.source} is a hand prior")  # fmt: skip

@@ -67,6 +67,12 @@ class EnvConfig:
     """Processes stepping the envs (``n_envs`` split evenly over them), i.e. the cores the run
     may use: with more than one, the discriminator update also runs beside the PPO update."""
 
+    teacher: str | None = None
+    """A trained motion tracker (checkpoint, run directory or shipped folder) whose actions
+    label every step (``info["drive_action"]``) of a ``BodyTracking-v0`` env in
+    ``action_mode: prior``, for the kickstarting term ``policy.drive_bc_coef``
+    (:mod:`hoi_agents.training.teacher`); None: no teacher."""
+
     def __post_init__(self) -> None:
         if self.n_envs < 1 or self.n_workers < 1:
             raise ValueError(

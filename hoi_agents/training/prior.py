@@ -39,6 +39,13 @@ from hoi_agents.training.pretrained import KINDS, PRETRAINED_DIR
 
 #: Env of a checkpoint whose stored config names none (checkpoints of unit-test runs).
 _FALLBACK_ENV_IDS = {"hand": "hoi_envs:HandPrior-v0", "body": "hoi_envs:BodyPrior-v0"}
+#: Where a prior trained on a student's view of tracking episodes is used: the body prior's own
+#: env, with the PD reference and starting states the student's view has.
+_STUDENT_VIEWS = {
+    "hoi_envs:BodyTracking-v0": (
+        "hoi_envs:BodyPrior-v0", {"init_qpos": "library", "pd_reference": "standing"}
+    ),
+}
 #: File name of the checkpoint inside a shipped prior folder.
 SHIPPED_CHECKPOINT = "checkpoint.zip"
 
@@ -59,8 +66,12 @@ class FrozenPrior:
         latent_dim: Size of ``z``.
         obs_dim: Size of the env observation (without the latent).
         act_dim: Size of the action.
-        env_id: Gymnasium id of the env the prior was trained in.
+        env_id: Gymnasium id of the env the prior acts in: the one it was trained in, or
+            for a body prior taught by a tracker (``BodyTracking-v0`` with ``action_mode:
+            prior``) ``BodyPrior-v0`` with standing PD reference and library starts.
         env_kwargs: ``gym.make`` keyword arguments of that env.
+        train_env_id: Gymnasium id of the env the prior was trained in.
+        train_env_kwargs: Its ``gym.make`` keyword arguments.
         kind: ``"hand"`` or ``"body"`` (None when the config names neither).
         disc_obs_dim: Size of one discriminator feature frame ``φ^D(s)``.
         history_len: Frames before ``s'`` in a discriminator transition.
@@ -95,6 +106,10 @@ class FrozenPrior:
         self.kind: str | None = run.get("kind") if run.get("kind") in KINDS else None
         self.env_id = str(env_cfg.get("id") or _FALLBACK_ENV_IDS.get(self.kind or "", ""))
         self.env_kwargs: dict[str, Any] = dict(env_cfg.get("kwargs") or {})
+        self.train_env_id, self.train_env_kwargs = self.env_id, dict(self.env_kwargs)
+        if self.env_id in _STUDENT_VIEWS and self.env_kwargs.get("action_mode") == "prior":
+            self.env_id, kwargs = _STUDENT_VIEWS[self.env_id]
+            self.env_kwargs = dict(kwargs)
         self.disc_obs_dim = int(model.disc_obs_dim)
         self.history_len = int(cfg.disc.history_len)
         self.transition_dim = int(self.discriminator.transition_dim)

@@ -53,11 +53,15 @@ def build_vec_env(cfg: RunConfig) -> VecEnv:
 
 
 def build_env(cfg: RunConfig) -> LatentVecEnvWrapper:
-    """:func:`build_vec_env` wrapped with the latent sampler."""
+    """:func:`build_vec_env` with the teacher's labels (``env.teacher``) and the latent sampler."""
+    venv = build_vec_env(cfg)
+    if cfg.env.teacher is not None:
+        from hoi_agents.training.teacher import TrackerLabels
+
+        venv = TrackerLabels(venv, cfg.env.teacher)
     return LatentVecEnvWrapper(
-        build_vec_env(cfg), cfg.latent.dim, cfg.latent.steps_min, cfg.latent.steps_max,
-        seed=cfg.seed,
-    )  # fmt: skip
+        venv, cfg.latent.dim, cfg.latent.steps_min, cfg.latent.steps_max, seed=cfg.seed
+    )
 
 
 def load_factory(dotted: str) -> Callable[..., DemoSource]:

@@ -58,7 +58,7 @@ HAND_CAMERA: dict[str, Any] = {
 """Follow-camera settings for finger clips (the hand is ~20 cm long)."""
 
 
-CLIP_GROUPS = ("hand", "body", "deepmimic", "grasp")
+CLIP_GROUPS = ("hand", "body", "deepmimic", "grasp", "walk")
 """The library's groups (``hoi_envs.motion.library.ALL_GROUPS``; not imported here, so that
 ``render`` can select the GL backend before anything imports mujoco)."""
 

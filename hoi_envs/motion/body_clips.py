@@ -121,7 +121,8 @@ def _warm_start(rig: BodyRig, q: np.ndarray, previous: np.ndarray) -> np.ndarray
 
 
 # ------------------------------------------------------------------ plan building
-def _times(seconds: float, fps: float) -> np.ndarray:
+def frame_times(seconds: float, fps: float) -> np.ndarray:
+    """``(T,)`` frame times (s) of a clip of ``seconds`` at ``fps``, both ends included."""
     return np.arange(round(seconds * fps) + 1) / fps
 
 
@@ -354,7 +355,8 @@ def bend_plan(rig: BodyRig, rng: np.random.Generator, times: np.ndarray) -> Moti
 
 
 # ------------------------------------------------------------------------ library
-def _clip(rig: BodyRig, plan: MotionPlan, name: str, what: str, fps: float) -> MotionClip:
+def plan_clip(rig: BodyRig, plan: MotionPlan, name: str, what: str, fps: float) -> MotionClip:
+    """The body clip ``name`` of ``plan`` (synthesised), its source naming ``what`` it does."""
     qpos = synthesize(rig, plan)
     return MotionClip(
         name=name,
@@ -379,9 +381,9 @@ def generate_body_clips(fps: float = DEFAULT_FPS) -> list[MotionClip]:
     for i in range(4):
         r = rng()
         clips.append(
-            _clip(
+            plan_clip(
                 rig,
-                standing_plan(rig, r, _times(8.0, fps)),
+                standing_plan(rig, r, frame_times(8.0, fps)),
                 f"body_idle_{i:02d}",
                 "standing idle with sway",
                 fps,
@@ -389,18 +391,18 @@ def generate_body_clips(fps: float = DEFAULT_FPS) -> list[MotionClip]:
         )
     for i in range(8):
         r = rng()
-        times = _times(6.0, fps)
+        times = frame_times(6.0, fps)
         plan = standing_plan(rig, r, times)
         t0 = r.uniform(0.5, 1.2)
         t1 = t0 + r.uniform(0.9, 1.5)
         add_reach(plan, r, t0, t1, r.uniform(0.6, 1.4), r.uniform(0.9, 1.4))
-        clips.append(_clip(rig, plan, f"body_reach_{i:02d}", "reach at table height", fps))
+        clips.append(plan_clip(rig, plan, f"body_reach_{i:02d}", "reach at table height", fps))
     for i in range(3):
-        plan = bend_plan(rig, rng(), _times(6.0, fps))
-        clips.append(_clip(rig, plan, f"body_bend_{i:02d}", "bend forward", fps))
+        plan = bend_plan(rig, rng(), frame_times(6.0, fps))
+        clips.append(plan_clip(rig, plan, f"body_bend_{i:02d}", "bend forward", fps))
     for i in range(3):
         r = rng()
-        times = _times(6.0, fps)
+        times = frame_times(6.0, fps)
         n = times.shape[0]
         plan = locomotion_plan(
             rig,
@@ -414,10 +416,10 @@ def generate_body_clips(fps: float = DEFAULT_FPS) -> list[MotionClip]:
             r.uniform(0.05, 0.09),
             0.03,
         )
-        clips.append(_clip(rig, plan, f"body_step_{i:02d}", "stepping in place", fps))
+        clips.append(plan_clip(rig, plan, f"body_step_{i:02d}", "stepping in place", fps))
     for i, turn in enumerate((np.pi / 2, -np.pi / 2, np.pi, -3 * np.pi / 4)):
         r = rng()
-        times = _times(6.0, fps)
+        times = frame_times(6.0, fps)
         n = times.shape[0]
         yaw = turn * min_jerk((times - 0.8) / 3.6)
         plan = locomotion_plan(
@@ -432,11 +434,11 @@ def generate_body_clips(fps: float = DEFAULT_FPS) -> list[MotionClip]:
             r.uniform(0.05, 0.08),
             0.03,
         )
-        clips.append(_clip(rig, plan, f"body_turn_{i:02d}", "turning on the spot", fps))
+        clips.append(plan_clip(rig, plan, f"body_turn_{i:02d}", "turning on the spot", fps))
     for i in range(3):
         r = rng()
         dist = r.uniform(2.5, 3.5)
-        times = _times(dist / 0.6 + 2.5, fps)
+        times = frame_times(dist / 0.6 + 2.5, fps)
         path, yaw = walk_path(times, 0.5, times[-1] - 1.0, dist, 0.0, r.uniform(-0.6, 0.6))
         plan = locomotion_plan(
             rig,
@@ -450,12 +452,12 @@ def generate_body_clips(fps: float = DEFAULT_FPS) -> list[MotionClip]:
             r.uniform(0.06, 0.09),
             WALK_DROP,
         )
-        clips.append(_clip(rig, plan, f"body_walk_{i:02d}", "walking", fps))
+        clips.append(plan_clip(rig, plan, f"body_walk_{i:02d}", "walking", fps))
     for i in range(4):
         r = rng()
         dist = r.uniform(1.2, 2.2)
         walk_end = 0.5 + dist / 0.55
-        times = _times(walk_end + 4.0, fps)
+        times = frame_times(walk_end + 4.0, fps)
         path, yaw = walk_path(times, 0.5, walk_end, dist, 0.0, r.uniform(-0.3, 0.3))
         plan = locomotion_plan(
             rig,
@@ -471,5 +473,6 @@ def generate_body_clips(fps: float = DEFAULT_FPS) -> list[MotionClip]:
         )
         t0 = walk_end + 0.9
         add_reach(plan, r, t0, t0 + r.uniform(0.9, 1.3), r.uniform(0.6, 1.0), 1.0)
-        clips.append(_clip(rig, plan, f"body_walk_reach_{i:02d}", "walk to a table and reach", fps))
+        name = f"body_walk_reach_{i:02d}"
+        clips.append(plan_clip(rig, plan, name, "walk to a table and reach", fps))
     return clips

@@ -23,7 +23,7 @@ from typing import Final
 
 import numpy as np
 
-from hoi_envs.motion.library import library_dir, list_clips, load_clip
+from hoi_envs.motion.library import group_key, library_dir, list_clips, load_clip
 from hoi_envs.motion.playback import PLAYBACK_ENVS, clip_disc_features
 from hoi_envs.util.io import write_npz
 
@@ -120,7 +120,9 @@ def feature_code_hash() -> str:
 
 
 def _cache_path(kind: str, groups: tuple[str, ...] | None = None) -> Path:
-    tag = kind if groups is None else f"{kind}_{'+'.join(groups)}"
+    # NOTE: the groups' keys, not only their names: a group built only on demand (grasp,
+    # walk) keeps its clip names when its generator or set changes.
+    tag = kind if groups is None else "_".join((kind, *(group_key(g) for g in groups)))
     return library_dir() / f"features_{tag}_{feature_code_hash()}.npz"
 
 
@@ -193,6 +195,25 @@ def demo_source(kind: str, history_len: int = 1) -> MotionDemoSource:
 
 GRASP_DEMO_GROUPS: Final[tuple[str, ...]] = ("hand", "grasp")
 """Groups of :func:`hand_grasp_demo_source`: the synergy finger clips and the grasp clips."""
+
+
+WALK_DEMO_GROUPS: Final[tuple[str, ...]] = ("body", "deepmimic", "walk")
+"""Groups of :func:`body_walk_demo_source`: the default body clips and the goal-directed walks."""
+
+
+def body_walk_demo_source(kind: str, history_len: int = 1) -> MotionDemoSource:
+    """The body demo sampler over the default body clips and the goal-directed walks.
+
+    The factory of body presets that learn to walk to their root targets
+    (``demo_source_factory: hoi_envs.motion.demo:body_walk_demo_source``).
+
+    Raises:
+        ValueError: ``kind`` is not ``"body"``.
+    """
+    if kind != "body":
+        raise ValueError(f"body_walk_demo_source serves the body prior only, got kind {kind!r}")
+    names, feats, seconds = clip_features(kind, WALK_DEMO_GROUPS)
+    return MotionDemoSource(feats, history_len, names, build_seconds=seconds)
 
 
 def hand_grasp_demo_source(kind: str, history_len: int = 1) -> MotionDemoSource:

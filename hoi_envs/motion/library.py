@@ -14,6 +14,11 @@ Groups of clips, generated in this order (the hand prior waits for the first):
   and loaded when asked for by name (``list_clips(groups=("grasp",))``, ``load_clip`` of a
   ``grasp_`` name, ``python -m hoi_envs.motion list --group grasp``). Its index also lists
   the references that got no clip, with the reason.
+* ``walk`` -- goal-directed walks: turns on the spot, curved walks to targets 0.4-1.8 m away
+  in any direction, stops, sometimes a reach at the end (:mod:`hoi_envs.motion.walk_clips`);
+  category ``body``. The reference motions of the motion tracker (``BodyTracking-v0``);
+  about 25 s to build, so, like ``grasp``, built and listed only when asked for by name
+  (clips named ``walk_...``).
 
 Nothing is downloaded. Clips are written once to ``HOI_CACHE_DIR/motion/<key>/`` (default
 ``~/.cache/hoi/motion``), one ``.npz`` per clip plus an ``index_<group>.json`` (clip names,
@@ -43,7 +48,10 @@ GROUPS: Final[tuple[str, ...]] = ("hand", "body", "deepmimic")
 GRASP_GROUP: Final[str] = "grasp"
 """The grasp-clip group: built and listed only when asked for (module docstring)."""
 
-ALL_GROUPS: Final[tuple[str, ...]] = (*GROUPS, GRASP_GROUP)
+WALK_GROUP: Final[str] = "walk"
+"""The goal-directed walks: built and listed only when asked for (module docstring)."""
+
+ALL_GROUPS: Final[tuple[str, ...]] = (*GROUPS, GRASP_GROUP, WALK_GROUP)
 """Every clip group."""
 
 GROUP_CATEGORY: Final[dict[str, str]] = {
@@ -51,6 +59,7 @@ GROUP_CATEGORY: Final[dict[str, str]] = {
     "body": "body",
     "deepmimic": "body",
     GRASP_GROUP: "hand",
+    WALK_GROUP: "body",
 }
 """Category (``"hand"``/``"body"``) of every group's clips."""
 
@@ -67,6 +76,9 @@ _GRASP_SOURCES: Final = (
     "smplx_assets/contact.py",
 )
 """Further sources the grasp group depends on (its index file name carries their hash)."""
+
+_WALK_SOURCES: Final = ("hoi_envs/motion/walk_clips.py",)
+"""Further sources the walk group depends on (its index file name carries their hash)."""
 
 _GENERATOR_SOURCES: Final = (
     "hoi_envs/motion/clip.py",
@@ -123,6 +135,34 @@ def grasp_clip_objects() -> list:
         raise ValueError(f"{GRASP_OBJECTS_ENV_VAR}: {e}") from e
 
 
+WALK_CLIPS_ENV_VAR: Final[str] = "HOI_WALK_CLIPS"
+"""Environment variable: how many goal-directed walks the ``walk`` group holds instead of
+:data:`~hoi_envs.motion.walk_clips.N_WALK_CLIPS` (a prefix of the same clips: clip ``i`` has
+its own seed); the group's index file name carries the count. The test suite sets a few."""
+
+
+def walk_clip_count() -> int:
+    """Clips of the ``walk`` group (:data:`WALK_CLIPS_ENV_VAR`, else the default count).
+
+    Raises:
+        ValueError: The variable is not a positive integer (names the variable).
+    """
+    import os
+
+    from hoi_envs.motion.walk_clips import N_WALK_CLIPS
+
+    raw = os.environ.get(WALK_CLIPS_ENV_VAR)
+    if raw is None:
+        return N_WALK_CLIPS
+    try:
+        n = int(raw)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise ValueError(f"{WALK_CLIPS_ENV_VAR}={raw!r}: need a positive whole number of clips")
+    return n
+
+
 def _generate(group: str) -> tuple[list[MotionClip], dict[str, dict[str, float]], dict]:
     """Clips of a group, their quality figures (name -> figures) and extra index entries."""
     if group == GRASP_GROUP:
@@ -154,10 +194,16 @@ def _generate_default(group: str) -> tuple[list[MotionClip], dict[str, dict[str,
         return clips, {c.name: hand_clip_quality(c) for c in clips}
     from hoi_envs.motion.quality import body_clip_quality
 
-    if group == "body":
-        from hoi_envs.motion.body_clips import generate_body_clips
+    if group in ("body", WALK_GROUP):
+        if group == "body":
+            from hoi_envs.motion.body_clips import generate_body_clips as generate
+        else:
+            from hoi_envs.motion.walk_clips import generate_walk_clips
 
-        clips = generate_body_clips()
+            def generate():
+                return generate_walk_clips(walk_clip_count())
+
+        clips = generate()
         return clips, {c.name: body_clip_quality(c) for c in clips}
     from hoi_envs.motion.deepmimic import generate_deepmimic_clips
 
@@ -178,16 +224,24 @@ def library_key() -> str:
 
 
 def _index_path(group: str) -> Path:
-    """The group's index file (the grasp group's carries a hash of its sources and objects)."""
-    if group != GRASP_GROUP:
+    """The group's index file (the grasp and walk groups' carry a hash of their sources and set)."""
+    if group not in (GRASP_GROUP, WALK_GROUP):
         return library_dir() / f"index_{group}.json"
     h = hashlib.sha256()
-    for rel in _GRASP_SOURCES:
+    for rel in _GRASP_SOURCES if group == GRASP_GROUP else _WALK_SOURCES:
         path = _REPO / rel
         h.update(rel.encode())
         h.update(path.read_bytes() if path.exists() else b"")
-    h.update(",".join(o.label for o in grasp_clip_objects()).encode())
+    if group == GRASP_GROUP:
+        h.update(",".join(o.label for o in grasp_clip_objects()).encode())
+    else:
+        h.update(str(walk_clip_count()).encode())
     return library_dir() / f"index_{group}_{h.hexdigest()[:12]}.json"
+
+
+def group_key(group: str) -> str:
+    """A key of the group's content: its index file's name (built from its sources and set)."""
+    return _index_path(group).stem
 
 
 def library_dir() -> Path:
@@ -216,7 +270,9 @@ def _group_index(group: str) -> dict[str, Any]:
         clips, quality, extra = _generate(group)
         for clip in clips:
             save_npz(clip, folder / f"{clip.name}.npz")
-            _CLIPS[clip.name] = clip
+            # NOTE: the stored clip, not the generated one: storing rounds some values, and
+            # a clip must be the same in the process that built the group as in the others.
+            _CLIPS[clip.name] = load_npz(folder / f"{clip.name}.npz")
         index = {
             "group": group,
             "category": GROUP_CATEGORY[group],
@@ -266,8 +322,15 @@ def list_clips(category: str | None = None, groups: tuple[str, ...] | None = Non
 
 
 def _groups_for(name: str) -> tuple[str, ...]:
-    """Groups that may hold a clip of this name (grasp clips are named ``grasp_...``)."""
-    return ALL_GROUPS if name.startswith("grasp_") else GROUPS
+    """Groups that may hold a clip of this name.
+
+    ``grasp_...`` and ``walk_...`` clips are in their groups, built only when asked for.
+    """
+    if name.startswith("grasp_"):
+        return (GRASP_GROUP,)
+    if name.startswith("walk_"):
+        return (WALK_GROUP,)
+    return GROUPS
 
 
 def load_clip(name: str) -> MotionClip:

@@ -24,10 +24,12 @@ def test_all_presets_load():
     assert set(preset_names()) == {
         f"{k}_{lvl}" for k in ("hand", "body", "hoi") for lvl in ("smoke", "cpu", "paper")
     } | {"hoi_cpu_clone", "body_cpu_external", "body_cpu_reach", "hand_cpu_div", "body_cpu_track",
-           "body_cpu_reach_bc", "body_cpu_reach_bc_dense"}  # fmt: skip
+           "body_cpu_reach_bc", "body_cpu_reach_bc_dense", "track_cpu", "track_smoke",
+           "body_walk_cpu"}  # fmt: skip
     for name in preset_names():
         cfg = load_config(name)
-        assert cfg.name == name and cfg.kind == name.split("_")[0]
+        kind = name.split("_")[0]
+        assert cfg.name == name and cfg.kind == ("body" if kind == "track" else kind)
 
 
 def test_paper_constants_are_the_defaults():

@@ -55,7 +55,8 @@ def test_spaces_and_observation_structure(env_id):
     assert sum(env.observation_structure.values()) == env.observation_space.shape[0] == obs.size
     assert info["disc_obs"].shape == (env.disc_obs_dim,)
     assert env.dt == pytest.approx(1 / 30)
-    n_act = {"hoi_envs:HandPrior-v0": 48, "hoi_envs:BodyPrior-v0": 57}.get(env_id, 105)
+    n_act = {"hoi_envs:HandPrior-v0": 48, "hoi_envs:BodyPrior-v0": 57,
+             "hoi_envs:BodyTracking-v0": 57}.get(env_id, 105)
     assert env.action_space.shape == (n_act,)
 
 
@@ -285,10 +286,12 @@ def body_prior_reward(env, root_target, wrist_target):
 
 def test_reward_keys_are_the_reward_functions_keys_also_on_divergence(env_id):
     from hoi_envs.task.rewards import BODY_PRIOR_REWARD_KEYS, HOI_REWARD_KEYS
+    from hoi_envs.task.tracking import TRACKING_REWARD_KEYS
 
     env = gym.make(env_id).unwrapped
     expected = {"hoi_envs:BodyPrior-v0": BODY_PRIOR_REWARD_KEYS,
-                "hoi_envs:FullBodyGrasp-v0": HOI_REWARD_KEYS}.get(env_id, ())  # fmt: skip
+                "hoi_envs:FullBodyGrasp-v0": HOI_REWARD_KEYS,
+                "hoi_envs:BodyTracking-v0": TRACKING_REWARD_KEYS}.get(env_id, ())  # fmt: skip
     assert env.reward_keys == expected
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.zeros(env.action_space.shape))

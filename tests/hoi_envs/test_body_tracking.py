@@ -1,0 +1,182 @@
+"""The motion tracker's clips, reward, features and env (``BodyTracking-v0``)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hoi_envs.motion.walk_clips import (
+    TURN_WHILE_WALKING_RAD,
+    WALK_SEED,
+    generate_walk_clips,
+    segment_path,
+    walk_plan,
+)
+from hoi_envs.task.tracking import (
+    TRACK_HORIZON,
+    TRACK_KEY_BODIES,
+    TRACKING_REWARD_KEYS,
+    TrackingRewardConfig,
+    tracking_features,
+    tracking_features_size,
+    tracking_reward,
+)
+
+
+def _forward(yaw):
+    return np.array([np.sin(yaw), -np.cos(yaw)])
+
+
+# ------------------------------------------------------------------ goal-directed walks
+@pytest.mark.parametrize("bearing", [0.3, -0.5, 1.6, -2.8, np.pi])
+def test_segment_arrives_at_its_target_facing_along_the_path(bearing):
+    times = np.arange(0, 12, 1 / 30)
+    xy, yaw = np.zeros((len(times), 2)), np.full(len(times), 0.4)
+    target = 1.2 * _forward(0.4 + bearing)
+    seg = segment_path(times, xy, yaw, 0.5, target, speed=0.6, turn_rate=2.0)
+    done = times >= seg.t_end
+    np.testing.assert_allclose(xy[done], np.tile(target, (done.sum(), 1)), atol=1e-9)
+    # The heading at arrival points along the chord from the start to the target.
+    chord_yaw = np.arctan2(target[0], -target[1])
+    assert abs(np.angle(np.exp(1j * (yaw[done][0] - chord_yaw)))) < 1e-6
+    # Bearings past the walking turn are turned on the spot first: the pelvis stays put.
+    turning = (times >= seg.t_start) & (times < seg.t_walk)
+    np.testing.assert_allclose(xy[turning], 0.0, atol=1e-12)
+    if abs(bearing) > TURN_WHILE_WALKING_RAD + 1e-9:
+        assert seg.t_walk > seg.t_start
+        spot = yaw[times < seg.t_walk][-1] - 0.4
+        assert abs(abs(spot) - (abs(bearing) - TURN_WHILE_WALKING_RAD)) < 0.05
+    else:
+        assert seg.t_walk == seg.t_start
+    # Before the segment nothing moves.
+    np.testing.assert_allclose(yaw[times < 0.5], 0.4)
+
+
+def test_walks_are_deterministic_prefixes_and_clean():
+    from hoi_envs.motion.quality import body_clip_quality
+
+    a, b = generate_walk_clips(3), generate_walk_clips(2)
+    assert [c.name for c in a] == ["walk_goal_000", "walk_goal_001", "walk_goal_002"]
+    for x, y in zip(a[:2], b, strict=True):
+        np.testing.assert_array_equal(x.root_pos, y.root_pos)
+    for clip in a:
+        q = body_clip_quality(clip)
+        assert q["limit_violations"] == 0 and q["penetration_max_m"] < 1e-6
+        assert q["skating_share"] < 0.05
+        assert "walk_clips" in clip.source
+
+
+def test_walk_plan_segments_go_where_the_pelvis_goes():
+    from hoi_envs.motion.rig import BodyRig
+
+    plan, segments = walk_plan(BodyRig(), np.random.default_rng(WALK_SEED))
+    assert 1 <= len(segments) <= 3
+    for seg in segments:
+        k = int(np.searchsorted(plan.times, seg.t_end))
+        # Within the gait's sway of the segment's target once it arrives.
+        assert np.linalg.norm(plan.pelvis[k, :2] - seg.target) < 0.06
+
+
+# ------------------------------------------------------------------ reward and features
+def test_tracking_reward_perfect_is_the_sum_of_weights_and_decreases():
+    cfg = TrackingRewardConfig()
+    z = np.zeros(57), np.zeros(57), np.zeros((9, 3)), np.zeros(3), np.zeros(3)
+    total, terms = tracking_reward(*z, cfg)
+    assert set(terms) == set(TRACKING_REWARD_KEYS)
+    assert total == pytest.approx(cfg.w_pose + cfg.w_vel + cfg.w_key + cfg.w_root + cfg.w_root_vel)
+    assert total == pytest.approx(1.0)
+    worse, _ = tracking_reward(z[0] + 0.1, *z[1:], cfg)
+    assert worse < total
+    # Analytic: the pose term of a 0.1 rad error on every hinge.
+    _, t = tracking_reward(np.full(57, 0.1), *z[1:], cfg)
+    assert t["reward_pose"] == pytest.approx(cfg.w_pose * np.exp(-cfg.k_pose * 57 * 0.01))
+    with pytest.raises(ValueError, match="scales > 0"):
+        TrackingRewardConfig(k_pose=0.0)
+
+
+def test_tracking_features_vanish_when_the_state_is_its_reference():
+    rng = np.random.default_rng(0)
+    J, K = len(TRACK_HORIZON), len(TRACK_KEY_BODIES)
+    root, hinges = rng.normal(size=3), rng.normal(size=57)
+    yaw = 0.7
+    H = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+    key_rel = rng.normal(size=(K, 3))
+    fwd = np.tile(-H[:, 1], (J, 1))
+    f = tracking_features(root, H, hinges, key_rel, np.tile(root, (J, 1)), fwd,
+                          np.tile(key_rel, (J, 1, 1)), hinges, np.zeros(3))  # fmt: skip
+    assert f.shape == (tracking_features_size(57),) == (156,)
+    per = 5 + 3 * K
+    for j in range(J):
+        block = f[j * per : (j + 1) * per]
+        np.testing.assert_allclose(block[:3], 0, atol=1e-12)  # root offset
+        np.testing.assert_allclose(block[3:5], [0, -1], atol=1e-12)  # facing its own forward
+        np.testing.assert_allclose(block[5:], 0, atol=1e-12)
+    np.testing.assert_allclose(f[J * per :], 0, atol=1e-12)
+
+
+# ------------------------------------------------------------------ the env
+@pytest.fixture(scope="module")
+def env():
+    e = gym.make("hoi_envs:BodyTracking-v0").unwrapped
+    e.reset(seed=0)
+    yield e
+    e.close()
+
+
+def test_reset_state_is_its_reference_frame(env):
+    env.set_reference_frame(10)
+    snap = env._snapshot()
+    assert snap.error_m == pytest.approx(0.0, abs=1e-9)
+    assert env.reference_index == 10
+    np.testing.assert_allclose(env.data.qpos, env.reference.qpos[10])
+    assert env.observation_space.shape == (325 + 156,)
+
+
+def test_zero_action_commands_the_next_reference_pose(env):
+    env.set_reference_frame(20)
+    lo, hi = env.model.actuator_ctrlrange.T
+    nxt = env.reference.hinges[21]
+    np.testing.assert_allclose(env.pd_targets(np.zeros(57)), np.clip(nxt, lo, hi))
+    a = np.linspace(-1, 1, 57)
+    expected = np.clip(nxt + a * env.residual_scale * 0.5 * (hi - lo), lo, hi)
+    np.testing.assert_allclose(env.pd_targets(a), expected)
+
+
+def test_episode_truncates_at_the_clip_end_and_terminates_off_track(env):
+    ref = env.reference
+    last = int(ref.clip_end[0])
+    env.set_reference_frame(last - 1)
+    _, reward, terminated, truncated, info = env.step(np.zeros(57))
+    assert truncated and not terminated
+    assert info["reference_frame"] == last
+    assert 0 < reward <= 1
+    env.set_reference_frame(5)
+    env.data.qpos[0] += 1.0  # the whole body 1 m off its reference
+    _, _, terminated, _, info = env.step(np.zeros(57))
+    assert terminated and info["tracking_error_m"] > env.termination_distance
+
+
+def test_bad_arguments_name_what_is_valid():
+    from hoi_envs.envs.body_tracking import BodyTrackingEnv
+
+    with pytest.raises(ValueError, match="hand clips"):
+        BodyTrackingEnv(clips=("hand",))
+    with pytest.raises(ValueError, match="neither a body clip group"):
+        BodyTrackingEnv(clips=("no_such_clip",))
+    with pytest.raises(ValueError, match="residual_scale"):
+        BodyTrackingEnv(residual_scale=0.0)
+    with pytest.raises(ValueError, match="hand clip"):
+        BodyTrackingEnv(clips=("hand_synergy_00",))
+
+
+def test_walk_group_count_variable(monkeypatch):
+    from hoi_envs.motion import library
+
+    monkeypatch.setenv(library.WALK_CLIPS_ENV_VAR, "0")
+    with pytest.raises(ValueError, match="HOI_WALK_CLIPS"):
+        library.walk_clip_count()
+    monkeypatch.setenv(library.WALK_CLIPS_ENV_VAR, "3")
+    assert library.walk_clip_count() == 3
+    monkeypatch.delenv(library.WALK_CLIPS_ENV_VAR)
+    assert library.walk_clip_count() == 160
