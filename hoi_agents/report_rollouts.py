@@ -38,9 +38,13 @@ def baseline_actors(prior: FrozenPrior, seed: int = 0) -> dict[str, Actor]:
     return {"prior": prior, "zero_action": zero, "random_action": random}
 
 
-def rollout(env, act: Actor, z: np.ndarray, steps: int, seed: int) -> dict[str, Any]:
-    """One episode with a fixed latent: observations, disc transitions, conditions, infos."""
-    obs, info = env.reset(seed=seed)
+def rollout(env, act: Actor, z: np.ndarray, steps: int, seed: int,
+            options: dict[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
+    """One episode with a fixed latent: observations, disc transitions, conditions, infos.
+
+    ``options`` go to the env's ``reset`` (e.g. the tracker's starting frame).
+    """
+    obs, info = env.reset(seed=seed, options=options)
     obs_l, prev, nxt, cond, infos = [], [], [], [], []
     terminated = False
     for _ in range(steps):

@@ -1,12 +1,13 @@
 """What a motion tracker learned (``BodyTracking-v0``), beside zero- and random-action baselines.
 
 ``python -m hoi_agents.report TRACKER`` measures a tracker run with :func:`tracker_report`:
-episodes from random reference frames (the env's starts), each at most 10 s, for the trained
-tracker and, from the same starts, for zero action (the reference's pose as the PD target,
-nothing corrected) and uniformly random residuals:
+one episode per reference clip drawn (without repeats, by the seed) from the env's clips,
+from the clip's first frame to its end or 10 s, for the trained tracker and, on the same
+clips, for zero action (the reference's pose as the PD target, nothing corrected) and
+uniformly random residuals:
 
-* ``completion_share``: episodes that follow their reference to its end or to the 10 s limit
-  without a termination (a fall, or the body 0.5 m off the reference);
+* ``completion_share``: clips followed to their end (or for 10 s) without a termination (a
+  fall, or the body 0.5 m off the reference); ``followed_s``, the mean time followed;
 * ``fall_share`` and ``off_reference_share``: how the others ended;
 * ``mean_episode_s`` and ``tracking_error_m`` (the mean over steps of the root's and key
   bodies' mean distance from the reference's);
@@ -43,21 +44,27 @@ def is_tracker(prior: FrozenPrior) -> bool:
 def tracker_report(prior: FrozenPrior, episodes: int = 20, seed: int = 0) -> dict[str, Any]:
     """The tracker figures (module docstring) for the tracker and both baselines.
 
-    Episode ``i`` of every actor starts from ``reset(seed=seed + i)``: the same reference
-    frame for all three. The tracker's latent (an input it ignores) is the unit vector.
+    ``episodes`` clips (all when fewer) are drawn by ``seed``; episode ``i`` of every actor
+    starts at the first frame of clip ``i`` with ``reset(seed=seed + i)``. The tracker's
+    latent (an input it ignores) is the unit vector.
     """
     env = BodyTrackRecorder(prior.make_env(max_episode_steps=TRACKER_EPISODE_STEPS))
+    ref = env.unwrapped.reference
+    picks = np.random.default_rng(seed).permutation(len(ref.names))[:episodes]
+    episodes = len(picks)
     z = np.zeros(prior.latent_dim, np.float32)
     z[0] = 1.0
     clips = walking_clips_figures()
     out: dict[str, Any] = {"kind": "tracker", "episodes": episodes, "seed": seed,
+                           "clips": [ref.names[k] for k in picks],
                            "episode_s": TRACKER_EPISODE_STEPS / POLICY_HZ,
                            "env_kwargs": dict(prior.env_kwargs),
                            "walking_clips": clips}  # fmt: skip
     for name, act in baseline_actors(prior, seed).items():
         runs, walks, ends = [], [], []
-        for i in range(episodes):
-            run = rollout(env, act, z, TRACKER_EPISODE_STEPS, seed + i)
+        for i, k in enumerate(picks):
+            run = rollout(env, act, z, TRACKER_EPISODE_STEPS, seed + i,
+                          {"frame": int(ref.starts[k])})  # fmt: skip
             runs.append(run)
             walks.append(track_walking(env.track(), POLICY_HZ, env.targets,
                                        last_window_cut=not run["terminated"]))  # fmt: skip
@@ -69,7 +76,9 @@ def tracker_report(prior: FrozenPrior, episodes: int = 20, seed: int = 0) -> dic
             "completion_share": ends.count("done") / episodes,
             "fall_share": ends.count("fall") / episodes,
             "off_reference_share": ends.count("off") / episodes,
-            "mean_episode_s": float(np.mean([len(r["infos"]) for r in runs])) / POLICY_HZ,
+            "followed_s": float(np.mean([len(r["infos"]) for r in runs])) / POLICY_HZ,
+            "clip_s": float(np.mean([min(ref.clip_end[ref.starts[k]] - ref.starts[k],
+                                         TRACKER_EPISODE_STEPS) for k in picks])) / POLICY_HZ,
             "tracking_error_m": float(errors.mean()) if errors.size else None,
             **walking_summary(walks),
         }

@@ -114,6 +114,11 @@ VARIANTS: dict[str, str] = dict(
             "python -m hoi_envs.motion list --group grasp",
             f"{PY} -m hoi_envs.motion list --help | grep -- '--group'",
         ),
+        # Needs a user's BVH file: check that the importer takes one.
+        (
+            "python -m hoi_envs.motion import bvh my_walk.bvh --out clips/",
+            f"{PY} -m hoi_envs.motion import --help | grep -- bvh",
+        ),
         (
             "python -m hoi_envs.motion list --group walk",
             f"{PY} -m hoi_envs.motion list --group walk",

@@ -14,6 +14,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
+from hoi_envs.envs.base import POLICY_HZ
 from hoi_envs.envs.body_prior import BodyPriorEnv, BodyPriorSnapshot
 from hoi_envs.envs.tracking_reference import ReferenceBank
 from hoi_envs.task.features import BODY_FEATURES_SIZE
@@ -51,11 +52,16 @@ TRACKING_RESET_NOISE: Final[float] = 0.02
 
 
 def tracking_clips(spec: Sequence[str]) -> list:
-    """The body clips of ``spec``: library group names and clip names, in order.
+    """The body clips of ``spec``, in order, at the policy rate.
+
+    Each entry is a library group (every body clip in it), a library clip name, or a clip
+    ``.npz`` file (``python -m hoi_envs.motion import bvh|amass ... --out DIR`` writes them);
+    clips at another frame rate are resampled to :data:`~hoi_envs.envs.base.POLICY_HZ`.
 
     Raises:
-        ValueError: A name that is neither a body group nor a body clip of the library.
+        ValueError: An entry that is none of these, or names a hand clip or group.
     """
+    from hoi_envs.motion.clip import load_npz, resample
     from hoi_envs.motion.library import ALL_GROUPS, GROUP_CATEGORY, list_clips, load_clip
 
     out = []
@@ -65,18 +71,21 @@ def tracking_clips(spec: Sequence[str]) -> list:
                 raise ValueError(f"clip group {name!r} holds {GROUP_CATEGORY[name]} clips; "
                                  "tracking needs body clips")  # fmt: skip
             out += [load_clip(n) for n in list_clips("body", (name,))]
+            continue
+        if str(name).endswith(".npz"):
+            clip = load_npz(name)
         else:
             try:
                 clip = load_clip(name)
             except KeyError as exc:
                 groups = ", ".join(g for g in ALL_GROUPS if GROUP_CATEGORY[g] == "body")
-                raise ValueError(f"clips: {name!r} is neither a body clip group ({groups}) "
-                                 "nor a clip of the library") from exc  # fmt: skip
-            if clip.category != "body":
-                raise ValueError(f"clips: {name!r} is a {clip.category} clip; tracking needs "
-                                 "body clips")  # fmt: skip
-            out.append(clip)
-    return out
+                raise ValueError(f"clips: {name!r} is neither a body clip group ({groups}), "
+                                 "a clip of the library nor a clip .npz file") from exc  # fmt: skip
+        if clip.category != "body":
+            raise ValueError(f"clips: {name!r} is a {clip.category} clip; tracking needs "
+                             "body clips")  # fmt: skip
+        out.append(clip)
+    return [c if abs(c.fps - POLICY_HZ) < 1e-9 else resample(c, POLICY_HZ) for c in out]
 
 
 @dataclass(slots=True)
@@ -131,6 +140,8 @@ class BodyTrackingEnv(BodyPriorEnv):
     ## Starting state
     A random frame of the reference clips with its velocity (the last frame of a clip
     excluded), hinges perturbed uniformly by ``reset_noise``; the clip's own world position.
+    ``reset(options={"frame": i})`` starts at frame ``i`` (e.g. a clip's first,
+    ``reference.starts[k]``).
 
     ## A student's view (``action_mode="prior"``)
     The same episodes seen and driven as ``BodyPrior-v0`` sees and drives them, for a body
@@ -152,7 +163,7 @@ class BodyTrackingEnv(BodyPriorEnv):
     ## Arguments
     | argument | default |
     |---|---|
-    | ``clips`` | :data:`DEFAULT_TRACKING_CLIPS` (library group or clip names, body clips) |
+    | ``clips`` | :data:`DEFAULT_TRACKING_CLIPS`: library groups, clip names, clip ``.npz`` files |
     | ``residual_scale`` | :data:`RESIDUAL_SCALE` |
     | ``termination_distance`` | :data:`TERMINATION_DISTANCE_M` (m) |
     | ``reward_config`` | :class:`~hoi_envs.task.tracking.TrackingRewardConfig` or its fields |
@@ -268,9 +279,26 @@ class BodyTrackingEnv(BodyPriorEnv):
         self._set_targets(np.array((ref.root[j], ref.wrist[j])))
 
     # ------------------------------------------------------------------ hooks
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Reset; ``options={"frame": i}`` starts at reference frame ``i`` instead of a random one.
+
+        Raises:
+            ValueError: ``i`` is not a starting frame (see :meth:`set_reference_frame`).
+        """
+        frame = None if options is None else options.get("frame")
+        if frame is not None:
+            ref = self.reference
+            if not 0 <= int(frame) < ref.n_frames or frame >= ref.clip_end[int(frame)]:
+                raise ValueError(f"options['frame'] = {frame} is not a starting frame (0.."
+                                 f"{ref.n_frames - 1}, not the last frame of a clip)")  # fmt: skip
+        self._reset_frame = frame
+        return super().reset(seed=seed, options=options)
+
     def _reset_task(self) -> None:
-        i = int(self._starts[self.np_random.integers(len(self._starts))])
-        self.set_reference_frame(i, noise=True)
+        frame = getattr(self, "_reset_frame", None)
+        if frame is None:
+            frame = self._starts[self.np_random.integers(len(self._starts))]
+        self.set_reference_frame(int(frame), noise=True)
 
     def _pd_targets_into(
         self, a: np.ndarray, out: np.ndarray, qpos: np.ndarray | None = None

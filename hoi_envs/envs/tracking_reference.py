@@ -10,6 +10,7 @@ runs into the next clip.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -29,6 +30,51 @@ REST_WINDOW: int = 9
 """Frames (0.3 s at 30 Hz) the rest test averages the speed over."""
 GOAL_HORIZON: int = 150
 """The goal frame lies at most this many frames (5 s) ahead."""
+MAX_LIMIT_VIOLATION_RAD: float = 0.1
+"""A clip with a hinge value further than this (rad) outside its joint range is left out: the
+body cannot take the pose (values within it are clipped into the range, as playback does)."""
+FLY_ANKLE_HEIGHT_M: float = 0.3
+"""A clip whose both ankles are above this height (m) for :data:`FLY_FRAMES` frames in a row
+is left out: its root flies (standing ankles are about 8 cm up, a run's flight phase 20 cm)."""
+FLY_FRAMES: int = 6
+"""Frames (0.2 s) both ankles must be above :data:`FLY_ANKLE_HEIGHT_M` for a clip to fly."""
+MAX_ROOT_SPEED_MS: float = 4.0
+"""A clip whose root moves faster than this (m/s, between two frames) is left out."""
+
+
+def reference_problem(
+    name: str, max_violation: float, ankle_z: np.ndarray, root: np.ndarray, fps: float
+) -> str | None:
+    """Why a clip cannot be tracked, or None: the checks of the module's constants.
+
+    Args:
+        name: The clip's name (for the message).
+        max_violation: Largest distance (rad) of a hinge value outside its range.
+        ankle_z: ``(T, 2)`` heights of both ankles.
+        root: ``(T, 3)`` root positions.
+        fps: Frame rate.
+    """
+    if max_violation > MAX_LIMIT_VIOLATION_RAD:
+        return (f"{name}: a hinge value {max_violation:.2f} rad outside its joint range "
+                f"(at most {MAX_LIMIT_VIOLATION_RAD} rad is clipped)")  # fmt: skip
+    run = longest_run(np.all(ankle_z > FLY_ANKLE_HEIGHT_M, axis=1))
+    if run >= FLY_FRAMES:
+        return (f"{name}: the root flies (both ankles above {FLY_ANKLE_HEIGHT_M} m for {run} "
+                "frames)")  # fmt: skip
+    if len(root) > 1:
+        speed = float(np.max(np.linalg.norm(np.diff(root, axis=0), axis=1)) * fps)
+        if speed > MAX_ROOT_SPEED_MS:
+            return f"{name}: the root moves at {speed:.1f} m/s (at most {MAX_ROOT_SPEED_MS})"
+    return None
+
+
+def longest_run(mask: np.ndarray) -> int:
+    """Length of the longest run of True in a 1-D mask."""
+    best = cur = 0
+    for v in np.asarray(mask, bool):
+        cur = cur + 1 if v else 0
+        best = max(best, cur)
+    return best
 
 
 def goal_frames(root_xy: np.ndarray, fps: float, horizon: int = GOAL_HORIZON) -> np.ndarray:
@@ -77,6 +123,7 @@ class ReferenceBank:
         wrist: ``(N, 3)`` right-wrist positions.
         goal: ``(N,)`` per frame the frame where the root next comes to rest
             (:func:`goal_frames`): its root and wrist are the frame's root and wrist targets.
+        rejected: ``(name, reason)`` of the clips left out (:func:`reference_problem`).
         clipped: Hinge values the conversion clipped into the joint limits (all clips).
     """
 
@@ -95,6 +142,7 @@ class ReferenceBank:
     key_rel: np.ndarray
     wrist: np.ndarray
     goal: np.ndarray
+    rejected: tuple[tuple[str, str], ...]
     clipped: int
 
     @property
@@ -118,9 +166,13 @@ class ReferenceBank:
     ) -> ReferenceBank:
         """The bank of ``clips`` on ``model``.
 
+        A clip the body cannot follow (:func:`reference_problem`: a pose outside the joint
+        ranges, a root that flies or jumps) is left out with a warning naming it and why,
+        and listed in :attr:`rejected`.
+
         Raises:
-            ValueError: No clips, a clip of fewer than 2 frames, or a clip whose frame rate is
-                not the policy rate (its name and rate; resample it first).
+            ValueError: No clips (or none left), a clip of fewer than 2 frames, or a clip
+                whose frame rate is not the policy rate (its name and rate; resample it).
         """
         if not clips:
             raise ValueError("a reference bank needs at least one body clip")
@@ -130,7 +182,10 @@ class ReferenceBank:
         data = mujoco.MjData(model)
         parts: dict[str, list[np.ndarray]] = {k: [] for k in ("q", "v", "root", "R", "key",
                                                               "wrist", "end", "goal")}  # fmt: skip
+        ankles = np.array([model.body(a).id for a in ("left_ankle", "right_ankle")])
         starts, clipped, n = [], 0, 0
+        kept: list[str] = []
+        rejected: list[tuple[str, str]] = []
         for clip in clips:
             if abs(clip.fps - POLICY_HZ) > 1e-6:
                 raise ValueError(f"reference clip {clip.name!r} runs at {clip.fps} fps; "
@@ -139,22 +194,37 @@ class ReferenceBank:
                 raise ValueError(f"reference clip {clip.name!r} has {clip.n_frames} frame(s); "
                                  "tracking needs at least 2")  # fmt: skip
             conv = to_qpos(clip, model)
-            clipped += int(conv.n_clipped)
             q = conv.qpos
-            parts["q"].append(q)
-            parts["v"].append(finite_difference_qvel(model, q, 1.0 / clip.fps))
+            frames: dict[str, list[np.ndarray]] = {k: [] for k in ("root", "R", "key", "wrist",
+                                                                   "ankles")}  # fmt: skip
             for t in range(len(q)):
                 data.qpos[:] = q[t]
                 mujoco.mj_kinematics(model, data)
-                parts["root"].append(data.xpos[rid].copy())
-                parts["R"].append(data.xmat[rid].reshape(3, 3).copy())
-                parts["key"].append(data.xpos[keys].copy())
-                parts["wrist"].append(data.xpos[wid].copy())
-            rid_xy = np.array(parts["root"][-len(q) :])[:, :2]
-            parts["goal"].append(n + goal_frames(rid_xy, clip.fps))
+                frames["root"].append(data.xpos[rid].copy())
+                frames["R"].append(data.xmat[rid].reshape(3, 3).copy())
+                frames["key"].append(data.xpos[keys].copy())
+                frames["wrist"].append(data.xpos[wid].copy())
+                frames["ankles"].append(data.xpos[ankles, 2].copy())
+            root_c = np.array(frames["root"])
+            problem = reference_problem(clip.name, conv.max_violation,
+                                        np.array(frames["ankles"]), root_c, clip.fps)  # fmt: skip
+            if problem is not None:
+                warnings.warn(f"reference clip left out: {problem}", stacklevel=2)
+                rejected.append((clip.name, problem))
+                continue
+            kept.append(clip.name)
+            clipped += int(conv.n_clipped)
+            parts["q"].append(q)
+            parts["v"].append(finite_difference_qvel(model, q, 1.0 / clip.fps))
+            for k in ("root", "R", "key", "wrist"):
+                parts[k] += frames[k]
+            parts["goal"].append(n + goal_frames(root_c[:, :2], clip.fps))
             starts.append(n)
             n += len(q)
             parts["end"].append(np.full(len(q), n - 1))
+        if not kept:
+            reasons = "; ".join(r for _, r in rejected)
+            raise ValueError(f"no reference clip can be tracked: {reasons}")
         qpos, qvel = np.concatenate(parts["q"]), np.concatenate(parts["v"])
         root = np.array(parts["root"])
         H = heading_matrix(np.array(parts["R"]))
@@ -163,7 +233,7 @@ class ReferenceBank:
         # faces -y at zero heading), so forward is -H[:, :, 1].
         forward = -H[:, :, 1]
         return cls(
-            names=tuple(c.name for c in clips),
+            names=tuple(kept),
             starts=np.array(starts),
             clip_end=np.concatenate(parts["end"]),
             qpos=qpos,
@@ -178,5 +248,6 @@ class ReferenceBank:
             key_rel=relative_key_positions(key_pos, root, H),
             wrist=np.array(parts["wrist"]),
             goal=np.concatenate(parts["goal"]),
+            rejected=tuple(rejected),
             clipped=clipped,
         )

@@ -32,6 +32,7 @@ Retargeting (rotations only; segment lengths are ours):
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from types import MappingProxyType
@@ -77,6 +78,21 @@ OTHER_CLIPS: Final = MappingProxyType(
     }
 )
 """DeepMimic clips :func:`retarget` handles that are not in the default library."""
+
+WALKER_CLIPS: Final = MappingProxyType(
+    {
+        "forward": ("walker/0walk_forward.txt", 4, True),
+        "turn_left0": ("walker/turn_left0.txt", 4, True),
+        "turn_left1": ("walker/turn_left1.txt", 4, True),
+        "turn_right0": ("walker/turn_right0.txt", 4, True),
+        "turn_right1": ("walker/turn_right1.txt", 4, True),
+    }
+)
+"""``pybullet_data``'s DeepMimic walking and turning cycles (the ``walker`` folder, the
+humanoid's format, zlib licence), looped 4 times: the motion library's ``walk`` group holds
+them beside the procedural walks (:func:`generate_walker_clips`). Measured: 4.9 s each,
+foot skating 24-34 % (the default ``walk``: 26 %), no penetration or clipped values but 12
+in ``turn_right0``; the turns curve 90-180 degrees over 2-5 m."""
 
 DM_HIP_HEIGHT: Final[float] = (1.686184 + 1.639480 + 0.2) / 4.0
 """Hip height (m) of DeepMimic's humanoid standing straight: thigh + shank + ankle-to-sole,
@@ -223,7 +239,7 @@ def retarget(name: str, fps: float = DEFAULT_FPS) -> tuple[MotionClip, int]:
     """
     from hoi_envs.motion.rig import BodyRig, body_joint_rot
 
-    file, repeats, every_frame = {**DEEPMIMIC_CLIPS, **OTHER_CLIPS}[name]
+    file, repeats, every_frame = {**DEEPMIMIC_CLIPS, **OTHER_CLIPS, **WALKER_CLIPS}[name]
     frames, loops = read_frames(motions_dir() / file)
     root_pos, root_rot, joints = retarget_frames(frames)
     if loops:
@@ -372,3 +388,19 @@ def generate_deepmimic_clips(fps: float = DEFAULT_FPS) -> list[tuple[MotionClip,
         for name, (file, _, _) in DEEPMIMIC_CLIPS.items()
         if (motions_dir() / file).exists()
     ]
+
+
+def generate_walker_clips(fps: float = DEFAULT_FPS) -> list[tuple[MotionClip, int]]:
+    """The :data:`WALKER_CLIPS` present in the installed ``pybullet_data``.
+
+    The clips are named ``walk_deepmimic_<name>`` (the ``walk`` group's names).
+
+    Returns:
+        ``(clip, n_clipped)`` pairs (see :func:`retarget`).
+    """
+    out = []
+    for name, (file, _, _) in WALKER_CLIPS.items():
+        if (motions_dir() / file).exists():
+            clip, n = retarget(name, fps)
+            out.append((dataclasses.replace(clip, name=f"walk_deepmimic_{name}"), n))
+    return out

@@ -15,8 +15,10 @@ Groups of clips, generated in this order (the hand prior waits for the first):
   ``grasp_`` name, ``python -m hoi_envs.motion list --group grasp``). Its index also lists
   the references that got no clip, with the reason.
 * ``walk`` -- goal-directed walks: turns on the spot, curved walks to targets 0.4-1.8 m away
-  in any direction, stops, sometimes a reach at the end (:mod:`hoi_envs.motion.walk_clips`);
-  category ``body``. The reference motions of the motion tracker (``BodyTracking-v0``);
+  in any direction, stops, sometimes a reach at the end (:mod:`hoi_envs.motion.walk_clips`),
+  and the DeepMimic walking and turning cycles of ``pybullet_data``'s ``walker`` folder
+  (zlib licence, retargeted: :data:`~hoi_envs.motion.deepmimic.WALKER_CLIPS`); category
+  ``body``. The reference motions of the motion tracker (``BodyTracking-v0``);
   about 25 s to build, so, like ``grasp``, built and listed only when asked for by name
   (clips named ``walk_...``).
 
@@ -77,7 +79,7 @@ _GRASP_SOURCES: Final = (
 )
 """Further sources the grasp group depends on (its index file name carries their hash)."""
 
-_WALK_SOURCES: Final = ("hoi_envs/motion/walk_clips.py",)
+_WALK_SOURCES: Final = ("hoi_envs/motion/walk_clips.py", "hoi_envs/motion/deepmimic.py")
 """Further sources the walk group depends on (its index file name carries their hash)."""
 
 _GENERATOR_SOURCES: Final = (
@@ -194,17 +196,21 @@ def _generate_default(group: str) -> tuple[list[MotionClip], dict[str, dict[str,
         return clips, {c.name: hand_clip_quality(c) for c in clips}
     from hoi_envs.motion.quality import body_clip_quality
 
-    if group in ("body", WALK_GROUP):
-        if group == "body":
-            from hoi_envs.motion.body_clips import generate_body_clips as generate
-        else:
-            from hoi_envs.motion.walk_clips import generate_walk_clips
+    if group == "body":
+        from hoi_envs.motion.body_clips import generate_body_clips
 
-            def generate():
-                return generate_walk_clips(walk_clip_count())
-
-        clips = generate()
+        clips = generate_body_clips()
         return clips, {c.name: body_clip_quality(c) for c in clips}
+    if group == WALK_GROUP:
+        from hoi_envs.motion.deepmimic import generate_walker_clips
+        from hoi_envs.motion.walk_clips import generate_walk_clips
+
+        clips = generate_walk_clips(walk_clip_count())
+        quality = {c.name: body_clip_quality(c) for c in clips}
+        for c, n in generate_walker_clips():
+            clips.append(c)
+            quality[c.name] = {**body_clip_quality(c), "retarget_clipped": float(n)}
+        return clips, quality
     from hoi_envs.motion.deepmimic import generate_deepmimic_clips
 
     pairs = generate_deepmimic_clips()

@@ -110,12 +110,12 @@ def test_tracker_report_beside_baselines(tracker_run):
     from hoi_agents.cli.report import report
 
     res = report(tracker_run, episodes=2, seed=5)
-    assert res["kind"] == "tracker" and res["seed"] == 5
+    assert res["kind"] == "tracker" and res["seed"] == 5 and len(set(res["clips"])) == 2
     for row in ("prior", "zero_action", "random_action"):
         r = res[row]
         shares = r["completion_share"] + r["fall_share"] + r["off_reference_share"]
         assert shares == pytest.approx(1.0)
-        assert 0 < r["mean_episode_s"] <= 10 and r["tracking_error_m"] >= 0
+        assert 0 < r["followed_s"] <= r["clip_s"] + 1e-9 and r["tracking_error_m"] >= 0
         assert "root_reach_share" in r and "foot_skating" in r
     with pytest.raises(ValueError, match="motion tracker"):
         report(tracker_run, episodes=1, env_overrides={"reset_noise": 0.0})

@@ -164,6 +164,8 @@ def test_bad_arguments_name_what_is_valid():
         BodyTrackingEnv(clips=("hand",))
     with pytest.raises(ValueError, match="neither a body clip group"):
         BodyTrackingEnv(clips=("no_such_clip",))
+    with pytest.raises(ValueError, match="action_mode"):
+        BodyTrackingEnv(action_mode="teacher")
     with pytest.raises(ValueError, match="residual_scale"):
         BodyTrackingEnv(residual_scale=0.0)
     with pytest.raises(ValueError, match="hand clip"):
@@ -180,3 +182,58 @@ def test_walk_group_count_variable(monkeypatch):
     assert library.walk_clip_count() == 3
     monkeypatch.delenv(library.WALK_CLIPS_ENV_VAR)
     assert library.walk_clip_count() == 160
+
+
+def test_own_clip_files_are_tracked_at_the_policy_rate(tmp_path):
+    from hoi_envs.envs.body_tracking import tracking_clips
+    from hoi_envs.motion.clip import resample, save_npz
+    from hoi_envs.motion.library import load_clip
+
+    clip = resample(load_clip("body_walk_00"), 60.0)  # a user's 60 fps import
+    path = tmp_path / "my_walk.npz"
+    save_npz(clip, path)
+    (got,) = tracking_clips([str(path)])
+    assert got.fps == 30.0 and got.n_frames == pytest.approx(clip.n_frames / 2, abs=1)
+    walks = tracking_clips(["walk"])
+    assert [c.name for c in walks][-5:] == [
+        "walk_deepmimic_forward", "walk_deepmimic_turn_left0", "walk_deepmimic_turn_left1",
+        "walk_deepmimic_turn_right0", "walk_deepmimic_turn_right1",
+    ]  # fmt: skip
+    with pytest.raises(ValueError, match=r"nor a clip \.npz file"):
+        tracking_clips(["walk_nowhere"])
+
+
+def test_clips_the_body_cannot_follow_are_named_and_left_out(env):
+    import dataclasses
+
+    from hoi_envs.envs.tracking_reference import ReferenceBank, reference_problem
+    from hoi_envs.motion.library import load_clip
+
+    ok = np.full((20, 2), 0.08), np.zeros((20, 3))
+    assert reference_problem("a", 0.0, *ok, 30.0) is None
+    assert "outside its joint range" in reference_problem("a", 0.3, *ok, 30.0)
+    flying = np.full((20, 2), 0.5)
+    assert "the root flies" in reference_problem("a", 0.0, flying, ok[1], 30.0)
+    fast = np.column_stack([np.arange(20) * 0.2, np.zeros(20), np.zeros(20)])  # 6 m/s
+    assert "6.0 m/s" in reference_problem("a", 0.0, ok[0], fast, 30.0)
+    idle = load_clip("body_idle_00")
+    up = idle.root_pos + np.array([0.0, 0.0, 1.0])
+    lifted = dataclasses.replace(idle, name="lifted", root_pos=up)
+    with pytest.warns(UserWarning, match="lifted: the root flies"):
+        bank = ReferenceBank.build(env.model, [idle, lifted], env.actuator_qpos_index,
+                                   ("head",))  # fmt: skip
+    assert bank.names == ("body_idle_00",) and bank.rejected[0][0] == "lifted"
+    with pytest.warns(UserWarning), pytest.raises(ValueError, match="no reference clip"):
+        ReferenceBank.build(env.model, [lifted], env.actuator_qpos_index, ("head",))
+
+
+def test_goal_frames_are_where_a_walk_stops():
+    from hoi_envs.envs.tracking_reference import goal_frames
+
+    # 1 s standing, 2 s walking at 0.75 m/s, 2 s standing (30 Hz).
+    x = np.concatenate([np.zeros(30), np.linspace(0, 1.5, 60), np.full(60, 1.5)])
+    goal = goal_frames(np.column_stack([x, np.zeros_like(x)]), 30.0)
+    stop = goal[0]
+    assert 85 <= stop <= 95  # the walk's end (the speed filter spans 0.3 s)
+    assert np.all(goal[:80] == stop)  # standing before and walking: the same place of rest
+    assert goal[-1] == len(x) - 1 and goal[120] == len(x) - 1  # no walk follows: the end
