@@ -67,6 +67,10 @@ class EnvConfig:
     """Processes stepping the envs (``n_envs`` split evenly over them), i.e. the cores the run
     may use: with more than one, the discriminator update also runs beside the PPO update."""
 
+    backend: str = "mujoco_batch"
+    """Physics engine of ``vec_env: batched`` (:data:`hoi_envs.batched.BACKENDS`):
+    ``mujoco_batch`` (MuJoCo C on ``n_workers`` threads), ``mujoco_warp:cuda`` or
+    ``mujoco_warp:cpu`` (MuJoCo Warp on that device; ``pip install 'hoi[warp]'``)."""
     teacher: str | None = None
     """A trained motion tracker (checkpoint, run directory or shipped folder) whose actions
     label every step (``info["drive_action"]``) of a ``BodyTracking-v0`` env in
@@ -80,6 +84,12 @@ class EnvConfig:
             )
         if self.vec_env not in VEC_ENVS:
             raise ValueError(f"env.vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
+        from hoi_envs.batched.worlds import DEFAULT_BACKEND, check_backend
+
+        check_backend(self.backend)
+        if self.backend != DEFAULT_BACKEND and self.vec_env != "batched":
+            raise ValueError(f"env.backend {self.backend!r} steps the batched core: it needs "
+                             f"env.vec_env: batched, got {self.vec_env!r}")  # fmt: skip
 
 
 @dataclass(frozen=True)

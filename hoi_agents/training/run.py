@@ -37,7 +37,7 @@ def build_vec_env(cfg: RunConfig) -> VecEnv:
         from hoi_envs.batched import make_batched_vec_env
 
         return make_batched_vec_env(e.id, e.n_envs, n_threads=e.n_workers, seed=cfg.seed,
-                                    env_kwargs=dict(e.kwargs))  # fmt: skip
+                                    env_kwargs=dict(e.kwargs), backend=e.backend)  # fmt: skip
     hoi_make = getattr(importlib.import_module("hoi_envs"), "make_vec_env", None)
     if hoi_make is not None:
         return hoi_make(e.id, e.n_envs, n_workers=e.n_workers, seed=cfg.seed,

@@ -1,7 +1,8 @@
 """The batched simulation core: one object steps ``n`` worlds of a skill-prior env together.
 
 * :mod:`~hoi_envs.batched.worlds`: ``n`` worlds of one MuJoCo model stepped by one call on a
-  C thread pool (:data:`~hoi_envs.batched.worlds.BACKENDS`);
+  C thread pool, or by MuJoCo Warp on a GPU or Warp's CPU device
+  (:mod:`~hoi_envs.batched.warp_worlds`); :data:`~hoi_envs.batched.worlds.BACKENDS`;
 * :mod:`~hoi_envs.batched.tasks`: a step's features, rewards, terminations and targets for all
   worlds as arrays, from the environments' own definitions;
 * :mod:`~hoi_envs.batched.vec_env`: the SB3 ``VecEnv`` over them (auto-reset, time limit,
@@ -18,7 +19,7 @@ from hoi_envs.batched.vec_env import (
     BatchedVecEnv,
     make_batched_vec_env,
 )
-from hoi_envs.batched.worlds import BACKENDS, DEFAULT_BACKEND
+from hoi_envs.batched.worlds import BACKENDS, DEFAULT_BACKEND, WARP_BACKEND, check_backend
 
-__all__ = ["BACKENDS", "BATCHED_ENV_IDS", "CONFIG_ATTRS", "DEFAULT_BACKEND", "BatchedVecEnv",
-           "make_batched_vec_env"]  # fmt: skip
+__all__ = ["BACKENDS", "BATCHED_ENV_IDS", "CONFIG_ATTRS", "DEFAULT_BACKEND", "WARP_BACKEND",
+           "BatchedVecEnv", "check_backend", "make_batched_vec_env"]  # fmt: skip

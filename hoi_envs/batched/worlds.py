@@ -1,4 +1,4 @@
-"""``n`` worlds of one MuJoCo model stepped together on a C thread pool.
+"""``n`` worlds of one MuJoCo model stepped together, and the switch between the backends.
 
 :class:`MujocoBatchWorlds` keeps one ``MjData`` per world inside a :class:`mujoco.batch.Batch`
 (``persistent=True``) and steps all of them with one call on ``nthread`` threads (the caller's
@@ -13,26 +13,78 @@ rows (``mjSTATE_INTEGRATION``); :meth:`~MujocoBatchWorlds.flat_state` concatenat
 derived arrays a task reads into ``(n, L)`` rows, the layout of a copying
 :class:`~hoi_envs.envs.frame.StateFrame`.
 
-:data:`BACKENDS` names the engines :func:`make_worlds` builds.
+:data:`BACKENDS` names the engines :func:`make_worlds` builds: this module's C thread pool and
+MuJoCo Warp (:class:`~hoi_envs.batched.warp_worlds.WarpWorlds`) on a named Warp device. Both
+offer the interface of :class:`Worlds`.
 """
 
 from __future__ import annotations
+
+import re
+from typing import Protocol
 
 import mujoco
 import mujoco.batch
 import numpy as np
 
-__all__ = ["BACKENDS", "DEFAULT_BACKEND", "MujocoBatchWorlds", "check_backend", "make_worlds",
-           "state_row"]  # fmt: skip
+__all__ = ["BACKENDS", "DEFAULT_BACKEND", "WARP_BACKEND", "MujocoBatchWorlds", "Worlds",
+           "backend_device", "check_backend", "make_worlds", "state_row"]  # fmt: skip
 
-BACKENDS: tuple[str, ...] = ("mujoco_batch",)
-"""Engines of :func:`make_worlds`: ``"mujoco_batch"`` (:mod:`mujoco.batch`, CPU threads)."""
+WARP_BACKEND: str = "mujoco_warp"
+"""The prefix of the MuJoCo Warp backends: ``"mujoco_warp:<Warp device>"``."""
+BACKENDS: tuple[str, ...] = ("mujoco_batch", f"{WARP_BACKEND}:cuda", f"{WARP_BACKEND}:cpu")
+"""Engines of :func:`make_worlds`.
+
+* ``"mujoco_batch"``: MuJoCo C, :mod:`mujoco.batch` on CPU threads (:class:`MujocoBatchWorlds`);
+* ``"mujoco_warp:cuda"``: MuJoCo Warp on Warp's default CUDA device (``"mujoco_warp:cuda:<k>"``
+  names device ``k``);
+* ``"mujoco_warp:cpu"``: MuJoCo Warp on Warp's CPU device (one thread; for tests and
+  machines without a GPU).
+
+The device is part of the name, not a separate argument, so that one string (a config field,
+a command-line value) selects the engine completely, and a bare ``"mujoco_warp"`` that would
+pick whichever device Warp finds is no valid name: a run asked for the GPU never steps on the
+CPU unnoticed.
+"""
 DEFAULT_BACKEND: str = "mujoco_batch"
 """The backend :func:`make_worlds` callers get by default."""
+_WARP_NAME = re.compile(rf"{WARP_BACKEND}:(cpu|cuda(?::\d+)?)")
 
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION.value
 _VEL = mujoco.mjtStage.mjSTAGE_VEL.value
 _NONE = mujoco.mjtStage.mjSTAGE_NONE.value
+
+
+class Worlds(Protocol):
+    """What the batched core uses of its worlds (every backend's class offers it)."""
+
+    model: mujoco.MjModel
+    n: int
+    frame_skip: int
+    qpos: np.ndarray
+    """``(n, nq)`` positions after the last step or load."""
+    qvel: np.ndarray
+    """``(n, nv)`` velocities after the last step or load."""
+    ctrl: np.ndarray
+    """``(n, nu)`` controls, written by the caller before :meth:`step`."""
+
+    def step(self) -> None:
+        """Every world ``frame_skip`` substeps with its ``ctrl``, then its kinematics."""
+
+    def flat_state(self) -> np.ndarray:
+        """``(n, L)`` the derived fields of every world, concatenated."""
+
+    def new_warnings(self) -> np.ndarray:
+        """``(n,)`` whether a world raised a warning since the last call or load."""
+
+    def state_rows(self) -> np.ndarray:
+        """``(n, nstate)`` every world's ``mjSTATE_INTEGRATION`` row."""
+
+    def load(self, ids: np.ndarray, states: np.ndarray) -> None:
+        """Start worlds ``ids`` (sorted) from ``mjSTATE_INTEGRATION`` rows ``states``."""
+
+    def close(self) -> None:
+        """Free the worlds."""
 
 
 class MujocoBatchWorlds:
@@ -123,15 +175,31 @@ class MujocoBatchWorlds:
         self._fields = []
 
 
+def backend_device(backend: str) -> str | None:
+    """The Warp device a backend name selects; None for ``"mujoco_batch"``.
+
+    ``"mujoco_warp:cpu"`` gives ``"cpu"``, ``"mujoco_warp:cuda:1"`` gives ``"cuda:1"``.
+
+    Raises:
+        ValueError: An unknown backend (:func:`check_backend`).
+    """
+    check_backend(backend)
+    return None if backend == "mujoco_batch" else backend.partition(":")[2]
+
+
 def check_backend(backend: str) -> None:
-    """Nothing for a name of :data:`BACKENDS`.
+    """Nothing for a name of :data:`BACKENDS` (or ``"mujoco_warp:cuda:<k>"``).
+
+    Only the name is checked: whether MuJoCo Warp is installed and the device present is
+    checked when the worlds are built (:func:`make_worlds`).
 
     Raises:
         ValueError: An unknown backend, naming it and the valid ones.
     """
-    if backend not in BACKENDS:
+    if backend != "mujoco_batch" and not _WARP_NAME.fullmatch(str(backend)):
         raise ValueError(
-            f"unknown batched backend {backend!r}; valid: {', '.join(map(repr, BACKENDS))}"
+            f"unknown batched backend {backend!r}; valid: {', '.join(map(repr, BACKENDS))} "
+            f"(or '{WARP_BACKEND}:cuda:<k>' for CUDA device k)"
         )
 
 
@@ -142,14 +210,26 @@ def make_worlds(
     nthread: int,
     fields: tuple[str, ...],
     frame_skip: int,
-) -> MujocoBatchWorlds:
+) -> Worlds:
     """The worlds of a named backend (:data:`BACKENDS`).
 
+    ``nthread`` is the C thread pool's size; the MuJoCo Warp backends do not use it (Warp runs
+    CPU kernels on one thread and CUDA kernels on the GPU) but check it alike.
+
     Raises:
-        ValueError: An unknown backend (:func:`check_backend`).
+        ValueError: An unknown backend (:func:`check_backend`), ``n`` or ``nthread`` below 1,
+            an unknown field, or an absent Warp device.
+        ModuleNotFoundError: A MuJoCo Warp backend without ``mujoco_warp``/``warp`` installed.
+        NotImplementedError: A model MuJoCo Warp cannot step (naming the feature).
     """
-    check_backend(backend)
-    return MujocoBatchWorlds(model, n, nthread, fields, frame_skip)
+    device = backend_device(backend)
+    if device is None:
+        return MujocoBatchWorlds(model, n, nthread, fields, frame_skip)
+    if nthread < 1:
+        raise ValueError(f"the batched core needs nthread >= 1, got {nthread}")
+    from hoi_envs.batched.warp_worlds import WarpWorlds
+
+    return WarpWorlds(model, n, device, fields, frame_skip)
 
 
 def state_row(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:

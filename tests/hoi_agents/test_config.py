@@ -75,10 +75,16 @@ def test_presets_list_only_overrides():
     paper = {"hand": load_config("hand_paper"), "body": load_config("body_paper")}
     # The paper hand preset is the defaults with the grasp clips as its demo motions.
     grasp = {"demo_source_factory": "hoi_envs.motion.demo:hand_grasp_demo_source",
-             "env": {"kwargs": {"reference_poses": "synergy+grasp"}}}  # fmt: skip
+             "env": {"kwargs": {"reference_poses": "synergy+grasp"}, "vec_env": "batched",
+                     "backend": "mujoco_warp:cuda"}}  # fmt: skip
     assert paper["hand"].replace(name="x") == RunConfig(name="x").replace(**grasp)
     assert paper["body"].disc.cond_dim == 6  # t_b, t_h
     assert paper["body"].env.kwargs["pd_reference"] == "limits_centre"
+    assert paper["body"].env.backend == "mujoco_warp:cuda" == paper["hand"].env.backend
+    with pytest.raises(ValueError, match=r"needs env\.vec_env: batched"):
+        load_config("body_cpu").replace(env={"backend": "mujoco_warp:cpu"})
+    with pytest.raises(ValueError, match="mujoco_batch"):
+        load_config("body_cpu").replace(env={"vec_env": "batched", "backend": "warp"})
 
 
 def test_cpu_presets():

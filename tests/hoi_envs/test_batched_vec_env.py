@@ -8,7 +8,7 @@ import pytest
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from hoi_envs.batched import BACKENDS, BatchedVecEnv, make_batched_vec_env
+from hoi_envs.batched import BACKENDS, DEFAULT_BACKEND, BatchedVecEnv, make_batched_vec_env
 from hoi_envs.batched.worlds import state_row
 from hoi_envs.envs.frame import FrameProduct, StateFrame
 from hoi_envs.vector import make_vec_env
@@ -173,7 +173,7 @@ def test_attributes_and_wrappers():
 def test_bad_input_is_refused():
     with pytest.raises(ValueError, match=r"'warp'.*'mujoco_batch'"):
         make_batched_vec_env(HAND, 2, backend="warp")
-    assert BACKENDS == ("mujoco_batch",)
+    assert BACKENDS[0] == DEFAULT_BACKEND == "mujoco_batch"
     with pytest.raises(ValueError, match=r"HandPrior-v0, BodyPrior-v0; got .*FullBodyGrasp"):
         make_batched_vec_env("hoi_envs:FullBodyGrasp-v0", 2)
     with pytest.raises(ValueError, match="external drive"):
