@@ -210,10 +210,7 @@ def body_walk_demo_source(kind: str, history_len: int = 1) -> MotionDemoSource:
     Raises:
         ValueError: ``kind`` is not ``"body"``.
     """
-    if kind != "body":
-        raise ValueError(f"body_walk_demo_source serves the body prior only, got kind {kind!r}")
-    names, feats, seconds = clip_features(kind, WALK_DEMO_GROUPS)
-    return MotionDemoSource(feats, history_len, names, build_seconds=seconds)
+    return _groups_demo_source(kind, "body", WALK_DEMO_GROUPS, history_len)
 
 
 def hand_grasp_demo_source(kind: str, history_len: int = 1) -> MotionDemoSource:
@@ -225,7 +222,15 @@ def hand_grasp_demo_source(kind: str, history_len: int = 1) -> MotionDemoSource:
     Raises:
         ValueError: ``kind`` is not ``"hand"``.
     """
-    if kind != "hand":
-        raise ValueError(f"hand_grasp_demo_source serves the hand prior only, got kind {kind!r}")
-    names, feats, seconds = clip_features(kind, GRASP_DEMO_GROUPS)
+    return _groups_demo_source(kind, "hand", GRASP_DEMO_GROUPS, history_len)
+
+
+def _groups_demo_source(
+    kind: str, serves: str, groups: tuple[str, ...], history_len: int
+) -> MotionDemoSource:
+    """The demo sampler of ``groups`` for the prior ``serves``; an error for another kind."""
+    if kind != serves:
+        raise ValueError(f"the demo source over {'+'.join(groups)} serves the {serves} prior "
+                         f"only, got kind {kind!r}")  # fmt: skip
+    names, feats, seconds = clip_features(kind, groups)
     return MotionDemoSource(feats, history_len, names, build_seconds=seconds)

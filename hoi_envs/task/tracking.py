@@ -19,24 +19,16 @@ from typing import Final
 
 import numpy as np
 
+from smplx_assets.humanoid.skeleton import KEY_BODY_JOINTS
+
 TRACK_HORIZON: Final[tuple[int, ...]] = (1, 5, 15)
 """Reference frames ahead (at 30 Hz: 1/30, 1/6 and 1/2 s) whose root, heading and key-body
 pose the tracker observes (ours; PHC observes the next frame only, a walk's turn needs a
 look ahead)."""
-TRACK_KEY_BODIES: Final[tuple[str, ...]] = (
-    "head",
-    "left_elbow",
-    "right_elbow",
-    "left_wrist",
-    "right_wrist",
-    "left_knee",
-    "right_knee",
-    "left_ankle",
-    "right_ankle",
-)
-"""Bodies whose positions the tracker observes and the reward's key-body term compares
-(hands, feet and the joints between them and the trunk; DeepMimic's end effectors are the
-hands and feet)."""
+TRACK_KEY_BODIES: Final[tuple[str, ...]] = ("head", *KEY_BODY_JOINTS[:8])
+"""Bodies whose positions the tracker observes and the reward's key-body term compares: the
+head and the discriminator's key joints up to the ankles (elbows, wrists, knees, ankles; the
+ankles stand for the feet). DeepMimic's end effectors are the hands and feet."""
 
 
 @dataclass(frozen=True)

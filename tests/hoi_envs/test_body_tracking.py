@@ -237,3 +237,13 @@ def test_goal_frames_are_where_a_walk_stops():
     assert 85 <= stop <= 95  # the walk's end (the speed filter spans 0.3 s)
     assert np.all(goal[:80] == stop)  # standing before and walking: the same place of rest
     assert goal[-1] == len(x) - 1 and goal[120] == len(x) - 1  # no walk follows: the end
+
+
+def test_walk_demo_source_holds_the_walks():
+    from hoi_envs.motion.demo import body_walk_demo_source
+
+    src = body_walk_demo_source("body", 1)
+    assert sum(n.startswith("walk_") for n in src.names) == 4 + 5  # HOI_WALK_CLIPS=4
+    assert src.sample(3, np.random.default_rng(0)).shape == (3, 2 * src.feat_dim)
+    with pytest.raises(ValueError, match="serves the body prior"):
+        body_walk_demo_source("hand", 1)
