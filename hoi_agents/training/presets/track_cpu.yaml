@@ -1,8 +1,8 @@
 # The motion tracker (BodyTracking-v0) on the library's goal-directed walks and default body
-# clips (its default reference set): the first stage
-# of the tracking-first route to a walking body prior (the tracker then teaches the latent
-# body prior). Plain PPO on the imitation reward: no discriminator, no encoder (the run's
-# 1-d latent is an unused input the trainers' latent wrapper always appends).
+# clips (its default reference set): the first stage of the tracking-first route to a walking
+# body prior (the tracker then teaches the latent body prior, preset body_walk_cpu). Plain
+# PPO on the imitation reward: no discriminator, no encoder (the run's 1-d latent is an
+# unused input the trainers' latent wrapper always appends).
 name: track_cpu
 kind: body
 # 16 envs on two worker processes, one per core.
@@ -21,6 +21,9 @@ ppo:
   vf_net_arch: [512, 256]
 policy: {action_head_gain: 0.1}
 latent: {dim: 1, steps_max: 30}
+# The discriminator is not trained (task_reward_only) but stored in every checkpoint: a tiny
+# one keeps the checkpoints small (the paper's 1024-1024-512 one is 7 MB with its optimiser).
+disc: {hidden: [16, 16, 16]}
 rewards: {task: 1.0, task_reward_only: true}
 total_steps: 20000000
 best_metric: rollout/ep_len_mean
