@@ -366,9 +366,9 @@ def report(
     is_run = run_dir.is_dir() and (run_dir / "logs").is_dir()
     prior = load_prior(latest_checkpoint(run_dir) if latest and is_run else spec)
     if is_tracker(prior):
-        if env_overrides or grasp_test:
+        if env_overrides:
             raise ValueError(f"{prior.source} is a motion tracker: its report takes no env "
-                             "overrides or grasp test")  # fmt: skip
+                             "overrides")  # fmt: skip
         res = tracker_report(prior, episodes=episodes, seed=seed)
     elif prior.kind == "hand":
         if env_overrides:

@@ -7,10 +7,12 @@ calls :func:`resume_training`. Both train with :func:`hoi_agents.training.run_lo
 from __future__ import annotations
 
 import importlib
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import torch as th
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
@@ -142,6 +144,28 @@ def training_settings(cfg: RunConfig) -> dict[str, Any]:
     }
 
 
+def apply_fixed_sigma(model: AdversarialPPO, cfg: RunConfig) -> bool:
+    """Set a resumed model's constant log sigma to the config's ``ppo.log_std_init``.
+
+    With ``ppo.fixed_log_std`` the policy's sigma never trains, so the config's value is the
+    one the run means: a run folder seeded with a checkpoint and a config with another
+    ``log_std_init`` continues with that sigma (e.g. a tracker's exploration lowered for a
+    second stage). Returns whether the value changed (it never does for a run resumed with
+    its own config).
+    """
+    log_std = getattr(model.policy, "log_std", None)
+    if not cfg.ppo.fixed_log_std or log_std is None:
+        return False
+    target = float(cfg.ppo.log_std_init)
+    if bool(th.all(log_std.detach() == target)):
+        return False
+    with th.no_grad():
+        log_std.fill_(target)
+    print(f"log sigma set to the config's {target} (fixed sigma {math.exp(target):.4f})",
+          flush=True)  # fmt: skip
+    return True
+
+
 def run_training(
     cfg: RunConfig, out: str | Path = "runs", progress_bar: bool = True
 ) -> tuple[AdversarialPPO, Path]:
@@ -195,6 +219,7 @@ def resume_training(
         else:
             model = load_checkpoint(ckpt, env=env, demo_source=demo_source, device=cfg.device,
                                     **training_settings(cfg))  # fmt: skip
+            apply_fixed_sigma(model, cfg)
         learn(model, cfg, run_dir, resumed=ckpt is not None, progress_bar=progress_bar)
     finally:
         env.close()

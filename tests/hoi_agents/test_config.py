@@ -25,7 +25,7 @@ def test_all_presets_load():
         f"{k}_{lvl}" for k in ("hand", "body", "hoi") for lvl in ("smoke", "cpu", "paper")
     } | {"hoi_cpu_clone", "body_cpu_external", "body_cpu_reach", "hand_cpu_div", "body_cpu_track",
            "body_cpu_reach_bc", "body_cpu_reach_bc_dense", "track_cpu", "track_smoke",
-           "body_walk_cpu"}  # fmt: skip
+           "track_cpu_fine", "body_walk_cpu"}  # fmt: skip
     for name in preset_names():
         cfg = load_config(name)
         kind = name.split("_")[0]

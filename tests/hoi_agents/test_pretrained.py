@@ -37,3 +37,16 @@ def test_shipped_prior_acts(kind, env_id):
 def test_prior_path_errors():
     with pytest.raises(ValueError, match="kind"):
         prior_path("foot")
+
+
+def test_shipped_tracker_follows_its_reference_better_than_zero_action():
+    """The shipped motion tracker (``track_cpu``): loads, acts, and its report says it follows."""
+    tracker = load_prior("track_cpu")
+    assert tracker.train_env_id == "hoi_envs:BodyTracking-v0" and tracker.latent_dim == 1
+    env = tracker.make_env()
+    obs, _ = env.reset(seed=0)
+    action = tracker(obs, np.array([1.0]))
+    assert action.shape == (57,) and np.all(np.abs(action) <= 1.0)
+    report = json.loads((PRETRAINED_DIR / "track_cpu" / "report.json").read_text())
+    assert report["kind"] == "tracker"
+    assert report["prior"]["followed_s"] > 2 * report["zero_action"]["followed_s"]

@@ -119,3 +119,34 @@ def test_tracker_report_beside_baselines(tracker_run):
         assert "root_reach_share" in r and "foot_skating" in r
     with pytest.raises(ValueError, match="motion tracker"):
         report(tracker_run, episodes=1, env_overrides={"reset_noise": 0.0})
+
+
+def test_report_cli_measures_a_tracker(tracker_run, tmp_path):
+    import json
+
+    from hoi_agents.cli.report import main
+
+    out = tmp_path / "r.json"
+    assert main([str(tracker_run), "--episodes", "1", "--out", str(out)]) == 0
+    assert json.loads(out.read_text())["kind"] == "tracker"
+
+
+def test_resume_with_another_fixed_sigma_sets_it(tracker_run, tmp_path):
+    import math
+    import shutil
+
+    from hoi_agents.training.checkpoint import latest_checkpoint
+    from hoi_agents.training.config_files import dump_config
+    from hoi_agents.training.run import resume_training
+
+    ckpt = latest_checkpoint(tracker_run)
+    run = tmp_path / "fine-000"
+    (run / "checkpoints").mkdir(parents=True)
+    shutil.copy(ckpt, run / "checkpoints" / ckpt.name)
+    cfg = load_config("track_smoke").replace(name="fine", ppo={"log_std_init": -3.0},
+                                             total_steps=512)  # fmt: skip
+    dump_config(cfg, run / "config.yaml")
+    model = resume_training(run)
+    assert model.num_timesteps >= 512
+    np.testing.assert_allclose(model.policy.log_std.detach().numpy(), -3.0)
+    assert math.isclose(load_prior(run).model.policy.log_std[0].item(), -3.0)
