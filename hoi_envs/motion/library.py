@@ -296,6 +296,10 @@ def _group_index(group: str) -> dict[str, Any]:
             **extra,
         }
         _write_json(path, index)
+        # NOTE: the stored index, not the built one: the file lists the clips sorted by name,
+        # and every process must see a group's clips in one order (reference-state starts
+        # index into it).
+        index = json.loads(path.read_text())
     _INDEX[group] = index
     return index
 

@@ -194,11 +194,12 @@ def test_own_clip_files_are_tracked_at_the_policy_rate(tmp_path):
     save_npz(clip, path)
     (got,) = tracking_clips([str(path)])
     assert got.fps == 30.0 and got.n_frames == pytest.approx(clip.n_frames / 2, abs=1)
-    walks = tracking_clips(["walk"])
-    assert [c.name for c in walks][-5:] == [
+    names = [c.name for c in tracking_clips(["walk"])]
+    assert names == sorted(names)  # the stored index's order, the same in every process
+    assert {n for n in names if "deepmimic" in n} == {
         "walk_deepmimic_forward", "walk_deepmimic_turn_left0", "walk_deepmimic_turn_left1",
         "walk_deepmimic_turn_right0", "walk_deepmimic_turn_right1",
-    ]  # fmt: skip
+    }  # fmt: skip
     with pytest.raises(ValueError, match=r"nor a clip \.npz file"):
         tracking_clips(["walk_nowhere"])
 
