@@ -68,7 +68,7 @@ class TrackerLabels(VecEnvWrapper):
     def __init__(self, venv: VecEnv, tracker: FrozenPrior | str | Path,
                  key: str = DRIVE_ACTION_KEY) -> None:  # fmt: skip
         super().__init__(venv)
-        mode = venv.get_attr("action_mode", [0])[0] if _has_attr(venv, "action_mode") else None
+        mode = venv.get_attr("action_mode", [0])[0] if venv.has_attr("action_mode") else None
         if mode != "prior":
             raise ValueError(f"env.teacher needs BodyTracking-v0 with action_mode 'prior' (a "
                              f"student's view of the tracking episodes), got action_mode "
@@ -113,10 +113,3 @@ class TrackerLabels(VecEnvWrapper):
         self._label(self.reset_infos, [int(i) for i in np.flatnonzero(dones)])
         return obs, rewards, dones, infos
 
-
-def _has_attr(venv: VecEnv, name: str) -> bool:
-    try:
-        venv.get_attr(name, [0])
-    except AttributeError:
-        return False
-    return True

@@ -222,6 +222,7 @@ class BodyTrackingEnv(BodyPriorEnv):
         self._starts = np.flatnonzero(np.arange(self.reference.n_frames) < self.reference.clip_end)
         self._horizon = np.array(TRACK_HORIZON)
         self._ref_index = 0
+        self._reset_frame: int | None = None
         self.action_mode = action_mode
         self._student = action_mode == "prior"
         if self._student:
@@ -260,9 +261,7 @@ class BodyTrackingEnv(BodyPriorEnv):
             ValueError: ``index`` is out of range or the last frame of its clip.
         """
         ref = self.reference
-        if not 0 <= index < ref.n_frames or index >= ref.clip_end[index]:
-            raise ValueError(f"reference frame {index} is not a starting frame (0.."
-                             f"{ref.n_frames - 1}, not the last frame of a clip)")  # fmt: skip
+        self._check_start(index, "reference frame")
         q = ref.qpos[index].copy()
         if noise:
             u = self.np_random.uniform(-self.reset_noise, self.reset_noise, self.model.nu)
@@ -272,6 +271,18 @@ class BodyTrackingEnv(BodyPriorEnv):
         self._ref_index = int(index)
         mujoco.mj_kinematics(self.model, self.data)
         self._set_reference_targets()
+
+    def _check_start(self, index: int, what: str) -> None:
+        """Raise a ValueError naming ``what`` unless ``index`` is a starting frame."""
+        ref = self.reference
+        if not 0 <= index < ref.n_frames or index >= ref.clip_end[index]:
+            raise ValueError(f"{what} {index} is not a starting frame (0..{ref.n_frames - 1}, "
+                             "not the last frame of a clip)")  # fmt: skip
+
+    def _next_frame(self) -> int:
+        """The reference frame after the current one (held at its clip's last frame)."""
+        i = self._ref_index
+        return min(i + 1, int(self.reference.clip_end[i]))
 
     def _set_reference_targets(self) -> None:
         ref = self.reference
@@ -287,15 +298,13 @@ class BodyTrackingEnv(BodyPriorEnv):
         """
         frame = None if options is None else options.get("frame")
         if frame is not None:
-            ref = self.reference
-            if not 0 <= int(frame) < ref.n_frames or frame >= ref.clip_end[int(frame)]:
-                raise ValueError(f"options['frame'] = {frame} is not a starting frame (0.."
-                                 f"{ref.n_frames - 1}, not the last frame of a clip)")  # fmt: skip
+            frame = int(frame)
+            self._check_start(frame, "options['frame'] =")
         self._reset_frame = frame
         return super().reset(seed=seed, options=options)
 
     def _reset_task(self) -> None:
-        frame = getattr(self, "_reset_frame", None)
+        frame = self._reset_frame
         if frame is None:
             frame = self._starts[self.np_random.integers(len(self._starts))]
         self.set_reference_frame(int(frame), noise=True)
@@ -306,15 +315,12 @@ class BodyTrackingEnv(BodyPriorEnv):
         """PD targets: the reference's next angles plus the residual (a student's: the prior's)."""
         if self._student:
             return super()._pd_targets_into(a, out, qpos)
-        ref = self.reference
-        nxt = min(self._ref_index + 1, int(ref.clip_end[self._ref_index]))
         np.multiply(self._residual, a, out=out)
-        out += ref.hinges[nxt]
+        out += self.reference.hinges[self._next_frame()]
         return np.minimum(np.maximum(out, self._ctrl_lo, out=out), self._ctrl_hi, out=out)
 
     def _after_step(self) -> None:
-        ref = self.reference
-        self._ref_index = min(self._ref_index + 1, int(ref.clip_end[self._ref_index]))
+        self._ref_index = self._next_frame()
         self._set_reference_targets()
 
     def _snapshot(self) -> TrackingSnapshot:
@@ -325,7 +331,7 @@ class BodyTrackingEnv(BodyPriorEnv):
         key_pos = d.xpos[self._key_ids]
         key_rel = relative_key_positions(key_pos, root, body.H)
         js = ref.ahead(i, self._horizon)
-        nxt = int(ref.ahead(i, 1))
+        nxt = self._next_frame()
         feats = tracking_features(root, body.H, hinges, key_rel, ref.root[js], ref.forward[js],
                                   ref.key_rel[js], ref.hinges[nxt], ref.root_vel[nxt])  # fmt: skip
         tracker_obs = np.concatenate((body.obs, feats))
@@ -352,10 +358,9 @@ class BodyTrackingEnv(BodyPriorEnv):
         info["tracking_error_m"] = snap.error_m
         info["reference_frame"] = self._ref_index
         if self._student:
-            ref = self.reference
-            nxt = min(self._ref_index + 1, int(ref.clip_end[self._ref_index]))
             info["tracker_obs"] = snap.tracker_obs
-            info["tracker_offset"] = (ref.hinges[nxt] - self._pd_offset) / self._half
+            nxt = self.reference.hinges[self._next_frame()]
+            info["tracker_offset"] = (nxt - self._pd_offset) / self._half
         return info
 
     def _after_reward(self, snap: TrackingSnapshot) -> None:
